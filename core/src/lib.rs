@@ -1,0 +1,63 @@
+//! # objsearch-core
+//!
+//! The onboard half of object search, after "Integrating Deep RL and Bayesian
+//! Inference for ObjectNav in Mobile Robotics" (`shared/paper/bbdps-paper.tex`).
+//!
+//! `#![no_std]`, no `alloc`, no `unsafe`. Every buffer is either a const-generic
+//! array inside a struct or a slice the caller passes in, so the same code runs
+//! on a host and on a Cortex-M4F with its memory fixed at link time.
+//!
+//! One concept per module, named after the paper:
+//!
+//! | module | paper | what |
+//! |---|---|---|
+//! | [`grid`] | Sec. III, IV-A | occupancy grid `M`, reachable free cells `F`, candidate cells |
+//! | [`calibration`] | Sec. III-A | temperature-scaled softmax |
+//! | [`classes`] | Sec. III-A | folding the detector's 80 COCO labels into `K` tracked classes |
+//! | [`camera`] | Sec. III-A | pinhole back-projection of a detection into the grid |
+//! | [`visibility`] | Sec. III-B a | the candidate cells visible from a pose |
+//! | [`evidence`] | Sec. III-B a, eq. (obs_from_det) | observation vectors `o` |
+//! | [`fusion`] | Sec. III-B b, eq. (kaplan_update) | Kaplan's conservative Dirichlet update |
+//! | [`belief`] | Sec. III-B | the Dirichlet belief map `B`, posterior mean, entropy |
+//! | [`observation`] | Sec. III-A/B | one camera frame: projection, visibility, evidence, fusion |
+//!
+//! Determinism: all transcendental functions come from `libm`, no fused
+//! multiply-add is requested anywhere, and every loop runs in index order, so
+//! x86_64 and thumbv7em produce bit-identical results (see `README.md`).
+#![no_std]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod belief;
+pub mod bitset;
+pub mod calibration;
+pub mod camera;
+pub mod classes;
+pub mod cluster;
+pub mod evidence;
+pub mod fusion;
+pub mod grid;
+pub mod motion;
+pub mod observation;
+pub mod planner;
+pub mod policy;
+pub mod rng;
+pub mod searcher;
+pub mod tensor;
+pub mod visibility;
+
+pub use belief::{Belief, BeliefError, Dirichlet};
+pub use camera::{Camera, CameraMount, Intrinsics, Pose};
+pub use classes::{ClassMap, COCO_CLASSES, NUM_COCO};
+pub use evidence::{Evidence, EvidenceConfig};
+pub use grid::{Cell, CellState, Grid, GridError};
+pub use observation::{Detection, DropReason, FrameReport, PerceptionConfig, UpdateError};
+
+/// Number of `u32` words a [`bitset::BitSet`] needs for `cells` cells.
+///
+/// Stable Rust cannot compute array lengths from a const generic, so types that
+/// hold both per-cell arrays (`N` entries) and bit sets (`W` words) take both,
+/// and check `W == words_for(N)` when they are built.
+pub const fn words_for(cells: usize) -> usize {
+    cells.div_ceil(32)
+}

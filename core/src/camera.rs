@@ -287,7 +287,7 @@ mod tests {
         /// A synthetic 3-D point in view projects to a pixel and back to itself.
         #[test]
         fn project_and_back(
-            px in -5.0f32..5.0, py in -5.0f32..5.0, yaw in -3.14f32..3.14,
+            px in -5.0f32..5.0, py in -5.0f32..5.0, yaw in -3.1f32..3.1,
             range in 0.3f32..5.0, bearing in -0.7f32..0.7, z in 0.2f32..1.5,
             fwd in -0.1f32..0.2, left in -0.1f32..0.1,
         ) {

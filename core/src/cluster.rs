@@ -1,1 +1,413 @@
-//! todo
+//! Free-space clusters and progressive refinement (Sec. III-C b).
+//!
+//! At level `ℓ` the reachable free cells `F` are split into
+//! `k_ℓ = min(2^ℓ k0, |F|, M)` clusters by k-means (Lloyd) in cell
+//! coordinates:
+//! - **seeding**: farthest-point (maximin), deterministic and RNG-free: the
+//!   first seed is the cell of `F` nearest the mean of `F`, each next seed the
+//!   cell farthest from all seeds so far (lowest index on ties);
+//! - **iterations**: at most [`ClusterConfig::max_iterations`], stopping early
+//!   when no assignment changes;
+//! - **arithmetic**: integers only (squared distances in cell units, means in
+//!   1/16 cell), so clusters are identical on every platform;
+//! - a cluster left empty by Lloyd is dropped, so a level can have fewer than
+//!   `k_ℓ` clusters;
+//! - each centroid is **snapped** to the member cell nearest the cluster mean,
+//!   so every goal is a reachable free cell of its own cluster.
+//!
+//! The admissible mask `M_ℓ` is the set of unvisited centroids. When all are
+//! visited the partition is refined to `ℓ + 1`.
+//!
+//! **The last level.** Once `k_ℓ` reaches `min(|F|, M)` no finer level
+//! exists. When every centroid of that level has been visited, the visited
+//! marks are cleared and the same centroids become admissible again: the
+//! search sweeps the finest partition again until the horizon ends it.
+//!
+//! `k0` default: 8. The paper gives no value. With the 5 m camera range, 8
+//! clusters put a first-level viewpoint in about every room of the
+//! apartment (5 rooms + hall) and split the office into its desk areas, and
+//! 8 · 2^4 = 128 = [`MAX_CLUSTERS`] is reached after four refinements.
+
+use crate::grid::Grid;
+
+/// Default compiled cluster capacity `M` (labels are `u8`, so `M ≤ 255`).
+pub const MAX_CLUSTERS: usize = 128;
+
+/// Label of a cell outside `F`.
+pub const NO_CLUSTER: u8 = u8::MAX;
+
+/// Clustering parameters.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ClusterConfig {
+    /// Clusters at level 0, `k0`. Default 8.
+    pub k0: u16,
+    /// Lloyd iteration bound. Default 20.
+    pub max_iterations: u8,
+}
+
+impl Default for ClusterConfig {
+    fn default() -> Self {
+        Self {
+            k0: 8,
+            max_iterations: 20,
+        }
+    }
+}
+
+/// Why clusters could not be built.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ClusterError {
+    /// `F` is empty.
+    NoFreeCells,
+    /// `k0` is zero or `M` is 0 or above 255.
+    BadConfig,
+}
+
+/// The partition of `F` at the current level, for an `N`-cell grid and at most
+/// `M` clusters.
+#[derive(Clone, Debug)]
+pub struct Clusters<const N: usize, const M: usize> {
+    label: [u8; N],
+    centroid: [u16; M],
+    visited: [bool; M],
+    count: u16,
+    level: u8,
+    last_level: bool,
+    cfg: ClusterConfig,
+}
+
+impl<const N: usize, const M: usize> Default for Clusters<N, M> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize, const M: usize> Clusters<N, M> {
+    /// No clusters yet. Call [`Clusters::build`].
+    pub const fn new() -> Self {
+        Self {
+            label: [NO_CLUSTER; N],
+            centroid: [0; M],
+            visited: [false; M],
+            count: 0,
+            level: 0,
+            last_level: false,
+            cfg: ClusterConfig {
+                k0: 8,
+                max_iterations: 20,
+            },
+        }
+    }
+
+    /// Partition `F` at level `level` (0 = coarsest). `scratch` holds one
+    /// `u32` per cell for the seeding distances.
+    pub fn build<const W: usize>(
+        &mut self,
+        grid: &Grid<N, W>,
+        cfg: ClusterConfig,
+        level: u8,
+        scratch: &mut [u32; N],
+    ) -> Result<(), ClusterError> {
+        if cfg.k0 == 0 || M == 0 || M > NO_CLUSTER as usize {
+            return Err(ClusterError::BadConfig);
+        }
+        let f = grid.reachable_count();
+        if f == 0 {
+            return Err(ClusterError::NoFreeCells);
+        }
+        self.cfg = cfg;
+        let cap = f.min(M);
+        let want = (cfg.k0 as usize)
+            .checked_shl(level as u32)
+            .unwrap_or(usize::MAX)
+            .min(cap);
+        self.level = level;
+        self.last_level = want >= cap;
+        let k = want.max(1);
+
+        // Seeding: farthest-point, in 1/16-cell fixed point.
+        let mut centers = [(0i32, 0i32); M];
+        let (mut sx, mut sy) = (0i64, 0i64);
+        for i in grid.reachable().iter() {
+            let (c, r) = grid.coords(i);
+            sx += c as i64;
+            sy += r as i64;
+        }
+        let mean = (
+            (sx * 16 / f as i64) as i32 + 8,
+            (sy * 16 / f as i64) as i32 + 8,
+        );
+        let first = nearest_member(grid, None, mean, &self.label, 0);
+        let fp = fixed(grid.coords(first));
+        centers[0] = fp;
+        for i in grid.reachable().iter() {
+            scratch[i] = dist2(fixed(grid.coords(i)), fp);
+        }
+        for slot in centers.iter_mut().take(k).skip(1) {
+            let mut best = (first, 0u32);
+            for i in grid.reachable().iter() {
+                if scratch[i] > best.1 {
+                    best = (i, scratch[i]);
+                }
+            }
+            let p = fixed(grid.coords(best.0));
+            *slot = p;
+            for i in grid.reachable().iter() {
+                scratch[i] = scratch[i].min(dist2(fixed(grid.coords(i)), p));
+            }
+        }
+
+        // Lloyd iterations.
+        self.label = [NO_CLUSTER; N];
+        let mut k = k;
+        for _ in 0..cfg.max_iterations.max(1) {
+            let mut changed = false;
+            for i in grid.reachable().iter() {
+                let p = fixed(grid.coords(i));
+                let mut best = (0u8, u32::MAX);
+                for (m, &c) in centers[..k].iter().enumerate() {
+                    let d = dist2(p, c);
+                    if d < best.1 {
+                        best = (m as u8, d);
+                    }
+                }
+                if self.label[i] != best.0 {
+                    self.label[i] = best.0;
+                    changed = true;
+                }
+            }
+            let mut sum = [(0i64, 0i64, 0u32); M];
+            for i in grid.reachable().iter() {
+                let (c, r) = grid.coords(i);
+                let s = &mut sum[self.label[i] as usize];
+                s.0 += c as i64;
+                s.1 += r as i64;
+                s.2 += 1;
+            }
+            // Drop empty clusters, keeping the order of the rest.
+            let mut remap = [NO_CLUSTER; M];
+            let mut kept = 0usize;
+            for m in 0..k {
+                if sum[m].2 > 0 {
+                    remap[m] = kept as u8;
+                    let n = sum[m].2 as i64;
+                    centers[kept] = (
+                        (sum[m].0 * 16 / n) as i32 + 8,
+                        (sum[m].1 * 16 / n) as i32 + 8,
+                    );
+                    kept += 1;
+                }
+            }
+            if kept != k {
+                for i in grid.reachable().iter() {
+                    self.label[i] = remap[self.label[i] as usize];
+                }
+                k = kept;
+                changed = true;
+            }
+            if !changed {
+                break;
+            }
+        }
+        self.count = k as u16;
+        for m in 0..k {
+            self.centroid[m] =
+                nearest_member(grid, Some(m as u8), centers[m], &self.label, 0) as u16;
+            self.visited[m] = false;
+        }
+        Ok(())
+    }
+
+    /// Number of clusters at this level.
+    pub fn len(&self) -> usize {
+        self.count as usize
+    }
+    /// Whether there are no clusters.
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+    /// The refinement level `ℓ`.
+    pub fn level(&self) -> u8 {
+        self.level
+    }
+    /// Whether no finer level exists.
+    pub fn is_last_level(&self) -> bool {
+        self.last_level
+    }
+    /// The configuration of the last build.
+    pub fn config(&self) -> ClusterConfig {
+        self.cfg
+    }
+    /// Cluster label of a cell, or [`NO_CLUSTER`].
+    pub fn label(&self, cell: usize) -> u8 {
+        self.label.get(cell).copied().unwrap_or(NO_CLUSTER)
+    }
+    /// The snapped centroid cell of cluster `m`.
+    pub fn centroid(&self, m: usize) -> Option<usize> {
+        if m < self.len() {
+            Some(self.centroid[m] as usize)
+        } else {
+            None
+        }
+    }
+    /// Whether cluster `m` is in the admissible mask `M_ℓ`.
+    pub fn is_admissible(&self, m: usize) -> bool {
+        m < self.len() && !self.visited[m]
+    }
+    /// Admissible cluster indices, ascending.
+    pub fn admissible(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.len()).filter(|&m| !self.visited[m])
+    }
+    /// Number of admissible clusters.
+    pub fn admissible_count(&self) -> usize {
+        self.admissible().count()
+    }
+    /// Mark cluster `m` visited (e.g. its centroid was reached or found
+    /// unreachable).
+    pub fn mark_visited(&mut self, m: usize) {
+        if m < self.len() {
+            self.visited[m] = true;
+        }
+    }
+    /// Mark every centroid located at `cell` visited. Returns whether any was.
+    pub fn visit_cell(&mut self, cell: usize) -> bool {
+        let mut any = false;
+        for m in 0..self.len() {
+            if self.centroid[m] as usize == cell && !self.visited[m] {
+                self.visited[m] = true;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// If every centroid is visited, refine to the next level (or, at the last
+    /// level, clear the visited marks). Returns whether anything changed.
+    pub fn refine_if_exhausted<const W: usize>(
+        &mut self,
+        grid: &Grid<N, W>,
+        scratch: &mut [u32; N],
+    ) -> Result<bool, ClusterError> {
+        if self.admissible_count() > 0 {
+            return Ok(false);
+        }
+        if self.last_level {
+            self.visited = [false; M];
+            return Ok(true);
+        }
+        let next = self.level.saturating_add(1);
+        self.build(grid, self.cfg, next, scratch)?;
+        Ok(true)
+    }
+}
+
+fn fixed((c, r): (i32, i32)) -> (i32, i32) {
+    (c * 16 + 8, r * 16 + 8)
+}
+
+fn dist2(a: (i32, i32), b: (i32, i32)) -> u32 {
+    let dx = (a.0 - b.0) as i64;
+    let dy = (a.1 - b.1) as i64;
+    (dx * dx + dy * dy).min(u32::MAX as i64) as u32
+}
+
+/// The cell of `F` (restricted to cluster `only` if given) nearest fixed-point
+/// `p`; lowest index on ties. Returns `fallback` if there is none.
+fn nearest_member<const N: usize, const W: usize>(
+    grid: &Grid<N, W>,
+    only: Option<u8>,
+    p: (i32, i32),
+    label: &[u8; N],
+    fallback: usize,
+) -> usize {
+    let mut best = (fallback, u32::MAX);
+    for i in grid.reachable().iter() {
+        if only.is_some_and(|m| label[i] != m) {
+            continue;
+        }
+        let d = dist2(fixed(grid.coords(i)), p);
+        if d < best.1 {
+            best = (i, d);
+        }
+    }
+    best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::CellState;
+    use proptest::prelude::*;
+
+    type G = Grid<400, 13>;
+
+    fn grid(walls: &[bool]) -> G {
+        let mut g = G::new(20, 20, 0.3, (0.0, 0.0)).unwrap();
+        for (i, &w) in walls.iter().enumerate() {
+            if w {
+                g.set_index(i, CellState::Occupied);
+            }
+        }
+        g.derive(None).unwrap();
+        g
+    }
+
+    proptest! {
+        /// Deterministic, covers F exactly, centroids are members, and k is right.
+        #[test]
+        fn covers_f_and_is_deterministic(walls in proptest::collection::vec(proptest::bool::weighted(0.2), 400), level in 0u8..6) {
+            let g = grid(&walls);
+            let mut a = Clusters::<400, 64>::new();
+            let mut b = Clusters::<400, 64>::new();
+            let mut s = [0u32; 400];
+            a.build(&g, ClusterConfig::default(), level, &mut s).unwrap();
+            b.build(&g, ClusterConfig::default(), level, &mut s).unwrap();
+            prop_assert_eq!(&a.label[..], &b.label[..]);
+            prop_assert_eq!(&a.centroid[..a.len()], &b.centroid[..b.len()]);
+            let f = g.reachable_count();
+            let want = (8usize << level).min(f).min(64);
+            prop_assert!(a.len() <= want && !a.is_empty());
+            for i in 0..400 {
+                prop_assert_eq!(g.is_reachable(i), a.label(i) != NO_CLUSTER);
+                if g.is_reachable(i) { prop_assert!((a.label(i) as usize) < a.len()); }
+            }
+            for m in 0..a.len() {
+                let c = a.centroid(m).unwrap();
+                prop_assert!(g.is_reachable(c));
+                prop_assert_eq!(a.label(c) as usize, m);
+            }
+        }
+    }
+
+    #[test]
+    fn refinement_doubles_and_last_level_resets() {
+        let g = grid(&[false; 400]);
+        let mut cl = Clusters::<400, 32>::new();
+        let mut s = [0u32; 400];
+        cl.build(
+            &g,
+            ClusterConfig {
+                k0: 4,
+                max_iterations: 20,
+            },
+            0,
+            &mut s,
+        )
+        .unwrap();
+        assert_eq!(cl.len(), 4);
+        let mut sizes = heapless::Vec::<usize, 8>::new();
+        for _ in 0..6 {
+            for m in 0..cl.len() {
+                assert!(!cl.refine_if_exhausted(&g, &mut s).unwrap());
+                cl.mark_visited(m);
+            }
+            assert!(cl.refine_if_exhausted(&g, &mut s).unwrap());
+            sizes.push(cl.len()).unwrap();
+        }
+        assert_eq!(sizes.as_slice(), &[8, 16, 32, 32, 32, 32]);
+        assert!(cl.is_last_level());
+        assert_eq!(cl.admissible_count(), 32);
+    }
+}

@@ -27,6 +27,11 @@
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how this crate rejects NaN along with non-positive values;
+// clippy's rewrites of it would let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
+// Index loops over parallel fixed-size arrays read more plainly than zips.
+#![allow(clippy::needless_range_loop)]
 
 pub mod belief;
 pub mod bitset;

@@ -120,21 +120,47 @@ pub struct FusedDetection {
 }
 
 /// What one frame did.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct FrameReport {
-    /// Detections fused, in input order.
-    pub fused: heapless::Vec<FusedDetection, MAX_DETECTIONS>,
+    fused: [FusedDetection; MAX_DETECTIONS],
+    fused_len: usize,
     /// Dropped detections by reason.
     pub dropped: DropCounts,
     /// Visible candidate cells that received background evidence.
     pub background_cells: u16,
 }
 
+impl Default for FrameReport {
+    fn default() -> Self {
+        Self {
+            fused: [FusedDetection {
+                cell: 0,
+                target_confidence: 0.0,
+            }; MAX_DETECTIONS],
+            fused_len: 0,
+            dropped: DropCounts::default(),
+            background_cells: 0,
+        }
+    }
+}
+
 impl FrameReport {
+    /// Detections fused, in input order.
+    pub fn fused(&self) -> &[FusedDetection] {
+        &self.fused[..self.fused_len]
+    }
+
+    fn push(&mut self, d: FusedDetection) {
+        if let Some(slot) = self.fused.get_mut(self.fused_len) {
+            *slot = d;
+            self.fused_len += 1;
+        }
+    }
+
     /// The fused detection with the highest target confidence (first on ties).
     pub fn best_target(&self) -> Option<FusedDetection> {
         let mut best: Option<FusedDetection> = None;
-        for d in &self.fused {
+        for d in self.fused() {
             if best.is_none_or(|b| d.target_confidence > b.target_confidence) {
                 best = Some(*d);
             }
@@ -275,15 +301,15 @@ pub fn update<const K: usize, const N: usize, const W: usize, const C: usize>(
         let target_confidence = target
             .and_then(|t| p.get(t as usize).copied())
             .unwrap_or(0.0);
-        // Capacity equals MAX_DETECTIONS and n < MAX_DETECTIONS here.
-        let _ = report.fused.push(FusedDetection {
+        // n < MAX_DETECTIONS here, so this fits.
+        report.push(FusedDetection {
             cell: cell as u16,
             target_confidence,
         });
     }
     let mut result = Ok(());
     let mut bg = 0u16;
-    let fused = &report.fused;
+    let fused = report.fused();
     for_each_visible(grid, &cfg.camera, pose, |cell, rho| {
         if result.is_err() || fused.iter().any(|d| d.cell as usize == cell) {
             return;
@@ -358,9 +384,9 @@ mod tests {
         let pose = Pose { x, y, yaw: 0.0 };
         let d = det_at(&cfg, &pose, (tx, ty, 0.75), 62, 12.0);
         let rep = update(&mut b, &g, &cfg, &classes(), &pose, &[d], Some(62)).unwrap();
-        assert_eq!(rep.fused.len(), 1);
-        assert_eq!(rep.fused[0].cell as usize, table);
-        assert!(rep.fused[0].target_confidence > 0.99);
+        assert_eq!(rep.fused().len(), 1);
+        assert_eq!(rep.fused()[0].cell as usize, table);
+        assert!(rep.fused()[0].target_confidence > 0.99);
         assert!(rep.background_cells > 0);
         assert!(b.posterior(table, 0) > 0.25);
         // Background cells lost object mass.
@@ -476,7 +502,7 @@ mod tests {
         assert_eq!(rep.dropped.get(DropReason::PixelOutsideImage), 1);
         assert_eq!(rep.dropped.get(DropReason::OffMap), 1);
         assert_eq!(rep.dropped.get(DropReason::OverCapacity), 4);
-        assert_eq!(rep.fused.len(), 12);
+        assert_eq!(rep.fused().len(), 12);
     }
 
     fn any_f32() -> impl Strategy<Value = f32> {

@@ -1,1 +1,396 @@
-//! todo
+//! Shortest paths on the grid (Sec. III-C d: "planning and traversing a
+//! shortest path to g_t").
+//!
+//! Dijkstra over the 8-connected traversable cells with integer step costs
+//! ([`ORTHO`] = 1000, [`DIAG`] = 1414, i.e. millicells), so distances are exact
+//! integers on every platform. A diagonal step is allowed only if both
+//! orthogonal neighbours are traversable (no corner cutting through walls).
+//!
+//! **Robot radius.** A cell is traversable if it is free and every cell within
+//! `inflation` cells (Chebyshev) is free, with
+//! `inflation = ceil(radius / resolution - 1/2)`. The paper's 0.15 m robot on
+//! 0.30 m cells gives 0: the robot centred in a free cell touches no other
+//! cell, and the no-corner-cutting rule keeps diagonal moves clear.
+//!
+//! The planner keeps one distance field. A field computed *from the goal* is
+//! also the path: from any cell, the next waypoint is the neighbour that
+//! minimises step cost + remaining distance, so a robot pushed off the path
+//! simply continues from where it is.
+
+use crate::grid::{Grid, NEIGHBOURS8};
+
+/// Cost of an orthogonal step.
+pub const ORTHO: u32 = 1000;
+/// Cost of a diagonal step (√2 · 1000, rounded).
+pub const DIAG: u32 = 1414;
+/// Distance of an unreachable cell.
+pub const UNREACHED: u32 = u32::MAX;
+
+/// Robot footprint for planning.
+#[derive(Clone, Copy, PartialEq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct PlannerConfig {
+    /// Collision radius, metres. Default 0.15 (Sec. IV-A).
+    pub robot_radius: f32,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self { robot_radius: 0.15 }
+    }
+}
+
+impl PlannerConfig {
+    /// Obstacle inflation in cells for a grid resolution.
+    pub fn inflation(&self, resolution: f32) -> u8 {
+        if !(self.robot_radius.is_finite() && self.robot_radius > 0.0 && resolution > 0.0) {
+            return 0;
+        }
+        let k = libm::ceilf(self.robot_radius / resolution - 0.5);
+        k.clamp(0.0, 8.0) as u8
+    }
+}
+
+/// Dijkstra state for an `N`-cell grid: the distance field and an indexed
+/// binary heap.
+#[derive(Clone, Debug)]
+pub struct Planner<const N: usize> {
+    dist: [u32; N],
+    heap: [u16; N],
+    pos: [u16; N],
+    len: usize,
+    inflation: u8,
+    source: Option<usize>,
+}
+
+const NOT_IN_HEAP: u16 = u16::MAX;
+
+impl<const N: usize> Default for Planner<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> Planner<N> {
+    /// A planner with an empty field.
+    pub const fn new() -> Self {
+        Self {
+            dist: [UNREACHED; N],
+            heap: [0; N],
+            pos: [NOT_IN_HEAP; N],
+            len: 0,
+            inflation: 0,
+            source: None,
+        }
+    }
+
+    /// Set the obstacle inflation used by [`Planner::traversable`].
+    pub fn set_inflation(&mut self, cells: u8) {
+        self.inflation = cells;
+    }
+
+    /// Whether the robot centre may occupy cell (`c`, `r`).
+    pub fn traversable<const W: usize>(&self, grid: &Grid<N, W>, c: i32, r: i32) -> bool {
+        if !grid.is_free_at(c, r) {
+            return false;
+        }
+        let k = self.inflation as i32;
+        for dr in -k..=k {
+            for dc in -k..=k {
+                if !grid.is_free_at(c + dc, r + dr) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// The cell the current field was computed from.
+    pub fn source(&self) -> Option<usize> {
+        self.source
+    }
+
+    /// Distance (millicells) from the field's source to `cell`, or
+    /// [`UNREACHED`].
+    pub fn distance(&self, cell: usize) -> u32 {
+        self.dist.get(cell).copied().unwrap_or(UNREACHED)
+    }
+
+    /// Distance in metres, or `None` if unreachable.
+    pub fn distance_m(&self, cell: usize, resolution: f32) -> Option<f32> {
+        match self.distance(cell) {
+            UNREACHED => None,
+            d => Some(d as f32 * 1e-3 * resolution),
+        }
+    }
+
+    /// Compute the distance field from `source` over traversable cells.
+    /// A non-traversable source leaves every cell unreached.
+    pub fn compute<const W: usize>(&mut self, grid: &Grid<N, W>, source: usize) {
+        self.dist = [UNREACHED; N];
+        self.pos = [NOT_IN_HEAP; N];
+        self.len = 0;
+        self.source = Some(source);
+        let n = grid.len().min(N);
+        if source >= n {
+            return;
+        }
+        let (sc, sr) = grid.coords(source);
+        if !self.traversable(grid, sc, sr) {
+            return;
+        }
+        self.dist[source] = 0;
+        self.push(source);
+        // Each cell is popped at most once: at most n iterations.
+        while let Some(cell) = self.pop() {
+            let d = self.dist[cell];
+            let (c, r) = grid.coords(cell);
+            for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+                let (nc, nr) = (c + dc, r + dr);
+                if !self.step_allowed(grid, c, r, nc, nr) {
+                    continue;
+                }
+                let Some(j) = grid.index(nc, nr) else {
+                    continue;
+                };
+                let nd = d.saturating_add(if i < 4 { ORTHO } else { DIAG });
+                if nd < self.dist[j] {
+                    self.dist[j] = nd;
+                    if self.pos[j] == NOT_IN_HEAP {
+                        self.push(j);
+                    } else {
+                        self.sift_up(self.pos[j] as usize);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether a single step from (`c`, `r`) to the 8-neighbour (`nc`, `nr`)
+    /// is allowed: the target is traversable and, for a diagonal, both
+    /// orthogonal cells are too.
+    pub fn step_allowed<const W: usize>(
+        &self,
+        grid: &Grid<N, W>,
+        c: i32,
+        r: i32,
+        nc: i32,
+        nr: i32,
+    ) -> bool {
+        if !self.traversable(grid, nc, nr) {
+            return false;
+        }
+        if nc != c && nr != r {
+            self.traversable(grid, nc, r) && self.traversable(grid, c, nr)
+        } else {
+            true
+        }
+    }
+
+    /// With a field computed from the goal: the neighbour of `cell` to step to
+    /// next (minimum step cost + remaining distance, first in
+    /// [`NEIGHBOURS8`] order on ties), or `None` at the goal or when the goal
+    /// is unreachable from `cell`.
+    pub fn next_step<const W: usize>(&self, grid: &Grid<N, W>, cell: usize) -> Option<usize> {
+        let here = self.distance(cell);
+        if here == 0 || here == UNREACHED {
+            return None;
+        }
+        let (c, r) = grid.coords(cell);
+        let mut best: Option<(usize, u32)> = None;
+        for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+            let (nc, nr) = (c + dc, r + dr);
+            if !self.step_allowed(grid, c, r, nc, nr) {
+                continue;
+            }
+            let Some(j) = grid.index(nc, nr) else {
+                continue;
+            };
+            let dj = self.dist[j];
+            if dj == UNREACHED || dj >= here {
+                continue;
+            }
+            let total = dj.saturating_add(if i < 4 { ORTHO } else { DIAG });
+            if best.is_none_or(|(_, b)| total < b) {
+                best = Some((j, total));
+            }
+        }
+        best.map(|(j, _)| j)
+    }
+
+    /// Write the path from `cell` to the field's source into `out` (starting
+    /// with `cell`). Returns the number of cells written; stops when `out` is
+    /// full.
+    pub fn path<const W: usize>(&self, grid: &Grid<N, W>, cell: usize, out: &mut [u16]) -> usize {
+        if self.distance(cell) == UNREACHED {
+            return 0;
+        }
+        let mut n = 0;
+        let mut cur = Some(cell);
+        while let (Some(c), Some(slot)) = (cur, out.get_mut(n)) {
+            *slot = c as u16;
+            n += 1;
+            cur = self.next_step(grid, c);
+        }
+        n
+    }
+
+    fn push(&mut self, cell: usize) {
+        if self.len >= N {
+            return;
+        }
+        self.heap[self.len] = cell as u16;
+        self.pos[cell] = self.len as u16;
+        self.len += 1;
+        self.sift_up(self.len - 1);
+    }
+
+    fn pop(&mut self) -> Option<usize> {
+        if self.len == 0 {
+            return None;
+        }
+        let top = self.heap[0] as usize;
+        self.len -= 1;
+        self.pos[top] = NOT_IN_HEAP;
+        if self.len > 0 {
+            let last = self.heap[self.len];
+            self.heap[0] = last;
+            self.pos[last as usize] = 0;
+            self.sift_down(0);
+        }
+        Some(top)
+    }
+
+    /// Heap order: distance, then cell index (a total order, so the pop
+    /// sequence is deterministic).
+    fn less(&self, a: u16, b: u16) -> bool {
+        let (da, db) = (self.dist[a as usize], self.dist[b as usize]);
+        da < db || (da == db && a < b)
+    }
+
+    fn sift_up(&mut self, mut i: usize) {
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if self.less(self.heap[i], self.heap[parent]) {
+                self.swap(i, parent);
+                i = parent;
+            } else {
+                break;
+            }
+        }
+    }
+
+    fn sift_down(&mut self, mut i: usize) {
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut m = i;
+            if l < self.len && self.less(self.heap[l], self.heap[m]) {
+                m = l;
+            }
+            if r < self.len && self.less(self.heap[r], self.heap[m]) {
+                m = r;
+            }
+            if m == i {
+                break;
+            }
+            self.swap(i, m);
+            i = m;
+        }
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.pos[self.heap[i] as usize] = i as u16;
+        self.pos[self.heap[j] as usize] = j as u16;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::CellState;
+    use proptest::prelude::*;
+
+    type G = Grid<100, 4>;
+
+    /// Reference: Bellman-Ford relaxation to a fixed point with the same moves.
+    fn reference(g: &G, p: &Planner<100>, src: usize) -> [u32; 100] {
+        let mut d = [UNREACHED; 100];
+        let (sc, sr) = g.coords(src);
+        if !p.traversable(g, sc, sr) {
+            return d;
+        }
+        d[src] = 0;
+        loop {
+            let mut changed = false;
+            for cell in 0..g.len() {
+                if d[cell] == UNREACHED {
+                    continue;
+                }
+                let (c, r) = g.coords(cell);
+                for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+                    if !p.step_allowed(g, c, r, c + dc, r + dr) {
+                        continue;
+                    }
+                    let j = g.index(c + dc, r + dr).unwrap();
+                    let nd = d[cell] + if i < 4 { ORTHO } else { DIAG };
+                    if nd < d[j] {
+                        d[j] = nd;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                return d;
+            }
+        }
+    }
+
+    #[test]
+    fn no_corner_cutting() {
+        let mut g = G::new(3, 3, 0.3, (0.0, 0.0)).unwrap();
+        g.set(1, 0, CellState::Occupied).unwrap();
+        let mut p = Planner::<100>::new();
+        p.compute(&g, g.index(0, 0).unwrap());
+        // The diagonal (0,0)->(1,1) would clip the wall at (1,0): go via (0,1).
+        assert_eq!(p.distance(g.index(1, 1).unwrap()), 2 * ORTHO);
+        // (1,1)->(2,0) is blocked the same way: (0,0)->(0,1)->(1,1)->(2,1)->(2,0).
+        assert_eq!(p.distance(g.index(2, 0).unwrap()), 4 * ORTHO);
+    }
+
+    #[test]
+    fn inflation_for_the_paper_robot_is_zero() {
+        assert_eq!(PlannerConfig::default().inflation(0.30), 0);
+        assert_eq!(PlannerConfig { robot_radius: 0.3 }.inflation(0.30), 1);
+    }
+
+    proptest! {
+        /// Paths avoid walls, follow allowed steps, and have the length a
+        /// reference relaxation gives.
+        #[test]
+        fn matches_reference(walls in proptest::collection::vec(any::<bool>(), 100), src in 0usize..100, dst in 0usize..100) {
+            let mut g = G::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
+            for (i, w) in walls.iter().enumerate() {
+                if *w && i % 3 == 0 { g.set_index(i, CellState::Occupied); }
+            }
+            let mut p = Planner::<100>::new();
+            p.compute(&g, src);
+            let want = reference(&g, &p, src);
+            for c in 0..100 { prop_assert_eq!(p.distance(c), want[c]); }
+            // The path from dst back to src steps through traversable cells and sums to the distance.
+            let mut path = [0u16; 100];
+            let n = p.path(&g, dst, &mut path);
+            if want[dst] == UNREACHED { prop_assert_eq!(n, 0); } else {
+                prop_assert_eq!(path[n - 1] as usize, src);
+                let mut len = 0;
+                for w in path[..n].windows(2) {
+                    let (a, b) = (g.coords(w[0] as usize), g.coords(w[1] as usize));
+                    prop_assert!(g.is_free(w[1] as usize));
+                    prop_assert!(p.step_allowed(&g, a.0, a.1, b.0, b.1));
+                    len += if a.0 != b.0 && a.1 != b.1 { DIAG } else { ORTHO };
+                }
+                prop_assert_eq!(len, want[dst]);
+            }
+        }
+    }
+}

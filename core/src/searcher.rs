@@ -1,1 +1,447 @@
-//! todo
+//! The onboard search loop (Sec. III-C d, IV-A): a state machine that owns the
+//! belief, the clusters, the planner and a seeded RNG, and turns one
+//! observation per step into the next primitive.
+//!
+//! Each [`Searcher::step`]:
+//! 1. checks the pose (a bad pose is an error and changes nothing);
+//! 2. accumulates travelled distance, and notes a blocked move (a
+//!    `move_forward` after which the robot moved less than 1 cm);
+//! 3. fuses the frame into the belief ([`crate::observation::update`]);
+//! 4. returns [`Step::Found`] if a fused detection's calibrated target
+//!    confidence is ≥ τ (Sec. IV-A, default 0.8);
+//! 5. returns [`Step::GaveUp`] once the horizon `T = ⌊0.75 |F|⌋` primitives
+//!    have been issued;
+//! 6. marks a centroid visited when the robot stands on its cell, refining the
+//!    clusters when all are visited;
+//! 7. asks the policy for a new goal if it has none (reached or unreachable),
+//!    and steers along the planned path.
+//!
+//! **Blocked moves.** The grid is coarse, so a real or simulated robot can be
+//! stopped by a wall corner the grid path cleared. After a blocked move the
+//! robot first re-centres on its current cell, then resumes the path. After
+//! [`SearchConfig::max_blocked`] blocked moves toward one goal, the goal is
+//! marked visited (unreachable) and a new one is chosen.
+
+use crate::belief::{Belief, BeliefError};
+use crate::camera::Pose;
+use crate::classes::ClassMap;
+use crate::cluster::{ClusterConfig, ClusterError, Clusters};
+use crate::grid::{Grid, GridError};
+use crate::motion::{steer, MotionConfig, Primitive};
+use crate::observation::{
+    check_pose, update, Detection, DropCounts, PerceptionConfig, UpdateError,
+};
+use crate::planner::{Planner, PlannerConfig, UNREACHED};
+use crate::policy::{Choice, Context, Policy};
+use crate::rng::Rng;
+
+/// Search parameters; defaults are the paper's where it gives them.
+#[derive(Clone, Copy, PartialEq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SearchConfig {
+    /// Perception and evidence.
+    pub perception: PerceptionConfig,
+    /// Primitive step sizes.
+    pub motion: MotionConfig,
+    /// Clustering.
+    pub cluster: ClusterConfig,
+    /// Robot footprint.
+    pub planner: PlannerConfig,
+    /// Termination threshold τ on the calibrated target confidence. Default 0.8.
+    pub tau: f32,
+    /// Horizon as a multiple of `|F|`. Default 0.75 (Sec. V).
+    pub horizon_factor: f32,
+    /// ε for goal selection. Default 0 (evaluation).
+    pub epsilon: f32,
+    /// Blocked moves toward one goal before it is abandoned. Default 3.
+    pub max_blocked: u8,
+    /// COCO id of the target class κ.
+    pub target: u8,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        Self {
+            perception: PerceptionConfig::default(),
+            motion: MotionConfig::default(),
+            cluster: ClusterConfig::default(),
+            planner: PlannerConfig::default(),
+            tau: 0.8,
+            horizon_factor: 0.75,
+            epsilon: 0.0,
+            max_blocked: 3,
+            target: 62, // tv
+        }
+    }
+}
+
+/// What the robot should do next.
+#[derive(Clone, Copy, PartialEq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Step {
+    /// Execute this primitive, then call `step` with the next observation.
+    Act(Primitive),
+    /// The target was detected with confidence ≥ τ at this cell.
+    Found {
+        /// Candidate cell of the detection.
+        cell: u16,
+        /// Calibrated confidence of the target class.
+        confidence: f32,
+    },
+    /// The horizon was reached.
+    GaveUp,
+}
+
+/// Why the searcher could not start or step.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SearchError {
+    /// The grid is unusable.
+    Grid(GridError),
+    /// The belief does not fit.
+    Belief(BeliefError),
+    /// Clusters could not be built.
+    Cluster(ClusterError),
+    /// The frame was refused; nothing changed.
+    Update(UpdateError),
+    /// The target class is not one of the tracked classes.
+    TargetNotTracked,
+    /// A configuration value is out of range.
+    BadConfig,
+    /// The episode has ended; call `reset`.
+    Finished,
+    /// `reset` has not succeeded yet.
+    NotReady,
+}
+
+/// Counters for one episode.
+#[derive(Clone, Copy, PartialEq, Debug, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Counters {
+    /// Primitives issued.
+    pub primitives: u32,
+    /// Goal decisions made (policy calls that returned a goal).
+    pub decisions: u32,
+    /// Distance travelled, metres, from successive observed poses.
+    pub distance: f32,
+    /// Detections dropped, by reason.
+    pub dropped: DropCounts,
+    /// Detections fused.
+    pub fused: u32,
+    /// `move_forward`s that did not move the robot.
+    pub blocked: u32,
+    /// Goals abandoned as unreachable or blocked.
+    pub abandoned: u32,
+}
+
+/// The search state machine for `K` tracked classes on an `N`-cell grid
+/// (`W = words_for(N)`), with `C` candidate cells and `M` clusters.
+pub struct Searcher<
+    P,
+    const K: usize,
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+> {
+    grid: Grid<N, W>,
+    belief: Belief<K, N, C>,
+    clusters: Clusters<N, M>,
+    planner: Planner<N>,
+    scratch: [u32; N],
+    distances: [u32; M],
+    policy: P,
+    rng: Rng,
+    cfg: SearchConfig,
+    classes: ClassMap<K>,
+    target_index: usize,
+    goal: Option<(u16, u16)>,
+    goal_blocked: u8,
+    recentre: bool,
+    last_pose: Option<Pose>,
+    last_primitive: Option<Primitive>,
+    horizon: u32,
+    counters: Counters,
+    ready: bool,
+    finished: bool,
+}
+
+impl<P, const K: usize, const N: usize, const W: usize, const C: usize, const M: usize>
+    Searcher<P, K, N, W, C, M>
+where
+    P: Policy<K, N, W, C, M>,
+{
+    /// A searcher for `grid`, tracking `classes`, deciding with `policy`.
+    /// It is not ready until [`Searcher::reset`] succeeds.
+    pub fn new(grid: Grid<N, W>, classes: ClassMap<K>, policy: P) -> Self {
+        Self {
+            grid,
+            belief: Belief::new(),
+            clusters: Clusters::new(),
+            planner: Planner::new(),
+            scratch: [0; N],
+            distances: [UNREACHED; M],
+            policy,
+            rng: Rng::new(0),
+            cfg: SearchConfig::default(),
+            classes,
+            target_index: 0,
+            goal: None,
+            goal_blocked: 0,
+            recentre: false,
+            last_pose: None,
+            last_primitive: None,
+            horizon: 0,
+            counters: Counters::default(),
+            ready: false,
+            finished: false,
+        }
+    }
+
+    /// Start an episode: derive `F` (the component of `start` if given, else
+    /// the largest), reset the belief to the prior, build level-0 clusters,
+    /// seed the RNG and zero the counters.
+    pub fn reset(
+        &mut self,
+        cfg: SearchConfig,
+        seed: u64,
+        start: Option<Pose>,
+    ) -> Result<(), SearchError> {
+        self.ready = false;
+        if !(cfg.tau.is_finite() && cfg.tau > 0.0 && cfg.tau <= 1.0)
+            || !(cfg.horizon_factor.is_finite() && cfg.horizon_factor > 0.0)
+            || !(cfg.epsilon.is_finite() && (0.0..=1.0).contains(&cfg.epsilon))
+            || !cfg.motion.is_valid()
+        {
+            return Err(SearchError::BadConfig);
+        }
+        let target_index = self
+            .classes
+            .tracked_index(cfg.target)
+            .ok_or(SearchError::TargetNotTracked)?;
+        let start_cell = match start {
+            Some(p) => Some(check_pose(&self.grid, &p).map_err(SearchError::Update)?),
+            None => None,
+        };
+        self.grid.derive(start_cell).map_err(SearchError::Grid)?;
+        self.belief.reset(&self.grid).map_err(SearchError::Belief)?;
+        self.clusters
+            .build(&self.grid, cfg.cluster, 0, &mut self.scratch)
+            .map_err(SearchError::Cluster)?;
+        self.planner
+            .set_inflation(cfg.planner.inflation(self.grid.resolution()));
+        self.cfg = cfg;
+        self.target_index = target_index;
+        self.rng = Rng::new(seed);
+        self.goal = None;
+        self.goal_blocked = 0;
+        self.recentre = false;
+        self.last_pose = None;
+        self.last_primitive = None;
+        let h = cfg.horizon_factor * self.grid.reachable_count() as f32;
+        self.horizon = if h >= u32::MAX as f32 {
+            u32::MAX
+        } else {
+            h as u32
+        };
+        self.counters = Counters::default();
+        self.ready = true;
+        self.finished = false;
+        Ok(())
+    }
+
+    /// One step: fuse the observation, then decide.
+    pub fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, SearchError> {
+        if !self.ready {
+            return Err(SearchError::NotReady);
+        }
+        if self.finished {
+            return Err(SearchError::Finished);
+        }
+        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
+        let report = update(
+            &mut self.belief,
+            &self.grid,
+            &self.cfg.perception,
+            &self.classes,
+            &pose,
+            detections,
+            Some(self.cfg.target),
+        )
+        .map_err(SearchError::Update)?;
+        if let Some(last) = self.last_pose {
+            let (dx, dy) = (pose.x - last.x, pose.y - last.y);
+            let moved = libm::sqrtf(dx * dx + dy * dy);
+            self.counters.distance += moved;
+            if self.last_primitive == Some(Primitive::MoveForward) && moved < 0.01 {
+                self.counters.blocked += 1;
+                self.goal_blocked = self.goal_blocked.saturating_add(1);
+                self.recentre = true;
+            }
+        }
+        self.last_pose = Some(pose);
+        self.counters.dropped.merge(&report.dropped);
+        self.counters.fused += report.fused().len() as u32;
+        if let Some(best) = report.best_target() {
+            if best.target_confidence >= self.cfg.tau {
+                self.finished = true;
+                return Ok(Step::Found {
+                    cell: best.cell,
+                    confidence: best.target_confidence,
+                });
+            }
+        }
+        if self.counters.primitives >= self.horizon {
+            self.finished = true;
+            return Ok(Step::GaveUp);
+        }
+        let p = self.next_primitive(&pose, cell)?;
+        self.counters.primitives += 1;
+        self.last_primitive = Some(p);
+        Ok(Step::Act(p))
+    }
+
+    fn next_primitive(&mut self, pose: &Pose, cell: usize) -> Result<Primitive, SearchError> {
+        if self.clusters.visit_cell(cell) {
+            if let Some((m, _)) = self.goal {
+                if !self.clusters.is_admissible(m as usize) {
+                    self.goal = None;
+                }
+            }
+        }
+        if let Some((_, g)) = self.goal {
+            if g as usize == cell {
+                self.goal = None;
+            }
+        }
+        if self.goal.is_some() && self.goal_blocked >= self.cfg.max_blocked {
+            self.abandon_goal();
+        }
+        // Bounded: each failed attempt marks one cluster visited; refinement
+        // happens at most once per level and the last level resets once.
+        for _ in 0..(2 * M + 4) {
+            if self.goal.is_none() {
+                self.clusters
+                    .refine_if_exhausted(&self.grid, &mut self.scratch)
+                    .map_err(SearchError::Cluster)?;
+                // A fresh level may put a centroid under the robot.
+                if self.clusters.visit_cell(cell) {
+                    continue;
+                }
+                match self.decide(pose, cell) {
+                    Choice::Primitive(p) => return Ok(p),
+                    Choice::Goal(m) => {
+                        let Some(g) = self.clusters.centroid(m as usize) else {
+                            self.clusters.mark_visited(m as usize);
+                            continue;
+                        };
+                        self.counters.decisions += 1;
+                        self.goal = Some((m, g as u16));
+                        self.goal_blocked = 0;
+                        self.planner.compute(&self.grid, g);
+                    }
+                    Choice::Nothing => {
+                        // Nothing reachable is admissible: mark all visited so
+                        // the next round refines (or resets the last level).
+                        for m in 0..self.clusters.len() {
+                            self.clusters.mark_visited(m);
+                        }
+                        continue;
+                    }
+                }
+            }
+            let Some((_, g)) = self.goal else { continue };
+            if self.recentre {
+                let c = self.grid.center(cell);
+                let (dx, dy) = (c.0 - pose.x, c.1 - pose.y);
+                if dx * dx + dy * dy > 0.05 * 0.05 {
+                    return Ok(steer(pose, c, &self.cfg.motion));
+                }
+                self.recentre = false;
+            }
+            if self.planner.source() != Some(g as usize) {
+                self.planner.compute(&self.grid, g as usize);
+            }
+            match self.planner.next_step(&self.grid, cell) {
+                Some(next) => return Ok(steer(pose, self.grid.center(next), &self.cfg.motion)),
+                None => self.abandon_goal(),
+            }
+        }
+        // Unreachable in practice: every cluster was tried. Turn in place.
+        Ok(Primitive::TurnLeft)
+    }
+
+    fn abandon_goal(&mut self) {
+        if let Some((m, _)) = self.goal.take() {
+            self.clusters.mark_visited(m as usize);
+            self.counters.abandoned += 1;
+        }
+        self.goal_blocked = 0;
+    }
+
+    fn decide(&mut self, pose: &Pose, cell: usize) -> Choice {
+        self.planner.compute(&self.grid, cell);
+        self.distances = [UNREACHED; M];
+        for m in 0..self.clusters.len().min(M) {
+            if let Some(c) = self.clusters.centroid(m) {
+                self.distances[m] = self.planner.distance(c);
+            }
+        }
+        let ctx = Context {
+            grid: &self.grid,
+            belief: &self.belief,
+            clusters: &self.clusters,
+            distances: &self.distances,
+            pose: *pose,
+            robot_cell: cell,
+            target: self.target_index,
+            epsilon: self.cfg.epsilon,
+        };
+        self.policy.choose(&ctx, &mut self.rng)
+    }
+
+    /// Episode counters.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    /// The horizon `T` in primitives.
+    pub fn horizon(&self) -> u32 {
+        self.horizon
+    }
+    /// The grid (with `F` and candidates derived).
+    pub fn grid(&self) -> &Grid<N, W> {
+        &self.grid
+    }
+    /// The belief map.
+    pub fn belief(&self) -> &Belief<K, N, C> {
+        &self.belief
+    }
+    /// The clusters.
+    pub fn clusters(&self) -> &Clusters<N, M> {
+        &self.clusters
+    }
+    /// The current goal `(cluster, cell)`.
+    pub fn goal(&self) -> Option<(u16, u16)> {
+        self.goal
+    }
+    /// The policy.
+    pub fn policy(&self) -> &P {
+        &self.policy
+    }
+    /// The policy, mutably.
+    pub fn policy_mut(&mut self) -> &mut P {
+        &mut self.policy
+    }
+    /// The active configuration.
+    pub fn config(&self) -> &SearchConfig {
+        &self.cfg
+    }
+    /// Tracked index of the target class.
+    pub fn target_index(&self) -> usize {
+        self.target_index
+    }
+    /// Whether the episode has ended.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+}

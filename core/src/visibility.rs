@@ -212,9 +212,16 @@ mod tests {
             assert!(rho <= 0.7)
         });
         assert_eq!(n, 0, "no candidate within 0.7 m ahead");
-        let n = for_each_visible(&g, &cam, &Pose { x, y, yaw: -1.5708 }, |_, rho| {
-            assert!(rho <= 0.7)
-        });
+        let n = for_each_visible(
+            &g,
+            &cam,
+            &Pose {
+                x,
+                y,
+                yaw: -core::f32::consts::FRAC_PI_2,
+            },
+            |_, rho| assert!(rho <= 0.7),
+        );
         assert!(n > 0, "floor wall below is close");
     }
 

@@ -1,0 +1,299 @@
+//! Searcher behaviour on toy maps with a minimal simulator: collisions keep the
+//! robot centre in free cells, and the target yields a strong detection when
+//! the core's visibility says its cell is seen.
+
+use objsearch_core::classes::NUM_COCO;
+use objsearch_core::cluster::ClusterConfig;
+use objsearch_core::motion::{apply, Primitive};
+use objsearch_core::policy::{Bbums, Context, Pcss, Policy, Rws};
+use objsearch_core::rng::Rng;
+use objsearch_core::searcher::{SearchConfig, Searcher, Step};
+use objsearch_core::visibility::for_each_visible;
+use objsearch_core::{words_for, CellState, ClassMap, Detection, Evidence, Grid, Pose};
+
+const N: usize = 400;
+const W: usize = words_for(N);
+const C: usize = 200;
+const M: usize = 64;
+type G = Grid<N, W>;
+
+const TV: u8 = 62;
+const LAPTOP: u8 = 63;
+
+fn classes() -> ClassMap<2> {
+    ClassMap::new([TV, LAPTOP]).unwrap()
+}
+
+/// 20 x 12: two rooms joined by a door, a table in the right room.
+fn world() -> G {
+    let mut g = G::new(20, 12, 0.3, (0.0, 0.0)).unwrap();
+    for c in 0..20 {
+        g.set(c, 0, CellState::Occupied).unwrap();
+        g.set(c, 11, CellState::Occupied).unwrap();
+    }
+    for r in 0..12 {
+        g.set(0, r, CellState::Occupied).unwrap();
+        g.set(19, r, CellState::Occupied).unwrap();
+        if !(5..=6).contains(&r) {
+            g.set(9, r, CellState::Occupied).unwrap();
+        }
+    }
+    g.set(15, 8, CellState::Occupied).unwrap();
+    g.derive(None).unwrap();
+    g
+}
+
+fn step_world(g: &G, pose: &Pose, p: Primitive) -> Pose {
+    let next = apply(pose, p, &SearchConfig::default().motion);
+    match g.cell_at(next.x, next.y) {
+        Some(c) if g.is_free(c) => next,
+        _ => *pose,
+    }
+}
+
+fn detect(g: &G, pose: &Pose, target: usize, class: u8) -> Vec<Detection> {
+    let cfg = SearchConfig::default();
+    let mut seen = false;
+    for_each_visible(g, &cfg.perception.camera, pose, |c, _| seen |= c == target);
+    if !seen {
+        return vec![];
+    }
+    let (x, y) = g.center(target);
+    match cfg.perception.camera.world_to_pixel(pose, (x, y, 0.8)) {
+        Some((u, v, depth)) => {
+            let mut logits = [0.0f32; NUM_COCO];
+            logits[class as usize] = 12.0;
+            vec![Detection {
+                u,
+                v,
+                depth,
+                logits,
+            }]
+        }
+        None => vec![],
+    }
+}
+
+fn start() -> Pose {
+    let g = world();
+    let (x, y) = g.center(g.index(2, 2).unwrap());
+    Pose {
+        x,
+        y,
+        yaw: std::f32::consts::PI,
+    }
+}
+
+fn run<P: Policy<2, N, W, C, M>>(
+    policy: P,
+    target_class: u8,
+    seed: u64,
+) -> (Step, Vec<Primitive>, Searcher<P, 2, N, W, C, M>) {
+    let g = world();
+    let target = g.index(15, 8).unwrap();
+    let mut s = Searcher::<P, 2, N, W, C, M>::new(g.clone(), classes(), policy);
+    let cfg = SearchConfig {
+        target: TV,
+        ..SearchConfig::default()
+    };
+    s.reset(cfg, seed, Some(start())).unwrap();
+    let mut pose = start();
+    let mut prims = vec![];
+    loop {
+        let dets = detect(&g, &pose, target, target_class);
+        match s.step(pose, &dets).unwrap() {
+            Step::Act(p) => {
+                prims.push(p);
+                pose = step_world(&g, &pose, p);
+            }
+            other => return (other, prims, s),
+        }
+    }
+}
+
+#[test]
+fn pcss_finds_the_target_on_the_right_cell() {
+    let (out, prims, s) = run(Pcss, TV, 1);
+    let target = world().index(15, 8).unwrap() as u16;
+    match out {
+        Step::Found { cell, confidence } => {
+            assert_eq!(cell, target);
+            assert!(confidence >= 0.8);
+        }
+        other => panic!(
+            "expected Found, got {other:?} after {} primitives",
+            prims.len()
+        ),
+    }
+    // The target is not in view from the start: the searcher had to move.
+    let g = world();
+    assert!(detect(&g, &start(), g.index(15, 8).unwrap(), TV).is_empty());
+    assert!(s.counters().decisions >= 1);
+    assert!(prims.contains(&Primitive::MoveForward));
+    assert!(s.counters().distance > 0.2, "{}", s.counters().distance);
+}
+
+#[test]
+fn bbums_finds_the_target_too() {
+    let (out, _, _) = run(Bbums::default(), TV, 1);
+    assert!(matches!(out, Step::Found { .. }), "{out:?}");
+}
+
+#[test]
+fn horizon_is_respected() {
+    // The object is a laptop, the target a tv: nothing is ever found.
+    let (out, prims, s) = run(Pcss, LAPTOP, 3);
+    assert_eq!(out, Step::GaveUp);
+    let f = s.grid().reachable_count();
+    assert_eq!(s.horizon(), (0.75 * f as f32) as u32);
+    assert_eq!(prims.len() as u32, s.horizon());
+    assert_eq!(s.counters().primitives, s.horizon());
+    assert!(s.counters().fused > 0, "the laptop was seen and fused");
+}
+
+#[test]
+fn same_seed_same_primitives() {
+    let (_, a, _) = run(Rws, LAPTOP, 7);
+    let (_, b, _) = run(Rws, LAPTOP, 7);
+    let (_, c, _) = run(Rws, LAPTOP, 8);
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    let (_, a, _) = run(Bbums::default(), LAPTOP, 7);
+    let (_, b, _) = run(Bbums::default(), LAPTOP, 7);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn rws_ignores_the_belief() {
+    // Feed the same poses with and without (non-target) detections.
+    let g = world();
+    let target = g.index(15, 8).unwrap();
+    let cfg = SearchConfig {
+        target: TV,
+        ..SearchConfig::default()
+    };
+    let mut a = Searcher::<Rws, 2, N, W, C, M>::new(g.clone(), classes(), Rws);
+    let mut b = Searcher::<Rws, 2, N, W, C, M>::new(g.clone(), classes(), Rws);
+    a.reset(cfg, 5, None).unwrap();
+    b.reset(cfg, 5, None).unwrap();
+    let mut rng = Rng::new(99);
+    let mut pose = start();
+    for _ in 0..100 {
+        let dets = detect(&g, &pose, target, LAPTOP);
+        let sa = a.step(pose, &dets).unwrap();
+        let sb = b.step(pose, &[]).unwrap();
+        assert_eq!(sa, sb);
+        pose = step_world(&g, &pose, Primitive::ALL[rng.below(3) as usize]);
+    }
+    assert!(
+        a.belief()
+            .iter()
+            .zip(b.belief().iter())
+            .any(|(x, y)| x.1 != y.1),
+        "beliefs differ"
+    );
+}
+
+#[test]
+fn pcss_visits_every_centroid_before_refining() {
+    let g = world();
+    let mut s = Searcher::<Pcss, 2, N, W, C, M>::new(g.clone(), classes(), Pcss);
+    let cfg = SearchConfig {
+        target: TV,
+        cluster: ClusterConfig {
+            k0: 4,
+            max_iterations: 20,
+        },
+        horizon_factor: 3.0,
+        ..SearchConfig::default()
+    };
+    s.reset(cfg, 0, Some(start())).unwrap();
+    let level0: Vec<usize> = (0..s.clusters().len())
+        .map(|m| s.clusters().centroid(m).unwrap())
+        .collect();
+    assert_eq!(level0.len(), 4);
+    let mut stood = std::collections::BTreeSet::new();
+    let mut pose = start();
+    loop {
+        let cell = g.cell_at(pose.x, pose.y).unwrap();
+        stood.insert(cell);
+        match s.step(pose, &[]).unwrap() {
+            Step::Act(p) => pose = step_world(&g, &pose, p),
+            other => panic!("{other:?}"),
+        }
+        if s.clusters().level() == 1 {
+            break;
+        }
+    }
+    stood.insert(g.cell_at(pose.x, pose.y).unwrap());
+    assert_eq!(s.counters().abandoned, 0);
+    for c in level0 {
+        assert!(
+            stood.contains(&c),
+            "centroid {c} not visited before refinement"
+        );
+    }
+    assert_eq!(s.clusters().len(), 8);
+}
+
+#[test]
+fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
+    // A symmetric corridor 3 x 20 with the robot in the middle: two clusters,
+    // equal distances. Evidence for the target next to the left one.
+    let mut g = G::new(22, 5, 0.3, (0.0, 0.0)).unwrap();
+    for c in 0..22 {
+        g.set(c, 0, CellState::Occupied).unwrap();
+        g.set(c, 4, CellState::Occupied).unwrap();
+    }
+    for r in 0..5 {
+        g.set(0, r, CellState::Occupied).unwrap();
+        g.set(21, r, CellState::Occupied).unwrap();
+    }
+    g.derive(None).unwrap();
+    let mut belief = objsearch_core::Belief::<2, N, C>::new();
+    belief.reset(&g).unwrap();
+    let mut clusters = objsearch_core::cluster::Clusters::<N, M>::new();
+    let mut scratch = [0u32; N];
+    clusters
+        .build(
+            &g,
+            ClusterConfig {
+                k0: 2,
+                max_iterations: 20,
+            },
+            0,
+            &mut scratch,
+        )
+        .unwrap();
+    assert_eq!(clusters.len(), 2);
+    let left = (0..2)
+        .min_by_key(|&m| g.coords(clusters.centroid(m).unwrap()).0)
+        .unwrap();
+    let cell = g.index(3, 0).unwrap();
+    for _ in 0..3 {
+        belief
+            .fuse(cell, &Evidence::from_detection(&[0.7, 0.1], 0.2))
+            .unwrap();
+    }
+    let mut distances = [u32::MAX; M];
+    distances[0] = 5000;
+    distances[1] = 5000;
+    let (x, y) = g.center(g.index(10, 2).unwrap());
+    let ctx = Context {
+        grid: &g,
+        belief: &belief,
+        clusters: &clusters,
+        distances: &distances,
+        pose: Pose { x, y, yaw: 0.0 },
+        robot_cell: g.index(10, 2).unwrap(),
+        target: 0,
+        epsilon: 0.0,
+    };
+    let u = Bbums::default().utilities(&ctx);
+    assert!(u[left] > u[1 - left], "{u:?}");
+    let mut rng = Rng::new(0);
+    assert_eq!(
+        Bbums::default().choose(&ctx, &mut rng),
+        objsearch_core::policy::Choice::Goal(left as u16)
+    );
+}

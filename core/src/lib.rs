@@ -66,3 +66,27 @@ pub use observation::{Detection, DropReason, FrameReport, PerceptionConfig, Upda
 pub const fn words_for(cells: usize) -> usize {
     cells.div_ceil(32)
 }
+
+/// Compiled capacities for the paper's two scenes (see `memory-budget.md`).
+pub mod presets {
+    use crate::words_for;
+
+    /// Tracked classes in the presets: the paper's six targets.
+    pub const K: usize = 6;
+    /// Cluster capacity.
+    pub const M: usize = crate::cluster::MAX_CLUSTERS;
+
+    /// Office grid: 33 × 20 cells at 0.30 m.
+    pub const OFFICE_CELLS: usize = 33 * 20;
+    /// Office bit-set words.
+    pub const OFFICE_WORDS: usize = words_for(OFFICE_CELLS);
+    /// Office candidate capacity (the built-in office has 198).
+    pub const OFFICE_CANDIDATES: usize = 256;
+
+    /// Apartment grid: 46 × 46 cells at 0.30 m.
+    pub const APARTMENT_CELLS: usize = 46 * 46;
+    /// Apartment bit-set words.
+    pub const APARTMENT_WORDS: usize = words_for(APARTMENT_CELLS);
+    /// Apartment candidate capacity (the built-in apartment has 468).
+    pub const APARTMENT_CANDIDATES: usize = 512;
+}

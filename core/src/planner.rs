@@ -17,6 +17,7 @@
 //! minimises step cost + remaining distance, so a robot pushed off the path
 //! simply continues from where it is.
 
+use crate::bitset::BitSet;
 use crate::grid::{Grid, NEIGHBOURS8};
 
 /// Cost of an orthogonal step.
@@ -51,10 +52,13 @@ impl PlannerConfig {
     }
 }
 
-/// Dijkstra state for an `N`-cell grid: the distance field and an indexed
-/// binary heap.
+/// Dijkstra state for an `N`-cell grid: the traversable set, the distance
+/// field and an indexed binary heap.
 #[derive(Clone, Debug)]
-pub struct Planner<const N: usize> {
+pub struct Planner<const N: usize, const W: usize> {
+    trav: BitSet<W>,
+    width: i32,
+    height: i32,
     dist: [u32; N],
     heap: [u16; N],
     pos: [u16; N],
@@ -65,16 +69,19 @@ pub struct Planner<const N: usize> {
 
 const NOT_IN_HEAP: u16 = u16::MAX;
 
-impl<const N: usize> Default for Planner<N> {
+impl<const N: usize, const W: usize> Default for Planner<N, W> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const N: usize> Planner<N> {
-    /// A planner with an empty field.
+impl<const N: usize, const W: usize> Planner<N, W> {
+    /// A planner with nothing traversable. Call [`Planner::prepare`].
     pub const fn new() -> Self {
         Self {
+            trav: BitSet::new(),
+            width: 0,
+            height: 0,
             dist: [UNREACHED; N],
             heap: [0; N],
             pos: [NOT_IN_HEAP; N],
@@ -84,25 +91,42 @@ impl<const N: usize> Planner<N> {
         }
     }
 
-    /// Set the obstacle inflation used by [`Planner::traversable`].
-    pub fn set_inflation(&mut self, cells: u8) {
-        self.inflation = cells;
+    /// Compute the traversable set of `grid` for an obstacle inflation of
+    /// `inflation` cells, and clear the field. Call again when the grid
+    /// changes.
+    pub fn prepare(&mut self, grid: &Grid<N, W>, inflation: u8) {
+        self.inflation = inflation;
+        self.width = grid.width() as i32;
+        self.height = grid.height() as i32;
+        self.trav.clear();
+        let k = inflation as i32;
+        for i in 0..grid.len().min(N) {
+            let (c, r) = grid.coords(i);
+            let mut ok = grid.is_free(i);
+            for dr in -k..=k {
+                for dc in -k..=k {
+                    ok &= grid.is_free_at(c + dc, r + dr);
+                }
+            }
+            self.trav.set(i, ok);
+        }
+        self.dist = [UNREACHED; N];
+        self.source = None;
+    }
+
+    /// The obstacle inflation in cells.
+    pub fn inflation(&self) -> u8 {
+        self.inflation
     }
 
     /// Whether the robot centre may occupy cell (`c`, `r`).
-    pub fn traversable<const W: usize>(&self, grid: &Grid<N, W>, c: i32, r: i32) -> bool {
-        if !grid.is_free_at(c, r) {
-            return false;
-        }
-        let k = self.inflation as i32;
-        for dr in -k..=k {
-            for dc in -k..=k {
-                if !grid.is_free_at(c + dc, r + dr) {
-                    return false;
-                }
-            }
-        }
-        true
+    #[inline]
+    pub fn traversable(&self, c: i32, r: i32) -> bool {
+        c >= 0
+            && r >= 0
+            && c < self.width
+            && r < self.height
+            && self.trav.get((r * self.width + c) as usize)
     }
 
     /// The cell the current field was computed from.
@@ -126,7 +150,7 @@ impl<const N: usize> Planner<N> {
 
     /// Compute the distance field from `source` over traversable cells.
     /// A non-traversable source leaves every cell unreached.
-    pub fn compute<const W: usize>(&mut self, grid: &Grid<N, W>, source: usize) {
+    pub fn compute(&mut self, grid: &Grid<N, W>, source: usize) {
         self.dist = [UNREACHED; N];
         self.pos = [NOT_IN_HEAP; N];
         self.len = 0;
@@ -136,7 +160,7 @@ impl<const N: usize> Planner<N> {
             return;
         }
         let (sc, sr) = grid.coords(source);
-        if !self.traversable(grid, sc, sr) {
+        if !self.traversable(sc, sr) {
             return;
         }
         self.dist[source] = 0;
@@ -147,7 +171,7 @@ impl<const N: usize> Planner<N> {
             let (c, r) = grid.coords(cell);
             for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
                 let (nc, nr) = (c + dc, r + dr);
-                if !self.step_allowed(grid, c, r, nc, nr) {
+                if !self.step_allowed(c, r, nc, nr) {
                     continue;
                 }
                 let Some(j) = grid.index(nc, nr) else {
@@ -169,19 +193,12 @@ impl<const N: usize> Planner<N> {
     /// Whether a single step from (`c`, `r`) to the 8-neighbour (`nc`, `nr`)
     /// is allowed: the target is traversable and, for a diagonal, both
     /// orthogonal cells are too.
-    pub fn step_allowed<const W: usize>(
-        &self,
-        grid: &Grid<N, W>,
-        c: i32,
-        r: i32,
-        nc: i32,
-        nr: i32,
-    ) -> bool {
-        if !self.traversable(grid, nc, nr) {
+    pub fn step_allowed(&self, c: i32, r: i32, nc: i32, nr: i32) -> bool {
+        if !self.traversable(nc, nr) {
             return false;
         }
         if nc != c && nr != r {
-            self.traversable(grid, nc, r) && self.traversable(grid, c, nr)
+            self.traversable(nc, r) && self.traversable(c, nr)
         } else {
             true
         }
@@ -191,7 +208,7 @@ impl<const N: usize> Planner<N> {
     /// next (minimum step cost + remaining distance, first in
     /// [`NEIGHBOURS8`] order on ties), or `None` at the goal or when the goal
     /// is unreachable from `cell`.
-    pub fn next_step<const W: usize>(&self, grid: &Grid<N, W>, cell: usize) -> Option<usize> {
+    pub fn next_step(&self, grid: &Grid<N, W>, cell: usize) -> Option<usize> {
         let here = self.distance(cell);
         if here == 0 || here == UNREACHED {
             return None;
@@ -200,7 +217,7 @@ impl<const N: usize> Planner<N> {
         let mut best: Option<(usize, u32)> = None;
         for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
             let (nc, nr) = (c + dc, r + dr);
-            if !self.step_allowed(grid, c, r, nc, nr) {
+            if !self.step_allowed(c, r, nc, nr) {
                 continue;
             }
             let Some(j) = grid.index(nc, nr) else {
@@ -221,7 +238,7 @@ impl<const N: usize> Planner<N> {
     /// Write the path from `cell` to the field's source into `out` (starting
     /// with `cell`). Returns the number of cells written; stops when `out` is
     /// full.
-    pub fn path<const W: usize>(&self, grid: &Grid<N, W>, cell: usize, out: &mut [u16]) -> usize {
+    pub fn path(&self, grid: &Grid<N, W>, cell: usize, out: &mut [u16]) -> usize {
         if self.distance(cell) == UNREACHED {
             return 0;
         }
@@ -314,10 +331,10 @@ mod tests {
     type G = Grid<100, 4>;
 
     /// Reference: Bellman-Ford relaxation to a fixed point with the same moves.
-    fn reference(g: &G, p: &Planner<100>, src: usize) -> [u32; 100] {
+    fn reference(g: &G, p: &Planner<100, 4>, src: usize) -> [u32; 100] {
         let mut d = [UNREACHED; 100];
         let (sc, sr) = g.coords(src);
-        if !p.traversable(g, sc, sr) {
+        if !p.traversable(sc, sr) {
             return d;
         }
         d[src] = 0;
@@ -329,7 +346,7 @@ mod tests {
                 }
                 let (c, r) = g.coords(cell);
                 for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
-                    if !p.step_allowed(g, c, r, c + dc, r + dr) {
+                    if !p.step_allowed(c, r, c + dc, r + dr) {
                         continue;
                     }
                     let j = g.index(c + dc, r + dr).unwrap();
@@ -350,7 +367,8 @@ mod tests {
     fn no_corner_cutting() {
         let mut g = G::new(3, 3, 0.3, (0.0, 0.0)).unwrap();
         g.set(1, 0, CellState::Occupied).unwrap();
-        let mut p = Planner::<100>::new();
+        let mut p = Planner::<100, 4>::new();
+        p.prepare(&g, 0);
         p.compute(&g, g.index(0, 0).unwrap());
         // The diagonal (0,0)->(1,1) would clip the wall at (1,0): go via (0,1).
         assert_eq!(p.distance(g.index(1, 1).unwrap()), 2 * ORTHO);
@@ -373,7 +391,8 @@ mod tests {
             for (i, w) in walls.iter().enumerate() {
                 if *w && i % 3 == 0 { g.set_index(i, CellState::Occupied); }
             }
-            let mut p = Planner::<100>::new();
+            let mut p = Planner::<100, 4>::new();
+            p.prepare(&g, 0);
             p.compute(&g, src);
             let want = reference(&g, &p, src);
             for c in 0..100 { prop_assert_eq!(p.distance(c), want[c]); }
@@ -386,7 +405,7 @@ mod tests {
                 for w in path[..n].windows(2) {
                     let (a, b) = (g.coords(w[0] as usize), g.coords(w[1] as usize));
                     prop_assert!(g.is_free(w[1] as usize));
-                    prop_assert!(p.step_allowed(&g, a.0, a.1, b.0, b.1));
+                    prop_assert!(p.step_allowed(a.0, a.1, b.0, b.1));
                     len += if a.0 != b.0 && a.1 != b.1 { DIAG } else { ORTHO };
                 }
                 prop_assert_eq!(len, want[dst]);

@@ -77,6 +77,13 @@ impl<const K: usize, const N: usize, const W: usize, const C: usize, const M: us
 pub trait Policy<const K: usize, const N: usize, const W: usize, const C: usize, const M: usize> {
     /// Decide. Must return only selectable clusters.
     fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice;
+
+    /// Whether this policy chooses goals (and so needs path distances in its
+    /// context). Policies that return primitives say `false`, and their
+    /// context's distances are all [`UNREACHED`].
+    fn uses_goals(&self) -> bool {
+        true
+    }
 }
 
 /// ε-greedy over the selectable clusters: with probability `epsilon` a
@@ -129,6 +136,10 @@ impl<const K: usize, const N: usize, const W: usize, const C: usize, const M: us
 {
     fn choose(&mut self, _ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
         Choice::Primitive(Primitive::ALL[rng.below(3) as usize])
+    }
+
+    fn uses_goals(&self) -> bool {
+        false
     }
 }
 
@@ -371,5 +382,105 @@ impl<
         epsilon_greedy(ctx, rng, |m| {
             ctx.clusters.centroid(m).map_or(f32::NEG_INFINITY, |c| q[c])
         })
+    }
+}
+
+/// The method names of Sec. IV-B.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, PartialOrd, Ord, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Method {
+    /// Random Walk Search.
+    Rws = 0,
+    /// Progressive Cluster Sweep Search.
+    Pcss = 1,
+    /// Bayesian Belief-Utility Maximisation Search.
+    Bbums = 2,
+    /// Bayesian Belief-Driven Policy Search.
+    Bbdps = 3,
+}
+
+impl Method {
+    /// All methods, in the paper's table order.
+    pub const ALL: [Method; 4] = [Method::Rws, Method::Pcss, Method::Bbums, Method::Bbdps];
+
+    /// Lower-case name as in the CLI (`rws`, `pcss`, `bbums`, `bbdps`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rws => "rws",
+            Method::Pcss => "pcss",
+            Method::Bbums => "bbums",
+            Method::Bbdps => "bbdps",
+        }
+    }
+
+    /// Parse a lower-case name.
+    pub fn from_name(s: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// From the wire code.
+    pub fn from_code(c: u8) -> Option<Method> {
+        Method::ALL.get(c as usize).copied()
+    }
+}
+
+/// Any of the four policies, chosen at run time (the firmware and the
+/// simulator pick the method from their configuration).
+#[derive(Clone, Debug)]
+pub enum AnyPolicy<Q, const N: usize> {
+    /// RWS.
+    Rws(Rws),
+    /// PCSS.
+    Pcss(Pcss),
+    /// BBUMS.
+    Bbums(Bbums),
+    /// BBDPS.
+    Bbdps(Bbdps<Q, N>),
+}
+
+impl<Q, const N: usize> AnyPolicy<Q, N> {
+    /// Which method this is.
+    pub fn method(&self) -> Method {
+        match self {
+            AnyPolicy::Rws(_) => Method::Rws,
+            AnyPolicy::Pcss(_) => Method::Pcss,
+            AnyPolicy::Bbums(_) => Method::Bbums,
+            AnyPolicy::Bbdps(_) => Method::Bbdps,
+        }
+    }
+}
+
+impl<
+        Q: QNetwork,
+        const K: usize,
+        const N: usize,
+        const W: usize,
+        const C: usize,
+        const M: usize,
+    > Policy<K, N, W, C, M> for AnyPolicy<Q, N>
+{
+    fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
+        match self {
+            AnyPolicy::Rws(p) => p.choose(ctx, rng),
+            AnyPolicy::Pcss(p) => p.choose(ctx, rng),
+            AnyPolicy::Bbums(p) => p.choose(ctx, rng),
+            AnyPolicy::Bbdps(p) => p.choose(ctx, rng),
+        }
+    }
+
+    fn uses_goals(&self) -> bool {
+        !matches!(self, AnyPolicy::Rws(_))
+    }
+}
+
+/// A [`QNetwork`] that always fails: for builds without a trained network.
+/// BBDPS with it falls back to the nearest admissible centroid.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoNetwork;
+
+impl QNetwork for NoNetwork {
+    type Error = ();
+    fn q_map(&mut self, _: &[f32], _: u16, _: u16, _: &mut [f32]) -> Result<(), ()> {
+        Err(())
     }
 }

@@ -147,7 +147,7 @@ pub struct Searcher<
     grid: Grid<N, W>,
     belief: Belief<K, N, C>,
     clusters: Clusters<N, M>,
-    planner: Planner<N>,
+    planner: Planner<N, W>,
     scratch: [u32; N],
     distances: [u32; M],
     policy: P,
@@ -229,7 +229,7 @@ where
             .build(&self.grid, cfg.cluster, 0, &mut self.scratch)
             .map_err(SearchError::Cluster)?;
         self.planner
-            .set_inflation(cfg.planner.inflation(self.grid.resolution()));
+            .prepare(&self.grid, cfg.planner.inflation(self.grid.resolution()));
         self.cfg = cfg;
         self.target_index = target_index;
         self.rng = Rng::new(seed);
@@ -380,11 +380,13 @@ where
     }
 
     fn decide(&mut self, pose: &Pose, cell: usize) -> Choice {
-        self.planner.compute(&self.grid, cell);
         self.distances = [UNREACHED; M];
-        for m in 0..self.clusters.len().min(M) {
-            if let Some(c) = self.clusters.centroid(m) {
-                self.distances[m] = self.planner.distance(c);
+        if self.policy.uses_goals() {
+            self.planner.compute(&self.grid, cell);
+            for m in 0..self.clusters.len().min(M) {
+                if let Some(c) = self.clusters.centroid(m) {
+                    self.distances[m] = self.planner.distance(c);
+                }
             }
         }
         let ctx = Context {

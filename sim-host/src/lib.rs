@@ -1,1 +1,55 @@
-//! sim
+//! # objsearch-sim
+//!
+//! The std host harness around `objsearch-core`: it stands in for Habitat
+//! (which cannot run here) with a grid world, a ray-cast RGB-D camera and a
+//! YOLO-like detector model, and runs the paper's evaluation protocol
+//! (Sec. IV-A, V).
+//!
+//! - [`world`]: built-in office and apartment, objects and targets;
+//! - [`rosmap`]: ROS `map_server` YAML + PGM/PNG maps, resampled to 0.30 m;
+//! - [`sensor`]: the camera and detector simulation;
+//! - [`calibrate`]: temperature fitting and ECE;
+//! - [`episode`]: one episode of one method;
+//! - [`eval`]: the protocol, metrics and tables;
+//! - [`render`]: PNG pictures of a step.
+
+pub mod calibrate;
+pub mod episode;
+pub mod eval;
+pub mod render;
+pub mod rosmap;
+pub mod sensor;
+pub mod world;
+
+use objsearch_core::policy::{AnyPolicy, NoNetwork};
+use objsearch_core::searcher::Searcher;
+use objsearch_core::words_for;
+
+/// Host grid capacity: 4096 cells (e.g. 64 × 64 at 0.30 m = 19.2 m square).
+pub const HOST_CELLS: usize = 4096;
+/// Bit-set words for [`HOST_CELLS`].
+pub const HOST_WORDS: usize = words_for(HOST_CELLS);
+/// Host candidate-cell capacity.
+pub const HOST_CANDIDATES: usize = 2048;
+/// Tracked classes `K`.
+pub const K: usize = 6;
+/// Cluster capacity `M`.
+pub const CLUSTERS: usize = objsearch_core::cluster::MAX_CLUSTERS;
+
+/// The host grid type.
+pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;
+/// The host policy type (BBDPS's network plugs in here).
+pub type HostPolicy = AnyPolicy<NoNetwork, HOST_CELLS>;
+/// The host searcher type.
+pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
+
+/// The COCO ids of the tracked classes: the union of the paper's training and
+/// evaluation targets (Sec. IV-C): potted plant, laptop, teddy bear, tv, couch,
+/// toilet.
+pub const TRACKED: [u8; K] = [58, 63, 77, 62, 57, 61];
+
+/// The tracked class map.
+pub fn class_map() -> objsearch_core::ClassMap<K> {
+    // TRACKED holds six distinct ids below 80.
+    objsearch_core::ClassMap::new(TRACKED).expect("TRACKED is a valid class map")
+}

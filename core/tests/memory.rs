@@ -1,0 +1,60 @@
+//! `memory-budget.md` gives these sizes as formulas; this test holds the
+//! formulas to the compiler's `size_of`.
+
+use core::mem::size_of;
+use objsearch_core::belief::Belief;
+use objsearch_core::cluster::Clusters;
+use objsearch_core::grid::Grid;
+use objsearch_core::planner::Planner;
+use objsearch_core::policy::{AnyPolicy, NoNetwork, Pcss};
+use objsearch_core::presets::*;
+use objsearch_core::searcher::Searcher;
+
+/// Grid: four bit sets (occupied, unknown, reachable, candidate) + header.
+const fn grid_bytes(w: usize) -> usize {
+    4 * 4 * w + 16
+}
+/// Belief: slot index per cell (u16), cell per slot (u16), β per slot, length.
+const fn belief_bytes(n: usize, c: usize, k: usize) -> usize {
+    (2 * n + 2 * c + 4 * (k + 1) * c + 2).next_multiple_of(4)
+}
+/// Clusters: label per cell (u8), centroid per cluster (u16), visited flag per
+/// cluster, count, level, flags, config.
+const fn cluster_bytes(n: usize, m: usize) -> usize {
+    (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
+}
+/// Planner: traversable bits, distance (u32), heap and heap position (u16)
+/// per cell, plus a 33-byte header (size, heap length, inflation, source).
+const fn planner_bytes(n: usize, w: usize) -> usize {
+    (4 * w + 4 * n + 2 * n + 2 * n + 33).next_multiple_of(8)
+}
+
+fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
+    let g = size_of::<Grid<N, W>>();
+    let b = size_of::<Belief<K, N, C>>();
+    let cl = size_of::<Clusters<N, M>>();
+    let p = size_of::<Planner<N, W>>();
+    let s = size_of::<Searcher<Pcss, K, N, W, C, M>>();
+    let any = size_of::<AnyPolicy<NoNetwork, N>>();
+    println!("{name}: grid {g}, belief {b}, clusters {cl}, planner {p}, searcher(PCSS) {s}, AnyPolicy {any}");
+    assert_eq!(g, grid_bytes(W), "grid");
+    assert_eq!(b, belief_bytes(N, C, K), "belief");
+    assert_eq!(cl, cluster_bytes(N, M), "clusters");
+    assert_eq!(p, planner_bytes(N, W), "planner");
+    // Searcher = parts + scratch (4 N) + distances (4 M) + config and counters (< 512 B).
+    let parts = g + b + cl + p + 4 * N + 4 * M;
+    assert!(
+        s >= parts && s < parts + 512,
+        "searcher {s} vs parts {parts}"
+    );
+}
+
+#[test]
+fn office_sizes_match_the_budget() {
+    check::<OFFICE_CELLS, OFFICE_WORDS, OFFICE_CANDIDATES>("office");
+}
+
+#[test]
+fn apartment_sizes_match_the_budget() {
+    check::<APARTMENT_CELLS, APARTMENT_WORDS, APARTMENT_CANDIDATES>("apartment");
+}

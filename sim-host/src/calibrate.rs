@@ -1,0 +1,186 @@
+//! Temperature calibration (Sec. III-A): fit the softmax temperature `T` by
+//! minimising the negative log-likelihood of the true labels on a labelled
+//! validation set of simulated detections, and report the expected
+//! calibration error (ECE, 15 equal-width confidence bins) before (`T = 1`)
+//! and after.
+//!
+//! The validation set is drawn from random reachable poses on its own seed
+//! stream ([`CALIBRATION_STREAM`]), apart from the evaluation's start poses
+//! and episode seeds. False positives are excluded: they have no true label.
+
+use crate::sensor::{observe, partners, SensorConfig};
+use crate::world::World;
+use objsearch_core::calibration::softmax;
+use objsearch_core::classes::NUM_COCO;
+use objsearch_core::rng::Rng;
+use objsearch_core::Pose;
+use serde::{Deserialize, Serialize};
+
+/// Seed stream of the calibration set.
+pub const CALIBRATION_STREAM: u64 = 0xca1b;
+
+/// Labelled raw logits.
+#[derive(Clone, Debug, Default)]
+pub struct CalibrationSet {
+    /// Raw logits.
+    pub logits: Vec<[f32; NUM_COCO]>,
+    /// True COCO class.
+    pub labels: Vec<u8>,
+}
+
+/// Collect `n` labelled detections from random poses in `worlds`.
+pub fn collect(worlds: &[World], sensor: &SensorConfig, n: usize, seed: u64) -> CalibrationSet {
+    let mut rng = Rng::with_stream(seed, CALIBRATION_STREAM);
+    let partner = partners();
+    let mut set = CalibrationSet::default();
+    let cells: Vec<Vec<usize>> = worlds
+        .iter()
+        .map(|w| {
+            (0..w.grid.len())
+                .filter(|&c| w.grid.is_reachable(c))
+                .collect()
+        })
+        .collect();
+    let mut tries = 0usize;
+    while set.labels.len() < n && tries < 200 * n + 1000 {
+        tries += 1;
+        let wi = rng.below(worlds.len() as u32) as usize;
+        let w = &worlds[wi];
+        if cells[wi].is_empty() {
+            continue;
+        }
+        let c = cells[wi][rng.below(cells[wi].len() as u32) as usize];
+        let (x, y) = w.grid.center(c);
+        let pose = Pose {
+            x,
+            y,
+            yaw: (rng.unit() * 2.0 - 1.0) * std::f32::consts::PI,
+        };
+        for d in observe(w, &pose, sensor, &partner, &mut rng) {
+            if let Some(t) = d.truth {
+                if set.labels.len() < n {
+                    set.logits.push(d.detection.logits);
+                    set.labels.push(t);
+                }
+            }
+        }
+    }
+    set
+}
+
+/// Mean negative log-likelihood of the labels at temperature `t`.
+pub fn nll(set: &CalibrationSet, t: f64) -> f64 {
+    let mut total = 0.0;
+    for (z, &y) in set.logits.iter().zip(&set.labels) {
+        let max = z.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v as f64));
+        let lse: f64 = z
+            .iter()
+            .map(|&v| ((v as f64 - max) / t).exp())
+            .sum::<f64>()
+            .ln();
+        total -= (z[y as usize] as f64 - max) / t - lse;
+    }
+    total / set.labels.len().max(1) as f64
+}
+
+/// The NLL-minimising temperature: golden-section search on `ln T` over
+/// `[ln 0.05, ln 20]` (NLL is unimodal in `T` here).
+pub fn fit_temperature(set: &CalibrationSet) -> f64 {
+    let (mut a, mut b) = (0.05f64.ln(), 20.0f64.ln());
+    let g = (5.0f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (nll(set, c.exp()), nll(set, d.exp()));
+    for _ in 0..80 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = nll(set, c.exp());
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = nll(set, d.exp());
+        }
+    }
+    ((a + b) / 2.0).exp()
+}
+
+/// Expected calibration error with `bins` equal-width confidence bins, using
+/// the core's softmax.
+pub fn ece(set: &CalibrationSet, t: f32, bins: usize) -> f64 {
+    let mut conf = vec![0.0f64; bins];
+    let mut acc = vec![0.0f64; bins];
+    let mut count = vec![0usize; bins];
+    let mut p = [0.0f32; NUM_COCO];
+    for (z, &y) in set.logits.iter().zip(&set.labels) {
+        if softmax(z, t, &mut p).is_err() {
+            continue;
+        }
+        let (arg, &pmax) = p
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        let b = ((pmax as f64 * bins as f64) as usize).min(bins - 1);
+        conf[b] += pmax as f64;
+        acc[b] += (arg == y as usize) as u8 as f64;
+        count[b] += 1;
+    }
+    let n: usize = count.iter().sum();
+    (0..bins)
+        .filter(|&b| count[b] > 0)
+        .map(|b| {
+            (count[b] as f64 / n.max(1) as f64)
+                * (acc[b] / count[b] as f64 - conf[b] / count[b] as f64).abs()
+        })
+        .sum()
+}
+
+/// What `objsearch calibrate` writes (`config/calibration.json`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Calibration {
+    /// Fitted temperature `T`.
+    pub temperature: f32,
+    /// Validation detections.
+    pub samples: usize,
+    /// Seed of the validation set.
+    pub seed: u64,
+    /// ECE at `T = 1`.
+    pub ece_before: f64,
+    /// ECE at the fitted `T`.
+    pub ece_after: f64,
+    /// NLL at `T = 1`.
+    pub nll_before: f64,
+    /// NLL at the fitted `T`.
+    pub nll_after: f64,
+}
+
+/// Collect, fit and report.
+pub fn calibrate(
+    worlds: &[World],
+    sensor: &SensorConfig,
+    n: usize,
+    seed: u64,
+) -> Result<Calibration, String> {
+    let set = collect(worlds, sensor, n, seed);
+    if set.labels.len() < 50 {
+        return Err(format!(
+            "only {} labelled detections collected; need at least 50",
+            set.labels.len()
+        ));
+    }
+    let t = fit_temperature(&set);
+    Ok(Calibration {
+        temperature: t as f32,
+        samples: set.labels.len(),
+        seed,
+        ece_before: ece(&set, 1.0, 15),
+        ece_after: ece(&set, t as f32, 15),
+        nll_before: nll(&set, 1.0),
+        nll_after: nll(&set, t),
+    })
+}

@@ -1,0 +1,331 @@
+//! One episode of one method: the simulator moves the robot and produces
+//! frames; the core's `Searcher` decides (Sec. IV-A).
+//!
+//! **Collisions.** The robot centre must stay in a free cell (the planner's
+//! configuration space for the paper's 0.15 m radius on 0.30 m cells, see
+//! `objsearch_core::planner`), and a move that crosses a cell corner needs
+//! both side cells free. A blocked `move_forward` leaves the pose unchanged.
+//!
+//! **Success.** The searcher returns `Found` and the declared cell is within
+//! 1.0 m (centre to centre) of the target's cell. A `Found` anywhere else is a
+//! failure and counts as a false declaration.
+
+use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
+use crate::world::World;
+use crate::{class_map, HostPolicy, HostSearcher};
+use objsearch_core::motion::{apply, Primitive};
+use objsearch_core::planner::Planner;
+use objsearch_core::policy::{Bbums, Method, Pcss, Rws};
+use objsearch_core::rng::Rng;
+use objsearch_core::searcher::{Counters, SearchConfig, Searcher, Step};
+use objsearch_core::Pose;
+
+/// Everything an episode needs besides the world.
+#[derive(Clone, Copy, Debug)]
+pub struct EpisodeConfig {
+    /// The searcher's configuration (its `target` is overwritten per episode).
+    pub search: SearchConfig,
+    /// The simulated sensor.
+    pub sensor: SensorConfig,
+    /// Success radius, metres. Default 1.0.
+    pub success_radius: f32,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            search: SearchConfig::default(),
+            sensor: SensorConfig::default(),
+            success_radius: 1.0,
+        }
+    }
+}
+
+/// How an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Found, within the success radius of the target.
+    Success,
+    /// Found, somewhere else.
+    FalseDeclaration,
+    /// Horizon reached.
+    GaveUp,
+    /// The searcher returned an error (counted as a failure).
+    Error,
+}
+
+/// One episode's result.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EpisodeResult {
+    /// Outcome.
+    pub outcome: Outcome,
+    /// Primitives executed.
+    pub primitives: u32,
+    /// Distance travelled, metres.
+    pub distance: f32,
+    /// Goal decisions.
+    pub decisions: u32,
+    /// Declared cell, if any.
+    pub found_cell: Option<usize>,
+    /// Geodesic distance from the start to the nearest viewpoint of the
+    /// target, metres (SPL's shortest path).
+    pub shortest: f32,
+    /// Success weighted by path length (Habitat's SPL), this episode.
+    pub spl: f32,
+    /// Detections dropped by the core.
+    pub dropped: u32,
+    /// Wall time, seconds (not part of determinism checks).
+    #[serde(skip)]
+    pub wall: f64,
+}
+
+impl EpisodeResult {
+    /// Whether the episode succeeded.
+    pub fn success(&self) -> bool {
+        self.outcome == Outcome::Success
+    }
+}
+
+/// One step of a recorded trace.
+#[derive(Clone, Debug)]
+pub struct TraceStep {
+    /// Pose at which the frame was taken.
+    pub pose: Pose,
+    /// The frame's detections, with ground truth.
+    pub detections: Vec<SimDetection>,
+    /// What the searcher answered.
+    pub step: Step,
+    /// The goal after the step.
+    pub goal: Option<(u16, u16)>,
+}
+
+/// The policy for a method. BBDPS without a network falls back to PCSS's
+/// nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
+pub fn policy(method: Method) -> HostPolicy {
+    match method {
+        Method::Rws => HostPolicy::Rws(Rws),
+        Method::Pcss => HostPolicy::Pcss(Pcss),
+        Method::Bbums => HostPolicy::Bbums(Bbums::default()),
+        Method::Bbdps => HostPolicy::Bbdps(objsearch_core::policy::Bbdps::new(
+            objsearch_core::policy::NoNetwork,
+        )),
+    }
+}
+
+/// A fresh searcher on the heap (it is a few hundred KiB).
+pub fn searcher(world: &World, method: Method) -> Box<HostSearcher> {
+    Box::new(Searcher::new(
+        world.grid.clone(),
+        class_map(),
+        policy(method),
+    ))
+}
+
+/// Apply a primitive in the world, with collisions.
+pub fn move_robot(world: &World, pose: &Pose, p: Primitive, cfg: &SearchConfig) -> Pose {
+    let next = apply(pose, p, &cfg.motion);
+    if p != Primitive::MoveForward {
+        return next;
+    }
+    let g = &world.grid;
+    let (Some(a), Some(b)) = (g.cell_at(pose.x, pose.y), g.cell_at(next.x, next.y)) else {
+        return *pose;
+    };
+    if !g.is_free(b) {
+        return *pose;
+    }
+    let ((ac, ar), (bc, br)) = (g.coords(a), g.coords(b));
+    if ac != bc && ar != br && !(g.is_free_at(bc, ar) && g.is_free_at(ac, br)) {
+        return *pose;
+    }
+    next
+}
+
+/// Geodesic distance (m) from `start` to the nearest viewpoint of `target`.
+pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &SearchConfig) -> f32 {
+    let mut planner = Box::new(Planner::<{ crate::HOST_CELLS }, { crate::HOST_WORDS }>::new());
+    planner.prepare(&world.grid, cfg.planner.inflation(world.grid.resolution()));
+    let Some(s) = world.grid.cell_at(start.x, start.y) else {
+        return f32::INFINITY;
+    };
+    planner.compute(&world.grid, s);
+    viewpoints(world, target, &cfg.perception.camera)
+        .into_iter()
+        .filter_map(|c| planner.distance_m(c, world.grid.resolution()))
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// A running episode: the world, the searcher, and the simulated robot.
+pub struct Episode<'w> {
+    /// The world.
+    pub world: &'w World,
+    /// The searcher (the "brain").
+    pub searcher: Box<HostSearcher>,
+    /// The searcher configuration in use.
+    pub search: SearchConfig,
+    /// The sensor configuration.
+    pub sensor: SensorConfig,
+    /// The robot's pose.
+    pub pose: Pose,
+    /// Poses so far, starting with the start pose.
+    pub trajectory: Vec<Pose>,
+    /// The last frame's detections.
+    pub last_frame: Vec<SimDetection>,
+    /// The last step's answer.
+    pub last_step: Option<Step>,
+    target_cell: Option<usize>,
+    success_radius: f32,
+    partner: [u8; objsearch_core::NUM_COCO],
+    rng: Rng,
+    outcome: Option<Outcome>,
+    found_cell: Option<usize>,
+    shortest: f32,
+    t0: std::time::Instant,
+}
+
+impl<'w> Episode<'w> {
+    /// Set up an episode. `seed` fixes the searcher's RNG and the sensor noise.
+    pub fn new(
+        world: &'w World,
+        method: Method,
+        target: u8,
+        start: Pose,
+        seed: u64,
+        cfg: &EpisodeConfig,
+    ) -> Self {
+        let t0 = std::time::Instant::now();
+        let mut search = cfg.search;
+        search.target = target;
+        search.perception.camera = cfg.sensor.camera;
+        let target_cell = world.target(target).map(|o| o.cell);
+        let shortest = target_cell.map_or(f32::INFINITY, |t| {
+            shortest_to_view(world, &start, t, &search)
+        });
+        let mut searcher = searcher(world, method);
+        let outcome = searcher
+            .reset(search, seed, Some(start))
+            .err()
+            .map(|_| Outcome::Error);
+        Self {
+            world,
+            searcher,
+            search,
+            sensor: cfg.sensor,
+            pose: start,
+            trajectory: vec![start],
+            last_frame: Vec::new(),
+            last_step: None,
+            target_cell,
+            success_radius: cfg.success_radius,
+            partner: partners(),
+            rng: Rng::with_stream(seed, 0x5e50),
+            outcome,
+            found_cell: None,
+            shortest,
+            t0,
+        }
+    }
+
+    /// Whether the episode has ended.
+    pub fn is_done(&self) -> bool {
+        self.outcome.is_some()
+    }
+
+    /// One frame: observe, ask the searcher, move. Returns the searcher's
+    /// answer, or `None` once the episode has ended.
+    pub fn advance(&mut self) -> Option<Step> {
+        if self.outcome.is_some() {
+            return None;
+        }
+        let frame = observe(
+            self.world,
+            &self.pose,
+            &self.sensor,
+            &self.partner,
+            &mut self.rng,
+        );
+        let dets: Vec<_> = frame.iter().map(|d| d.detection).collect();
+        self.last_frame = frame;
+        let step = match self.searcher.step(self.pose, &dets) {
+            Ok(step) => step,
+            Err(_) => {
+                self.outcome = Some(Outcome::Error);
+                return None;
+            }
+        };
+        self.last_step = Some(step);
+        match step {
+            Step::Act(p) => {
+                self.pose = move_robot(self.world, &self.pose, p, &self.search);
+                self.trajectory.push(self.pose);
+            }
+            Step::Found { cell, .. } => {
+                self.found_cell = Some(cell as usize);
+                let g = &self.world.grid;
+                let ok = self.target_cell.is_some_and(|t| {
+                    let (a, b) = (g.center(t), g.center(cell as usize));
+                    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() <= self.success_radius + 1e-4
+                });
+                self.outcome = Some(if ok {
+                    Outcome::Success
+                } else {
+                    Outcome::FalseDeclaration
+                });
+            }
+            Step::GaveUp => self.outcome = Some(Outcome::GaveUp),
+        }
+        Some(step)
+    }
+
+    /// The result so far (final once [`Episode::is_done`]).
+    pub fn result(&self) -> EpisodeResult {
+        let c: &Counters = self.searcher.counters();
+        let outcome = self.outcome.unwrap_or(Outcome::Error);
+        let mut spl = 0.0;
+        if outcome == Outcome::Success && self.shortest.is_finite() {
+            spl = if self.shortest <= 0.0 {
+                1.0
+            } else {
+                self.shortest / c.distance.max(self.shortest)
+            };
+        }
+        EpisodeResult {
+            outcome,
+            primitives: c.primitives,
+            distance: c.distance,
+            decisions: c.decisions,
+            found_cell: self.found_cell,
+            shortest: self.shortest,
+            spl,
+            dropped: c.dropped.total(),
+            wall: self.t0.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// Run one episode to its end. With `trace`, record every step.
+pub fn run_episode(
+    world: &World,
+    method: Method,
+    target: u8,
+    start: Pose,
+    seed: u64,
+    cfg: &EpisodeConfig,
+    mut trace: Option<&mut Vec<TraceStep>>,
+) -> EpisodeResult {
+    let mut ep = Episode::new(world, method, target, start, seed, cfg);
+    while !ep.is_done() {
+        let pose = ep.pose;
+        let Some(step) = ep.advance() else { break };
+        if let Some(t) = trace.as_deref_mut() {
+            t.push(TraceStep {
+                pose,
+                detections: ep.last_frame.clone(),
+                step,
+                goal: ep.searcher.goal(),
+            });
+        }
+    }
+    ep.result()
+}

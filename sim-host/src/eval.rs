@@ -1,0 +1,355 @@
+//! The evaluation protocol (Sec. IV-A, V) and its metrics.
+//!
+//! - **Start poses**: `n` distinct reachable cells drawn from the seed, each
+//!   with a uniform heading, identical for every method. Cells from which the
+//!   target is visible (a viewpoint, any heading) are excluded, so no episode
+//!   is solved at step 0.
+//! - **Seeds**: episode `i` of world `w` uses the same searcher/sensor seed
+//!   for every method, derived from the eval seed, `w` and `i`.
+//! - **Metrics**: success rate; actions and distance as mean ± standard error
+//!   over the joint-success episodes (solved by every compared method) and
+//!   over each method's own successes; SPL (Habitat: `S · l / max(p, l)`, `l`
+//!   the geodesic distance from the start to the nearest viewpoint of the
+//!   target); false declarations; decisions per episode; wall time.
+//! - Episodes run in parallel (rayon); each result is stored at its own index,
+//!   so results do not depend on the thread count.
+
+use crate::episode::{run_episode, EpisodeConfig, EpisodeResult, Outcome};
+use crate::sensor::viewpoints;
+use crate::world::World;
+use objsearch_core::policy::Method;
+use objsearch_core::rng::Rng;
+use objsearch_core::Pose;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Seed stream for start poses.
+const START_STREAM: u64 = 0x57a7;
+
+/// `n` distinct start poses for `world` and `target`, from `seed`.
+pub fn start_poses(
+    world: &World,
+    target: u8,
+    n: usize,
+    seed: u64,
+    cfg: &EpisodeConfig,
+) -> Result<Vec<Pose>, String> {
+    let t = world
+        .target(target)
+        .ok_or_else(|| format!("{}: no unique object of the target class", world.name))?;
+    let views = viewpoints(world, t.cell, &cfg.sensor.camera);
+    let mut cells: Vec<usize> = (0..world.grid.len())
+        .filter(|&c| world.grid.is_reachable(c) && !views.contains(&c))
+        .collect();
+    if cells.len() < n {
+        return Err(format!(
+            "{}: only {} start cells out of the target's view, {} episodes asked",
+            world.name,
+            cells.len(),
+            n
+        ));
+    }
+    let mut rng = Rng::with_stream(seed, START_STREAM);
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let j = i + rng.below((cells.len() - i) as u32) as usize;
+        cells.swap(i, j);
+        let (x, y) = world.grid.center(cells[i]);
+        let yaw = (rng.unit() * 2.0 - 1.0) * std::f32::consts::PI;
+        out.push(Pose { x, y, yaw });
+    }
+    Ok(out)
+}
+
+/// The per-episode seed: shared by all methods.
+pub fn episode_seed(seed: u64, world_index: usize, episode: usize) -> u64 {
+    let mut r = Rng::with_stream(seed ^ ((world_index as u64) << 32), episode as u64);
+    ((r.next_u32() as u64) << 32) | r.next_u32() as u64
+}
+
+/// Mean and standard error (sample std / √n; 0 for n < 2).
+pub fn mean_se(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    if xs.is_empty() {
+        return (0.0, 0.0);
+    }
+    let mean = xs.iter().sum::<f64>() / n;
+    if xs.len() < 2 {
+        return (mean, 0.0);
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// Means over a method's own successes.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct OwnStats {
+    /// Mean primitives.
+    pub actions_mean: f64,
+    /// Mean distance, metres.
+    pub distance_mean: f64,
+}
+
+/// Mean ± SE over the joint-success episodes.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct JointStats {
+    /// Joint-success episodes.
+    pub episodes: usize,
+    /// Mean primitives.
+    pub actions_mean: f64,
+    /// SE of primitives.
+    pub actions_se: f64,
+    /// Mean distance, metres.
+    pub distance_mean: f64,
+    /// SE of distance.
+    pub distance_se: f64,
+}
+
+/// One method on one world.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct MethodResult {
+    /// Method name.
+    pub method: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Successes.
+    pub successes: usize,
+    /// Success rate.
+    pub sr: f64,
+    /// `Found` on the wrong cell.
+    pub false_declarations: usize,
+    /// Mean SPL.
+    pub spl: f64,
+    /// Mean decisions per episode.
+    pub decisions_mean: f64,
+    /// Over own successes.
+    pub own: OwnStats,
+    /// Over joint successes.
+    pub joint: JointStats,
+    /// Summed episode wall time, seconds.
+    pub wall_time_s: f64,
+}
+
+/// One world.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct WorldResult {
+    /// World name.
+    pub name: String,
+    /// `|F|`.
+    pub free_cells: usize,
+    /// Horizon `T` in primitives.
+    pub horizon: u32,
+    /// Target class name.
+    pub target: String,
+    /// Per method.
+    pub methods: Vec<MethodResult>,
+}
+
+/// The whole evaluation.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EvalResult {
+    /// Eval seed.
+    pub seed: u64,
+    /// Softmax temperature used.
+    pub temperature: f32,
+    /// Per world.
+    pub worlds: Vec<WorldResult>,
+    /// Every episode: (world, method, episode index, result).
+    #[serde(skip)]
+    pub episodes: Vec<(usize, Method, usize, EpisodeResult)>,
+}
+
+/// What to evaluate.
+pub struct EvalSpec<'a> {
+    /// Worlds, each with the target to search for.
+    pub worlds: &'a [(World, u8)],
+    /// Methods.
+    pub methods: &'a [Method],
+    /// Episodes per world.
+    pub episodes: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Episode configuration.
+    pub cfg: EpisodeConfig,
+}
+
+/// Run the protocol. `progress` is called once per finished episode.
+pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalResult, String> {
+    let mut starts = Vec::new();
+    for (w, t) in spec.worlds {
+        starts.push(start_poses(w, *t, spec.episodes, spec.seed, &spec.cfg)?);
+    }
+    let mut tasks = Vec::new();
+    for wi in 0..spec.worlds.len() {
+        for &m in spec.methods {
+            for e in 0..spec.episodes {
+                tasks.push((wi, m, e));
+            }
+        }
+    }
+    let results: Vec<EpisodeResult> = tasks
+        .par_iter()
+        .map(|&(wi, m, e)| {
+            let (w, t) = &spec.worlds[wi];
+            let r = run_episode(
+                w,
+                m,
+                *t,
+                starts[wi][e],
+                episode_seed(spec.seed, wi, e),
+                &spec.cfg,
+                None,
+            );
+            progress();
+            r
+        })
+        .collect();
+    let episodes: Vec<_> = tasks
+        .iter()
+        .zip(results)
+        .map(|(&(w, m, e), r)| (w, m, e, r))
+        .collect();
+    let mut worlds = Vec::new();
+    for (wi, (w, t)) in spec.worlds.iter().enumerate() {
+        let of = |m: Method| -> Vec<&EpisodeResult> {
+            episodes
+                .iter()
+                .filter(|(w2, m2, _, _)| *w2 == wi && *m2 == m)
+                .map(|x| &x.3)
+                .collect()
+        };
+        let joint: Vec<usize> = (0..spec.episodes)
+            .filter(|&e| spec.methods.iter().all(|&m| of(m)[e].success()))
+            .collect();
+        let mut methods = Vec::new();
+        for &m in spec.methods {
+            let rs = of(m);
+            let own: Vec<&&EpisodeResult> = rs.iter().filter(|r| r.success()).collect();
+            let n = rs.len().max(1) as f64;
+            let ja: Vec<f64> = joint.iter().map(|&e| rs[e].primitives as f64).collect();
+            let jd: Vec<f64> = joint.iter().map(|&e| rs[e].distance as f64).collect();
+            let (am, ase) = mean_se(&ja);
+            let (dm, dse) = mean_se(&jd);
+            methods.push(MethodResult {
+                method: m.name().to_string(),
+                episodes: rs.len(),
+                successes: own.len(),
+                sr: own.len() as f64 / n,
+                false_declarations: rs
+                    .iter()
+                    .filter(|r| r.outcome == Outcome::FalseDeclaration)
+                    .count(),
+                spl: rs.iter().map(|r| r.spl as f64).sum::<f64>() / n,
+                decisions_mean: rs.iter().map(|r| r.decisions as f64).sum::<f64>() / n,
+                own: OwnStats {
+                    actions_mean: mean_se(
+                        &own.iter().map(|r| r.primitives as f64).collect::<Vec<_>>(),
+                    )
+                    .0,
+                    distance_mean: mean_se(
+                        &own.iter().map(|r| r.distance as f64).collect::<Vec<_>>(),
+                    )
+                    .0,
+                },
+                joint: JointStats {
+                    episodes: joint.len(),
+                    actions_mean: am,
+                    actions_se: ase,
+                    distance_mean: dm,
+                    distance_se: dse,
+                },
+                wall_time_s: rs.iter().map(|r| r.wall).sum(),
+            });
+        }
+        let free = w.grid.reachable_count();
+        worlds.push(WorldResult {
+            name: w.name.clone(),
+            free_cells: free,
+            horizon: (spec.cfg.search.horizon_factor * free as f32) as u32,
+            target: objsearch_core::COCO_CLASSES[*t as usize].to_string(),
+            methods,
+        });
+    }
+    Ok(EvalResult {
+        seed: spec.seed,
+        temperature: spec.cfg.search.perception.temperature,
+        worlds,
+        episodes,
+    })
+}
+
+/// The paper's two tables (and our extra columns) as markdown.
+pub fn tables(r: &EvalResult) -> String {
+    let mut s = String::new();
+    let methods: Vec<String> = r.worlds.first().map_or(vec![], |w| {
+        w.methods.iter().map(|m| m.method.clone()).collect()
+    });
+    s.push_str("Success rate (Table I)\n\n| world | target |");
+    for m in &methods {
+        s.push_str(&format!(" {} |", m.to_uppercase()));
+    }
+    s.push_str("\n|---|---|");
+    for _ in &methods {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for w in &r.worlds {
+        s.push_str(&format!("| {} | {} |", w.name, w.target));
+        for m in &w.methods {
+            s.push_str(&format!(" {:.2} |", m.sr));
+        }
+        s.push('\n');
+    }
+    for w in &r.worlds {
+        let joint = w.methods.first().map_or(0, |m| m.joint.episodes);
+        s.push_str(&format!(
+            "\nEfficiency over joint-success episodes (Table II), {}: {} joint of {} episodes, |F| = {}, T = {}\n\n",
+            w.name,
+            joint,
+            w.methods.first().map_or(0, |m| m.episodes),
+            w.free_cells,
+            w.horizon
+        ));
+        s.push_str("| method | actions (joint) | distance m (joint) | actions (own) | distance m (own) | SPL | false decl. | decisions/ep | wall s |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        for m in &w.methods {
+            s.push_str(&format!(
+                "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} | {:.2} | {:.3} | {} | {:.1} | {:.2} |\n",
+                m.method.to_uppercase(),
+                m.joint.actions_mean,
+                m.joint.actions_se,
+                m.joint.distance_mean,
+                m.joint.distance_se,
+                m.own.actions_mean,
+                m.own.distance_mean,
+                m.spl,
+                m.false_declarations,
+                m.decisions_mean,
+                m.wall_time_s
+            ));
+        }
+    }
+    s
+}
+
+/// Per-episode CSV.
+pub fn episodes_csv(r: &EvalResult, worlds: &[(World, u8)]) -> String {
+    let mut s = String::from("world,method,episode,outcome,primitives,distance_m,decisions,found_cell,shortest_m,spl,dropped\n");
+    for (wi, m, e, ep) in &r.episodes {
+        s.push_str(&format!(
+            "{},{},{},{:?},{},{:.3},{},{},{:.3},{:.4},{}\n",
+            worlds[*wi].0.name,
+            m.name(),
+            e,
+            ep.outcome,
+            ep.primitives,
+            ep.distance,
+            ep.decisions,
+            ep.found_cell.map_or(String::new(), |c| c.to_string()),
+            ep.shortest,
+            ep.spl,
+            ep.dropped
+        ));
+    }
+    s
+}

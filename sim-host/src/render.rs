@@ -1,0 +1,261 @@
+//! PNG pictures of one step of an episode: two panels side by side.
+//!
+//! Left: the map (free white, walls dark grey, unknown light grey), free cells
+//! tinted by cluster, candidate cells coloured by the target-class posterior
+//! (dark blue at or below the prior, through red to yellow at the map's
+//! maximum), the trajectory (blue), centroids (admissible: green squares,
+//! visited: hollow grey), the current goal (green ring), this frame's
+//! detections at their fused cells (yellow rings), the target (magenta
+//! outline) and the robot (red, with a heading tick).
+//! Right: the normalised entropy `H` of candidate cells (black 0 → white 1).
+
+use crate::episode::Episode;
+use objsearch_core::observation::locate;
+use std::path::Path;
+
+/// Pixels per cell.
+pub const CELL_PX: usize = 12;
+
+struct Canvas {
+    w: usize,
+    h: usize,
+    px: Vec<[u8; 3]>,
+}
+
+impl Canvas {
+    fn new(w: usize, h: usize) -> Self {
+        Self {
+            w,
+            h,
+            px: vec![[255, 255, 255]; w * h],
+        }
+    }
+    fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
+            self.px[y as usize * self.w + x as usize] = c;
+        }
+    }
+    fn rect(&mut self, x0: i64, y0: i64, w: i64, h: i64, c: [u8; 3]) {
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                self.set(x, y, c);
+            }
+        }
+    }
+    fn frame(&mut self, x0: i64, y0: i64, w: i64, h: i64, t: i64, c: [u8; 3]) {
+        self.rect(x0, y0, w, t, c);
+        self.rect(x0, y0 + h - t, w, t, c);
+        self.rect(x0, y0, t, h, c);
+        self.rect(x0 + w - t, y0, t, h, c);
+    }
+    fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
+        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as usize).max(1);
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            self.rect(x as i64 - 1, y as i64 - 1, 2, 2, c);
+        }
+    }
+    fn ring(&mut self, cx: f64, cy: f64, r: f64, c: [u8; 3]) {
+        for k in 0..64 {
+            let a = k as f64 / 64.0 * std::f64::consts::TAU;
+            self.rect(
+                (cx + r * a.cos()) as i64 - 1,
+                (cy + r * a.sin()) as i64 - 1,
+                2,
+                2,
+                c,
+            );
+        }
+    }
+}
+
+fn heat(t: f32) -> [u8; 3] {
+    let t = t.clamp(0.0, 1.0);
+    if t < 0.5 {
+        let u = t * 2.0;
+        [
+            (40.0 + 200.0 * u) as u8,
+            (40.0 * (1.0 - u)) as u8,
+            (140.0 * (1.0 - u)) as u8,
+        ]
+    } else {
+        let u = (t - 0.5) * 2.0;
+        [240, (230.0 * u) as u8, 0]
+    }
+}
+
+fn tint(label: u8) -> [u8; 3] {
+    let h = (label as u32).wrapping_mul(2654435761);
+    [
+        200 + (h & 0x37) as u8,
+        200 + ((h >> 8) & 0x37) as u8,
+        200 + ((h >> 16) & 0x37) as u8,
+    ]
+}
+
+/// Render the episode's current state to `path`.
+pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
+    let g = ep.searcher.grid();
+    let (gw, gh) = (g.width() as usize, g.height() as usize);
+    let panel = gw * CELL_PX;
+    let mut cv = Canvas::new(2 * panel + CELL_PX, gh * CELL_PX);
+    let to_px = |x: f32, y: f32, x_off: usize| -> (f64, f64) {
+        let (ox, oy) = g.origin();
+        let fx = (x - ox) / g.resolution() * CELL_PX as f32;
+        let fy = (y - oy) / g.resolution() * CELL_PX as f32;
+        (fx as f64 + x_off as f64, (gh * CELL_PX) as f64 - fy as f64)
+    };
+    let belief = ep.searcher.belief();
+    let k = ep.searcher.target_index();
+    let prior = 1.0 / (crate::K as f32 + 1.0);
+    let pmax = belief
+        .iter()
+        .map(|(_, b)| b.posterior(k))
+        .fold(prior, f32::max);
+    let clusters = ep.searcher.clusters();
+    for cell in 0..g.len() {
+        let (c, r) = g.coords(cell);
+        let (x0, y0) = (
+            (c as usize * CELL_PX) as i64,
+            ((gh - 1 - r as usize) * CELL_PX) as i64,
+        );
+        let left = if let Some(b) = belief.at(cell) {
+            let p = b.posterior(k);
+            heat(if pmax > prior {
+                (p - prior).max(0.0) / (pmax - prior) * 0.9 + 0.1 * (p >= prior) as u8 as f32
+            } else {
+                0.0
+            })
+        } else {
+            match g.state(cell) {
+                objsearch_core::CellState::Free => {
+                    let l = clusters.label(cell);
+                    if l == objsearch_core::cluster::NO_CLUSTER {
+                        [255, 255, 255]
+                    } else {
+                        tint(l)
+                    }
+                }
+                objsearch_core::CellState::Occupied => [60, 60, 60],
+                objsearch_core::CellState::Unknown => [160, 160, 160],
+            }
+        };
+        cv.rect(x0, y0, CELL_PX as i64, CELL_PX as i64, left);
+        let right = match belief.at(cell) {
+            Some(b) => {
+                let v = (b.entropy() * 255.0) as u8;
+                [v, v, v]
+            }
+            None if g.is_free(cell) => [200, 220, 255],
+            None => [90, 60, 60],
+        };
+        cv.rect(
+            x0 + (panel + CELL_PX) as i64,
+            y0,
+            CELL_PX as i64,
+            CELL_PX as i64,
+            right,
+        );
+    }
+    let cell_box = |cell: usize, off: usize| -> (i64, i64) {
+        let (c, r) = g.coords(cell);
+        (
+            (c as usize * CELL_PX + off) as i64,
+            ((gh - 1 - r as usize) * CELL_PX) as i64,
+        )
+    };
+    for m in 0..clusters.len() {
+        let Some(c) = clusters.centroid(m) else {
+            continue;
+        };
+        let (x, y) = cell_box(c, 0);
+        if clusters.is_admissible(m) {
+            cv.rect(x + 3, y + 3, 6, 6, [0, 160, 0]);
+        } else {
+            cv.frame(x + 3, y + 3, 6, 6, 1, [120, 120, 120]);
+        }
+    }
+    for w in ep.trajectory.windows(2) {
+        let (a, b) = (to_px(w[0].x, w[0].y, 0), to_px(w[1].x, w[1].y, 0));
+        cv.line(a, b, [30, 80, 230]);
+    }
+    if let Some((_, gc)) = ep.searcher.goal() {
+        let (x, y) = cell_box(gc as usize, 0);
+        cv.ring(x as f64 + 6.0, y as f64 + 6.0, 9.0, [0, 200, 0]);
+    }
+    let pose = ep.trajectory.last().copied().unwrap_or(ep.pose);
+    for d in &ep.last_frame {
+        if let Ok(cell) = locate(g, &ep.search.perception, &pose, &d.detection) {
+            let (x, y) = cell_box(cell, 0);
+            cv.ring(x as f64 + 6.0, y as f64 + 6.0, 7.0, [255, 220, 0]);
+        }
+    }
+    if let Some(t) = ep.world.target(ep.search.target) {
+        let (x, y) = cell_box(t.cell, 0);
+        cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
+        let (x, y) = cell_box(t.cell, panel + CELL_PX);
+        cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
+    }
+    let (rx, ry) = to_px(pose.x, pose.y, 0);
+    cv.rect(rx as i64 - 3, ry as i64 - 3, 7, 7, [220, 0, 0]);
+    cv.line(
+        (rx, ry),
+        (
+            rx + 10.0 * pose.yaw.cos() as f64,
+            ry - 10.0 * pose.yaw.sin() as f64,
+        ),
+        [220, 0, 0],
+    );
+    write_png(path, cv.w, cv.h, &cv.px)
+}
+
+fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut wr = enc.write_header().map_err(|e| e.to_string())?;
+    let data: Vec<u8> = px.iter().flatten().copied().collect();
+    wr.write_image_data(&data).map_err(|e| e.to_string())
+}
+
+/// Write a simple line plot (for training curves): `series` of y values over
+/// x = index, each in its colour, scaled to the joint range.
+pub fn plot_png(
+    path: &Path,
+    series: &[(&[f64], [u8; 3])],
+    w: usize,
+    h: usize,
+) -> Result<(), String> {
+    let mut cv = Canvas::new(w, h);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut n = 1;
+    for (s, _) in series {
+        n = n.max(s.len());
+        for &v in s.iter() {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+        hi = lo + 1.0;
+    }
+    cv.frame(0, 0, w as i64, h as i64, 1, [0, 0, 0]);
+    for (s, c) in series {
+        let pts: Vec<(f64, f64)> = s
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                (
+                    10.0 + i as f64 / n.max(2) as f64 * (w as f64 - 20.0),
+                    h as f64 - 10.0 - (v - lo) / (hi - lo) * (h as f64 - 20.0),
+                )
+            })
+            .collect();
+        for p in pts.windows(2) {
+            cv.line(p[0], p[1], *c);
+        }
+    }
+    write_png(path, w, h, &cv.px)
+}

@@ -1,0 +1,865 @@
+//! ROS `map_server` maps: YAML + PGM or PNG, loaded with `map_server`'s
+//! semantics (ROS 1 `map_server/image_loader`, ROS 2 `nav2_map_server`), then
+//! resampled to the 0.30 m search grid and cropped to the building.
+//!
+//! **YAML fields.** `image` (path relative to the YAML file), `resolution`
+//! (m/pixel, > 0), `origin` (`[x, y, yaw]` of the lower-left pixel; yaw is
+//! ignored, as most consumers of `map_server` do), `negate` (0/1, default 0),
+//! `occupied_thresh` (default 0.65), `free_thresh` (default 0.196), `mode`
+//! (`trinary` default, `scale`, `raw`). Only flat `key: value` lines are
+//! read; unknown keys are ignored.
+//!
+//! **Per pixel** (0-255, the mean of the colour channels; in `trinary` mode,
+//! or without alpha, the mean includes every channel, as `map_server` does):
+//! - `negate` flips the value (`v := 255 - v`);
+//! - `raw`: `v` is the occupancy value itself: 255 (= -1) or > 100 unknown,
+//!   `v ≥ 100·occupied_thresh` occupied, `v ≤ 100·free_thresh` free, else
+//!   unknown;
+//! - otherwise `p = (255 - v)/255`: `p > occupied_thresh` occupied,
+//!   `p < free_thresh` free, else unknown. In `scale` mode `map_server` would
+//!   publish a graded value for the in-between pixels (and unknown for
+//!   transparent ones); a three-state grid has no grades, so they are unknown
+//!   too.
+//!
+//! **Resampling to 0.30 m.** Each coarse cell collects the pixels whose
+//! centres fall in it. Any occupied pixel makes it occupied (a wall must not
+//! vanish). Otherwise it is free if at least half its pixels are free, else
+//! unknown (SLAM maps leave scattered unknown pixels inside rooms; a cell that
+//! is mostly unobserved is not trusted as floor). A cell with no pixel centre
+//! (maps coarser than 0.30 m) takes the pixel under its centre.
+//!
+//! **Cropping.** The grid is the bounding box of all known (free or occupied)
+//! pixels, plus one unknown cell of margin, aligned to the pixel grid.
+
+use crate::world::{Object, World};
+use crate::{HostGrid, HOST_CELLS};
+use objsearch_core::classes::coco_id;
+use objsearch_core::grid::DEFAULT_RESOLUTION;
+use objsearch_core::rng::Rng;
+use objsearch_core::{CellState, Grid};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A map loading error: which file, which line, which field, and what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapError {
+    /// The file at fault.
+    pub file: PathBuf,
+    /// 1-based line, if known.
+    pub line: Option<usize>,
+    /// The YAML field, if any.
+    pub field: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for MapError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(field) = &self.field {
+            write!(f, ": field `{field}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for MapError {}
+
+fn err(file: &Path, line: Option<usize>, field: Option<&str>, msg: impl Into<String>) -> MapError {
+    MapError {
+        file: file.to_path_buf(),
+        line,
+        field: field.map(str::to_string),
+        message: msg.into(),
+    }
+}
+
+/// `map_server`'s interpretation mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Free / occupied / unknown by thresholds.
+    Trinary,
+    /// Graded occupancy between the thresholds.
+    Scale,
+    /// Pixel values are occupancy values.
+    Raw,
+}
+
+/// The YAML metadata.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapMeta {
+    /// Image path, resolved against the YAML's directory.
+    pub image: PathBuf,
+    /// Metres per pixel.
+    pub resolution: f64,
+    /// Lower-left pixel pose `[x, y, yaw]`.
+    pub origin: [f64; 3],
+    /// Invert black and white.
+    pub negate: bool,
+    /// Occupied threshold.
+    pub occupied_thresh: f64,
+    /// Free threshold.
+    pub free_thresh: f64,
+    /// Mode.
+    pub mode: Mode,
+}
+
+fn unquote(v: &str) -> &str {
+    let v = v.trim();
+    if v.len() >= 2
+        && ((v.starts_with('"') && v.ends_with('"')) || (v.starts_with('\'') && v.ends_with('\'')))
+    {
+        &v[1..v.len() - 1]
+    } else {
+        v
+    }
+}
+
+/// Parse a `map_server` YAML text. `path` is used for errors and to resolve
+/// the image.
+pub fn parse_yaml(path: &Path, text: &str) -> Result<MapMeta, MapError> {
+    let mut image = None;
+    let mut resolution = None;
+    let mut origin = None;
+    let mut negate = false;
+    let mut occ = 0.65;
+    let mut free = 0.196;
+    let mut mode = Mode::Trinary;
+    let mut lines_of = std::collections::HashMap::new();
+    for (i, raw) in text.lines().enumerate() {
+        let ln = i + 1;
+        let line = match raw.find(" #").or(if raw.trim_start().starts_with('#') {
+            Some(0)
+        } else {
+            None
+        }) {
+            Some(p) => &raw[..p],
+            None => raw,
+        };
+        if line.trim().is_empty() || line.trim() == "---" {
+            continue;
+        }
+        let Some((key, value)) = line.split_once(':') else {
+            return Err(err(
+                path,
+                Some(ln),
+                None,
+                format!("expected `key: value`, found {:?}", raw.trim()),
+            ));
+        };
+        let key = key.trim();
+        let value = value.trim();
+        lines_of.insert(key.to_string(), ln);
+        let num = |v: &str| -> Result<f64, MapError> {
+            unquote(v)
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    err(
+                        path,
+                        Some(ln),
+                        Some(key),
+                        format!("expected a number, found {v:?}"),
+                    )
+                })
+        };
+        match key {
+            "image" => {
+                let v = unquote(value);
+                if v.is_empty() {
+                    return Err(err(path, Some(ln), Some(key), "empty image path"));
+                }
+                image = Some(v.to_string());
+            }
+            "resolution" => {
+                let r = num(value)?;
+                if r <= 0.0 {
+                    return Err(err(
+                        path,
+                        Some(ln),
+                        Some(key),
+                        format!("must be > 0, found {r}"),
+                    ));
+                }
+                resolution = Some(r);
+            }
+            "origin" => {
+                let v = value.trim();
+                let inner = v
+                    .strip_prefix('[')
+                    .and_then(|s| s.strip_suffix(']'))
+                    .ok_or_else(|| {
+                        err(
+                            path,
+                            Some(ln),
+                            Some(key),
+                            format!("expected [x, y, yaw], found {v:?}"),
+                        )
+                    })?;
+                let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
+                if parts.len() != 3 {
+                    return Err(err(
+                        path,
+                        Some(ln),
+                        Some(key),
+                        format!("expected 3 numbers, found {}", parts.len()),
+                    ));
+                }
+                let mut o = [0.0; 3];
+                for (k, p) in parts.iter().enumerate() {
+                    o[k] = num(p)?;
+                }
+                origin = Some(o);
+            }
+            "negate" => {
+                negate = match unquote(value) {
+                    "0" | "false" => false,
+                    "1" | "true" => true,
+                    other => {
+                        return Err(err(
+                            path,
+                            Some(ln),
+                            Some(key),
+                            format!("expected 0 or 1, found {other:?}"),
+                        ))
+                    }
+                }
+            }
+            "occupied_thresh" => occ = num(value)?,
+            "free_thresh" => free = num(value)?,
+            "mode" => {
+                mode = match unquote(value) {
+                    "trinary" => Mode::Trinary,
+                    "scale" => Mode::Scale,
+                    "raw" => Mode::Raw,
+                    other => {
+                        return Err(err(
+                            path,
+                            Some(ln),
+                            Some(key),
+                            format!("unsupported mode {other:?} (trinary, scale, raw)"),
+                        ))
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let image = image.ok_or_else(|| err(path, None, Some("image"), "missing"))?;
+    let resolution = resolution.ok_or_else(|| err(path, None, Some("resolution"), "missing"))?;
+    let origin = origin.ok_or_else(|| err(path, None, Some("origin"), "missing"))?;
+    if !(0.0..=1.0).contains(&occ) {
+        return Err(err(
+            path,
+            lines_of.get("occupied_thresh").copied(),
+            Some("occupied_thresh"),
+            "must be in [0, 1]",
+        ));
+    }
+    if !(0.0..=1.0).contains(&free) || free > occ {
+        return Err(err(
+            path,
+            lines_of.get("free_thresh").copied(),
+            Some("free_thresh"),
+            "must be in [0, occupied_thresh]",
+        ));
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    Ok(MapMeta {
+        image: dir.join(image),
+        resolution,
+        origin,
+        negate,
+        occupied_thresh: occ,
+        free_thresh: free,
+        mode,
+    })
+}
+
+/// A decoded image: `channels` bytes per pixel, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Channels per pixel (1-4; 2 and 4 have alpha last).
+    pub channels: usize,
+    /// Pixel bytes.
+    pub data: Vec<u8>,
+}
+
+/// Decode a PGM (P2 or P5, 8 or 16 bit; 16-bit values are scaled to 8).
+pub fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
+    let bad = |m: &str| err(path, None, Some("image"), format!("bad PGM: {m}"));
+    let mut pos = 0;
+    let token = |pos: &mut usize| -> Option<String> {
+        loop {
+            while *pos < bytes.len() && bytes[*pos].is_ascii_whitespace() {
+                *pos += 1;
+            }
+            if *pos < bytes.len() && bytes[*pos] == b'#' {
+                while *pos < bytes.len() && bytes[*pos] != b'\n' {
+                    *pos += 1;
+                }
+                continue;
+            }
+            break;
+        }
+        let start = *pos;
+        while *pos < bytes.len() && !bytes[*pos].is_ascii_whitespace() {
+            *pos += 1;
+        }
+        (start < *pos).then(|| String::from_utf8_lossy(&bytes[start..*pos]).into_owned())
+    };
+    let magic = token(&mut pos).ok_or_else(|| bad("empty file"))?;
+    if magic != "P5" && magic != "P2" {
+        return Err(bad(&format!("magic {magic:?}, expected P5 or P2")));
+    }
+    let num = |pos: &mut usize, what: &str| -> Result<usize, MapError> {
+        token(pos)
+            .and_then(|t| t.parse::<usize>().ok())
+            .ok_or_else(|| bad(&format!("missing or bad {what}")))
+    };
+    let width = num(&mut pos, "width")?;
+    let height = num(&mut pos, "height")?;
+    let maxval = num(&mut pos, "maxval")?;
+    if width == 0 || height == 0 || maxval == 0 || maxval > 65535 {
+        return Err(bad("zero size or maxval out of range"));
+    }
+    if width.saturating_mul(height) > 100_000_000 {
+        return Err(bad("image too large"));
+    }
+    let scale = |v: usize| ((v.min(maxval) * 255 + maxval / 2) / maxval) as u8;
+    let mut data = Vec::with_capacity(width * height);
+    if magic == "P5" {
+        pos += 1; // the single whitespace after maxval
+        let bpp = if maxval < 256 { 1 } else { 2 };
+        let need = width * height * bpp;
+        let body = bytes.get(pos..pos + need).ok_or_else(|| {
+            bad(&format!(
+                "truncated: {} of {need} data bytes",
+                bytes.len().saturating_sub(pos)
+            ))
+        })?;
+        if bpp == 1 {
+            data.extend(body.iter().map(|&b| scale(b as usize)));
+        } else {
+            data.extend(
+                body.chunks(2)
+                    .map(|c| scale(((c[0] as usize) << 8) | c[1] as usize)),
+            );
+        }
+    } else {
+        for _ in 0..width * height {
+            let v = num(&mut pos, "pixel")?;
+            data.push(scale(v));
+        }
+    }
+    Ok(Image {
+        width,
+        height,
+        channels: 1,
+        data,
+    })
+}
+
+/// Decode a PNG to 8-bit channels.
+pub fn decode_png(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
+    let bad = |m: String| err(path, None, Some("image"), format!("bad PNG: {m}"));
+    let mut dec = png::Decoder::new(std::io::Cursor::new(bytes));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = dec.read_info().map_err(|e| bad(e.to_string()))?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| bad("image too large".into()))?;
+    let mut buf = vec![0u8; size];
+    let info = reader
+        .next_frame(&mut buf)
+        .map_err(|e| bad(e.to_string()))?;
+    let channels = info.color_type.samples();
+    buf.truncate(info.buffer_size());
+    Ok(Image {
+        width: info.width as usize,
+        height: info.height as usize,
+        channels,
+        data: buf,
+    })
+}
+
+/// Three-state value of one pixel under `map_server` semantics.
+pub fn classify(px: &[u8], meta: &MapMeta) -> CellState {
+    let n = px.len();
+    let has_alpha = n == 2 || n == 4;
+    let avg_n = if meta.mode == Mode::Trinary || !has_alpha {
+        n
+    } else {
+        n - 1
+    };
+    let sum: u32 = px[..avg_n].iter().map(|&b| b as u32).sum();
+    let mut v = sum as f64 / avg_n as f64;
+    let alpha = if n == 1 { 255 } else { px[n - 1] };
+    if meta.negate {
+        v = 255.0 - v;
+    }
+    if meta.mode == Mode::Raw {
+        let v = v.round();
+        if v > 100.0 {
+            return CellState::Unknown;
+        }
+        return if v >= 100.0 * meta.occupied_thresh {
+            CellState::Occupied
+        } else if v <= 100.0 * meta.free_thresh {
+            CellState::Free
+        } else {
+            CellState::Unknown
+        };
+    }
+    let occ = (255.0 - v) / 255.0;
+    if occ > meta.occupied_thresh {
+        CellState::Occupied
+    } else if occ < meta.free_thresh {
+        if meta.mode == Mode::Scale && alpha == 0 {
+            CellState::Unknown
+        } else {
+            CellState::Free
+        }
+    } else {
+        CellState::Unknown
+    }
+}
+
+/// A loaded map at its native resolution: states with row 0 at the bottom.
+#[derive(Clone, Debug)]
+pub struct FineMap {
+    /// Metadata.
+    pub meta: MapMeta,
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Pixel states, row-major from the bottom row.
+    pub cells: Vec<CellState>,
+}
+
+/// Load the YAML and its image.
+pub fn load_fine(yaml: &Path) -> Result<FineMap, MapError> {
+    let text = std::fs::read_to_string(yaml)
+        .map_err(|e| err(yaml, None, None, format!("cannot read: {e}")))?;
+    let meta = parse_yaml(yaml, &text)?;
+    let line_of_image = text
+        .lines()
+        .position(|l| l.trim_start().starts_with("image"))
+        .map(|i| i + 1);
+    let bytes = std::fs::read(&meta.image).map_err(|e| {
+        err(
+            yaml,
+            line_of_image,
+            Some("image"),
+            format!("cannot read {}: {e}", meta.image.display()),
+        )
+    })?;
+    let img = if bytes.starts_with(b"\x89PNG") {
+        decode_png(&meta.image, &bytes)?
+    } else {
+        decode_pgm(&meta.image, &bytes)?
+    };
+    let mut cells = vec![CellState::Unknown; img.width * img.height];
+    for j in 0..img.height {
+        for i in 0..img.width {
+            let o = (j * img.width + i) * img.channels;
+            let s = classify(&img.data[o..o + img.channels], &meta);
+            cells[(img.height - 1 - j) * img.width + i] = s;
+        }
+    }
+    Ok(FineMap {
+        meta,
+        width: img.width,
+        height: img.height,
+        cells,
+    })
+}
+
+/// Resample to `cell` metres and crop to the known area (see module docs).
+pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapError> {
+    let res = fine.meta.resolution;
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0usize, 0usize);
+    for j in 0..fine.height {
+        for i in 0..fine.width {
+            if fine.cells[j * fine.width + i] != CellState::Unknown {
+                x0 = x0.min(i);
+                y0 = y0.min(j);
+                x1 = x1.max(i);
+                y1 = y1.max(j);
+            }
+        }
+    }
+    if x0 == usize::MAX {
+        return Err(err(
+            yaml,
+            None,
+            Some("image"),
+            "the map has no known (free or occupied) pixel",
+        ));
+    }
+    let ext_x = (x1 + 1 - x0) as f64 * res;
+    let ext_y = (y1 + 1 - y0) as f64 * res;
+    let w = (ext_x / cell).ceil() as usize + 2;
+    let h = (ext_y / cell).ceil() as usize + 2;
+    if w * h > HOST_CELLS || w > u16::MAX as usize || h > u16::MAX as usize {
+        return Err(err(
+            yaml,
+            None,
+            Some("image"),
+            format!(
+                "building is {ext_x:.1} x {ext_y:.1} m = {w} x {h} cells at {cell} m, more than the compiled capacity of {HOST_CELLS} cells"
+            ),
+        ));
+    }
+    // World position of the coarse grid's corner: one cell before the first known pixel.
+    let gx = fine.meta.origin[0] + x0 as f64 * res - cell;
+    let gy = fine.meta.origin[1] + y0 as f64 * res - cell;
+    let mut counts = vec![[0u32; 3]; w * h];
+    for j in y0..=y1 {
+        for i in x0..=x1 {
+            let x = fine.meta.origin[0] + (i as f64 + 0.5) * res - gx;
+            let y = fine.meta.origin[1] + (j as f64 + 0.5) * res - gy;
+            let (c, r) = ((x / cell).floor() as usize, (y / cell).floor() as usize);
+            if c < w && r < h {
+                let k = match fine.cells[j * fine.width + i] {
+                    CellState::Occupied => 0,
+                    CellState::Free => 1,
+                    CellState::Unknown => 2,
+                };
+                counts[r * w + c][k] += 1;
+            }
+        }
+    }
+    let mut grid: HostGrid = Grid::new(w as u16, h as u16, cell as f32, (gx as f32, gy as f32))
+        .map_err(|e| err(yaml, None, Some("resolution"), format!("{e:?}")))?;
+    for r in 0..h {
+        for c in 0..w {
+            let [o, f, u] = counts[r * w + c];
+            let state = if o + f + u == 0 {
+                // No pixel centre inside: take the pixel under the cell centre.
+                let x = gx + (c as f64 + 0.5) * cell - fine.meta.origin[0];
+                let y = gy + (r as f64 + 0.5) * cell - fine.meta.origin[1];
+                let (i, j) = ((x / res).floor(), (y / res).floor());
+                if i >= 0.0 && j >= 0.0 && (i as usize) < fine.width && (j as usize) < fine.height {
+                    fine.cells[j as usize * fine.width + i as usize]
+                } else {
+                    CellState::Unknown
+                }
+            } else if o > 0 {
+                CellState::Occupied
+            } else if 2 * f >= f + u {
+                CellState::Free
+            } else {
+                CellState::Unknown
+            };
+            grid.set_index(r * w + c, state);
+        }
+    }
+    grid.derive(None).map_err(|e| {
+        err(
+            yaml,
+            None,
+            Some("image"),
+            format!("no navigable space after resampling: {e:?}"),
+        )
+    })?;
+    Ok(grid)
+}
+
+/// Load a ROS map as a world, with objects placed by a seeded generator: one
+/// instance of each of the office's targets (potted plant, laptop, teddy bear,
+/// tv; tv is the evaluation target) and eight distractors of untracked
+/// classes, on distinct occupied candidate cells (unknown ones if too few).
+/// Targets go only on cells seen from at least [`MIN_VIEWPOINTS`] free cells,
+/// so that no target hides in a pocket no path ever faces.
+/// Fewest viewpoint cells a generated target's cell must have.
+pub const MIN_VIEWPOINTS: usize = 12;
+
+pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
+    let fine = load_fine(yaml)?;
+    let grid = resample(&fine, DEFAULT_RESOLUTION as f64, yaml)?;
+    let mut cells: Vec<usize> = grid
+        .candidates()
+        .iter()
+        .filter(|&c| grid.state(c) == CellState::Occupied)
+        .collect();
+    if cells.len() < 12 {
+        cells = grid.candidates().iter().collect();
+    }
+    if cells.len() < 12 {
+        return Err(err(
+            yaml,
+            None,
+            Some("image"),
+            format!("only {} candidate cells; need 12 for objects", cells.len()),
+        ));
+    }
+    let mut rng = Rng::with_stream(object_seed, 0x0b1e);
+    let classes = [
+        "potted plant",
+        "laptop",
+        "teddy bear",
+        "tv",
+        "chair",
+        "cup",
+        "book",
+        "bottle",
+        "clock",
+        "vase",
+        "keyboard",
+        "bed",
+    ];
+    let mut objects = Vec::new();
+    let shell = World {
+        name: String::new(),
+        grid: grid.clone(),
+        objects: Vec::new(),
+        training_targets: vec![],
+        eval_target: 62,
+    };
+    let camera = objsearch_core::Camera::default();
+    let mut i = 0;
+    for name in classes.iter() {
+        let class =
+            coco_id(name).ok_or_else(|| err(yaml, None, None, format!("unknown class {name}")))?;
+        let is_target = crate::TRACKED.contains(&class);
+        // Draw cells until one qualifies (bounded by the cells left).
+        loop {
+            if i >= cells.len() {
+                return Err(err(
+                    yaml,
+                    None,
+                    Some("image"),
+                    format!("no cell left to place a {name}"),
+                ));
+            }
+            let j = i + rng.below((cells.len() - i) as u32) as usize;
+            cells.swap(i, j);
+            let cell = cells[i];
+            i += 1;
+            if !is_target
+                || crate::sensor::viewpoints(&shell, cell, &camera).len() >= MIN_VIEWPOINTS
+            {
+                let z = 0.4 + 0.8 * rng.unit();
+                objects.push(Object { class, cell, z });
+                break;
+            }
+        }
+    }
+    let name = yaml
+        .parent()
+        .and_then(|p| p.file_name())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| yaml.display().to_string());
+    Ok(World {
+        name,
+        grid,
+        objects,
+        training_targets: vec![58, 63, 77],
+        eval_target: 62,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn meta(mode: Mode, negate: bool) -> MapMeta {
+        MapMeta {
+            image: PathBuf::from("x.pgm"),
+            resolution: 0.05,
+            origin: [0.0; 3],
+            negate,
+            occupied_thresh: 0.65,
+            free_thresh: 0.196,
+            mode,
+        }
+    }
+
+    #[test]
+    fn trinary_thresholds() {
+        let m = meta(Mode::Trinary, false);
+        assert_eq!(classify(&[0], &m), CellState::Occupied); // p = 1
+        assert_eq!(classify(&[254], &m), CellState::Free); // p = 0.004
+        assert_eq!(classify(&[205], &m), CellState::Unknown); // p = 0.196: not < free_thresh
+        assert_eq!(classify(&[206], &m), CellState::Free); // p = 0.192
+                                                           // p = (255 - 89)/255 = 0.651 > 0.65; 90 gives 0.647.
+        assert_eq!(classify(&[89], &m), CellState::Occupied);
+        assert_eq!(classify(&[90], &m), CellState::Unknown);
+    }
+
+    #[test]
+    fn negate_flips() {
+        let m = meta(Mode::Trinary, true);
+        assert_eq!(classify(&[255], &m), CellState::Occupied);
+        assert_eq!(classify(&[0], &m), CellState::Free);
+    }
+
+    #[test]
+    fn scale_and_raw_modes() {
+        let s = meta(Mode::Scale, false);
+        assert_eq!(classify(&[150], &s), CellState::Unknown);
+        // Scale: a transparent pixel is unknown; the mean excludes alpha.
+        assert_eq!(classify(&[250, 250, 250, 0], &s), CellState::Unknown);
+        assert_eq!(classify(&[250, 250, 250, 255], &s), CellState::Free);
+        // Trinary averages alpha in, as map_server does: (250*3 + 0)/4 = 187.5 -> p = 0.26 -> unknown.
+        let t = meta(Mode::Trinary, false);
+        assert_eq!(classify(&[250, 250, 250, 0], &t), CellState::Unknown);
+        let r = meta(Mode::Raw, false);
+        assert_eq!(classify(&[0], &r), CellState::Free);
+        assert_eq!(classify(&[100], &r), CellState::Occupied);
+        assert_eq!(classify(&[65], &r), CellState::Occupied);
+        assert_eq!(classify(&[40], &r), CellState::Unknown);
+        assert_eq!(classify(&[255], &r), CellState::Unknown);
+    }
+
+    #[test]
+    fn yaml_errors_name_line_and_field() {
+        let p = Path::new("/maps/m.yaml");
+        let e = parse_yaml(p, "image: a.pgm\nresolution: -1\norigin: [0, 0, 0]\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("resolution")));
+        assert!(
+            e.to_string()
+                .starts_with("/maps/m.yaml:2: field `resolution`"),
+            "{e}"
+        );
+        let e = parse_yaml(p, "resolution: 0.05\norigin: [0, 0, 0]\n").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("image"));
+        let e = parse_yaml(
+            p,
+            "image: a.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nmode: fancy\n",
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(4), Some("mode")));
+        let e = parse_yaml(p, "image: a.pgm\nresolution: 0.05\norigin: [0, 0]\n").unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("origin"));
+        let e = parse_yaml(p, "image a.pgm\n").unwrap_err();
+        assert_eq!(e.line, Some(1));
+        let ok = parse_yaml(
+            p,
+            "image: \"a b.pgm\" # comment\nresolution: 0.05\norigin: [-1.5, 2, 0.0]\nnegate: 1\n",
+        )
+        .unwrap();
+        assert_eq!(ok.image, PathBuf::from("/maps/a b.pgm"));
+        assert_eq!(ok.origin, [-1.5, 2.0, 0.0]);
+        assert!(ok.negate);
+    }
+
+    #[test]
+    fn pgm_p2_p5_and_truncation() {
+        let p = Path::new("t.pgm");
+        let p2 = decode_pgm(p, b"P2\n# c\n2 2\n255\n0 255\n205 10\n").unwrap();
+        assert_eq!(p2.data, vec![0, 255, 205, 10]);
+        let mut p5 = b"P5\n2 1\n255\n".to_vec();
+        p5.extend([7u8, 9]);
+        assert_eq!(decode_pgm(p, &p5).unwrap().data, vec![7, 9]);
+        let e = decode_pgm(p, b"P5\n4 4\n255\n\x01\x02").unwrap_err();
+        assert!(e.message.contains("truncated"), "{e}");
+        assert!(decode_pgm(p, b"P6\n1 1\n255\n\x00").is_err());
+    }
+
+    fn write_map(dir: &Path, img: &[u8], w: usize, h: usize, yaml_extra: &str) -> PathBuf {
+        std::fs::create_dir_all(dir).unwrap();
+        let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+        pgm.extend_from_slice(img);
+        std::fs::write(dir.join("m.pgm"), pgm).unwrap();
+        let y = dir.join("m.yaml");
+        std::fs::write(
+            &y,
+            format!("image: m.pgm\nresolution: 0.05\norigin: [-1.0, -2.0, 0.0]\n{yaml_extra}"),
+        )
+        .unwrap();
+        y
+    }
+
+    #[test]
+    fn resample_any_occupied_pixel_wins_and_crops() {
+        // 60 x 60 px (3 x 3 m) of unknown, with a 36 x 36 px room: walls 1 px thick.
+        let (w, h) = (60, 60);
+        let mut img = vec![205u8; w * h];
+        for j in 12..48 {
+            for i in 12..48 {
+                img[j * w + i] = if i == 12 || i == 47 || j == 12 || j == 47 {
+                    0
+                } else {
+                    254
+                };
+            }
+        }
+        let dir = std::env::temp_dir().join(format!("objsearch-rosmap-{}", std::process::id()));
+        let y = write_map(&dir, &img, w, h, "");
+        let fine = load_fine(&y).unwrap();
+        let g = resample(&fine, 0.3, &y).unwrap();
+        // 36 px = 1.8 m = 6 cells, plus a margin cell each side.
+        assert_eq!((g.width(), g.height()), (8, 8));
+        // The 1-px wall makes the whole ring of cells occupied; inside is free.
+        let free = (0..g.len()).filter(|&i| g.is_free(i)).count();
+        assert_eq!(free, 16);
+        assert_eq!(g.reachable_count(), 16);
+        let (ox, oy) = g.origin();
+        assert!(
+            (ox - (-1.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-5
+                && (oy - (-2.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-5
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn missing_image_and_too_large_are_errors() {
+        let dir = std::env::temp_dir().join(format!("objsearch-rosmap-big-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let y = dir.join("m.yaml");
+        std::fs::write(
+            &y,
+            "image: nothere.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n",
+        )
+        .unwrap();
+        let e = load_fine(&y).unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(1), Some("image")));
+        // 1400 x 1400 px of free space = 70 m square: far above capacity.
+        let y = write_map(&dir, &vec![254u8; 1400 * 1400], 1400, 1400, "");
+        let e = load_world(&y, 0).unwrap_err();
+        assert!(e.message.contains("capacity"), "{e}");
+        assert_eq!(e.field.as_deref(), Some("image"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn png_loads_like_pgm() {
+        let dir = std::env::temp_dir().join(format!("objsearch-rosmap-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (w, h) = (40usize, 30usize);
+        let mut img = vec![254u8; w * h];
+        for j in 0..h {
+            for i in 0..w {
+                if i == 0 || j == 0 || i == w - 1 || j == h - 1 {
+                    img[j * w + i] = 0;
+                }
+            }
+        }
+        let f = std::fs::File::create(dir.join("m.png")).unwrap();
+        let mut enc = png::Encoder::new(f, w as u32, h as u32);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.write_header().unwrap().write_image_data(&img).unwrap();
+        std::fs::write(
+            dir.join("m.yaml"),
+            "image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\nmode: trinary\n",
+        )
+        .unwrap();
+        let fine = load_fine(&dir.join("m.yaml")).unwrap();
+        assert_eq!((fine.width, fine.height), (w, h));
+        assert_eq!(fine.cells[0], CellState::Occupied);
+        assert_eq!(fine.cells[w + 1], CellState::Free);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

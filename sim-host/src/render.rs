@@ -2,8 +2,8 @@
 //!
 //! Left: the map (free white, walls dark grey, unknown light grey), free cells
 //! tinted by cluster, candidate cells coloured by the target-class posterior
-//! (dark blue at or below the prior, through red to yellow at the map's
-//! maximum), the trajectory (blue), centroids (admissible: green squares,
+//! (light blue at 0, purple at the prior `1/(K+1)`, then red to yellow at the
+//! map's maximum), the trajectory (blue), centroids (admissible: green squares,
 //! visited: hollow grey), the current goal (green ring), this frame's
 //! detections at their fused cells (yellow rings), the target (magenta
 //! outline) and the robot (red, with a heading tick).
@@ -85,6 +85,21 @@ fn heat(t: f32) -> [u8; 3] {
     }
 }
 
+/// Diverging colours around the prior: below it (evidence against) from light
+/// blue at 0 to purple at the prior; above it red to yellow at the map's max.
+fn posterior_colour(p: f32, prior: f32, pmax: f32) -> [u8; 3] {
+    if p <= prior {
+        let t = (p / prior).clamp(0.0, 1.0);
+        let mix = |a: f32, b: f32| (a + (b - a) * t) as u8;
+        [mix(175.0, 110.0), mix(210.0, 60.0), mix(255.0, 170.0)]
+    } else if pmax > prior {
+        let t = 0.5 + 0.5 * ((p - prior) / (pmax - prior)).clamp(0.0, 1.0);
+        heat(t)
+    } else {
+        heat(0.5)
+    }
+}
+
 fn tint(label: u8) -> [u8; 3] {
     let h = (label as u32).wrapping_mul(2654435761);
     [
@@ -121,12 +136,7 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
             ((gh - 1 - r as usize) * CELL_PX) as i64,
         );
         let left = if let Some(b) = belief.at(cell) {
-            let p = b.posterior(k);
-            heat(if pmax > prior {
-                (p - prior).max(0.0) / (pmax - prior) * 0.9 + 0.1 * (p >= prior) as u8 as f32
-            } else {
-                0.0
-            })
+            posterior_colour(b.posterior(k), prior, pmax)
         } else {
             match g.state(cell) {
                 objsearch_core::CellState::Free => {

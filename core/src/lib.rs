@@ -20,6 +20,12 @@
 //! | [`fusion`] | Sec. III-B b, eq. (kaplan_update) | Kaplan's conservative Dirichlet update |
 //! | [`belief`] | Sec. III-B | the Dirichlet belief map `B`, posterior mean, entropy |
 //! | [`observation`] | Sec. III-A/B | one camera frame: projection, visibility, evidence, fusion |
+//! | [`cluster`] | Sec. III-C b | free-space clusters, progressive refinement, admissible mask |
+//! | [`planner`], [`motion`] | Sec. III-C d | shortest paths and motion primitives |
+//! | [`policy`] | Sec. III-C c, IV-B | RWS, PCSS, BBUMS, BBDPS behind one trait |
+//! | [`tensor`] | Sec. III-C a | the DQN input `T_t` and the admissible mask |
+//! | [`dqn`], [`weights`] | Sec. III-C c | the Q-network, its int8 engine and weights file |
+//! | [`searcher`] | Sec. III-C d, IV-A | the search state machine |
 //!
 //! Determinism: all transcendental functions come from `libm`, no fused
 //! multiply-add is requested anywhere, and every loop runs in index order, so
@@ -39,6 +45,7 @@ pub mod calibration;
 pub mod camera;
 pub mod classes;
 pub mod cluster;
+pub mod dqn;
 pub mod evidence;
 pub mod fusion;
 pub mod grid;
@@ -50,6 +57,7 @@ pub mod rng;
 pub mod searcher;
 pub mod tensor;
 pub mod visibility;
+pub mod weights;
 
 pub use belief::{Belief, BeliefError, Dirichlet};
 pub use camera::{Camera, CameraMount, Intrinsics, Pose};

@@ -18,11 +18,12 @@
 use crate::belief::Belief;
 use crate::camera::Pose;
 use crate::cluster::{Clusters, NO_CLUSTER};
+use crate::dqn::MAX_IN;
 use crate::grid::{Grid, NEIGHBOURS8};
 use crate::motion::Primitive;
-use crate::planner::UNREACHED;
+use crate::planner::{Planner, UNREACHED};
 use crate::rng::Rng;
-use crate::tensor::{write_tensor, CHANNELS};
+use crate::tensor::write_tensor_u8;
 
 /// What a policy decided.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -54,6 +55,9 @@ pub struct Context<
     /// Path distance (millicells) from the robot to each centroid, or
     /// [`UNREACHED`].
     pub distances: &'a [u32; M],
+    /// The planner, its field computed from the robot's cell (for goal
+    /// policies; see [`Policy::uses_goals`]).
+    pub planner: &'a Planner<N, W>,
     /// The robot's pose and cell.
     pub pose: Pose,
     /// The robot's cell.
@@ -125,6 +129,33 @@ pub fn epsilon_greedy<
         }
     }
     best.map_or(Choice::Nothing, |(m, _)| Choice::Goal(m as u16))
+}
+
+/// A uniformly random selectable cluster.
+pub fn random_selectable<
+    const K: usize,
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+>(
+    ctx: &Context<'_, K, N, W, C, M>,
+    rng: &mut Rng,
+) -> Choice {
+    let n = (0..ctx.clusters.len())
+        .filter(|&m| ctx.selectable(m))
+        .count();
+    if n == 0 {
+        return Choice::Nothing;
+    }
+    let pick = rng.below(n as u32) as usize;
+    match (0..ctx.clusters.len())
+        .filter(|&m| ctx.selectable(m))
+        .nth(pick)
+    {
+        Some(m) => Choice::Goal(m as u16),
+        None => Choice::Nothing,
+    }
 }
 
 /// Random Walk Search (Sec. IV-B a).
@@ -301,15 +332,18 @@ impl<const K: usize, const N: usize, const W: usize, const C: usize, const M: us
     }
 }
 
-/// A Q-network for BBDPS: maps the tensor `T_t` (`CHANNELS × width × height`,
-/// see [`crate::tensor`]) to a dense Q-map over the grid's cells.
+/// A Q-network for BBDPS: maps the tensor `T_t` (`channels()` planes of
+/// `width × height` bytes, see [`crate::tensor::write_tensor_u8`]) to a dense
+/// Q-map over the grid's cells.
 pub trait QNetwork {
     /// Why a forward pass failed.
     type Error;
-    /// Fill `q[..width * height]` from `tensor`.
+    /// Input planes the network reads (4 or 5).
+    fn channels(&self) -> usize;
+    /// Fill `q[..width * height]` from `input`.
     fn q_map(
         &mut self,
-        tensor: &[f32],
+        input: &[u8],
         width: u16,
         height: u16,
         q: &mut [f32],
@@ -319,14 +353,14 @@ pub trait QNetwork {
 /// Bayesian Belief-Driven Policy Search (Sec. III-C c-d): the goal is
 /// `argmax` of the masked Q-map, eq. (q_mask), over the admissible centroids.
 ///
-/// Owns its tensor and Q buffers (`CHANNELS × N` and `N` floats). If the
-/// network fails, it falls back to the nearest admissible centroid (PCSS's
-/// choice) and counts the failure.
+/// Owns its input (`5 × N` bytes) and Q (`N` floats) buffers. If the network
+/// fails, it falls back to the nearest admissible centroid (PCSS's choice) and
+/// counts the failure.
 #[derive(Clone, Debug)]
 pub struct Bbdps<Q, const N: usize> {
     /// The network.
     pub net: Q,
-    tensor: [[f32; N]; CHANNELS],
+    tensor: [[u8; N]; MAX_IN],
     q: [f32; N],
     /// Forward passes that failed.
     pub failures: u32,
@@ -337,7 +371,7 @@ impl<Q, const N: usize> Bbdps<Q, N> {
     pub fn new(net: Q) -> Self {
         Self {
             net,
-            tensor: [[0.0; N]; CHANNELS],
+            tensor: [[0; N]; MAX_IN],
             q: [0.0; N],
             failures: 0,
         }
@@ -346,8 +380,9 @@ impl<Q, const N: usize> Bbdps<Q, N> {
     pub fn q_values(&self) -> &[f32; N] {
         &self.q
     }
-    /// The last tensor, channel-major.
-    pub fn tensor(&self) -> &[[f32; N]; CHANNELS] {
+    /// The last input, channel-major; only the first `grid.len()` bytes of
+    /// each plane, and only the network's channels, are meaningful.
+    pub fn tensor(&self) -> &[[u8; N]; MAX_IN] {
         &self.tensor
     }
 }
@@ -363,23 +398,43 @@ impl<
 {
     fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
         let n = ctx.grid.len();
+        let ch = self.net.channels();
+        // The input planes are packed at stride n (not N) for the network.
         let flat = self.tensor.as_flattened_mut();
-        let ok = write_tensor(ctx.grid, ctx.belief, ctx.target, ctx.robot_cell, flat).is_ok()
+        let written = write_tensor_u8(
+            ctx.grid,
+            ctx.belief,
+            ctx.planner,
+            ctx.target,
+            ctx.robot_cell,
+            ch,
+            flat,
+        )
+        .is_ok();
+        // ε is drawn first, so an exploratory decision skips the forward pass.
+        if written && ctx.epsilon > 0.0 && rng.unit() < ctx.epsilon {
+            return random_selectable(ctx, rng);
+        }
+        let ok = written
             && self
                 .net
                 .q_map(
-                    &flat[..CHANNELS * n],
+                    &flat[..ch * n],
                     ctx.grid.width(),
                     ctx.grid.height(),
                     &mut self.q[..n],
                 )
                 .is_ok();
+        let greedy = Context {
+            epsilon: 0.0,
+            ..*ctx
+        };
         if !ok {
             self.failures = self.failures.saturating_add(1);
-            return epsilon_greedy(ctx, rng, |m| -(ctx.distances[m] as f32));
+            return epsilon_greedy(&greedy, rng, |m| -(ctx.distances[m] as f32));
         }
         let q = &self.q;
-        epsilon_greedy(ctx, rng, |m| {
+        epsilon_greedy(&greedy, rng, |m| {
             ctx.clusters.centroid(m).map_or(f32::NEG_INFINITY, |c| q[c])
         })
     }
@@ -480,7 +535,10 @@ pub struct NoNetwork;
 
 impl QNetwork for NoNetwork {
     type Error = ();
-    fn q_map(&mut self, _: &[f32], _: u16, _: u16, _: &mut [f32]) -> Result<(), ()> {
+    fn channels(&self) -> usize {
+        4
+    }
+    fn q_map(&mut self, _: &[u8], _: u16, _: u16, _: &mut [f32]) -> Result<(), ()> {
         Err(())
     }
 }

@@ -394,6 +394,7 @@ where
             belief: &self.belief,
             clusters: &self.clusters,
             distances: &self.distances,
+            planner: &self.planner,
             pose: *pose,
             robot_cell: cell,
             target: self.target_index,
@@ -425,6 +426,11 @@ where
     /// The current goal `(cluster, cell)`.
     pub fn goal(&self) -> Option<(u16, u16)> {
         self.goal
+    }
+    /// The planner (its field is from the robot after a decision, then from
+    /// the goal).
+    pub fn planner(&self) -> &Planner<N, W> {
+        &self.planner
     }
     /// The policy.
     pub fn policy(&self) -> &P {

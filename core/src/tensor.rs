@@ -6,14 +6,32 @@
 //! - plane 0, `π̂^(κ)`: target-class posterior mean at candidate cells, 0 elsewhere;
 //! - plane 1, `H`: normalised entropy at candidate cells, 0 elsewhere;
 //! - plane 2, `M`: 1 for occupied or unknown cells, 0 for free cells;
-//! - plane 3, `δ`: 1 at the robot's cell, 0 elsewhere.
+//! - plane 3, `δ`: 1 at the robot's cell, 0 elsewhere;
+//! - plane 4 (the [`crate::dqn::Variant::Geodesic`] variant only): geodesic
+//!   distance from the robot divided by its maximum over reachable cells, 1 for
+//!   unreachable cells.
+//!
+//! [`write_tensor_u8`] stores each value as `round(x · 255)`, the form the
+//! network consumes (see [`crate::dqn`]).
 
 use crate::belief::Belief;
 use crate::cluster::Clusters;
 use crate::grid::Grid;
+use crate::planner::{Planner, UNREACHED};
 
 /// Channels of the paper's tensor.
 pub const CHANNELS: usize = 4;
+
+/// `round(x · 255)` for `x` clamped to `[0, 1]` (NaN reads as 0).
+#[inline]
+pub fn to_u8(x: f32) -> u8 {
+    let v = x.clamp(0.0, 1.0) * 255.0 + 0.5;
+    if v >= 1.0 {
+        v as u8
+    } else {
+        0
+    }
+}
 
 /// Why a tensor could not be written.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -23,29 +41,50 @@ pub enum TensorError {
     BufferTooSmall,
 }
 
-/// Write `T_t` into `out[..4 × grid.len()]`.
-pub fn write_tensor<const K: usize, const N: usize, const W: usize, const C: usize>(
+/// Write `T_t` as bytes into `out`: `channels` planes (4, or 5 with the
+/// geodesic-distance plane from `planner`, whose field must be computed from
+/// the robot's cell) of `grid.len()` bytes each.
+#[allow(clippy::too_many_arguments)]
+pub fn write_tensor_u8<const K: usize, const N: usize, const W: usize, const C: usize>(
     grid: &Grid<N, W>,
     belief: &Belief<K, N, C>,
+    planner: &Planner<N, W>,
     target: usize,
     robot_cell: usize,
-    out: &mut [f32],
+    channels: usize,
+    out: &mut [u8],
 ) -> Result<(), TensorError> {
     let n = grid.len();
-    if out.len() < CHANNELS * n {
+    if !(channels == 4 || channels == 5) || out.len() < channels * n {
         return Err(TensorError::BufferTooSmall);
     }
-    let (post, rest) = out.split_at_mut(n);
-    let (ent, rest) = rest.split_at_mut(n);
-    let (occ, rest) = rest.split_at_mut(n);
-    let robot = &mut rest[..n];
-    belief.posterior_map(target, post);
-    belief.entropy_map(ent);
-    for (i, o) in occ.iter_mut().enumerate() {
-        *o = if grid.is_free(i) { 0.0 } else { 1.0 };
+    for i in 0..n {
+        let (p, h) = match belief.at(i) {
+            Some(b) => (b.posterior(target), b.entropy()),
+            None => (0.0, 0.0),
+        };
+        out[i] = to_u8(p);
+        out[n + i] = to_u8(h);
+        out[2 * n + i] = if grid.is_free(i) { 0 } else { 255 };
+        out[3 * n + i] = if i == robot_cell { 255 } else { 0 };
     }
-    for (i, o) in robot.iter_mut().enumerate() {
-        *o = if i == robot_cell { 1.0 } else { 0.0 };
+    if channels == 5 {
+        let mut max = 0u32;
+        for i in 0..n {
+            let d = planner.distance(i);
+            if d != UNREACHED && d > max {
+                max = d;
+            }
+        }
+        for i in 0..n {
+            let d = planner.distance(i);
+            out[4 * n + i] = if d == UNREACHED || max == 0 {
+                255
+            } else {
+                // Integer rounding: identical on every platform.
+                ((d as u64 * 255 + max as u64 / 2) / max as u64) as u8
+            };
+        }
     }
     Ok(())
 }

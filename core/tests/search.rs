@@ -279,11 +279,13 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
     distances[0] = 5000;
     distances[1] = 5000;
     let (x, y) = g.center(g.index(10, 2).unwrap());
+    let planner = objsearch_core::planner::Planner::<N, W>::new();
     let ctx = Context {
         grid: &g,
         belief: &belief,
         clusters: &clusters,
         distances: &distances,
+        planner: &planner,
         pose: Pose { x, y, yaw: 0.0 },
         robot_cell: g.index(10, 2).unwrap(),
         target: 0,

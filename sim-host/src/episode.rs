@@ -10,6 +10,7 @@
 //! 1.0 m (centre to centre) of the target's cell. A `Found` anywhere else is a
 //! failure and counts as a false declaration.
 
+use crate::qnet::HostNet;
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
 use crate::{class_map, HostPolicy, HostSearcher};
@@ -21,7 +22,7 @@ use objsearch_core::searcher::{Counters, SearchConfig, Searcher, Step};
 use objsearch_core::Pose;
 
 /// Everything an episode needs besides the world.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone)]
 pub struct EpisodeConfig {
     /// The searcher's configuration (its `target` is overwritten per episode).
     pub search: SearchConfig,
@@ -29,6 +30,8 @@ pub struct EpisodeConfig {
     pub sensor: SensorConfig,
     /// Success radius, metres. Default 1.0.
     pub success_radius: f32,
+    /// The network BBDPS uses (none: it falls back to the nearest centroid).
+    pub net: HostNet,
 }
 
 impl Default for EpisodeConfig {
@@ -37,6 +40,7 @@ impl Default for EpisodeConfig {
             search: SearchConfig::default(),
             sensor: SensorConfig::default(),
             success_radius: 1.0,
+            net: HostNet::None,
         }
     }
 }
@@ -100,25 +104,23 @@ pub struct TraceStep {
     pub goal: Option<(u16, u16)>,
 }
 
-/// The policy for a method. BBDPS without a network falls back to PCSS's
-/// nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
-pub fn policy(method: Method) -> HostPolicy {
+/// The policy for a method. BBDPS uses `net`; without one it falls back to
+/// PCSS's nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
+pub fn policy(method: Method, net: &HostNet) -> HostPolicy {
     match method {
         Method::Rws => HostPolicy::Rws(Rws),
         Method::Pcss => HostPolicy::Pcss(Pcss),
         Method::Bbums => HostPolicy::Bbums(Bbums::default()),
-        Method::Bbdps => HostPolicy::Bbdps(objsearch_core::policy::Bbdps::new(
-            objsearch_core::policy::NoNetwork,
-        )),
+        Method::Bbdps => HostPolicy::Bbdps(objsearch_core::policy::Bbdps::new(net.clone())),
     }
 }
 
 /// A fresh searcher on the heap (it is a few hundred KiB).
-pub fn searcher(world: &World, method: Method) -> Box<HostSearcher> {
+pub fn searcher(world: &World, method: Method, net: &HostNet) -> Box<HostSearcher> {
     Box::new(Searcher::new(
         world.grid.clone(),
         class_map(),
-        policy(method),
+        policy(method, net),
     ))
 }
 
@@ -202,7 +204,7 @@ impl<'w> Episode<'w> {
         let shortest = target_cell.map_or(f32::INFINITY, |t| {
             shortest_to_view(world, &start, t, &search)
         });
-        let mut searcher = searcher(world, method);
+        let mut searcher = searcher(world, method, &cfg.net);
         let outcome = searcher
             .reset(search, seed, Some(start))
             .err()

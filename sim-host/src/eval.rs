@@ -154,9 +154,32 @@ pub struct EvalResult {
     pub temperature: f32,
     /// Per world.
     pub worlds: Vec<WorldResult>,
-    /// Every episode: (world, method, episode index, result).
+    /// Every episode: (world, method index, episode index, result).
     #[serde(skip)]
-    pub episodes: Vec<(usize, Method, usize, EpisodeResult)>,
+    pub episodes: Vec<(usize, usize, usize, EpisodeResult)>,
+}
+
+/// A method as evaluated: a name for the tables, the core policy, and for
+/// BBDPS the network to use on each world (index-aligned with the worlds).
+#[derive(Clone)]
+pub struct MethodSpec {
+    /// Table name (`rws`, …, `bbdps`, `bbdps-geodesic5`).
+    pub name: String,
+    /// The policy.
+    pub method: Method,
+    /// Per world, the BBDPS network (ignored by other methods).
+    pub nets: Vec<crate::qnet::HostNet>,
+}
+
+impl MethodSpec {
+    /// A baseline (no network).
+    pub fn plain(method: Method) -> Self {
+        Self {
+            name: method.name().to_string(),
+            method,
+            nets: Vec::new(),
+        }
+    }
 }
 
 /// What to evaluate.
@@ -164,7 +187,7 @@ pub struct EvalSpec<'a> {
     /// Worlds, each with the target to search for.
     pub worlds: &'a [(World, u8)],
     /// Methods.
-    pub methods: &'a [Method],
+    pub methods: &'a [MethodSpec],
     /// Episodes per world.
     pub episodes: usize,
     /// Seed.
@@ -181,23 +204,30 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
     }
     let mut tasks = Vec::new();
     for wi in 0..spec.worlds.len() {
-        for &m in spec.methods {
+        for mi in 0..spec.methods.len() {
             for e in 0..spec.episodes {
-                tasks.push((wi, m, e));
+                tasks.push((wi, mi, e));
             }
         }
     }
     let results: Vec<EpisodeResult> = tasks
         .par_iter()
-        .map(|&(wi, m, e)| {
+        .map(|&(wi, mi, e)| {
             let (w, t) = &spec.worlds[wi];
+            let m = &spec.methods[mi];
+            let mut cfg = spec.cfg.clone();
+            cfg.net = m
+                .nets
+                .get(wi)
+                .cloned()
+                .unwrap_or(crate::qnet::HostNet::None);
             let r = run_episode(
                 w,
-                m,
+                m.method,
                 *t,
                 starts[wi][e],
                 episode_seed(spec.seed, wi, e),
-                &spec.cfg,
+                &cfg,
                 None,
             );
             progress();
@@ -211,19 +241,19 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
         .collect();
     let mut worlds = Vec::new();
     for (wi, (w, t)) in spec.worlds.iter().enumerate() {
-        let of = |m: Method| -> Vec<&EpisodeResult> {
+        let of = |mi: usize| -> Vec<&EpisodeResult> {
             episodes
                 .iter()
-                .filter(|(w2, m2, _, _)| *w2 == wi && *m2 == m)
+                .filter(|(w2, m2, _, _)| *w2 == wi && *m2 == mi)
                 .map(|x| &x.3)
                 .collect()
         };
         let joint: Vec<usize> = (0..spec.episodes)
-            .filter(|&e| spec.methods.iter().all(|&m| of(m)[e].success()))
+            .filter(|&e| (0..spec.methods.len()).all(|mi| of(mi)[e].success()))
             .collect();
         let mut methods = Vec::new();
-        for &m in spec.methods {
-            let rs = of(m);
+        for (mi, m) in spec.methods.iter().enumerate() {
+            let rs = of(mi);
             let own: Vec<&&EpisodeResult> = rs.iter().filter(|r| r.success()).collect();
             let n = rs.len().max(1) as f64;
             let ja: Vec<f64> = joint.iter().map(|&e| rs[e].primitives as f64).collect();
@@ -231,7 +261,7 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
             let (am, ase) = mean_se(&ja);
             let (dm, dse) = mean_se(&jd);
             methods.push(MethodResult {
-                method: m.name().to_string(),
+                method: m.name.clone(),
                 episodes: rs.len(),
                 successes: own.len(),
                 sr: own.len() as f64 / n,
@@ -333,13 +363,13 @@ pub fn tables(r: &EvalResult) -> String {
 }
 
 /// Per-episode CSV.
-pub fn episodes_csv(r: &EvalResult, worlds: &[(World, u8)]) -> String {
+pub fn episodes_csv(r: &EvalResult, worlds: &[(World, u8)], methods: &[MethodSpec]) -> String {
     let mut s = String::from("world,method,episode,outcome,primitives,distance_m,decisions,found_cell,shortest_m,spl,dropped\n");
     for (wi, m, e, ep) in &r.episodes {
         s.push_str(&format!(
             "{},{},{},{:?},{},{:.3},{},{},{:.3},{:.4},{}\n",
             worlds[*wi].0.name,
-            m.name(),
+            methods[*m].name,
             e,
             ep.outcome,
             ep.primitives,

@@ -16,12 +16,15 @@
 pub mod calibrate;
 pub mod episode;
 pub mod eval;
+pub mod qnet;
+pub mod quant;
 pub mod render;
 pub mod rosmap;
 pub mod sensor;
+pub mod train;
 pub mod world;
 
-use objsearch_core::policy::{AnyPolicy, NoNetwork};
+use objsearch_core::policy::AnyPolicy;
 use objsearch_core::searcher::Searcher;
 use objsearch_core::words_for;
 
@@ -39,7 +42,7 @@ pub const CLUSTERS: usize = objsearch_core::cluster::MAX_CLUSTERS;
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;
 /// The host policy type (BBDPS's network plugs in here).
-pub type HostPolicy = AnyPolicy<NoNetwork, HOST_CELLS>;
+pub type HostPolicy = AnyPolicy<qnet::HostNet, HOST_CELLS>;
 /// The host searcher type.
 pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 

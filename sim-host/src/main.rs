@@ -4,7 +4,10 @@ use clap::{Parser, Subcommand};
 use objsearch_core::policy::Method;
 use objsearch_sim::calibrate::{calibrate, Calibration};
 use objsearch_sim::episode::{run_episode, Episode, EpisodeConfig, TraceStep};
-use objsearch_sim::eval::{episode_seed, episodes_csv, evaluate, start_poses, tables, EvalSpec};
+use objsearch_sim::eval::{
+    episode_seed, episodes_csv, evaluate, start_poses, tables, EvalSpec, MethodSpec,
+};
+use objsearch_sim::qnet::{int8_from_bytes, FloatNet, HostNet};
 use objsearch_sim::render::render;
 use objsearch_sim::world::World;
 use objsearch_sim::{rosmap, TRACKED};
@@ -55,6 +58,71 @@ enum Cmd {
         seed: u64,
         /// Output directory for results.json and episodes.csv.
         #[arg(long, default_value = "out/eval")]
+        out: PathBuf,
+        /// Where BBDPS weights live: `<dir>/<world>.bin` (int8) for `bbdps`,
+        /// `<dir>/<world>-geodesic5.bin` for `bbdps-geodesic5`, and
+        /// `<dir>/<world>.float.json` for `bbdps-float`.
+        #[arg(long, default_value = "weights")]
+        weights: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Train the BBDPS DQN on a world's training targets and export weights.
+    Train {
+        #[arg(long, default_value = "office")]
+        world: String,
+        /// Network variant: paper4 or geodesic5.
+        #[arg(long, default_value = "paper4")]
+        variant: String,
+        /// Episodes (paper: 5000).
+        #[arg(long, default_value_t = 5000)]
+        episodes: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// New transitions per training step.
+        #[arg(long, default_value_t = 8)]
+        train_every: usize,
+        /// Episodes collected in parallel between training phases.
+        #[arg(long, default_value_t = 4)]
+        collect: usize,
+        #[arg(long, default_value_t = 64)]
+        batch: usize,
+        #[arg(long, default_value_t = 50_000)]
+        buffer: usize,
+        #[arg(long, default_value_t = 1000)]
+        warmup: usize,
+        /// Output directory (checkpoint, curve); default out/train/<world>-<variant>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Resume from this checkpoint.
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// Weights directory to export into.
+        #[arg(long, default_value = "weights")]
+        weights: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Compare the float and int8 networks: Q agreement on sampled decision
+    /// states, and eval SR / actions with each.
+    QuantCheck {
+        /// Worlds (default: office and apartment).
+        #[arg(long = "world")]
+        worlds: Vec<String>,
+        /// Variant: paper4 or geodesic5.
+        #[arg(long, default_value = "paper4")]
+        variant: String,
+        /// Episodes per world for sampling states.
+        #[arg(long, default_value_t = 60)]
+        sample_episodes: usize,
+        /// Eval episodes per world for the SR comparison.
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        #[arg(long, default_value_t = 2024)]
+        seed: u64,
+        #[arg(long, default_value = "weights")]
+        weights: PathBuf,
+        #[arg(long, default_value = "out/quant-check.json")]
         out: PathBuf,
         #[command(flatten)]
         common: Common,
@@ -157,6 +225,72 @@ fn episode_config(calibration: &Path) -> Result<EpisodeConfig, String> {
     Ok(cfg)
 }
 
+fn variant_of(name: &str) -> Result<objsearch_core::dqn::Variant, String> {
+    match name {
+        "paper4" => Ok(objsearch_core::dqn::Variant::Paper),
+        "geodesic5" => Ok(objsearch_core::dqn::Variant::Geodesic),
+        other => Err(format!(
+            "unknown variant {other:?}: use paper4 or geodesic5"
+        )),
+    }
+}
+
+/// Weights file name stem for a world and variant.
+fn stem(world: &str, v: objsearch_core::dqn::Variant) -> String {
+    match v {
+        objsearch_core::dqn::Variant::Paper => world.to_string(),
+        objsearch_core::dqn::Variant::Geodesic => format!("{world}-geodesic5"),
+    }
+}
+
+fn load_int8(path: &Path) -> Result<HostNet, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let net = int8_from_bytes(bytes).map_err(|e| format!("{}: refused: {e:?}", path.display()))?;
+    Ok(HostNet::Int8(net))
+}
+
+fn load_float(path: &Path) -> Result<FloatNet, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let net: FloatNet =
+        serde_json::from_str(&text).map_err(|e| format!("{}:{}: {e}", path.display(), e.line()))?;
+    net.validate()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(net)
+}
+
+/// `rws`, `pcss`, `bbums`, `bbdps` (int8), `bbdps-geodesic5` (int8),
+/// `bbdps-float`, `bbdps-geodesic5-float`.
+fn method_spec(name: &str, worlds: &[(World, u8)], dir: &Path) -> Result<MethodSpec, String> {
+    if let Some(m) = Method::from_name(name).filter(|m| *m != Method::Bbdps) {
+        return Ok(MethodSpec::plain(m));
+    }
+    let (variant, float) = match name {
+        "bbdps" => (objsearch_core::dqn::Variant::Paper, false),
+        "bbdps-float" => (objsearch_core::dqn::Variant::Paper, true),
+        "bbdps-geodesic5" => (objsearch_core::dqn::Variant::Geodesic, false),
+        "bbdps-geodesic5-float" => (objsearch_core::dqn::Variant::Geodesic, true),
+        other => return Err(format!(
+            "unknown method {other:?}: use rws, pcss, bbums, bbdps, bbdps-geodesic5 (or -float)"
+        )),
+    };
+    let mut nets = Vec::new();
+    for (w, _) in worlds {
+        let s = stem(&w.name, variant);
+        nets.push(if float {
+            HostNet::Float(std::sync::Arc::new(load_float(
+                &dir.join(format!("{s}.float.json")),
+            )?))
+        } else {
+            load_int8(&dir.join(format!("{s}.bin")))?
+        });
+    }
+    Ok(MethodSpec {
+        name: name.to_string(),
+        method: Method::Bbdps,
+        nets,
+    })
+}
+
 fn parse_method(s: &str) -> Result<Method, String> {
     Method::from_name(s)
         .ok_or_else(|| format!("unknown method {s:?}: use rws, pcss, bbums or bbdps"))
@@ -170,6 +304,7 @@ fn run(cli: Cli) -> Result<(), String> {
             episodes,
             seed,
             out,
+            weights,
             common,
         } => {
             let cfg = episode_config(&common.calibration)?;
@@ -184,15 +319,27 @@ fn run(cli: Cli) -> Result<(), String> {
                 let t = target_of(&w, &common.target)?;
                 ws.push((w, t));
             }
-            let methods: Vec<Method> = if methods.is_empty() {
-                // BBDPS joins once trained weights exist (issue 5).
-                vec![Method::Rws, Method::Pcss, Method::Bbums]
+            let names: Vec<String> = if methods.is_empty() {
+                let mut v: Vec<String> = ["rws", "pcss", "bbums"]
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect();
+                if ws
+                    .iter()
+                    .all(|(w, _)| weights.join(format!("{}.bin", w.name)).exists())
+                {
+                    v.push("bbdps".into());
+                } else {
+                    eprintln!("note: no {}/<world>.bin for every world; bbdps left out (run `objsearch train`)", weights.display());
+                }
+                v
             } else {
                 methods
-                    .iter()
-                    .map(|m| parse_method(m))
-                    .collect::<Result<_, _>>()?
             };
+            let methods = names
+                .iter()
+                .map(|n| method_spec(n, &ws, &weights))
+                .collect::<Result<Vec<_>, _>>()?;
             if episodes == 0 {
                 return Err("--episodes must be at least 1".into());
             }
@@ -226,9 +373,172 @@ fn run(cli: Cli) -> Result<(), String> {
             let json = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
             std::fs::write(out.join("results.json"), json)
                 .map_err(|e| format!("{}: {e}", out.display()))?;
-            std::fs::write(out.join("episodes.csv"), episodes_csv(&r, &ws))
+            std::fs::write(out.join("episodes.csv"), episodes_csv(&r, &ws, &methods))
                 .map_err(|e| format!("{}: {e}", out.display()))?;
             eprintln!("wrote {}/results.json and episodes.csv", out.display());
+            Ok(())
+        }
+        Cmd::Train {
+            world,
+            variant,
+            episodes,
+            seed,
+            train_every,
+            collect,
+            batch,
+            buffer,
+            warmup,
+            out,
+            resume,
+            weights,
+            common,
+        } => {
+            let base = episode_config(&common.calibration)?;
+            let w = load_world(&world, common.object_seed)?;
+            let v = variant_of(&variant)?;
+            let cfg = objsearch_sim::train::TrainConfig {
+                channels: v.channels(),
+                episodes,
+                seed,
+                train_every,
+                collect,
+                batch,
+                buffer,
+                warmup,
+                ..Default::default()
+            };
+            cfg.validate()?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", w.name, v.name())));
+            std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+            let resume = match resume {
+                Some(p) => {
+                    let text =
+                        std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+                    Some(
+                        serde_json::from_str(&text)
+                            .map_err(|e| format!("{}:{}: {e}", p.display(), e.line()))?,
+                    )
+                }
+                None => None,
+            };
+            let bar = indicatif::ProgressBar::new(episodes as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{bar:30}] {pos}/{len} ep {msg}",
+                )
+                .map_err(|e| e.to_string())?,
+            );
+            let ck_path = out.join("checkpoint.json");
+            let mut save = |ck: &objsearch_sim::train::Checkpoint| -> Result<(), String> {
+                let tmp = ck_path.with_extension("json.tmp");
+                std::fs::write(&tmp, serde_json::to_string(ck).map_err(|e| e.to_string())?)
+                    .map_err(|e| format!("{}: {e}", tmp.display()))?;
+                std::fs::rename(&tmp, &ck_path).map_err(|e| format!("{}: {e}", ck_path.display()))
+            };
+            let mut progress = |p: &objsearch_sim::train::Progress| {
+                bar.set_position(p.episode as u64);
+                bar.set_message(format!(
+                    "eps {:.2} return {:+.3} train SR {:.2} steps {}",
+                    p.epsilon, p.mean_return, p.success_rate, p.steps
+                ));
+                if bar.is_hidden() && p.episode % 100 < cfg.collect {
+                    eprintln!(
+                        "episode {} eps {:.2} return {:+.3} train SR {:.2} steps {}",
+                        p.episode, p.epsilon, p.mean_return, p.success_rate, p.steps
+                    );
+                }
+            };
+            let ck =
+                objsearch_sim::train::train(&w, &cfg, &base, resume, &mut save, &mut progress)?;
+            bar.finish();
+            let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
+            let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
+            objsearch_sim::render::plot_png(
+                &out.join("curve.png"),
+                &[(&curve_ret, [30, 80, 230]), (&curve_sr, [220, 40, 40])],
+                640,
+                320,
+            )?;
+            // Calibration tensors for int8: decisions of greedy episodes on the training targets.
+            let net = std::sync::Arc::new(ck.online.clone());
+            let states =
+                objsearch_sim::train::calibration_states(&w, &net, 24, seed ^ 0xca11, &base);
+            let ranges = objsearch_sim::quant::activation_ranges(
+                &ck.online,
+                &states,
+                w.grid.width() as usize,
+                w.grid.height() as usize,
+            );
+            let bytes = objsearch_sim::quant::quantize(&ck.online, &ranges)?;
+            std::fs::create_dir_all(&weights).map_err(|e| format!("{}: {e}", weights.display()))?;
+            let s = stem(&w.name, v);
+            let bin = weights.join(format!("{s}.bin"));
+            std::fs::write(&bin, &bytes).map_err(|e| format!("{}: {e}", bin.display()))?;
+            let fl = weights.join(format!("{s}.float.json"));
+            std::fs::write(
+                &fl,
+                serde_json::to_string(&ck.online).map_err(|e| e.to_string())?,
+            )
+            .map_err(|e| format!("{}: {e}", fl.display()))?;
+            println!(
+                "trained {} ({}) for {} episodes, {} steps in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
+                w.name,
+                v.name(),
+                ck.episode,
+                ck.steps,
+                ck.wall_s,
+                curve_sr.last().copied().unwrap_or(0.0),
+                bin.display(),
+                bytes.len(),
+                states.len(),
+                fl.display()
+            );
+            Ok(())
+        }
+        Cmd::QuantCheck {
+            worlds,
+            variant,
+            sample_episodes,
+            episodes,
+            seed,
+            weights,
+            out,
+            common,
+        } => {
+            let base = episode_config(&common.calibration)?;
+            let v = variant_of(&variant)?;
+            let names = if worlds.is_empty() {
+                vec!["office".into(), "apartment".into()]
+            } else {
+                worlds
+            };
+            let mut ws = Vec::new();
+            for n in &names {
+                let w = load_world(n, common.object_seed)?;
+                let t = target_of(&w, &common.target)?;
+                ws.push((w, t));
+            }
+            let report = objsearch_sim::quant::quant_check(
+                &ws,
+                v,
+                &weights,
+                sample_episodes,
+                episodes,
+                seed,
+                &base,
+            )?;
+            println!("{}", report.table());
+            if let Some(parent) = out.parent() {
+                std::fs::create_dir_all(parent)
+                    .map_err(|e| format!("{}: {e}", parent.display()))?;
+            }
+            std::fs::write(
+                &out,
+                serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?,
+            )
+            .map_err(|e| format!("{}: {e}", out.display()))?;
+            eprintln!("wrote {}", out.display());
             Ok(())
         }
         Cmd::Episode {

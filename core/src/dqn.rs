@@ -1,0 +1,511 @@
+//! The BBDPS Q-network (Sec. III-C c) and its int8 inference engine.
+//!
+//! **Architecture** (fixed; only the input channel count varies by variant).
+//! Fully convolutional; the grid is padded with zeros to even height and
+//! width (`H_e × W_e`) so that one 2× pooling is exact:
+//!
+//! | layer | op | channels | resolution | dilation |
+//! |---|---|---|---|---|
+//! | 0 | 3×3 conv + ReLU | `C_in` → 8 | full | 1 |
+//! | – | 2×2 max-pool, stride 2 | 8 | half | – |
+//! | 1 | 3×3 conv + ReLU | 8 → 12 | half | 1 |
+//! | 2–5 | 3×3 conv + ReLU | 12 → 12 | half | 2, 4, 8, 16 |
+//! | – | nearest 2× upsample, concat with layer 0 | 20 | full | – |
+//! | 6 | 1×1 conv + ReLU | 20 → 16 | full | – |
+//! | 7 | 1×1 conv | 16 → 1 (Q) | full | – |
+//!
+//! Receptive field: ±(1 + 2·(1+1+2+4+8+16) + 1) ≈ ±66 cells, so a centroid's Q
+//! sees the belief and the robot anywhere in the 46 × 46 apartment. MACs for
+//! one decision on 46 × 46 (`C_in = 4`): 0.61 M (layer 0) + 0.46 M (layer 1) +
+//! 2.74 M (layers 2–5) + 0.71 M (head) = 4.52 M; 4.67 M for `C_in = 5`.
+//! Weights: 6 672 (4 ch) or 6 744 (5 ch) int8 bytes, plus biases.
+//!
+//! **Variants.** [`Variant::Paper`] reads the paper's `T_t = [π̂_κ, H, M, δ]`;
+//! [`Variant::Geodesic`] adds a fifth channel, the geodesic distance from the
+//! robot normalised by its maximum (1 where unreachable).
+//!
+//! **Input.** Every channel is in `[0, 1]` and is stored as `u8` (`x · 255`);
+//! the float network reads `u8 / 255`, the int8 engine `round(u8 · 127/255)`
+//! with scale 1/127.
+//!
+//! **Quantisation** (TFLite int8 style): symmetric per-output-channel int8
+//! weights, int32 biases at scale `s_in · s_w[o]`, per-tensor activation
+//! scales (ReLU outputs in `[0, 127]`), and requantisation by an integer
+//! multiplier `m ∈ [2^30, 2^31)` and right shift: `y = (acc · m + 2^(s-1)) >>
+//! s`. Layer 0's and layer 5's outputs share one scale so that the concat is
+//! free. The last layer's i32 accumulators are the Q values (times a scale).
+//! No float is touched between the input and the final accumulators.
+
+/// Channels after layer 0.
+pub const C0: usize = 8;
+/// Channels of the half-resolution trunk.
+pub const CM: usize = 12;
+/// Channels of the head's hidden layer.
+pub const CH: usize = 16;
+/// Dilations of layers 1–5.
+pub const DILATIONS: [usize; 5] = [1, 2, 4, 8, 16];
+/// Number of weight layers.
+pub const LAYERS: usize = 8;
+/// Most input channels.
+pub const MAX_IN: usize = 5;
+
+/// Network variant: the number of input channels.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Variant {
+    /// The paper's 4-channel input.
+    Paper = 4,
+    /// Four channels plus geodesic distance to the robot.
+    Geodesic = 5,
+}
+
+impl Variant {
+    /// Input channels.
+    pub fn channels(self) -> usize {
+        self as usize
+    }
+    /// From a channel count.
+    pub fn from_channels(c: usize) -> Option<Variant> {
+        match c {
+            4 => Some(Variant::Paper),
+            5 => Some(Variant::Geodesic),
+            _ => None,
+        }
+    }
+    /// Name used in files and the CLI.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper4",
+            Variant::Geodesic => "geodesic5",
+        }
+    }
+}
+
+/// Shape of one weight layer.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LayerShape {
+    /// Input channels.
+    pub cin: usize,
+    /// Output channels.
+    pub cout: usize,
+    /// Kernel size (1 or 3).
+    pub k: usize,
+    /// Dilation.
+    pub dilation: usize,
+}
+
+impl LayerShape {
+    /// Number of weights, `cout · cin · k · k`.
+    pub const fn weights(&self) -> usize {
+        self.cout * self.cin * self.k * self.k
+    }
+}
+
+/// The eight layer shapes for `cin` input channels.
+pub const fn shapes(cin: usize) -> [LayerShape; LAYERS] {
+    [
+        LayerShape {
+            cin,
+            cout: C0,
+            k: 3,
+            dilation: 1,
+        },
+        LayerShape {
+            cin: C0,
+            cout: CM,
+            k: 3,
+            dilation: DILATIONS[0],
+        },
+        LayerShape {
+            cin: CM,
+            cout: CM,
+            k: 3,
+            dilation: DILATIONS[1],
+        },
+        LayerShape {
+            cin: CM,
+            cout: CM,
+            k: 3,
+            dilation: DILATIONS[2],
+        },
+        LayerShape {
+            cin: CM,
+            cout: CM,
+            k: 3,
+            dilation: DILATIONS[3],
+        },
+        LayerShape {
+            cin: CM,
+            cout: CM,
+            k: 3,
+            dilation: DILATIONS[4],
+        },
+        LayerShape {
+            cin: C0 + CM,
+            cout: CH,
+            k: 1,
+            dilation: 1,
+        },
+        LayerShape {
+            cin: CH,
+            cout: 1,
+            k: 1,
+            dilation: 1,
+        },
+    ]
+}
+
+/// Total weights for `cin` input channels.
+pub const fn total_weights(cin: usize) -> usize {
+    let s = shapes(cin);
+    let mut t = 0;
+    let mut i = 0;
+    while i < LAYERS {
+        t += s[i].weights();
+        i += 1;
+    }
+    t
+}
+
+/// Multiply-accumulates for one forward pass on a `width × height` grid
+/// (dense Q-map).
+pub const fn macs(cin: usize, width: usize, height: usize) -> usize {
+    let (we, he) = (width + width % 2, height + height % 2);
+    let full = we * he;
+    let half = full / 4;
+    let s = shapes(cin);
+    let mut t = s[0].weights() * full;
+    let mut i = 1;
+    while i <= 5 {
+        t += s[i].weights() * half;
+        i += 1;
+    }
+    t + (s[6].weights() + s[7].weights()) * width * height
+}
+
+/// Even canvas size.
+pub const fn canvas(width: usize, height: usize) -> (usize, usize) {
+    (width + width % 2, height + height % 2)
+}
+
+/// Bytes of scratch the int8 engine needs for a grid: the int8 input
+/// (`C_in` planes), layer 0's output (8 planes), and two half-resolution
+/// 12-plane buffers.
+pub const fn scratch_len(cin: usize, width: usize, height: usize) -> usize {
+    let (we, he) = canvas(width, height);
+    let full = we * he;
+    cin * full + C0 * full + 2 * CM * (full / 4)
+}
+
+/// Fixed-point requantisation: `(acc · m + 2^(s-1)) >> s`, saturated to
+/// `[lo, hi]`.
+#[inline]
+pub fn requantize(acc: i32, m: i32, shift: u8, lo: i32, hi: i32) -> i8 {
+    let s = shift as u32;
+    let prod = acc as i64 * m as i64;
+    let r = if s == 0 {
+        prod
+    } else {
+        (prod + (1i64 << (s - 1))) >> s
+    };
+    r.clamp(lo as i64, hi as i64) as i8
+}
+
+/// Express a positive real multiplier `x` as `(m, s)` with
+/// `x ≈ m · 2^-s`, `m ∈ [2^30, 2^31)`, `s ≤ 62`. Host-side helper for
+/// export; returns `None` for a non-positive or out-of-range `x`.
+pub fn quantize_multiplier(x: f64) -> Option<(i32, u8)> {
+    if !(x > 0.0 && x.is_finite()) {
+        return None;
+    }
+    let mut s: i32 = 0;
+    let mut v = x;
+    while v < (1u64 << 30) as f64 {
+        v *= 2.0;
+        s += 1;
+        if s > 62 {
+            return None;
+        }
+    }
+    while v >= (1u64 << 31) as f64 {
+        v /= 2.0;
+        s -= 1;
+        if s < 0 {
+            return None;
+        }
+    }
+    let m = libm::round(v) as i64;
+    let (m, s) = if m >= 1i64 << 31 {
+        (m / 2, s - 1)
+    } else {
+        (m, s)
+    };
+    if s < 0 {
+        return None;
+    }
+    Some((m as i32, s as u8))
+}
+
+use crate::weights::{le_i32, parse, WeightsError, WeightsRecord};
+
+/// Why a forward pass could not run.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum EngineError {
+    /// Scratch shorter than [`scratch_len`].
+    ScratchTooSmall,
+    /// Input shorter than `channels × width × height`, or output shorter than
+    /// `width × height`.
+    BadBuffer,
+    /// A zero-sized grid.
+    EmptyGrid,
+}
+
+/// A validated int8 network over borrowed weight bytes.
+#[derive(Clone, Copy, Debug)]
+pub struct Int8Net<'a> {
+    rec: WeightsRecord<'a>,
+    variant: Variant,
+}
+
+/// Map a stored input byte (`x · 255`) to int8 at scale 1/127.
+#[inline]
+pub fn input_to_i8(u: u8) -> i8 {
+    ((u as u32 * 127 + 127) / 255) as i8
+}
+
+impl<'a> Int8Net<'a> {
+    /// Parse and validate a weights file (see [`crate::weights`]).
+    pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, WeightsError> {
+        let rec = parse(bytes)?;
+        let variant = Variant::from_channels(rec.channels as usize)
+            .ok_or(WeightsError::BadVariant(rec.channels))?;
+        Ok(Self { rec, variant })
+    }
+
+    /// The variant.
+    pub fn variant(&self) -> Variant {
+        self.variant
+    }
+
+    /// The record.
+    pub fn record(&self) -> &WeightsRecord<'a> {
+        &self.rec
+    }
+
+    /// Scale of the output accumulators: `Q ≈ acc · q_scale()`.
+    pub fn q_scale(&self) -> f32 {
+        self.rec.scales[LAYERS - 1]
+    }
+
+    /// Dense forward pass. `input`: `C_in` planes of `width × height` bytes
+    /// (`x · 255`), channel-major; `q`: `width × height` i32 Q accumulators.
+    pub fn forward(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        scratch: &mut [i8],
+        q: &mut [i32],
+    ) -> Result<(), EngineError> {
+        let cin = self.variant.channels();
+        if width == 0 || height == 0 {
+            return Err(EngineError::EmptyGrid);
+        }
+        let n = width * height;
+        if input.len() < cin * n || q.len() < n {
+            return Err(EngineError::BadBuffer);
+        }
+        if scratch.len() < scratch_len(cin, width, height) {
+            return Err(EngineError::ScratchTooSmall);
+        }
+        let (we, he) = canvas(width, height);
+        let full = we * he;
+        let (hw, hh) = (we / 2, he / 2);
+        let half = hw * hh;
+        let (x0, rest) = scratch.split_at_mut(cin * full);
+        let (a0, rest) = rest.split_at_mut(C0 * full);
+        let (ha, rest) = rest.split_at_mut(CM * half);
+        let hb = &mut rest[..CM * half];
+        // Input on the even canvas, zero padded.
+        for ch in 0..cin {
+            for r in 0..he {
+                for c in 0..we {
+                    x0[ch * full + r * we + c] = if r < height && c < width {
+                        input_to_i8(input[ch * n + r * width + c])
+                    } else {
+                        0
+                    };
+                }
+            }
+        }
+        let l = &self.rec.layers;
+        conv3x3(x0, cin, he, we, &l[0], 1, a0);
+        // 2x2 max-pool into ha (first C0 planes).
+        for ch in 0..C0 {
+            for r in 0..hh {
+                for c in 0..hw {
+                    let p = |dr: usize, dc: usize| a0[ch * full + (2 * r + dr) * we + 2 * c + dc];
+                    ha[ch * half + r * hw + c] = p(0, 0).max(p(0, 1)).max(p(1, 0)).max(p(1, 1));
+                }
+            }
+        }
+        conv3x3(ha, C0, hh, hw, &l[1], DILATIONS[0], hb);
+        conv3x3(hb, CM, hh, hw, &l[2], DILATIONS[1], ha);
+        conv3x3(ha, CM, hh, hw, &l[3], DILATIONS[2], hb);
+        conv3x3(hb, CM, hh, hw, &l[4], DILATIONS[3], ha);
+        conv3x3(ha, CM, hh, hw, &l[5], DILATIONS[4], hb);
+        // Head: 1x1 over [a0 (8), upsampled hb (12)], then 1x1 to Q.
+        let (l6, l7) = (&l[6], &l[7]);
+        let mut f = [0i8; C0 + CM];
+        let mut h1 = [0i8; CH];
+        for r in 0..height {
+            for c in 0..width {
+                for ch in 0..C0 {
+                    f[ch] = a0[ch * full + r * we + c];
+                }
+                for ch in 0..CM {
+                    f[C0 + ch] = hb[ch * half + (r / 2) * hw + c / 2];
+                }
+                for (o, h) in h1.iter_mut().enumerate() {
+                    let mut acc = le_i32(l6.bias, o);
+                    let w = &l6.weights[o * (C0 + CM)..(o + 1) * (C0 + CM)];
+                    for (wi, xi) in w.iter().zip(f.iter()) {
+                        acc += (*wi as i8) as i32 * *xi as i32;
+                    }
+                    *h = requantize(acc, le_i32(l6.multiplier, o), l6.shift[o], 0, 127);
+                }
+                let mut acc = le_i32(l7.bias, 0);
+                for (wi, xi) in l7.weights.iter().zip(h1.iter()) {
+                    acc += (*wi as i8) as i32 * *xi as i32;
+                }
+                q[r * width + c] = acc;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// 3×3 convolution with zero padding `dilation`, ReLU and requantisation.
+fn conv3x3(
+    input: &[i8],
+    cin: usize,
+    h: usize,
+    w: usize,
+    l: &crate::weights::LayerRecord<'_>,
+    dilation: usize,
+    out: &mut [i8],
+) {
+    let plane = h * w;
+    let d = dilation as isize;
+    for o in 0..l.cout as usize {
+        let bias = le_i32(l.bias, o);
+        let m = le_i32(l.multiplier, o);
+        let s = l.shift[o];
+        let wo = &l.weights[o * cin * 9..(o + 1) * cin * 9];
+        for r in 0..h {
+            for c in 0..w {
+                let mut acc = bias;
+                for ci in 0..cin {
+                    let wk = &wo[ci * 9..ci * 9 + 9];
+                    let base = ci * plane;
+                    for ky in 0..3 {
+                        let rr = r as isize + (ky as isize - 1) * d;
+                        if rr < 0 || rr >= h as isize {
+                            continue;
+                        }
+                        let row = base + rr as usize * w;
+                        for kx in 0..3 {
+                            let cc = c as isize + (kx as isize - 1) * d;
+                            if cc < 0 || cc >= w as isize {
+                                continue;
+                            }
+                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize] as i32;
+                        }
+                    }
+                }
+                out[o * plane + r * w + c] = requantize(acc, m, s, 0, 127);
+            }
+        }
+    }
+}
+
+/// [`crate::policy::QNetwork`] over an [`Int8Net`] and caller scratch.
+pub struct Int8Q<'a, 's> {
+    /// The network.
+    pub net: Int8Net<'a>,
+    scratch: &'s mut [i8],
+    acc: &'s mut [i32],
+}
+
+impl<'a, 's> Int8Q<'a, 's> {
+    /// Wrap a network with scratch (≥ [`scratch_len`]) and an accumulator
+    /// buffer (≥ cells).
+    pub fn new(net: Int8Net<'a>, scratch: &'s mut [i8], acc: &'s mut [i32]) -> Self {
+        Self { net, scratch, acc }
+    }
+    /// The last pass's raw accumulators.
+    pub fn accumulators(&self) -> &[i32] {
+        self.acc
+    }
+}
+
+impl crate::policy::QNetwork for Int8Q<'_, '_> {
+    type Error = EngineError;
+    fn channels(&self) -> usize {
+        self.net.variant().channels()
+    }
+    fn q_map(
+        &mut self,
+        input: &[u8],
+        width: u16,
+        height: u16,
+        q: &mut [f32],
+    ) -> Result<(), EngineError> {
+        let n = width as usize * height as usize;
+        if q.len() < n || self.acc.len() < n {
+            return Err(EngineError::BadBuffer);
+        }
+        self.net.forward(
+            input,
+            width as usize,
+            height as usize,
+            self.scratch,
+            self.acc,
+        )?;
+        let s = self.net.q_scale();
+        for (o, &a) in q.iter_mut().zip(self.acc.iter()).take(n) {
+            *o = a as f32 * s;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn budget_numbers() {
+        assert_eq!(total_weights(4), 6672);
+        assert_eq!(total_weights(5), 6744);
+        assert!(macs(4, 46, 46) <= 5_000_000, "{}", macs(4, 46, 46));
+        assert!(macs(5, 46, 46) <= 5_000_000, "{}", macs(5, 46, 46));
+        assert!(total_weights(5) <= 32 * 1024);
+    }
+
+    #[test]
+    fn requantize_rounds_and_saturates() {
+        let (m, s) = quantize_multiplier(0.5).unwrap();
+        assert_eq!(requantize(10, m, s, 0, 127), 5);
+        assert_eq!(requantize(11, m, s, 0, 127), 6); // 5.5 rounds up
+        assert_eq!(requantize(1000, m, s, 0, 127), 127);
+        assert_eq!(requantize(-10, m, s, 0, 127), 0);
+        let (m, s) = quantize_multiplier(0.0123).unwrap();
+        assert!((m as f64 / (1u64 << s) as f64 - 0.0123).abs() < 1e-9);
+        assert!(quantize_multiplier(0.0).is_none());
+        assert_eq!(input_to_i8(255), 127);
+        assert_eq!(input_to_i8(0), 0);
+    }
+}

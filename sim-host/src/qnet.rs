@@ -1,0 +1,360 @@
+//! The float Q-network on the host: weights, the reference forward pass (the
+//! "float policy" that `quant-check` compares the int8 engine against), the
+//! same network in burn for training, and the network holders the host
+//! policies use.
+//!
+//! The architecture is `objsearch_core::dqn`'s; this module mirrors it op for
+//! op: zero-padded 3×3 convolutions with dilation, ReLU, 2×2 max-pool on the
+//! even canvas, nearest 2× upsample, concat, two 1×1 layers.
+
+use burn::tensor::module::{conv2d, max_pool2d};
+use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
+use burn::tensor::{Device, Tensor, TensorData};
+use objsearch_core::dqn::{canvas, shapes, Int8Net, Variant, C0, CM, DILATIONS, LAYERS};
+use objsearch_core::policy::QNetwork;
+use objsearch_core::rng::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Float weights: per layer, `w[cout][cin][k][k]` and `b[cout]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct FloatNet {
+    /// Input channels (4 or 5).
+    pub channels: usize,
+    /// Weights per layer.
+    pub w: Vec<Vec<f32>>,
+    /// Biases per layer.
+    pub b: Vec<Vec<f32>>,
+}
+
+/// Largest activation of each layer's output (for int8 calibration).
+pub type ActivationMax = [f32; LAYERS];
+
+impl FloatNet {
+    /// He-uniform initialisation from `seed`.
+    pub fn new(variant: Variant, seed: u64) -> Self {
+        let mut rng = Rng::with_stream(seed, 0x1e77);
+        let sh = shapes(variant.channels());
+        let mut w: Vec<Vec<f32>> = Vec::new();
+        let mut b: Vec<Vec<f32>> = Vec::new();
+        for s in sh {
+            let fan_in = (s.cin * s.k * s.k) as f32;
+            let bound = (6.0 / fan_in).sqrt();
+            w.push(
+                (0..s.weights())
+                    .map(|_| (rng.unit() * 2.0 - 1.0) * bound)
+                    .collect(),
+            );
+            b.push(vec![0.0; s.cout]);
+        }
+        // A small last layer: initial Q values near 0.
+        for v in w[LAYERS - 1].iter_mut() {
+            *v *= 0.1;
+        }
+        Self {
+            channels: variant.channels(),
+            w,
+            b,
+        }
+    }
+
+    /// The variant.
+    pub fn variant(&self) -> Variant {
+        Variant::from_channels(self.channels).unwrap_or(Variant::Paper)
+    }
+
+    /// Check shapes against the architecture.
+    pub fn validate(&self) -> Result<(), String> {
+        let v = Variant::from_channels(self.channels)
+            .ok_or_else(|| format!("channels {} is not 4 or 5", self.channels))?;
+        let sh = shapes(v.channels());
+        if self.w.len() != LAYERS || self.b.len() != LAYERS {
+            return Err(format!("expected {LAYERS} layers"));
+        }
+        for (i, s) in sh.iter().enumerate() {
+            if self.w[i].len() != s.weights() || self.b[i].len() != s.cout {
+                return Err(format!("layer {i}: wrong size"));
+            }
+            if self.w[i].iter().chain(&self.b[i]).any(|x| !x.is_finite()) {
+                return Err(format!("layer {i}: non-finite weight"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Dense forward pass: `input` holds `channels` planes of `width ×
+    /// height` bytes (`x · 255`); returns Q for every cell. With `stats`,
+    /// records each layer's largest output.
+    pub fn forward(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        mut stats: Option<&mut ActivationMax>,
+    ) -> Vec<f32> {
+        let n = width * height;
+        let (we, he) = canvas(width, height);
+        let full = we * he;
+        let (hw, hh) = (we / 2, he / 2);
+        let mut x = vec![0.0f32; self.channels * full];
+        for ch in 0..self.channels {
+            for r in 0..height {
+                for c in 0..width {
+                    x[ch * full + r * we + c] = input[ch * n + r * width + c] as f32 / 255.0;
+                }
+            }
+        }
+        let mut note = |l: usize, v: &[f32]| {
+            if let Some(s) = stats.as_deref_mut() {
+                s[l] = v.iter().fold(s[l], |m, &a| m.max(a));
+            }
+        };
+        let a0 = conv3x3_f32(&x, self.channels, he, we, &self.w[0], &self.b[0], C0, 1);
+        note(0, &a0);
+        let mut p = vec![0.0f32; C0 * hw * hh];
+        for ch in 0..C0 {
+            for r in 0..hh {
+                for c in 0..hw {
+                    let g = |dr: usize, dc: usize| a0[ch * full + (2 * r + dr) * we + 2 * c + dc];
+                    p[ch * hw * hh + r * hw + c] = g(0, 0).max(g(0, 1)).max(g(1, 0)).max(g(1, 1));
+                }
+            }
+        }
+        let mut h = conv3x3_f32(&p, C0, hh, hw, &self.w[1], &self.b[1], CM, DILATIONS[0]);
+        note(1, &h);
+        for l in 2..=5 {
+            h = conv3x3_f32(&h, CM, hh, hw, &self.w[l], &self.b[l], CM, DILATIONS[l - 1]);
+            note(l, &h);
+        }
+        let half = hw * hh;
+        let mut q = vec![0.0f32; n];
+        let mut f = [0.0f32; C0 + CM];
+        let mut h6max = 0.0f32;
+        for r in 0..height {
+            for c in 0..width {
+                for ch in 0..C0 {
+                    f[ch] = a0[ch * full + r * we + c];
+                }
+                for ch in 0..CM {
+                    f[C0 + ch] = h[ch * half + (r / 2) * hw + c / 2];
+                }
+                let mut out = self.b[7][0];
+                for o in 0..objsearch_core::dqn::CH {
+                    let w = &self.w[6][o * (C0 + CM)..(o + 1) * (C0 + CM)];
+                    let mut acc = self.b[6][o];
+                    for (wi, xi) in w.iter().zip(f.iter()) {
+                        acc += wi * xi;
+                    }
+                    let a = acc.max(0.0);
+                    h6max = h6max.max(a);
+                    out += self.w[7][o] * a;
+                }
+                q[r * width + c] = out;
+            }
+        }
+        if let Some(s) = stats.as_deref_mut() {
+            s[6] = s[6].max(h6max);
+            s[7] = s[7].max(q.iter().fold(0.0f32, |m, &v| m.max(v.abs())));
+        }
+        q
+    }
+}
+
+/// Zero-padded 3×3 convolution with dilation and ReLU, `[cout][h][w]`.
+#[allow(clippy::too_many_arguments)]
+fn conv3x3_f32(
+    input: &[f32],
+    cin: usize,
+    h: usize,
+    w: usize,
+    wt: &[f32],
+    b: &[f32],
+    cout: usize,
+    d: usize,
+) -> Vec<f32> {
+    let plane = h * w;
+    let mut out = vec![0.0f32; cout * plane];
+    for o in 0..cout {
+        let op = &mut out[o * plane..(o + 1) * plane];
+        op.iter_mut().for_each(|v| *v = b[o]);
+        for ci in 0..cin {
+            let ip = &input[ci * plane..(ci + 1) * plane];
+            for ky in 0..3 {
+                let dy = (ky as isize - 1) * d as isize;
+                for kx in 0..3 {
+                    let dx = (kx as isize - 1) * d as isize;
+                    let wv = wt[((o * cin + ci) * 3 + ky) * 3 + kx];
+                    let (c0, c1) = (
+                        (-dx).max(0) as usize,
+                        (w as isize - dx.max(0)).max(0) as usize,
+                    );
+                    if c0 >= c1 {
+                        continue;
+                    }
+                    for r in 0..h {
+                        let rr = r as isize + dy;
+                        if rr < 0 || rr >= h as isize {
+                            continue;
+                        }
+                        let src = &ip[rr as usize * w..(rr as usize + 1) * w];
+                        let dst = &mut op[r * w..(r + 1) * w];
+                        for c in c0..c1 {
+                            dst[c] += wv * src[(c as isize + dx) as usize];
+                        }
+                    }
+                }
+            }
+        }
+        op.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    out
+}
+
+/// Batched burn forward over `[B, C, H_e, W_e]` inputs (already scaled to
+/// `[0, 1]` and padded to the even canvas). `params` are `(w, b)` per layer.
+pub fn burn_forward(params: &[(Tensor<4>, Tensor<1>)], x: Tensor<4>) -> Tensor<4> {
+    use burn::tensor::activation::relu;
+    let a0 = relu(conv2d(
+        x,
+        params[0].0.clone(),
+        Some(params[0].1.clone()),
+        ConvOptions::new([1, 1], [1, 1], [1, 1], 1),
+    ));
+    let mut h = max_pool2d(a0.clone(), MaxPoolOptions::new([2, 2]));
+    for l in 1..=5 {
+        let d = DILATIONS[l - 1];
+        h = relu(conv2d(
+            h,
+            params[l].0.clone(),
+            Some(params[l].1.clone()),
+            ConvOptions::new([1, 1], [d, d], [d, d], 1),
+        ));
+    }
+    let [bsz, ch, hh, hw] = h.dims();
+    let up: Tensor<4> = h
+        .reshape([bsz, ch, hh, 1, hw, 1])
+        .expand([bsz, ch, hh, 2, hw, 2])
+        .reshape([bsz, ch, 2 * hh, 2 * hw]);
+    let cat = Tensor::cat(vec![a0, up], 1);
+    let h6 = relu(conv2d(
+        cat,
+        params[6].0.clone(),
+        Some(params[6].1.clone()),
+        ConvOptions::new([1, 1], [0, 0], [1, 1], 1),
+    ));
+    conv2d(
+        h6,
+        params[7].0.clone(),
+        Some(params[7].1.clone()),
+        ConvOptions::new([1, 1], [0, 0], [1, 1], 1),
+    )
+}
+
+/// Burn tensors of a float net's parameters; `grad` makes them autodiff leaves.
+pub fn burn_params(net: &FloatNet, device: &Device, grad: bool) -> Vec<(Tensor<4>, Tensor<1>)> {
+    shapes(net.channels)
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let w = Tensor::<4>::from_data(
+                TensorData::new(net.w[i].clone(), [s.cout, s.cin, s.k, s.k]),
+                device,
+            );
+            let b = Tensor::<1>::from_data(TensorData::new(net.b[i].clone(), [s.cout]), device);
+            if grad {
+                (w.autodiff().require_grad(), b.autodiff().require_grad())
+            } else {
+                (w, b)
+            }
+        })
+        .collect()
+}
+
+/// Inputs for burn: `states` (each `channels × width × height` bytes) to a
+/// `[B, C, H_e, W_e]` tensor.
+pub fn burn_input(
+    states: &[&[u8]],
+    channels: usize,
+    width: usize,
+    height: usize,
+    device: &Device,
+) -> Tensor<4> {
+    let (we, he) = canvas(width, height);
+    let n = width * height;
+    let mut v = vec![0.0f32; states.len() * channels * we * he];
+    for (bi, s) in states.iter().enumerate() {
+        for ch in 0..channels {
+            let base = (bi * channels + ch) * we * he;
+            for r in 0..height {
+                for c in 0..width {
+                    v[base + r * we + c] = s[ch * n + r * width + c] as f32 / 255.0;
+                }
+            }
+        }
+    }
+    Tensor::<4>::from_data(TensorData::new(v, [states.len(), channels, he, we]), device)
+}
+
+/// Parse int8 weights from bytes, leaking them to `'static` (weights are
+/// loaded once per process and shared by every episode).
+pub fn int8_from_bytes(
+    bytes: Vec<u8>,
+) -> Result<Int8Net<'static>, objsearch_core::weights::WeightsError> {
+    let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    Int8Net::from_bytes(leaked)
+}
+
+/// The network behind the host's BBDPS policy.
+#[derive(Clone)]
+pub enum HostNet {
+    /// None: BBDPS falls back to the nearest centroid.
+    None,
+    /// The float reference network.
+    Float(std::sync::Arc<FloatNet>),
+    /// The int8 engine (scratch is per thread).
+    Int8(Int8Net<'static>),
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<(Vec<i8>, Vec<i32>)> = const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+impl QNetwork for HostNet {
+    type Error = String;
+    fn channels(&self) -> usize {
+        match self {
+            HostNet::None => 4,
+            HostNet::Float(f) => f.channels,
+            HostNet::Int8(i) => i.variant().channels(),
+        }
+    }
+    fn q_map(
+        &mut self,
+        input: &[u8],
+        width: u16,
+        height: u16,
+        q: &mut [f32],
+    ) -> Result<(), String> {
+        let (w, h) = (width as usize, height as usize);
+        match self {
+            HostNet::None => Err("no network".into()),
+            HostNet::Float(f) => {
+                let out = f.forward(input, w, h, None);
+                q[..out.len()].copy_from_slice(&out);
+                Ok(())
+            }
+            HostNet::Int8(i) => SCRATCH.with(|s| {
+                let (scratch, acc) = &mut *s.borrow_mut();
+                let need = objsearch_core::dqn::scratch_len(i.variant().channels(), w, h);
+                scratch.resize(need, 0);
+                acc.resize(w * h, 0);
+                i.forward(input, w, h, scratch, acc)
+                    .map_err(|e| format!("{e:?}"))?;
+                let s = i.q_scale();
+                for (o, &a) in q.iter_mut().zip(acc.iter()) {
+                    *o = a as f32 * s;
+                }
+                Ok(())
+            }),
+        }
+    }
+}

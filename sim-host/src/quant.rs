@@ -1,0 +1,399 @@
+//! Post-training int8 quantisation (TFLite style) and the float-vs-int8
+//! comparison behind `objsearch quant-check`.
+//!
+//! Scales: input 1/127 (inputs are in `[0, 1]`); each layer's output scale is
+//! its largest activation on a calibration set of belief tensors collected in
+//! episodes, divided by 127 (layers 0 and 5 share the larger of the two, so
+//! the head's concat needs no rescaling). Weights: per output channel,
+//! `s_w = max|w| / 127`, `w_q = round(w / s_w)`. Biases: `round(b / (s_x s_w))`
+//! in int32. Requantisation multiplier `s_x s_w / s_y` as `(m, shift)`.
+
+use crate::qnet::{ActivationMax, FloatNet};
+use objsearch_core::dqn::{shapes, LAYERS};
+use objsearch_core::weights::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
+
+/// Largest activations over a calibration set of tensors.
+pub fn activation_ranges(
+    net: &FloatNet,
+    states: &[Vec<u8>],
+    width: usize,
+    height: usize,
+) -> ActivationMax {
+    let mut m = [0.0f32; LAYERS];
+    for s in states {
+        net.forward(s, width, height, Some(&mut m));
+    }
+    m
+}
+
+/// Quantise a float network into weights-file bytes.
+pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, String> {
+    net.validate()?;
+    let sh = shapes(net.channels);
+    let s_in = 1.0f64 / 127.0;
+    let floor = 1e-6f64;
+    let mut out_scale = [0f64; LAYERS];
+    for l in 0..LAYERS - 1 {
+        out_scale[l] = (ranges[l] as f64).max(floor) / 127.0;
+    }
+    let shared = out_scale[0].max(out_scale[5]);
+    out_scale[0] = shared;
+    out_scale[5] = shared;
+    let in_scale = |l: usize| -> f64 {
+        match l {
+            0 => s_in,
+            6 => shared,
+            _ => out_scale[l - 1],
+        }
+    };
+    let mut bufs: Vec<(Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>)> = Vec::new();
+    let mut q_scale = 1.0f64;
+    for (l, s) in sh.iter().enumerate() {
+        let per = s.cin * s.k * s.k;
+        let (mut wq, mut bq, mut mq, mut sq) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for o in 0..s.cout {
+            let w = &net.w[l][o * per..(o + 1) * per];
+            let sw = (w.iter().fold(0.0f32, |m, x| m.max(x.abs())) as f64).max(1e-12) / 127.0;
+            for &x in w {
+                wq.push(((x as f64 / sw).round().clamp(-127.0, 127.0) as i8) as u8);
+            }
+            let acc_scale = in_scale(l) * sw;
+            let b = (net.b[l][o] as f64 / acc_scale)
+                .round()
+                .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
+            bq.extend_from_slice(&b.to_le_bytes());
+            if l + 1 < LAYERS {
+                let (m, shift) = objsearch_core::dqn::quantize_multiplier(acc_scale / out_scale[l])
+                    .ok_or_else(|| format!("layer {l} channel {o}: multiplier out of range"))?;
+                mq.extend_from_slice(&m.to_le_bytes());
+                sq.push(shift);
+            } else {
+                q_scale = acc_scale;
+                mq.extend_from_slice(&(1i32 << 30).to_le_bytes());
+                sq.push(0);
+            }
+        }
+        bufs.push((wq, bq, mq, sq));
+    }
+    out_scale[LAYERS - 1] = q_scale;
+    let layers: [LayerRecord<'_>; LAYERS] = std::array::from_fn(|l| LayerRecord {
+        cin: sh[l].cin as u16,
+        cout: sh[l].cout as u16,
+        k: sh[l].k as u8,
+        dilation: sh[l].dilation as u8,
+        weights: &bufs[l].0,
+        bias: &bufs[l].1,
+        multiplier: &bufs[l].2,
+        shift: &bufs[l].3,
+    });
+    let rec = WeightsRecord {
+        magic: MAGIC,
+        version: VERSION,
+        channels: net.channels as u8,
+        input_scale: s_in as f32,
+        scales: out_scale.map(|x| x as f32),
+        layers,
+    };
+    let mut buf = vec![0u8; 64 * 1024];
+    let bytes = encode(&rec, &mut buf).ok_or("encoding failed")?;
+    Ok(bytes.to_vec())
+}
+
+use crate::episode::{Episode, EpisodeConfig};
+use crate::eval::{episode_seed, start_poses};
+use crate::qnet::HostNet;
+use crate::world::World;
+use objsearch_core::dqn::Int8Net;
+use objsearch_core::policy::{AnyPolicy, Method};
+use serde::Serialize;
+use std::sync::Arc;
+
+/// A decision state sampled from an episode.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// World index.
+    pub world: usize,
+    /// Input bytes.
+    pub state: Vec<u8>,
+    /// Admissible centroid cells.
+    pub admissible: Vec<u16>,
+}
+
+/// Decision states from `episodes` episodes per world, run with BBDPS on the
+/// float network `nets[w]` (eval protocol start poses, stream `seed`).
+pub fn sample_states(
+    worlds: &[(World, u8)],
+    nets: &[Arc<FloatNet>],
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<Vec<Sample>, String> {
+    let mut out = Vec::new();
+    for (wi, (w, t)) in worlds.iter().enumerate() {
+        let starts = start_poses(w, *t, episodes, seed, base)?;
+        let mut cfg = base.clone();
+        cfg.net = HostNet::Float(nets[wi].clone());
+        let n = w.grid.len();
+        for (e, s) in starts.iter().enumerate() {
+            let mut ep = Episode::new(w, Method::Bbdps, *t, *s, episode_seed(seed, wi, e), &cfg);
+            let mut decisions = 0;
+            while ep.advance().is_some() {
+                let c = ep.searcher.counters().decisions;
+                if c > decisions {
+                    decisions = c;
+                    if let AnyPolicy::Bbdps(b) = ep.searcher.policy() {
+                        let admissible = ep
+                            .searcher
+                            .clusters()
+                            .admissible()
+                            .filter_map(|m| ep.searcher.clusters().centroid(m).map(|c| c as u16))
+                            .collect();
+                        out.push(Sample {
+                            world: wi,
+                            state: b.tensor().as_flattened()[..nets[wi].channels * n].to_vec(),
+                            admissible,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Float vs int8 on sampled states.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Agreement {
+    /// States compared.
+    pub states: usize,
+    /// Fraction whose top-1 admissible goal is the same.
+    pub top1: f64,
+    /// Mean over states of max |Q_f − Q_q| / (Q_f range over admissible goals).
+    pub rel_err_mean: f64,
+    /// Largest such relative error.
+    pub rel_err_max: f64,
+}
+
+/// Compare a float and an int8 network on samples of one world.
+pub fn compare(
+    float: &FloatNet,
+    int8: &Int8Net<'_>,
+    samples: &[&Sample],
+    width: usize,
+    height: usize,
+) -> Agreement {
+    let mut agree = 0usize;
+    let mut rel = Vec::new();
+    let mut scratch = vec![0i8; objsearch_core::dqn::scratch_len(float.channels, width, height)];
+    let mut acc = vec![0i32; width * height];
+    for s in samples {
+        if s.admissible.is_empty() {
+            continue;
+        }
+        let qf = float.forward(&s.state, width, height, None);
+        if int8
+            .forward(&s.state, width, height, &mut scratch, &mut acc)
+            .is_err()
+        {
+            rel.push(f64::INFINITY);
+            continue;
+        }
+        let qs = int8.q_scale() as f64;
+        let arg = |f: &dyn Fn(usize) -> f64| {
+            s.admissible
+                .iter()
+                .copied()
+                .max_by(|&a, &b| f(a as usize).total_cmp(&f(b as usize)))
+        };
+        let (af, ai) = (arg(&|c| qf[c] as f64), arg(&|c| acc[c] as f64 * qs));
+        agree += (af == ai) as usize;
+        let (mut lo, mut hi, mut err) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for &c in &s.admissible {
+            let (f, q) = (qf[c as usize] as f64, acc[c as usize] as f64 * qs);
+            lo = lo.min(f);
+            hi = hi.max(f);
+            err = err.max((f - q).abs());
+        }
+        rel.push(if hi > lo { err / (hi - lo) } else { 0.0 });
+    }
+    let n = rel.len().max(1) as f64;
+    Agreement {
+        states: rel.len(),
+        top1: agree as f64 / n,
+        rel_err_mean: rel.iter().sum::<f64>() / n,
+        rel_err_max: rel.iter().fold(0.0f64, |m, &x| m.max(x)),
+    }
+}
+
+/// The whole `quant-check` report.
+#[derive(Clone, Debug, Serialize)]
+pub struct QuantReport {
+    /// Variant checked.
+    pub variant: String,
+    /// Per world: (name, agreement).
+    pub agreement: Vec<(String, Agreement)>,
+    /// All worlds together.
+    pub overall: Agreement,
+    /// Eval with the float and the int8 network (same seeds).
+    pub eval: Vec<QuantEval>,
+    /// Goals: top-1 ≥ 99.5%, SR within 1 point on every world.
+    pub top1_goal_met: bool,
+    /// Whether SR differs by at most 0.01 on every world.
+    pub sr_goal_met: bool,
+}
+
+/// Eval numbers for one world.
+#[derive(Clone, Debug, Serialize)]
+pub struct QuantEval {
+    /// World.
+    pub world: String,
+    /// Float SR.
+    pub float_sr: f64,
+    /// int8 SR.
+    pub int8_sr: f64,
+    /// Float mean actions over its successes.
+    pub float_actions: f64,
+    /// int8 mean actions over its successes.
+    pub int8_actions: f64,
+    /// Episodes where the two made any different decision outcome.
+    pub episodes: usize,
+}
+
+impl QuantReport {
+    /// Markdown table.
+    pub fn table(&self) -> String {
+        let mut s = format!("quant-check ({})\n\n| world | states | top-1 agreement | mean rel. Q error | max rel. Q error |\n|---|---|---|---|---|\n", self.variant);
+        for (w, a) in self
+            .agreement
+            .iter()
+            .chain(std::iter::once(&("all".to_string(), self.overall.clone())))
+        {
+            s.push_str(&format!(
+                "| {w} | {} | {:.4} | {:.4} | {:.4} |\n",
+                a.states, a.top1, a.rel_err_mean, a.rel_err_max
+            ));
+        }
+        s.push_str("\n| world | episodes | SR float | SR int8 | actions float | actions int8 |\n|---|---|---|---|---|---|\n");
+        for e in &self.eval {
+            s.push_str(&format!(
+                "| {} | {} | {:.2} | {:.2} | {:.1} | {:.1} |\n",
+                e.world, e.episodes, e.float_sr, e.int8_sr, e.float_actions, e.int8_actions
+            ));
+        }
+        s.push_str(&format!(
+            "\ntop-1 ≥ 99.5%: {}; SR within 1 point: {}\n",
+            if self.top1_goal_met { "met" } else { "NOT met" },
+            if self.sr_goal_met { "met" } else { "NOT met" }
+        ));
+        s
+    }
+}
+
+/// Run the check: load `<dir>/<stem>.float.json` and `<dir>/<stem>.bin` per
+/// world, sample states, compare, and evaluate both.
+pub fn quant_check(
+    worlds: &[(World, u8)],
+    variant: objsearch_core::dqn::Variant,
+    dir: &std::path::Path,
+    sample_episodes: usize,
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<QuantReport, String> {
+    let mut floats = Vec::new();
+    let mut int8s = Vec::new();
+    for (w, _) in worlds {
+        let stem = match variant {
+            objsearch_core::dqn::Variant::Paper => w.name.clone(),
+            objsearch_core::dqn::Variant::Geodesic => format!("{}-geodesic5", w.name),
+        };
+        let fp = dir.join(format!("{stem}.float.json"));
+        let text = std::fs::read_to_string(&fp).map_err(|e| format!("{}: {e}", fp.display()))?;
+        let f: FloatNet = serde_json::from_str(&text)
+            .map_err(|e| format!("{}:{}: {e}", fp.display(), e.line()))?;
+        f.validate().map_err(|e| format!("{}: {e}", fp.display()))?;
+        floats.push(Arc::new(f));
+        let bp = dir.join(format!("{stem}.bin"));
+        let bytes = std::fs::read(&bp).map_err(|e| format!("{}: {e}", bp.display()))?;
+        int8s.push(
+            crate::qnet::int8_from_bytes(bytes)
+                .map_err(|e| format!("{}: refused: {e:?}", bp.display()))?,
+        );
+    }
+    // Sample on a seed stream apart from the eval's.
+    let samples = sample_states(worlds, &floats, sample_episodes, seed ^ 0x9a11, base)?;
+    let mut agreement = Vec::new();
+    for (wi, (w, _)) in worlds.iter().enumerate() {
+        let ss: Vec<&Sample> = samples.iter().filter(|s| s.world == wi).collect();
+        agreement.push((
+            w.name.clone(),
+            compare(
+                &floats[wi],
+                &int8s[wi],
+                &ss,
+                w.grid.width() as usize,
+                w.grid.height() as usize,
+            ),
+        ));
+    }
+    let total: usize = agreement.iter().map(|a| a.1.states).sum();
+    let overall = Agreement {
+        states: total,
+        top1: agreement
+            .iter()
+            .map(|a| a.1.top1 * a.1.states as f64)
+            .sum::<f64>()
+            / total.max(1) as f64,
+        rel_err_mean: agreement
+            .iter()
+            .map(|a| a.1.rel_err_mean * a.1.states as f64)
+            .sum::<f64>()
+            / total.max(1) as f64,
+        rel_err_max: agreement
+            .iter()
+            .map(|a| a.1.rel_err_max)
+            .fold(0.0, f64::max),
+    };
+    let methods = vec![
+        crate::eval::MethodSpec {
+            name: "float".into(),
+            method: Method::Bbdps,
+            nets: floats.iter().map(|f| HostNet::Float(f.clone())).collect(),
+        },
+        crate::eval::MethodSpec {
+            name: "int8".into(),
+            method: Method::Bbdps,
+            nets: int8s.iter().map(|n| HostNet::Int8(*n)).collect(),
+        },
+    ];
+    let spec = crate::eval::EvalSpec {
+        worlds,
+        methods: &methods,
+        episodes,
+        seed,
+        cfg: base.clone(),
+    };
+    let r = crate::eval::evaluate(&spec, &|| {})?;
+    let eval: Vec<QuantEval> = r
+        .worlds
+        .iter()
+        .map(|w| QuantEval {
+            world: w.name.clone(),
+            float_sr: w.methods[0].sr,
+            int8_sr: w.methods[1].sr,
+            float_actions: w.methods[0].own.actions_mean,
+            int8_actions: w.methods[1].own.actions_mean,
+            episodes,
+        })
+        .collect();
+    Ok(QuantReport {
+        variant: variant.name().to_string(),
+        top1_goal_met: overall.top1 >= 0.995,
+        sr_goal_met: eval
+            .iter()
+            .all(|e| (e.float_sr - e.int8_sr).abs() <= 0.01 + 1e-9),
+        agreement,
+        overall,
+        eval,
+    })
+}

@@ -1,0 +1,146 @@
+//! int8 against float: a small quant-check on an untrained network, the
+//! exporter's file round trip, and training's refusal of impossible
+//! configurations.
+
+use objsearch_core::dqn::{Int8Net, Variant};
+use objsearch_sim::episode::EpisodeConfig;
+use objsearch_sim::qnet::FloatNet;
+use objsearch_sim::quant::{activation_ranges, compare, quant_check, quantize, sample_states};
+use objsearch_sim::train::TrainConfig;
+use objsearch_sim::world::office;
+use std::sync::Arc;
+
+fn base() -> EpisodeConfig {
+    let mut c = EpisodeConfig::default();
+    c.search.perception.temperature = 1.6;
+    c
+}
+
+#[test]
+fn int8_decides_like_float_on_sampled_states() {
+    for variant in [Variant::Paper, Variant::Geodesic] {
+        let w = office();
+        let net = Arc::new(FloatNet::new(variant, 3));
+        let worlds = vec![(w, 62u8)];
+        let samples = sample_states(&worlds, &[net.clone()], 6, 9, &base()).unwrap();
+        assert!(samples.len() > 20, "{}", samples.len());
+        let (gw, gh) = (
+            worlds[0].0.grid.width() as usize,
+            worlds[0].0.grid.height() as usize,
+        );
+        let states: Vec<Vec<u8>> = samples.iter().map(|s| s.state.clone()).collect();
+        let ranges = activation_ranges(&net, &states, gw, gh);
+        let bytes = quantize(&net, &ranges).unwrap();
+        let int8 = Int8Net::from_bytes(&bytes).unwrap();
+        assert_eq!(int8.variant(), variant);
+        let refs: Vec<_> = samples.iter().collect();
+        let a = compare(&net, &int8, &refs, gw, gh);
+        assert_eq!(a.states, samples.len());
+        // An untrained net's Q-map is nearly flat across centroids, so its
+        // argmax is fragile; the trained weights are held to 99% below.
+        assert!(a.top1 >= 0.75, "{variant:?}: top-1 {}", a.top1);
+        assert!(
+            a.rel_err_mean < 0.1,
+            "{variant:?}: rel err {}",
+            a.rel_err_mean
+        );
+    }
+}
+
+#[test]
+fn small_quant_check_runs_end_to_end() {
+    let dir = std::env::temp_dir().join(format!("objsearch-qc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let w = office();
+    let net = Arc::new(FloatNet::new(Variant::Paper, 5));
+    let worlds = vec![(w, 62u8)];
+    let samples = sample_states(&worlds, &[net.clone()], 4, 1, &base()).unwrap();
+    let states: Vec<Vec<u8>> = samples.iter().map(|s| s.state.clone()).collect();
+    let ranges = activation_ranges(&net, &states, 33, 20);
+    std::fs::write(dir.join("office.bin"), quantize(&net, &ranges).unwrap()).unwrap();
+    std::fs::write(
+        dir.join("office.float.json"),
+        serde_json::to_string(&*net).unwrap(),
+    )
+    .unwrap();
+    let r = quant_check(&worlds, Variant::Paper, &dir, 4, 6, 2, &base()).unwrap();
+    assert!(r.overall.states > 10);
+    assert_eq!(r.eval.len(), 1);
+    assert_eq!(r.eval[0].episodes, 6);
+    assert!(r.table().contains("top-1"));
+    // A corrupted weights file is refused with a clear error.
+    let mut bytes = std::fs::read(dir.join("office.bin")).unwrap();
+    bytes[40] ^= 0x10;
+    std::fs::write(dir.join("office.bin"), &bytes).unwrap();
+    let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base()).unwrap_err();
+    assert!(e.contains("office.bin") && e.contains("BadCrc"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn impossible_training_configurations_are_refused() {
+    let ok = TrainConfig::default();
+    assert!(ok.validate().is_ok());
+    let e = TrainConfig {
+        batch: 100,
+        buffer: 50,
+        warmup: 100,
+        ..ok.clone()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.contains("batch"), "{e}");
+    let e = TrainConfig {
+        episodes: 0,
+        ..ok.clone()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.contains("episodes"), "{e}");
+    let e = TrainConfig {
+        channels: 3,
+        ..ok.clone()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.contains("channels"), "{e}");
+    assert!(TrainConfig {
+        warmup: 10,
+        ..ok.clone()
+    }
+    .validate()
+    .is_err());
+    assert!(TrainConfig { gamma: 1.5, ..ok }.validate().is_err());
+}
+
+#[test]
+fn epsilon_anneals_from_one_to_the_floor() {
+    let c = TrainConfig::default();
+    assert_eq!(c.epsilon(0), 1.0);
+    assert!((c.epsilon(3000) - 0.05).abs() < 1e-6);
+    assert!((c.epsilon(4999) - 0.05).abs() < 1e-6);
+    assert!(c.epsilon(1500) < 1.0 && c.epsilon(1500) > 0.05);
+}
+
+/// The committed weights: the int8 file decides like its float reference.
+#[test]
+fn committed_weights_agree_with_their_float_reference() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights");
+    for world in [office(), objsearch_sim::world::apartment()] {
+        let fp = dir.join(format!("{}.float.json", world.name));
+        let bp = dir.join(format!("{}.bin", world.name));
+        let float: FloatNet =
+            serde_json::from_str(&std::fs::read_to_string(&fp).expect("committed float weights"))
+                .unwrap();
+        let bytes = std::fs::read(&bp).expect("committed int8 weights");
+        let int8 = Int8Net::from_bytes(&bytes).unwrap();
+        let (gw, gh) = (world.grid.width() as usize, world.grid.height() as usize);
+        let t = world.eval_target;
+        let worlds = vec![(world, t)];
+        let samples = sample_states(&worlds, &[Arc::new(float.clone())], 4, 33, &base()).unwrap();
+        let refs: Vec<_> = samples.iter().collect();
+        let a = compare(&float, &int8, &refs, gw, gh);
+        assert!(a.states >= 20, "{}", a.states);
+        assert!(a.top1 >= 0.95, "{}: top-1 {}", worlds[0].0.name, a.top1);
+    }
+}

@@ -26,6 +26,7 @@
 //! | [`tensor`] | Sec. III-C a | the DQN input `T_t` and the admissible mask |
 //! | [`dqn`], [`weights`] | Sec. III-C c | the Q-network, its int8 engine and weights file |
 //! | [`searcher`] | Sec. III-C d, IV-A | the search state machine |
+//! | [`protocol`] | – | the serial wire protocol (COBS + CRC framed postcard) |
 //!
 //! Determinism: all transcendental functions come from `libm`, no fused
 //! multiply-add is requested anywhere, and every loop runs in index order, so
@@ -53,6 +54,7 @@ pub mod motion;
 pub mod observation;
 pub mod planner;
 pub mod policy;
+pub mod protocol;
 pub mod rng;
 pub mod searcher;
 pub mod tensor;

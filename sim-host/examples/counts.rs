@@ -1,27 +1,25 @@
-//! Print grid sizes, |F| and candidate counts of the built-in worlds and the shared maps.
+//! Print grid sizes, |F| and candidate counts of the built-in worlds and of
+//! the ROS maps given as arguments (the numbers in `memory-budget.md`).
 fn main() {
-    for w in [
+    let mut worlds = vec![
         objsearch_sim::world::office(),
         objsearch_sim::world::apartment(),
-    ] {
-        println!(
-            "{}: {}x{} cells, |F| = {}, candidates = {}",
-            w.name,
-            w.grid.width(),
-            w.grid.height(),
-            w.grid.reachable_count(),
-            w.grid.candidates().count()
-        );
-    }
+    ];
     for a in std::env::args().skip(1) {
-        let w = objsearch_sim::rosmap::load_world(std::path::Path::new(&a), 0).unwrap();
+        match objsearch_sim::rosmap::load_world(std::path::Path::new(&a), 0) {
+            Ok(w) => worlds.push(w),
+            Err(e) => eprintln!("{e}"),
+        }
+    }
+    for w in worlds {
+        let g = &w.grid;
         println!(
             "{}: {}x{} cells, |F| = {}, candidates = {}",
             w.name,
-            w.grid.width(),
-            w.grid.height(),
-            w.grid.reachable_count(),
-            w.grid.candidates().count()
+            g.width(),
+            g.height(),
+            g.reachable_count(),
+            g.candidates().count()
         );
     }
 }

@@ -185,6 +185,22 @@ fn load_world(spec: &str, object_seed: u64) -> Result<World, String> {
     ))
 }
 
+/// The named worlds (default: office and apartment), each with its target.
+fn load_worlds(names: Vec<String>, common: &Common) -> Result<Vec<(World, u8)>, String> {
+    let names = if names.is_empty() {
+        vec!["office".into(), "apartment".into()]
+    } else {
+        names
+    };
+    let mut ws = Vec::new();
+    for n in &names {
+        let w = load_world(n, common.object_seed)?;
+        let t = target_of(&w, &common.target)?;
+        ws.push((w, t));
+    }
+    Ok(ws)
+}
+
 fn target_of(w: &World, name: &Option<String>) -> Result<u8, String> {
     let Some(n) = name else {
         return Ok(w.eval_target);
@@ -246,7 +262,7 @@ fn stem(world: &str, v: objsearch_core::dqn::Variant) -> String {
 fn load_int8(path: &Path) -> Result<HostNet, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let net = int8_from_bytes(bytes).map_err(|e| format!("{}: refused: {e:?}", path.display()))?;
-    Ok(HostNet::Int8(net))
+    Ok(HostNet::Int8(std::sync::Arc::new(net)))
 }
 
 fn load_float(path: &Path) -> Result<FloatNet, String> {
@@ -269,9 +285,11 @@ fn method_spec(name: &str, worlds: &[(World, u8)], dir: &Path) -> Result<MethodS
         "bbdps-float" => (objsearch_core::dqn::Variant::Paper, true),
         "bbdps-geodesic5" => (objsearch_core::dqn::Variant::Geodesic, false),
         "bbdps-geodesic5-float" => (objsearch_core::dqn::Variant::Geodesic, true),
-        other => return Err(format!(
+        other => {
+            return Err(format!(
             "unknown method {other:?}: use rws, pcss, bbums, bbdps, bbdps-geodesic5 (or -float)"
-        )),
+        ))
+        }
     };
     let mut nets = Vec::new();
     for (w, _) in worlds {
@@ -308,17 +326,7 @@ fn run(cli: Cli) -> Result<(), String> {
             common,
         } => {
             let cfg = episode_config(&common.calibration)?;
-            let names = if worlds.is_empty() {
-                vec!["office".into(), "apartment".into()]
-            } else {
-                worlds
-            };
-            let mut ws = Vec::new();
-            for n in &names {
-                let w = load_world(n, common.object_seed)?;
-                let t = target_of(&w, &common.target)?;
-                ws.push((w, t));
-            }
+            let ws = load_worlds(worlds, &common)?;
             let names: Vec<String> = if methods.is_empty() {
                 let mut v: Vec<String> = ["rws", "pcss", "bbums"]
                     .iter()
@@ -508,17 +516,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let base = episode_config(&common.calibration)?;
             let v = variant_of(&variant)?;
-            let names = if worlds.is_empty() {
-                vec!["office".into(), "apartment".into()]
-            } else {
-                worlds
-            };
-            let mut ws = Vec::new();
-            for n in &names {
-                let w = load_world(n, common.object_seed)?;
-                let t = target_of(&w, &common.target)?;
-                ws.push((w, t));
-            }
+            let ws = load_worlds(worlds, &common)?;
             let report = objsearch_sim::quant::quant_check(
                 &ws,
                 v,

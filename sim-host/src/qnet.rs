@@ -151,7 +151,7 @@ impl FloatNet {
                 q[r * width + c] = out;
             }
         }
-        if let Some(s) = stats.as_deref_mut() {
+        if let Some(s) = stats {
             s[6] = s[6].max(h6max);
             s[7] = s[7].max(q.iter().fold(0.0f32, |m, &v| m.max(v.abs())));
         }
@@ -311,7 +311,7 @@ pub enum HostNet {
     /// The float reference network.
     Float(std::sync::Arc<FloatNet>),
     /// The int8 engine (scratch is per thread).
-    Int8(Int8Net<'static>),
+    Int8(std::sync::Arc<Int8Net<'static>>),
 }
 
 thread_local! {

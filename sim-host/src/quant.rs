@@ -46,7 +46,9 @@ pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, Strin
             _ => out_scale[l - 1],
         }
     };
-    let mut bufs: Vec<(Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>)> = Vec::new();
+    // Per layer: weights, biases, multipliers, shifts (as file bytes).
+    type LayerBytes = (Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>);
+    let mut bufs: Vec<LayerBytes> = Vec::new();
     let mut q_scale = 1.0f64;
     for (l, s) in sh.iter().enumerate() {
         let per = s.cin * s.k * s.k;
@@ -363,7 +365,10 @@ pub fn quant_check(
         crate::eval::MethodSpec {
             name: "int8".into(),
             method: Method::Bbdps,
-            nets: int8s.iter().map(|n| HostNet::Int8(*n)).collect(),
+            nets: int8s
+                .iter()
+                .map(|n| HostNet::Int8(std::sync::Arc::new(*n)))
+                .collect(),
         },
     ];
     let spec = crate::eval::EvalSpec {

@@ -148,6 +148,9 @@ impl TrainConfig {
     }
 }
 
+/// A next state and its admissible centroid cells.
+pub type NextState = (Vec<u8>, Vec<u16>);
+
 /// One decision-level transition.
 #[derive(Clone, Debug)]
 pub struct Transition {
@@ -158,7 +161,7 @@ pub struct Transition {
     /// `r_t`.
     pub reward: f32,
     /// `T_{t+1}` and its admissible centroid cells; `None` if terminal.
-    pub next: Option<(Vec<u8>, Vec<u16>)>,
+    pub next: Option<NextState>,
 }
 
 /// Run one training episode with the float network and ε; returns its
@@ -222,6 +225,17 @@ pub fn training_episode(
     }
     let ret = out.iter().map(|t| t.reward).sum();
     (out, r.outcome, ret)
+}
+
+/// A random start (a reachable cell's centre, uniform heading) and an
+/// episode seed, drawn from `r` in that order.
+fn random_start(world: &World, cells: &[usize], r: &mut Rng) -> (Pose, u64) {
+    let (x, y) = world
+        .grid
+        .center(cells[r.below(cells.len() as u32) as usize]);
+    let yaw = (r.unit() * 2.0 - 1.0) * std::f32::consts::PI;
+    let seed = ((r.next_u32() as u64) << 32) | r.next_u32() as u64;
+    (Pose { x, y, yaw }, seed)
 }
 
 /// Adam state over the flat parameter list.
@@ -307,7 +321,7 @@ pub fn train_step(
     let bsz = batch.len();
     // Targets from the next states, without gradients.
     let mut y = vec![0.0f32; bsz];
-    let nexts: Vec<(usize, &(Vec<u8>, Vec<u16>))> = batch
+    let nexts: Vec<(usize, &NextState)> = batch
         .iter()
         .enumerate()
         .filter_map(|(i, t)| t.next.as_ref().map(|n| (i, n)))
@@ -472,15 +486,7 @@ pub fn train(
                 let mut r = Rng::with_stream(cfg.seed, 0x5eed_0000 + e as u64);
                 let target =
                     world.training_targets[r.below(world.training_targets.len() as u32) as usize];
-                let (x, y) = world
-                    .grid
-                    .center(cells[r.below(cells.len() as u32) as usize]);
-                let start = Pose {
-                    x,
-                    y,
-                    yaw: (r.unit() * 2.0 - 1.0) * std::f32::consts::PI,
-                };
-                let seed = ((r.next_u32() as u64) << 32) | r.next_u32() as u64;
+                let (start, seed) = random_start(world, &cells, &mut r);
                 training_episode(world, &net, target, start, seed, eps, base)
             })
             .collect();
@@ -566,15 +572,7 @@ pub fn calibration_states(
         .flat_map_iter(|e| {
             let mut r = Rng::with_stream(seed, 0xca1_0000 + e as u64);
             let target = world.training_targets[e % world.training_targets.len()];
-            let (x, y) = world
-                .grid
-                .center(cells[r.below(cells.len() as u32) as usize]);
-            let start = Pose {
-                x,
-                y,
-                yaw: (r.unit() * 2.0 - 1.0) * std::f32::consts::PI,
-            };
-            let seed = ((r.next_u32() as u64) << 32) | r.next_u32() as u64;
+            let (start, seed) = random_start(world, &cells, &mut r);
             training_episode(world, net, target, start, seed, 0.0, base)
                 .0
                 .into_iter()

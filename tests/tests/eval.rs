@@ -4,7 +4,7 @@
 use objsearch_core::policy::Method;
 use objsearch_sim::calibrate::calibrate;
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::eval::{evaluate, EvalResult, EvalSpec};
+use objsearch_sim::eval::{evaluate, EvalResult, EvalSpec, MethodSpec};
 use objsearch_sim::sensor::SensorConfig;
 use objsearch_sim::world::{apartment, office};
 
@@ -34,10 +34,11 @@ fn run(threads: usize, episodes: usize, methods: &[Method]) -> EvalResult {
         .unwrap();
     let mut cfg = EpisodeConfig::default();
     cfg.search.perception.temperature = 1.6;
+    let methods: Vec<MethodSpec> = methods.iter().map(|&m| MethodSpec::plain(m)).collect();
     pool.install(|| {
         let spec = EvalSpec {
             worlds: &worlds,
-            methods,
+            methods: &methods,
             episodes,
             seed: 5,
             cfg,

@@ -3,7 +3,7 @@
 
 use objsearch_core::policy::Method;
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::eval::{evaluate, EvalSpec};
+use objsearch_sim::eval::{evaluate, EvalSpec, MethodSpec};
 use objsearch_sim::rosmap::load_world;
 use objsearch_tests::shared_maps;
 
@@ -48,7 +48,10 @@ fn a_short_eval_runs_on_a_real_map() {
     let worlds = vec![(w, t)];
     let spec = EvalSpec {
         worlds: &worlds,
-        methods: &[Method::Pcss, Method::Bbums],
+        methods: &[
+            MethodSpec::plain(Method::Pcss),
+            MethodSpec::plain(Method::Bbums),
+        ],
         episodes: 6,
         seed: 3,
         cfg: EpisodeConfig::default(),

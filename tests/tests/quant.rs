@@ -22,7 +22,7 @@ fn int8_decides_like_float_on_sampled_states() {
         let w = office();
         let net = Arc::new(FloatNet::new(variant, 3));
         let worlds = vec![(w, 62u8)];
-        let samples = sample_states(&worlds, &[net.clone()], 6, 9, &base()).unwrap();
+        let samples = sample_states(&worlds, std::slice::from_ref(&net), 6, 9, &base()).unwrap();
         assert!(samples.len() > 20, "{}", samples.len());
         let (gw, gh) = (
             worlds[0].0.grid.width() as usize,
@@ -54,7 +54,7 @@ fn small_quant_check_runs_end_to_end() {
     let w = office();
     let net = Arc::new(FloatNet::new(Variant::Paper, 5));
     let worlds = vec![(w, 62u8)];
-    let samples = sample_states(&worlds, &[net.clone()], 4, 1, &base()).unwrap();
+    let samples = sample_states(&worlds, std::slice::from_ref(&net), 4, 1, &base()).unwrap();
     let states: Vec<Vec<u8>> = samples.iter().map(|s| s.state.clone()).collect();
     let ranges = activation_ranges(&net, &states, 33, 20);
     std::fs::write(dir.join("office.bin"), quantize(&net, &ranges).unwrap()).unwrap();

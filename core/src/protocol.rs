@@ -1,0 +1,431 @@
+//! The serial wire protocol between the robot's perception computer (or the
+//! simulator) and the MCU running the search. See `docs/protocol.md` for the
+//! byte-level description and examples.
+//!
+//! **Frames.** `COBS(postcard(message) ‖ crc32(postcard(message)))` followed
+//! by one `0x00` delimiter. COBS (Cheshire & Baker, 1999) removes every zero
+//! byte from the body, so `0x00` always marks a frame end and a receiver
+//! resynchronises at the next delimiter after any corruption. CRC-32/IEEE,
+//! little-endian, as in [`crate::weights::crc32`].
+//!
+//! **Decoder.** [`FrameDecoder`] takes bytes one at a time into a fixed
+//! buffer. At a delimiter it returns the checked payload or a typed
+//! [`FrameError`]; bytes beyond its capacity mark the frame oversize and it is
+//! dropped at the next delimiter. No input byte sequence can make it panic
+//! or grow.
+
+use crate::classes::NUM_COCO;
+use crate::observation::Detection;
+use crate::weights::crc32;
+use serde::{Deserialize, Serialize};
+
+/// Protocol version carried by `Hello`.
+pub const PROTOCOL_VERSION: u16 = 1;
+/// Bytes per detection in an `Observation`: `u, v, depth` and 80 logits,
+/// little-endian `f32`.
+pub const DETECTION_BYTES: usize = 4 * (3 + NUM_COCO);
+/// Largest decoded payload (message + CRC) the MCU accepts: 16 detections
+/// plus headers.
+pub const MAX_PAYLOAD: usize = 16 * DETECTION_BYTES + 64;
+/// Largest encoded frame body (COBS adds one byte per 254).
+pub const MAX_FRAME: usize = MAX_PAYLOAD + MAX_PAYLOAD / 254 + 2;
+/// Map bytes per `MapInit` chunk (2 bits per cell: 1024 cells).
+pub const MAP_CHUNK_BYTES: usize = 256;
+
+/// Host → MCU.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum HostMsg<'a> {
+    /// Start of a session; the MCU answers `Ready` or `Error(BadVersion)`.
+    Hello {
+        /// [`PROTOCOL_VERSION`].
+        version: u16,
+    },
+    /// One chunk of the occupancy grid: 2 bits per cell in row-major order,
+    /// four cells per byte, low bits first (0 free, 1 occupied, 2 unknown).
+    MapInit {
+        /// Width in cells.
+        width: u16,
+        /// Height in cells.
+        height: u16,
+        /// Metres per cell.
+        resolution: f32,
+        /// World x of cell (0, 0)'s corner.
+        origin_x: f32,
+        /// World y of cell (0, 0)'s corner.
+        origin_y: f32,
+        /// Index of this chunk.
+        chunk: u16,
+        /// Number of chunks.
+        chunks: u16,
+        /// At most [`MAP_CHUNK_BYTES`] bytes of cells.
+        #[serde(borrow)]
+        cells: &'a [u8],
+    },
+    /// The target class (COCO id).
+    SetTarget {
+        /// COCO id.
+        class: u8,
+    },
+    /// Search configuration.
+    Config {
+        /// Softmax temperature.
+        temperature: f32,
+        /// Termination threshold τ.
+        tau: f32,
+        /// False-negative rate η.
+        eta: f32,
+        /// Distance decay λ.
+        lambda: f32,
+        /// Method code (`policy::Method as u8`).
+        method: u8,
+        /// Episode seed.
+        seed: u64,
+    },
+    /// One frame: pose and detections ([`DETECTION_BYTES`] each). `seq`
+    /// increases by one per new observation; a repeated `seq` is a retry, and
+    /// the MCU answers it with its cached reply instead of fusing it again.
+    Observation {
+        /// Sequence number (wrapping).
+        seq: u16,
+        /// World x.
+        x: f32,
+        /// World y.
+        y: f32,
+        /// Heading.
+        yaw: f32,
+        /// Packed detections.
+        #[serde(borrow)]
+        detections: &'a [u8],
+    },
+    /// Start a new episode with the same map and configuration.
+    Reset,
+}
+
+/// MCU → host.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum McuMsg {
+    /// Ready for the next message.
+    Ready,
+    /// Execute this primitive (`motion::Primitive as u8`).
+    Primitive(u8),
+    /// Target found.
+    Found {
+        /// Candidate cell.
+        cell: u16,
+        /// Calibrated confidence.
+        confidence: f32,
+    },
+    /// Horizon reached.
+    GaveUp,
+    /// Something was wrong; see [`ErrorCode`].
+    Error(u8),
+}
+
+/// Error codes carried by `McuMsg::Error`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum ErrorCode {
+    /// The CRC did not match.
+    BadCrc = 1,
+    /// COBS decoding failed.
+    BadCobs = 2,
+    /// The frame exceeded [`MAX_FRAME`].
+    Oversize = 3,
+    /// The payload is not a valid message.
+    Malformed = 4,
+    /// `Hello` carried another protocol version.
+    BadVersion = 5,
+    /// A message arrived before the map and configuration were complete.
+    NotReady = 6,
+    /// The map is invalid or does not fit.
+    BadMap = 7,
+    /// The configuration is out of range.
+    BadConfig = 8,
+    /// The observation was refused (pose off the map or in a wall).
+    BadObservation = 9,
+    /// BBDPS was asked for but the weights failed validation.
+    NoWeights = 10,
+    /// The episode has ended; send `Reset`.
+    Finished = 11,
+}
+
+/// Why a frame was dropped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum FrameError {
+    /// More than the decoder's capacity before a delimiter.
+    Oversize,
+    /// Not valid COBS.
+    BadCobs,
+    /// Shorter than a CRC, or the CRC does not match.
+    BadCrc,
+    /// The output buffer is too small (encoder).
+    BufferTooSmall,
+    /// The message could not be serialised (encoder).
+    Serialize,
+}
+
+impl FrameError {
+    /// The wire error code for a dropped frame.
+    pub fn code(self) -> ErrorCode {
+        match self {
+            FrameError::Oversize | FrameError::BufferTooSmall => ErrorCode::Oversize,
+            FrameError::BadCobs => ErrorCode::BadCobs,
+            FrameError::BadCrc => ErrorCode::BadCrc,
+            FrameError::Serialize => ErrorCode::Malformed,
+        }
+    }
+}
+
+/// COBS-encode `src` into `dst` (no delimiter). Returns the encoded length.
+pub fn cobs_encode(src: &[u8], dst: &mut [u8]) -> Result<usize, FrameError> {
+    let mut code_at = 0usize;
+    let mut out = 1usize;
+    let mut code = 1u8;
+    if dst.is_empty() {
+        return Err(FrameError::BufferTooSmall);
+    }
+    for &b in src {
+        if b == 0 {
+            dst[code_at] = code;
+            code_at = out;
+            out += 1;
+            code = 1;
+        } else {
+            *dst.get_mut(out).ok_or(FrameError::BufferTooSmall)? = b;
+            out += 1;
+            code += 1;
+            if code == 0xFF {
+                dst[code_at] = code;
+                code_at = out;
+                out += 1;
+                code = 1;
+            }
+        }
+        if out > dst.len() {
+            return Err(FrameError::BufferTooSmall);
+        }
+    }
+    *dst.get_mut(code_at).ok_or(FrameError::BufferTooSmall)? = code;
+    Ok(out)
+}
+
+/// COBS-decode `buf` in place (no delimiter inside). Returns the decoded
+/// length.
+pub fn cobs_decode_in_place(buf: &mut [u8]) -> Result<usize, FrameError> {
+    let (mut read, mut write) = (0usize, 0usize);
+    while read < buf.len() {
+        let code = buf[read];
+        if code == 0 {
+            return Err(FrameError::BadCobs);
+        }
+        read += 1;
+        for _ in 1..code {
+            let b = *buf.get(read).ok_or(FrameError::BadCobs)?;
+            if b == 0 {
+                return Err(FrameError::BadCobs);
+            }
+            buf[write] = b;
+            write += 1;
+            read += 1;
+        }
+        if code != 0xFF && read < buf.len() {
+            buf[write] = 0;
+            write += 1;
+        }
+    }
+    Ok(write)
+}
+
+/// Encode a message as a complete frame (body and delimiter) into `out`,
+/// using `scratch` for the payload. Returns the frame length.
+pub fn encode_frame<M: Serialize>(
+    msg: &M,
+    scratch: &mut [u8],
+    out: &mut [u8],
+) -> Result<usize, FrameError> {
+    let n = postcard::to_slice(msg, scratch)
+        .map_err(|_| FrameError::Serialize)?
+        .len();
+    let crc = crc32(&scratch[..n]);
+    scratch
+        .get_mut(n..n + 4)
+        .ok_or(FrameError::BufferTooSmall)?
+        .copy_from_slice(&crc.to_le_bytes());
+    let len = cobs_encode(&scratch[..n + 4], out)?;
+    *out.get_mut(len).ok_or(FrameError::BufferTooSmall)? = 0;
+    Ok(len + 1)
+}
+
+/// A streaming frame decoder with a `B`-byte buffer.
+#[derive(Clone, Debug)]
+pub struct FrameDecoder<const B: usize> {
+    buf: [u8; B],
+    len: usize,
+    oversize: bool,
+    payload: usize,
+}
+
+impl<const B: usize> Default for FrameDecoder<B> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const B: usize> FrameDecoder<B> {
+    /// An empty decoder.
+    pub const fn new() -> Self {
+        Self {
+            buf: [0; B],
+            len: 0,
+            oversize: false,
+            payload: 0,
+        }
+    }
+
+    /// Feed one byte. At a delimiter, returns `Some(Ok(()))` when a checked
+    /// payload is ready in [`FrameDecoder::payload`], or `Some(Err(_))` for a
+    /// dropped frame. Empty frames (back-to-back delimiters) are ignored.
+    pub fn push(&mut self, byte: u8) -> Option<Result<(), FrameError>> {
+        if byte != 0 {
+            if self.len < B {
+                self.buf[self.len] = byte;
+                self.len += 1;
+            } else {
+                self.oversize = true;
+            }
+            return None;
+        }
+        let (len, oversize) = (self.len, self.oversize);
+        self.len = 0;
+        self.oversize = false;
+        self.payload = 0;
+        if oversize {
+            return Some(Err(FrameError::Oversize));
+        }
+        if len == 0 {
+            return None;
+        }
+        let n = match cobs_decode_in_place(&mut self.buf[..len]) {
+            Ok(n) => n,
+            Err(e) => return Some(Err(e)),
+        };
+        if n < 4 {
+            return Some(Err(FrameError::BadCrc));
+        }
+        let (body, tail) = self.buf[..n].split_at(n - 4);
+        if crc32(body) != u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]) {
+            return Some(Err(FrameError::BadCrc));
+        }
+        self.payload = n - 4;
+        Some(Ok(()))
+    }
+
+    /// The last checked payload (postcard bytes of one message).
+    pub fn payload(&self) -> &[u8] {
+        &self.buf[..self.payload]
+    }
+}
+
+/// Decode a host message from a checked payload.
+pub fn decode_host(payload: &[u8]) -> Result<HostMsg<'_>, ErrorCode> {
+    postcard::from_bytes(payload).map_err(|_| ErrorCode::Malformed)
+}
+
+/// Decode an MCU message from a checked payload.
+pub fn decode_mcu(payload: &[u8]) -> Result<McuMsg, ErrorCode> {
+    postcard::from_bytes(payload).map_err(|_| ErrorCode::Malformed)
+}
+
+/// Pack a detection into [`DETECTION_BYTES`] little-endian bytes.
+pub fn pack_detection(d: &Detection, out: &mut [u8]) -> Result<(), FrameError> {
+    let out = out
+        .get_mut(..DETECTION_BYTES)
+        .ok_or(FrameError::BufferTooSmall)?;
+    let vals = [d.u, d.v, d.depth].into_iter().chain(d.logits);
+    for (chunk, v) in out.chunks_exact_mut(4).zip(vals) {
+        chunk.copy_from_slice(&v.to_le_bytes());
+    }
+    Ok(())
+}
+
+/// Unpack detection `i` of a packed list, or `None` past the end.
+pub fn unpack_detection(bytes: &[u8], i: usize) -> Option<Detection> {
+    let b = bytes.get(i * DETECTION_BYTES..(i + 1) * DETECTION_BYTES)?;
+    let f = |k: usize| f32::from_le_bytes([b[4 * k], b[4 * k + 1], b[4 * k + 2], b[4 * k + 3]]);
+    let mut logits = [0.0f32; NUM_COCO];
+    for (j, l) in logits.iter_mut().enumerate() {
+        *l = f(3 + j);
+    }
+    Some(Detection {
+        u: f(0),
+        v: f(1),
+        depth: f(2),
+        logits,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cobs_known_vectors() {
+        // From the COBS paper's examples.
+        let cases: [(&[u8], &[u8]); 4] = [
+            (&[0x00], &[0x01, 0x01]),
+            (&[0x00, 0x00], &[0x01, 0x01, 0x01]),
+            (&[0x11, 0x22, 0x00, 0x33], &[0x03, 0x11, 0x22, 0x02, 0x33]),
+            (&[0x11, 0x00, 0x00, 0x00], &[0x02, 0x11, 0x01, 0x01, 0x01]),
+        ];
+        for (raw, enc) in cases {
+            let mut out = [0u8; 16];
+            let n = cobs_encode(raw, &mut out).unwrap();
+            assert_eq!(&out[..n], enc);
+            let mut b = [0u8; 16];
+            b[..n].copy_from_slice(enc);
+            let m = cobs_decode_in_place(&mut b[..n]).unwrap();
+            assert_eq!(&b[..m], raw);
+        }
+        // 254 non-zero bytes: one 0xFF block.
+        let raw = [7u8; 254];
+        let mut out = [0u8; 300];
+        let n = cobs_encode(&raw, &mut out).unwrap();
+        assert_eq!(out[0], 0xFF);
+        let m = cobs_decode_in_place(&mut out[..n]).unwrap();
+        assert_eq!(&out[..m], &raw[..]);
+    }
+
+    #[test]
+    fn frames_round_trip_and_resync() {
+        let mut scratch = [0u8; 64];
+        let mut frame = [0u8; 80];
+        let msg = McuMsg::Found {
+            cell: 513,
+            confidence: 0.9,
+        };
+        let n = encode_frame(&msg, &mut scratch, &mut frame).unwrap();
+        assert_eq!(frame[n - 1], 0);
+        assert!(frame[..n - 1].iter().all(|&b| b != 0));
+        let mut dec = FrameDecoder::<128>::new();
+        // Garbage, a corrupted copy, then a clean copy.
+        for &b in &[0x42u8, 0x17, 0x00] {
+            let _ = dec.push(b);
+        }
+        let mut bad = frame;
+        bad[2] ^= 0x20;
+        let mut results = heapless::Vec::<Result<(), FrameError>, 4>::new();
+        for &b in bad[..n].iter().chain(frame[..n].iter()) {
+            if let Some(r) = dec.push(b) {
+                results.push(r).unwrap();
+                if r.is_ok() {
+                    assert_eq!(decode_mcu(dec.payload()), Ok(msg));
+                }
+            }
+        }
+        assert_eq!(results.len(), 2);
+        assert!(results[0].is_err());
+        assert!(results[1].is_ok());
+    }
+}

@@ -25,8 +25,9 @@
 //! robot normalised by its maximum (1 where unreachable).
 //!
 //! **Input.** Every channel is in `[0, 1]` and is stored as `u8` (`x · 255`);
-//! the float network reads `u8 / 255`, the int8 engine `round(u8 · 127/255)`
-//! with scale 1/127.
+//! the float network reads `u8 / 255`, and the int8 engine multiplies the
+//! bytes themselves (as unsigned 0–255, input scale 1/255) by layer 0's int8
+//! weights, so the input is not quantised a second time.
 //!
 //! **Quantisation** (TFLite int8 style): symmetric per-output-channel int8
 //! weights, int32 biases at scale `s_in · s_w[o]`, per-tensor activation
@@ -189,13 +190,14 @@ pub const fn canvas(width: usize, height: usize) -> (usize, usize) {
     (width + width % 2, height + height % 2)
 }
 
-/// Bytes of scratch the int8 engine needs for a grid: the int8 input
-/// (`C_in` planes), layer 0's output (8 planes), and two half-resolution
-/// 12-plane buffers.
+/// Bytes of scratch the int8 engine needs for a grid: layer 0's output
+/// (8 planes on the even canvas) and two half-resolution 12-plane buffers.
+/// (`cin` is accepted for symmetry; the input is read in place.)
 pub const fn scratch_len(cin: usize, width: usize, height: usize) -> usize {
     let (we, he) = canvas(width, height);
     let full = we * he;
-    cin * full + C0 * full + 2 * CM * (full / 4)
+    let _ = cin;
+    C0 * full + 2 * CM * (full / 4)
 }
 
 /// Fixed-point requantisation: `(acc · m + 2^(s-1)) >> s`, saturated to
@@ -269,12 +271,6 @@ pub struct Int8Net<'a> {
     variant: Variant,
 }
 
-/// Map a stored input byte (`x · 255`) to int8 at scale 1/127.
-#[inline]
-pub fn input_to_i8(u: u8) -> i8 {
-    ((u as u32 * 127 + 127) / 255) as i8
-}
-
 impl<'a> Int8Net<'a> {
     /// Parse and validate a weights file (see [`crate::weights`]).
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, WeightsError> {
@@ -324,24 +320,11 @@ impl<'a> Int8Net<'a> {
         let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
         let half = hw * hh;
-        let (x0, rest) = scratch.split_at_mut(cin * full);
-        let (a0, rest) = rest.split_at_mut(C0 * full);
+        let (a0, rest) = scratch.split_at_mut(C0 * full);
         let (ha, rest) = rest.split_at_mut(CM * half);
         let hb = &mut rest[..CM * half];
-        // Input on the even canvas, zero padded.
-        for ch in 0..cin {
-            for r in 0..he {
-                for c in 0..we {
-                    x0[ch * full + r * we + c] = if r < height && c < width {
-                        input_to_i8(input[ch * n + r * width + c])
-                    } else {
-                        0
-                    };
-                }
-            }
-        }
         let l = &self.rec.layers;
-        conv3x3(x0, cin, he, we, &l[0], 1, a0);
+        conv0(input, cin, height, width, he, we, &l[0], a0);
         // 2x2 max-pool into ha (first C0 planes).
         for ch in 0..C0 {
             for r in 0..hh {
@@ -384,6 +367,52 @@ impl<'a> Int8Net<'a> {
             }
         }
         Ok(())
+    }
+}
+
+/// Layer 0: 3×3 convolution over the unsigned input bytes (`width ×
+/// height` planes, zero outside, so also over the even canvas' padding row
+/// and column), ReLU and requantisation into `out` (`he × we` planes).
+#[allow(clippy::too_many_arguments)]
+fn conv0(
+    input: &[u8],
+    cin: usize,
+    height: usize,
+    width: usize,
+    he: usize,
+    we: usize,
+    l: &crate::weights::LayerRecord<'_>,
+    out: &mut [i8],
+) {
+    let plane = height * width;
+    for o in 0..l.cout as usize {
+        let bias = le_i32(l.bias, o);
+        let m = le_i32(l.multiplier, o);
+        let s = l.shift[o];
+        let wo = &l.weights[o * cin * 9..(o + 1) * cin * 9];
+        for r in 0..he {
+            for c in 0..we {
+                let mut acc = bias;
+                for ci in 0..cin {
+                    let wk = &wo[ci * 9..ci * 9 + 9];
+                    for ky in 0..3 {
+                        let rr = r as isize + ky as isize - 1;
+                        if rr < 0 || rr >= height as isize {
+                            continue;
+                        }
+                        let row = ci * plane + rr as usize * width;
+                        for kx in 0..3 {
+                            let cc = c as isize + kx as isize - 1;
+                            if cc < 0 || cc >= width as isize {
+                                continue;
+                            }
+                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize] as i32;
+                        }
+                    }
+                }
+                out[o * he * we + r * we + c] = requantize(acc, m, s, 0, 127);
+            }
+        }
     }
 }
 
@@ -505,7 +534,5 @@ mod tests {
         let (m, s) = quantize_multiplier(0.0123).unwrap();
         assert!((m as f64 / (1u64 << s) as f64 - 0.0123).abs() < 1e-9);
         assert!(quantize_multiplier(0.0).is_none());
-        assert_eq!(input_to_i8(255), 127);
-        assert_eq!(input_to_i8(0), 0);
     }
 }

@@ -55,7 +55,7 @@ pub struct WeightsRecord<'a> {
     pub version: u16,
     /// Input channels (the variant).
     pub channels: u8,
-    /// Input scale (1/127).
+    /// Input scale (1/255: the input bytes).
     pub input_scale: f32,
     /// Output activation scale of each layer (layer 7: the Q scale).
     pub scales: [f32; LAYERS],

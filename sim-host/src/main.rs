@@ -17,6 +17,9 @@ use std::process::ExitCode;
 /// Default calibration file, written by `objsearch calibrate`.
 const CALIBRATION: &str = "config/calibration.json";
 
+/// Greedy episodes whose decisions calibrate int8 activation scales.
+const CALIBRATION_EPISODES: usize = 200;
+
 #[derive(Parser)]
 #[command(
     name = "objsearch",
@@ -103,6 +106,24 @@ enum Cmd {
         #[command(flatten)]
         common: Common,
     },
+    /// Re-quantise `<weights>/<world>[-geodesic5].float.json` into the `.bin`
+    /// next to it (the same calibration as at the end of `train`).
+    Export {
+        #[arg(long, default_value = "office")]
+        world: String,
+        #[arg(long, default_value = "paper4")]
+        variant: String,
+        /// The training seed (the calibration episodes derive from it).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Greedy episodes whose decision states calibrate the activation scales.
+        #[arg(long, default_value_t = CALIBRATION_EPISODES)]
+        calibration_episodes: usize,
+        #[arg(long, default_value = "weights")]
+        weights: PathBuf,
+        #[command(flatten)]
+        common: Common,
+    },
     /// Compare the float and int8 networks: Q agreement on sampled decision
     /// states, and eval SR / actions with each.
     QuantCheck {
@@ -112,8 +133,8 @@ enum Cmd {
         /// Variant: paper4 or geodesic5.
         #[arg(long, default_value = "paper4")]
         variant: String,
-        /// Episodes per world for sampling states.
-        #[arg(long, default_value_t = 60)]
+        /// Episodes per world for sampling states (120 gives > 1000 states).
+        #[arg(long, default_value_t = 120)]
         sample_episodes: usize,
         /// Eval episodes per world for the SR comparison.
         #[arg(long, default_value_t = 100)]
@@ -468,17 +489,14 @@ fn run(cli: Cli) -> Result<(), String> {
                 640,
                 320,
             )?;
-            // Calibration tensors for int8: decisions of greedy episodes on the training targets.
-            let net = std::sync::Arc::new(ck.online.clone());
-            let states =
-                objsearch_sim::train::calibration_states(&w, &net, 24, seed ^ 0xca11, &base);
-            let ranges = objsearch_sim::quant::activation_ranges(
+            // int8 calibration on decisions of greedy episodes on the training targets.
+            let (bytes, calib) = objsearch_sim::quant::export(
+                &w,
                 &ck.online,
-                &states,
-                w.grid.width() as usize,
-                w.grid.height() as usize,
-            );
-            let bytes = objsearch_sim::quant::quantize(&ck.online, &ranges)?;
+                CALIBRATION_EPISODES,
+                seed ^ 0xca11,
+                &base,
+            )?;
             std::fs::create_dir_all(&weights).map_err(|e| format!("{}: {e}", weights.display()))?;
             let s = stem(&w.name, v);
             let bin = weights.join(format!("{s}.bin"));
@@ -499,7 +517,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 curve_sr.last().copied().unwrap_or(0.0),
                 bin.display(),
                 bytes.len(),
-                states.len(),
+                calib,
                 fl.display()
             );
             Ok(())
@@ -537,6 +555,37 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| format!("{}: {e}", out.display()))?;
             eprintln!("wrote {}", out.display());
+            Ok(())
+        }
+        Cmd::Export {
+            world,
+            variant,
+            seed,
+            calibration_episodes,
+            weights,
+            common,
+        } => {
+            let base = episode_config(&common.calibration)?;
+            let w = load_world(&world, common.object_seed)?;
+            let v = variant_of(&variant)?;
+            let s = stem(&w.name, v);
+            let net = load_float(&weights.join(format!("{s}.float.json")))?;
+            if net.channels != v.channels() {
+                return Err(format!(
+                    "{s}.float.json has {} channels, not {}",
+                    net.channels,
+                    v.channels()
+                ));
+            }
+            let (bytes, calib) =
+                objsearch_sim::quant::export(&w, &net, calibration_episodes, seed ^ 0xca11, &base)?;
+            let bin = weights.join(format!("{s}.bin"));
+            std::fs::write(&bin, &bytes).map_err(|e| format!("{}: {e}", bin.display()))?;
+            println!(
+                "wrote {} ({} bytes, {calib} calibration states)",
+                bin.display(),
+                bytes.len()
+            );
             Ok(())
         }
         Cmd::Episode {

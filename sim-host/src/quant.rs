@@ -1,7 +1,7 @@
 //! Post-training int8 quantisation (TFLite style) and the float-vs-int8
 //! comparison behind `objsearch quant-check`.
 //!
-//! Scales: input 1/127 (inputs are in `[0, 1]`); each layer's output scale is
+//! Scales: input 1/255 (the input bytes are used as they are); each layer's output scale is
 //! its largest activation on a calibration set of belief tensors collected in
 //! episodes, divided by 127 (layers 0 and 5 share the larger of the two, so
 //! the head's concat needs no rescaling). Weights: per output channel,
@@ -30,7 +30,7 @@ pub fn activation_ranges(
 pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, String> {
     net.validate()?;
     let sh = shapes(net.channels);
-    let s_in = 1.0f64 / 127.0;
+    let s_in = 1.0f64 / 255.0;
     let floor = 1e-6f64;
     let mut out_scale = [0f64; LAYERS];
     for l in 0..LAYERS - 1 {
@@ -401,4 +401,24 @@ pub fn quant_check(
         overall,
         eval,
     })
+}
+
+/// Calibrate on `episodes` greedy training-target episodes and quantise:
+/// the bytes of `weights/<world>.bin`, and the number of calibration states.
+pub fn export(
+    world: &World,
+    net: &FloatNet,
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<(Vec<u8>, usize), String> {
+    let shared = Arc::new(net.clone());
+    let states = crate::train::calibration_states(world, &shared, episodes, seed, base);
+    let ranges = activation_ranges(
+        net,
+        &states,
+        world.grid.width() as usize,
+        world.grid.height() as usize,
+    );
+    Ok((quantize(net, &ranges)?, states.len()))
 }

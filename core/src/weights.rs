@@ -90,6 +90,30 @@ pub enum WeightsError {
     BadScale,
 }
 
+impl core::fmt::Display for WeightsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            WeightsError::TooShort => write!(f, "too short to be a weights file"),
+            WeightsError::BadCrc => write!(f, "CRC mismatch: the file is corrupted or truncated"),
+            WeightsError::Malformed => write!(f, "not a valid weights record"),
+            WeightsError::BadMagic => write!(f, "not an objsearch weights file (bad magic)"),
+            WeightsError::UnsupportedVersion(v) => {
+                write!(f, "format version {v}, this build reads version {VERSION}")
+            }
+            WeightsError::BadVariant(c) => write!(f, "{c} input channels: no such network variant"),
+            WeightsError::LayerShape(l) => {
+                write!(f, "layer {l} does not have the architecture's shape")
+            }
+            WeightsError::LayerLength(l) => write!(f, "layer {l} has a slice of the wrong length"),
+            WeightsError::BadRequant(l) => write!(
+                f,
+                "layer {l} has an out-of-range requantisation multiplier or shift"
+            ),
+            WeightsError::BadScale => write!(f, "a scale is not finite and positive"),
+        }
+    }
+}
+
 /// CRC-32/IEEE (reflected, polynomial 0xEDB88320), bitwise.
 pub fn crc32(bytes: &[u8]) -> u32 {
     let mut crc = 0xFFFF_FFFFu32;

@@ -282,7 +282,7 @@ fn stem(world: &str, v: objsearch_core::dqn::Variant) -> String {
 
 fn load_int8(path: &Path) -> Result<HostNet, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let net = int8_from_bytes(bytes).map_err(|e| format!("{}: refused: {e:?}", path.display()))?;
+    let net = int8_from_bytes(bytes).map_err(|e| format!("{}: refused: {e}", path.display()))?;
     Ok(HostNet::Int8(std::sync::Arc::new(net)))
 }
 

@@ -319,7 +319,7 @@ pub fn quant_check(
         let bytes = std::fs::read(&bp).map_err(|e| format!("{}: {e}", bp.display()))?;
         int8s.push(
             crate::qnet::int8_from_bytes(bytes)
-                .map_err(|e| format!("{}: refused: {e:?}", bp.display()))?,
+                .map_err(|e| format!("{}: refused: {e}", bp.display()))?,
         );
     }
     // Sample on a seed stream apart from the eval's.

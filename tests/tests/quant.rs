@@ -73,7 +73,10 @@ fn small_quant_check_runs_end_to_end() {
     bytes[40] ^= 0x10;
     std::fs::write(dir.join("office.bin"), &bytes).unwrap();
     let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base()).unwrap_err();
-    assert!(e.contains("office.bin") && e.contains("BadCrc"), "{e}");
+    assert!(
+        e.contains("office.bin") && e.contains("CRC mismatch"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -2,13 +2,19 @@
 
 use std::path::PathBuf;
 
-/// The shared ROS maps: `$OBJSEARCH_MAPS`, or `../shared/maps` beside the
-/// repository. Panics with a clear message if absent: the map tests must not
-/// pass silently without their data.
+/// The shared ROS maps: `$OBJSEARCH_MAPS`, else `../shared/maps` beside the
+/// repository, else `/work/shared/maps` (this workplace's layout). Panics
+/// with a clear message if absent: the map tests must not pass silently
+/// without their data.
 pub fn shared_maps() -> Vec<PathBuf> {
-    let dir = std::env::var_os("OBJSEARCH_MAPS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps"));
+    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps");
+    let dir = std::env::var_os("OBJSEARCH_MAPS").map(PathBuf::from).unwrap_or_else(|| {
+        if beside.is_dir() {
+            beside
+        } else {
+            PathBuf::from("/work/shared/maps")
+        }
+    });
     let mut out = Vec::new();
     let entries = std::fs::read_dir(&dir).unwrap_or_else(|e| {
         panic!(

@@ -43,6 +43,54 @@ struct Common {
     object_seed: u64,
 }
 
+/// Which episode of the eval protocol to run.
+#[derive(clap::Args, Clone)]
+struct EpisodeArgs {
+    #[arg(long, default_value = "office")]
+    world: String,
+    /// rws, pcss, bbums, bbdps, bbdps-geodesic5, bbdps-float, …
+    #[arg(long, default_value = "bbums")]
+    method: String,
+    /// Episode index in the eval protocol (start pose and seed).
+    #[arg(long, default_value_t = 0)]
+    index: usize,
+    #[arg(long, default_value_t = 2024)]
+    seed: u64,
+    #[arg(long, default_value = "weights")]
+    weights: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// Everything to start one protocol episode.
+struct EpisodeSetup {
+    world: World,
+    target: u8,
+    method: Method,
+    start: objsearch_core::Pose,
+    seed: u64,
+    cfg: EpisodeConfig,
+}
+
+fn episode_setup(a: &EpisodeArgs) -> Result<EpisodeSetup, String> {
+    let mut cfg = episode_config(&a.common.calibration)?;
+    let world = load_world(&a.world, a.common.object_seed)?;
+    let target = target_of(&world, &a.common.target)?;
+    let worlds = vec![(world, target)];
+    let spec = method_spec(&a.method, &worlds, &a.weights)?;
+    cfg.net = spec.nets.first().cloned().unwrap_or(HostNet::None);
+    let (world, target) = worlds.into_iter().next().ok_or("no world")?;
+    let starts = start_poses(&world, target, a.index + 1, a.seed, &cfg)?;
+    Ok(EpisodeSetup {
+        start: starts[a.index],
+        seed: episode_seed(a.seed, 0, a.index),
+        world,
+        target,
+        method: spec.method,
+        cfg,
+    })
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run the paper's evaluation protocol and print its tables.
@@ -150,35 +198,18 @@ enum Cmd {
     },
     /// Run one episode and print its trace.
     Episode {
-        #[arg(long, default_value = "office")]
-        world: String,
-        #[arg(long, default_value = "bbums")]
-        method: String,
-        /// Episode index in the eval protocol (start pose and seed).
-        #[arg(long, default_value_t = 0)]
-        index: usize,
-        #[arg(long, default_value_t = 2024)]
-        seed: u64,
         #[command(flatten)]
-        common: Common,
+        ep: EpisodeArgs,
     },
     /// Render a step of an episode to PNG.
     Render {
-        #[arg(long, default_value = "office")]
-        world: String,
-        #[arg(long, default_value = "bbums")]
-        method: String,
-        #[arg(long, default_value_t = 0)]
-        index: usize,
-        #[arg(long, default_value_t = 2024)]
-        seed: u64,
+        #[command(flatten)]
+        ep: EpisodeArgs,
         /// Step to render (default: the last).
         #[arg(long)]
         step: Option<usize>,
         #[arg(long, default_value = "out/render.png")]
         out: PathBuf,
-        #[command(flatten)]
-        common: Common,
     },
     /// Fit the softmax temperature on simulated validation detections.
     Calibrate {
@@ -328,11 +359,6 @@ fn method_spec(name: &str, worlds: &[(World, u8)], dir: &Path) -> Result<MethodS
         method: Method::Bbdps,
         nets,
     })
-}
-
-fn parse_method(s: &str) -> Result<Method, String> {
-    Method::from_name(s)
-        .ok_or_else(|| format!("unknown method {s:?}: use rws, pcss, bbums or bbdps"))
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -588,28 +614,17 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             Ok(())
         }
-        Cmd::Episode {
-            world,
-            method,
-            index,
-            seed,
-            common,
-        } => {
-            let cfg = episode_config(&common.calibration)?;
-            let w = load_world(&world, common.object_seed)?;
-            let t = target_of(&w, &common.target)?;
-            let m = parse_method(&method)?;
-            let starts = start_poses(&w, t, index + 1, seed, &cfg)?;
+        Cmd::Episode { ep } => {
+            let EpisodeSetup {
+                world: w,
+                target: t,
+                method: m,
+                start,
+                seed,
+                cfg,
+            } = episode_setup(&ep)?;
             let mut trace: Vec<TraceStep> = Vec::new();
-            let r = run_episode(
-                &w,
-                m,
-                t,
-                starts[index],
-                episode_seed(seed, 0, index),
-                &cfg,
-                Some(&mut trace),
-            );
+            let r = run_episode(&w, m, t, start, seed, &cfg, Some(&mut trace));
             for (i, s) in trace.iter().enumerate() {
                 let dets: Vec<String> = s
                     .detections
@@ -635,21 +650,16 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             Ok(())
         }
-        Cmd::Render {
-            world,
-            method,
-            index,
-            seed,
-            step,
-            out,
-            common,
-        } => {
-            let cfg = episode_config(&common.calibration)?;
-            let w = load_world(&world, common.object_seed)?;
-            let t = target_of(&w, &common.target)?;
-            let m = parse_method(&method)?;
-            let starts = start_poses(&w, t, index + 1, seed, &cfg)?;
-            let mut ep = Episode::new(&w, m, t, starts[index], episode_seed(seed, 0, index), &cfg);
+        Cmd::Render { ep, step, out } => {
+            let EpisodeSetup {
+                world: w,
+                target: t,
+                method: m,
+                start,
+                seed,
+                cfg,
+            } = episode_setup(&ep)?;
+            let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
             let mut n = 0;
             while !ep.is_done() && step.is_none_or(|s| n < s) {
                 ep.advance();

@@ -8,13 +8,15 @@ use std::path::PathBuf;
 /// without their data.
 pub fn shared_maps() -> Vec<PathBuf> {
     let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/maps");
-    let dir = std::env::var_os("OBJSEARCH_MAPS").map(PathBuf::from).unwrap_or_else(|| {
-        if beside.is_dir() {
-            beside
-        } else {
-            PathBuf::from("/work/shared/maps")
-        }
-    });
+    let dir = std::env::var_os("OBJSEARCH_MAPS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            if beside.is_dir() {
+                beside
+            } else {
+                PathBuf::from("/work/shared/maps")
+            }
+        });
     let mut out = Vec::new();
     let entries = std::fs::read_dir(&dir).unwrap_or_else(|e| {
         panic!(

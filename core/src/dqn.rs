@@ -324,7 +324,7 @@ impl<'a> Int8Net<'a> {
         let (ha, rest) = rest.split_at_mut(CM * half);
         let hb = &mut rest[..CM * half];
         let l = &self.rec.layers;
-        conv0(input, cin, height, width, he, we, &l[0], a0);
+        conv3x3(input, cin, (height, width), (he, we), &l[0], 1, a0);
         // 2x2 max-pool into ha (first C0 planes).
         for ch in 0..C0 {
             for r in 0..hh {
@@ -334,11 +334,11 @@ impl<'a> Int8Net<'a> {
                 }
             }
         }
-        conv3x3(ha, C0, hh, hw, &l[1], DILATIONS[0], hb);
-        conv3x3(hb, CM, hh, hw, &l[2], DILATIONS[1], ha);
-        conv3x3(ha, CM, hh, hw, &l[3], DILATIONS[2], hb);
-        conv3x3(hb, CM, hh, hw, &l[4], DILATIONS[3], ha);
-        conv3x3(ha, CM, hh, hw, &l[5], DILATIONS[4], hb);
+        conv3x3(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
+        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
+        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
+        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
+        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
         // Head: 1x1 over [a0 (8), upsampled hb (12)], then 1x1 to Q.
         let (l6, l7) = (&l[6], &l[7]);
         let mut f = [0i8; C0 + CM];
@@ -370,91 +370,49 @@ impl<'a> Int8Net<'a> {
     }
 }
 
-/// Layer 0: 3×3 convolution over the unsigned input bytes (`width ×
-/// height` planes, zero outside, so also over the even canvas' padding row
-/// and column), ReLU and requantisation into `out` (`he × we` planes).
+/// 3×3 convolution with zero padding, dilation `d`, ReLU and
+/// requantisation. The input planes are `ih × iw`; the output planes `oh ×
+/// ow` may be larger (layer 0 writes the even canvas from the unpadded input
+/// bytes), and input outside `ih × iw` reads as zero. `T` is `u8` for the
+/// input bytes and `i8` for activations.
 #[allow(clippy::too_many_arguments)]
-fn conv0(
-    input: &[u8],
+fn conv3x3<T: Copy + Into<i32>>(
+    input: &[T],
     cin: usize,
-    height: usize,
-    width: usize,
-    he: usize,
-    we: usize,
+    (ih, iw): (usize, usize),
+    (oh, ow): (usize, usize),
     l: &crate::weights::LayerRecord<'_>,
+    d: usize,
     out: &mut [i8],
 ) {
-    let plane = height * width;
+    let plane = ih * iw;
+    let d = d as isize;
     for o in 0..l.cout as usize {
         let bias = le_i32(l.bias, o);
         let m = le_i32(l.multiplier, o);
         let s = l.shift[o];
         let wo = &l.weights[o * cin * 9..(o + 1) * cin * 9];
-        for r in 0..he {
-            for c in 0..we {
+        for r in 0..oh {
+            for c in 0..ow {
                 let mut acc = bias;
                 for ci in 0..cin {
                     let wk = &wo[ci * 9..ci * 9 + 9];
-                    for ky in 0..3 {
-                        let rr = r as isize + ky as isize - 1;
-                        if rr < 0 || rr >= height as isize {
-                            continue;
-                        }
-                        let row = ci * plane + rr as usize * width;
-                        for kx in 0..3 {
-                            let cc = c as isize + kx as isize - 1;
-                            if cc < 0 || cc >= width as isize {
-                                continue;
-                            }
-                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize] as i32;
-                        }
-                    }
-                }
-                out[o * he * we + r * we + c] = requantize(acc, m, s, 0, 127);
-            }
-        }
-    }
-}
-
-/// 3×3 convolution with zero padding `dilation`, ReLU and requantisation.
-fn conv3x3(
-    input: &[i8],
-    cin: usize,
-    h: usize,
-    w: usize,
-    l: &crate::weights::LayerRecord<'_>,
-    dilation: usize,
-    out: &mut [i8],
-) {
-    let plane = h * w;
-    let d = dilation as isize;
-    for o in 0..l.cout as usize {
-        let bias = le_i32(l.bias, o);
-        let m = le_i32(l.multiplier, o);
-        let s = l.shift[o];
-        let wo = &l.weights[o * cin * 9..(o + 1) * cin * 9];
-        for r in 0..h {
-            for c in 0..w {
-                let mut acc = bias;
-                for ci in 0..cin {
-                    let wk = &wo[ci * 9..ci * 9 + 9];
-                    let base = ci * plane;
                     for ky in 0..3 {
                         let rr = r as isize + (ky as isize - 1) * d;
-                        if rr < 0 || rr >= h as isize {
+                        if rr < 0 || rr >= ih as isize {
                             continue;
                         }
-                        let row = base + rr as usize * w;
+                        let row = ci * plane + rr as usize * iw;
                         for kx in 0..3 {
                             let cc = c as isize + (kx as isize - 1) * d;
-                            if cc < 0 || cc >= w as isize {
+                            if cc < 0 || cc >= iw as isize {
                                 continue;
                             }
-                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize] as i32;
+                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize].into();
                         }
                     }
                 }
-                out[o * plane + r * w + c] = requantize(acc, m, s, 0, 127);
+                out[o * oh * ow + r * ow + c] = requantize(acc, m, s, 0, 127);
             }
         }
     }

@@ -347,13 +347,10 @@ impl QNetwork for HostNet {
                 let need = objsearch_core::dqn::scratch_len(i.variant().channels(), w, h);
                 scratch.resize(need, 0);
                 acc.resize(w * h, 0);
-                i.forward(input, w, h, scratch, acc)
-                    .map_err(|e| format!("{e:?}"))?;
-                let s = i.q_scale();
-                for (o, &a) in q.iter_mut().zip(acc.iter()) {
-                    *o = a as f32 * s;
-                }
-                Ok(())
+                // The core's adapter, exactly as the firmware uses it.
+                objsearch_core::dqn::Int8Q::new(**i, scratch, acc)
+                    .q_map(input, width, height, q)
+                    .map_err(|e| format!("{e:?}"))
             }),
         }
     }

@@ -30,8 +30,9 @@ fn main() {
         tau: 0.8,
         eta: 0.1,
         lambda: 0.25,
-        method: 2,
+        method: 3,
         seed: 7,
+        weights_crc: 0x1234_5678,
     });
     show(&HostMsg::MapInit {
         width: 4,
@@ -51,6 +52,7 @@ fn main() {
         detections: &[],
     });
     show(&HostMsg::Reset);
+    show(&HostMsg::QueryStats);
     show(&McuMsg::Ready);
     show(&McuMsg::Primitive(0));
     show(&McuMsg::Found {
@@ -58,5 +60,17 @@ fn main() {
         confidence: 0.93,
     });
     show(&McuMsg::GaveUp);
+    show(&McuMsg::Stats(Stats {
+        steps: 10,
+        step_total: 1_000_000,
+        step_max: 120_000,
+        decisions: 2,
+        decision_total: 6_000_000,
+        decision_max: 3_500_000,
+        dqn_max: 3_000_000,
+        stack_used: 4096,
+        dropped_frames: 0,
+        retries: 0,
+    }));
     show(&McuMsg::Error(ErrorCode::BadCrc as u8));
 }

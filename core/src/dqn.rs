@@ -269,6 +269,7 @@ pub enum EngineError {
 pub struct Int8Net<'a> {
     rec: WeightsRecord<'a>,
     variant: Variant,
+    crc: u32,
 }
 
 impl<'a> Int8Net<'a> {
@@ -277,7 +278,16 @@ impl<'a> Int8Net<'a> {
         let rec = parse(bytes)?;
         let variant = Variant::from_channels(rec.channels as usize)
             .ok_or(WeightsError::BadVariant(rec.channels))?;
-        Ok(Self { rec, variant })
+        // `parse` checked the trailer, so the file has at least 4 bytes.
+        let t = &bytes[bytes.len() - 4..];
+        let crc = u32::from_le_bytes([t[0], t[1], t[2], t[3]]);
+        Ok(Self { rec, variant, crc })
+    }
+
+    /// The file's CRC-32 trailer: the identity the wire protocol's
+    /// `Config::weights_crc` names a network by.
+    pub fn crc(&self) -> u32 {
+        self.crc
     }
 
     /// The variant.

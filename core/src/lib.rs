@@ -83,6 +83,10 @@ pub mod presets {
 
     /// Tracked classes in the presets: the paper's six targets.
     pub const K: usize = 6;
+    /// The COCO ids of the tracked classes: the union of the paper's training
+    /// and evaluation targets (Sec. IV-C): potted plant, laptop, teddy bear,
+    /// tv, couch, toilet. The simulator and the firmware share this order.
+    pub const TRACKED: [u8; K] = [58, 63, 77, 62, 57, 61];
     /// Cluster capacity.
     pub const M: usize = crate::cluster::MAX_CLUSTERS;
 

@@ -20,7 +20,7 @@ use crate::weights::crc32;
 use serde::{Deserialize, Serialize};
 
 /// Protocol version carried by `Hello`.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 /// Bytes per detection in an `Observation`: `u, v, depth` and 80 logits,
 /// little-endian `f32`.
 pub const DETECTION_BYTES: usize = 4 * (3 + NUM_COCO);
@@ -80,6 +80,9 @@ pub enum HostMsg<'a> {
         method: u8,
         /// Episode seed.
         seed: u64,
+        /// CRC-32 of the int8 weights file BBDPS must use (the MCU picks the
+        /// embedded blob with this CRC); 0 when the method needs none.
+        weights_crc: u32,
     },
     /// One frame: pose and detections ([`DETECTION_BYTES`] each). `seq`
     /// increases by one per new observation; a repeated `seq` is a retry, and
@@ -99,6 +102,8 @@ pub enum HostMsg<'a> {
     },
     /// Start a new episode with the same map and configuration.
     Reset,
+    /// Ask for the MCU's measurements; answered with `Stats`.
+    QueryStats,
 }
 
 /// MCU → host.
@@ -119,6 +124,36 @@ pub enum McuMsg {
     GaveUp,
     /// Something was wrong; see [`ErrorCode`].
     Error(u8),
+    /// The MCU's measurements since boot (answer to `QueryStats`).
+    Stats(Stats),
+}
+
+/// Measurements the MCU keeps since boot. Instruction counts come from
+/// SysTick under QEMU's `-icount shift=0` (see `firmware/`); on hardware
+/// they are core cycles. Zero where the target has no counter (the host).
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct Stats {
+    /// Observations fused (perception halves timed).
+    pub steps: u32,
+    /// Sum of instructions over the perception halves (belief update with
+    /// visibility).
+    pub step_total: u64,
+    /// Largest perception half.
+    pub step_max: u32,
+    /// Goal decisions timed (action halves that chose a new goal).
+    pub decisions: u32,
+    /// Sum of instructions over decision halves (goal selection, DQN).
+    pub decision_total: u64,
+    /// Largest decision half.
+    pub decision_max: u32,
+    /// Largest DQN forward pass alone.
+    pub dqn_max: u32,
+    /// Stack bytes ever used (stack painting).
+    pub stack_used: u32,
+    /// Frames dropped by the decoder (CRC, COBS, oversize).
+    pub dropped_frames: u32,
+    /// Retried observations answered from the cache.
+    pub retries: u32,
 }
 
 /// Error codes carried by `McuMsg::Error`.

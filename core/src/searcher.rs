@@ -164,6 +164,7 @@ pub struct Searcher<
     counters: Counters,
     ready: bool,
     finished: bool,
+    observed: bool,
 }
 
 impl<P, const K: usize, const N: usize, const W: usize, const C: usize, const M: usize>
@@ -195,6 +196,7 @@ where
             counters: Counters::default(),
             ready: false,
             finished: false,
+            observed: false,
         }
     }
 
@@ -247,18 +249,36 @@ where
         self.counters = Counters::default();
         self.ready = true;
         self.finished = false;
+        self.observed = false;
         Ok(())
     }
 
-    /// One step: fuse the observation, then decide.
+    /// One step: [`Searcher::observe`], then [`Searcher::act`] unless the
+    /// episode ended.
     pub fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, SearchError> {
+        match self.observe(pose, detections)? {
+            Some(end) => Ok(end),
+            None => self.act(pose),
+        }
+    }
+
+    /// The perception half of a step (Sec. III-A/B): check the pose, fuse the
+    /// frame into the belief, account distance and blocked moves, and end the
+    /// episode with `Found` (confidence ≥ τ) or `GaveUp` (horizon reached).
+    /// `None` means the robot must act: call [`Searcher::act`] with the same
+    /// pose. Split from `act` so that an MCU can time the two halves.
+    pub fn observe(
+        &mut self,
+        pose: Pose,
+        detections: &[Detection],
+    ) -> Result<Option<Step>, SearchError> {
         if !self.ready {
             return Err(SearchError::NotReady);
         }
         if self.finished {
             return Err(SearchError::Finished);
         }
-        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
+        check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
         let report = update(
             &mut self.belief,
             &self.grid,
@@ -285,16 +305,33 @@ where
         if let Some(best) = report.best_target() {
             if best.target_confidence >= self.cfg.tau {
                 self.finished = true;
-                return Ok(Step::Found {
+                return Ok(Some(Step::Found {
                     cell: best.cell,
                     confidence: best.target_confidence,
-                });
+                }));
             }
         }
         if self.counters.primitives >= self.horizon {
             self.finished = true;
-            return Ok(Step::GaveUp);
+            return Ok(Some(Step::GaveUp));
         }
+        self.observed = true;
+        Ok(None)
+    }
+
+    /// The decision half of a step (Sec. III-C d): mark visited centroids,
+    /// choose a new goal when needed (the policy call, the DQN for BBDPS),
+    /// and steer along the planned path. Must follow an `observe` that
+    /// returned `None`, with the same pose; otherwise `NotReady`.
+    pub fn act(&mut self, pose: Pose) -> Result<Step, SearchError> {
+        if self.finished {
+            return Err(SearchError::Finished);
+        }
+        if !self.ready || !self.observed || self.last_pose != Some(pose) {
+            return Err(SearchError::NotReady);
+        }
+        self.observed = false;
+        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
         let p = self.next_primitive(&pose, cell)?;
         self.counters.primitives += 1;
         self.last_primitive = Some(p);
@@ -401,6 +438,15 @@ where
             epsilon: self.cfg.epsilon,
         };
         self.policy.choose(&ctx, &mut self.rng)
+    }
+
+    /// Replace the grid (a new map). The searcher is not ready until the
+    /// next successful [`Searcher::reset`].
+    pub fn set_grid(&mut self, grid: Grid<N, W>) {
+        self.grid = grid;
+        self.ready = false;
+        self.finished = false;
+        self.observed = false;
     }
 
     /// Episode counters.

@@ -10,7 +10,7 @@ fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
         *b = rng.next_u32() as u8;
     }
     let f = |r: &mut Rng| f32::from_bits(r.next_u32());
-    match rng.below(6) {
+    match rng.below(7) {
         0 => HostMsg::Hello {
             version: rng.next_u32() as u16,
         },
@@ -37,6 +37,7 @@ fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
             lambda: f(rng),
             method: rng.below(4) as u8,
             seed: ((rng.next_u32() as u64) << 32) | rng.next_u32() as u64,
+            weights_crc: rng.next_u32(),
         },
         4 => {
             let n = rng.below(4) as usize * DETECTION_BYTES;
@@ -48,6 +49,7 @@ fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
                 detections: &buf[..n],
             }
         }
+        5 => HostMsg::QueryStats,
         _ => HostMsg::Reset,
     }
 }

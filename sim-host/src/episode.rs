@@ -10,6 +10,7 @@
 //! 1.0 m (centre to centre) of the target's cell. A `Found` anywhere else is a
 //! failure and counts as a false declaration.
 
+use crate::brain::Remote;
 use crate::qnet::HostNet;
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
@@ -159,6 +160,8 @@ pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &Search
 }
 
 /// A running episode: the world, the searcher, and the simulated robot.
+/// With a remote brain ([`Episode::with_remote`]) the remote decides and the
+/// in-process searcher is not used.
 pub struct Episode<'w> {
     /// The world.
     pub world: &'w World,
@@ -184,6 +187,9 @@ pub struct Episode<'w> {
     found_cell: Option<usize>,
     shortest: f32,
     t0: std::time::Instant,
+    remote: Option<Box<dyn Remote + 'w>>,
+    /// Why the episode ended in `Outcome::Error`, if it did.
+    pub error: Option<String>,
 }
 
 impl<'w> Episode<'w> {
@@ -226,7 +232,33 @@ impl<'w> Episode<'w> {
             found_cell: None,
             shortest,
             t0,
+            remote: None,
+            error: None,
         }
+    }
+
+    /// Set up an episode decided by `remote` (the firmware behind a link).
+    /// BBDPS uses the int8 network whose CRC is `weights_crc`.
+    pub fn with_remote(
+        world: &'w World,
+        method: Method,
+        target: u8,
+        start: Pose,
+        seed: u64,
+        cfg: &EpisodeConfig,
+        mut remote: Box<dyn Remote + 'w>,
+    ) -> Self {
+        let mut ep = Self::new(world, method, target, start, seed, cfg);
+        let crc = match &cfg.net {
+            HostNet::Int8(n) => n.crc(),
+            _ => 0,
+        };
+        if let Err(e) = remote.start(world, method, &ep.search, seed, crc) {
+            ep.outcome = Some(Outcome::Error);
+            ep.error = Some(e.to_string());
+        }
+        ep.remote = Some(remote);
+        ep
     }
 
     /// Whether the episode has ended.
@@ -249,10 +281,15 @@ impl<'w> Episode<'w> {
         );
         let dets: Vec<_> = frame.iter().map(|d| d.detection).collect();
         self.last_frame = frame;
-        let step = match self.searcher.step(self.pose, &dets) {
+        let step = match &mut self.remote {
+            Some(r) => r.step(self.pose, &dets).map_err(|e| e.to_string()),
+            None => self.searcher.step(self.pose, &dets).map_err(|e| format!("{e:?}")),
+        };
+        let step = match step {
             Ok(step) => step,
-            Err(_) => {
+            Err(e) => {
                 self.outcome = Some(Outcome::Error);
+                self.error = Some(e);
                 return None;
             }
         };
@@ -282,7 +319,17 @@ impl<'w> Episode<'w> {
 
     /// The result so far (final once [`Episode::is_done`]).
     pub fn result(&self) -> EpisodeResult {
-        let c: &Counters = self.searcher.counters();
+        let mut c: Counters = *self.searcher.counters();
+        if self.remote.is_some() {
+            // The remote keeps its own counters; count what the host saw, the
+            // same way the searcher does (successive observed poses).
+            c = Counters::default();
+            c.primitives = self.trajectory.len() as u32 - 1;
+            for w in self.trajectory.windows(2) {
+                let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
+                c.distance += (dx * dx + dy * dy).sqrt();
+            }
+        }
         let outcome = self.outcome.unwrap_or(Outcome::Error);
         let mut spl = 0.0;
         if outcome == Outcome::Success && self.shortest.is_finite() {
@@ -314,9 +361,28 @@ pub fn run_episode(
     start: Pose,
     seed: u64,
     cfg: &EpisodeConfig,
-    mut trace: Option<&mut Vec<TraceStep>>,
+    trace: Option<&mut Vec<TraceStep>>,
 ) -> EpisodeResult {
-    let mut ep = Episode::new(world, method, target, start, seed, cfg);
+    run_episode_on(world, method, target, start, seed, cfg, None, trace).0
+}
+
+/// [`run_episode`] with an optional remote brain; also returns why the
+/// episode ended in an error, if it did.
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode_on<'w>(
+    world: &'w World,
+    method: Method,
+    target: u8,
+    start: Pose,
+    seed: u64,
+    cfg: &EpisodeConfig,
+    remote: Option<Box<dyn Remote + 'w>>,
+    mut trace: Option<&mut Vec<TraceStep>>,
+) -> (EpisodeResult, Option<String>) {
+    let mut ep = match remote {
+        Some(r) => Episode::with_remote(world, method, target, start, seed, cfg, r),
+        None => Episode::new(world, method, target, start, seed, cfg),
+    };
     while !ep.is_done() {
         let pose = ep.pose;
         let Some(step) = ep.advance() else { break };
@@ -329,5 +395,5 @@ pub fn run_episode(
             });
         }
     }
-    ep.result()
+    (ep.result(), ep.error.take())
 }

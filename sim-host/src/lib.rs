@@ -10,9 +10,11 @@
 //! - [`sensor`]: the camera and detector simulation;
 //! - [`calibrate`]: temperature fitting and ECE;
 //! - [`episode`]: one episode of one method;
+//! - [`brain`]: the firmware as the decider, in-process or in QEMU;
 //! - [`eval`]: the protocol, metrics and tables;
 //! - [`render`]: PNG pictures of a step.
 
+pub mod brain;
 pub mod calibrate;
 pub mod episode;
 pub mod eval;
@@ -46,10 +48,8 @@ pub type HostPolicy = AnyPolicy<qnet::HostNet, HOST_CELLS>;
 /// The host searcher type.
 pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 
-/// The COCO ids of the tracked classes: the union of the paper's training and
-/// evaluation targets (Sec. IV-C): potted plant, laptop, teddy bear, tv, couch,
-/// toilet.
-pub const TRACKED: [u8; K] = [58, 63, 77, 62, 57, 61];
+/// The COCO ids of the tracked classes (shared with the firmware).
+pub const TRACKED: [u8; K] = objsearch_core::presets::TRACKED;
 
 /// The tracked class map.
 pub fn class_map() -> objsearch_core::ClassMap<K> {

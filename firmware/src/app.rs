@@ -1,0 +1,470 @@
+//! The MCU side of the wire protocol (`docs/protocol.md`): one host message
+//! in, one reply out, over the core's [`Searcher`].
+//!
+//! Session: `Hello`, the `MapInit` chunks, `SetTarget` and `Config` may come
+//! in any order and be repeated (each is idempotent, so a host may resend
+//! any of them after a lost reply). The first `Observation` after them (or
+//! after `Reset`) starts the episode: its pose is the start pose that picks
+//! the reachable component `F` (the simulator's `Searcher::reset(.., Some(start))`
+//! does the same). Each `Observation` is fused and answered with a
+//! `Primitive`, `Found` or `GaveUp`; the reply is cached under the
+//! observation's `seq`, so a resent observation is answered again without
+//! being fused twice.
+//!
+//! Every step is split into the core's two halves, [`Searcher::observe`]
+//! (belief update with visibility) and [`Searcher::act`] (goal selection
+//! and steering), and each is timed with the platform clock for
+//! [`Stats`].
+
+use crate::capacity::{FwSearcher, K, N};
+use crate::policies::{FwNet, Policies};
+use objsearch_core::camera::Pose;
+use objsearch_core::classes::ClassMap;
+use objsearch_core::dqn::Int8Net;
+use objsearch_core::grid::{CellState, Grid};
+use objsearch_core::observation::{Detection, UpdateError, MAX_DETECTIONS};
+use objsearch_core::policy::Method;
+use objsearch_core::presets::TRACKED;
+use objsearch_core::protocol::{
+    unpack_detection, ErrorCode, HostMsg, McuMsg, Stats, DETECTION_BYTES, MAP_CHUNK_BYTES,
+    PROTOCOL_VERSION,
+};
+use objsearch_core::searcher::{SearchConfig, SearchError, Searcher, Step};
+use objsearch_core::weights::WeightsError;
+use objsearch_core::NUM_COCO;
+
+/// Bytes of the 2-bit occupancy map at capacity.
+pub const MAP_BYTES: usize = N.div_ceil(4);
+/// Most `MapInit` chunks a map at capacity needs.
+pub const MAX_CHUNKS: usize = MAP_BYTES.div_ceil(MAP_CHUNK_BYTES);
+/// Most embedded weight files.
+pub const MAX_NETS: usize = 4;
+
+/// What the application needs from the board: a monotonic tick counter
+/// (SysTick under QEMU, see `firmware/src/main.rs`; a stub on the host) and
+/// the stack high-water mark.
+#[derive(Clone, Copy)]
+pub struct Platform {
+    /// Monotonic clock ticks.
+    pub now: fn() -> u64,
+    /// Converts clock ticks to instructions (the calibrated ratio).
+    pub to_instructions: fn(u64) -> u64,
+    /// Stack bytes ever used.
+    pub stack_used: fn() -> u32,
+}
+
+impl Platform {
+    /// A platform without a clock or stack probe (the host).
+    pub const NONE: Platform = Platform {
+        now: zero_u64,
+        to_instructions: identity,
+        stack_used: zero_u32,
+    };
+}
+
+fn zero_u64() -> u64 {
+    0
+}
+fn zero_u32() -> u32 {
+    0
+}
+fn identity(x: u64) -> u64 {
+    x
+}
+
+/// How one embedded weights blob fared at boot.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum BlobStatus {
+    /// Valid; its CRC-32 trailer names it on the wire.
+    Valid(u32),
+    /// Refused, with why.
+    Invalid(WeightsError),
+}
+
+/// The occupancy map being assembled from `MapInit` chunks.
+struct MapAssembly {
+    width: u16,
+    height: u16,
+    resolution: f32,
+    origin: (f32, f32),
+    chunks: u16,
+    received: u32,
+    cells: [u8; MAP_BYTES],
+}
+
+/// Why the app could not be built (a capacity or preset mismatch in this
+/// build, not a run-time condition).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum BootError {
+    /// The compiled grid capacity is inconsistent.
+    Grid(objsearch_core::GridError),
+    /// The preset class map is invalid.
+    Classes,
+}
+
+/// The MCU application: the searcher, the session state and the embedded
+/// networks. Lives in one place for the firmware's whole run.
+pub struct App<'s> {
+    searcher: FwSearcher<'s>,
+    nets: [Option<Int8Net<'static>>; MAX_NETS],
+    map: MapAssembly,
+    map_ready: bool,
+    target: Option<u8>,
+    config: Option<(SearchConfig, u64)>,
+    started: bool,
+    last: Option<(u16, McuMsg)>,
+    dets: [Detection; MAX_DETECTIONS],
+    stats: Stats,
+    platform: Platform,
+    /// The last error this app answered with (for the firmware's log).
+    pub last_error: Option<ErrorCode>,
+}
+
+impl<'s> App<'s> {
+    /// An app over `blobs` (validated here; a refused blob is reported in
+    /// `status` and never used), with the int8 scratch and accumulators for
+    /// BBDPS.
+    pub fn new(
+        blobs: &[&'static [u8]],
+        status: &mut [Option<BlobStatus>; MAX_NETS],
+        scratch: &'s mut [i8],
+        acc: &'s mut [i32],
+        platform: Platform,
+    ) -> Result<Self, BootError> {
+        let mut nets = [None; MAX_NETS];
+        for (i, b) in blobs.iter().take(MAX_NETS).enumerate() {
+            status[i] = Some(match Int8Net::from_bytes(b) {
+                Ok(n) => {
+                    nets[i] = Some(n);
+                    BlobStatus::Valid(n.crc())
+                }
+                Err(e) => BlobStatus::Invalid(e),
+            });
+        }
+        let grid = Grid::new(1, 1, 1.0, (0.0, 0.0)).map_err(BootError::Grid)?;
+        let classes = ClassMap::<K>::new(TRACKED).map_err(|_| BootError::Classes)?;
+        let policies = Policies::new(FwNet::new(scratch, acc, platform.now));
+        Ok(Self {
+            searcher: Searcher::new(grid, classes, policies),
+            nets,
+            map: MapAssembly {
+                width: 0,
+                height: 0,
+                resolution: 0.0,
+                origin: (0.0, 0.0),
+                chunks: 0,
+                received: 0,
+                cells: [0; MAP_BYTES],
+            },
+            map_ready: false,
+            target: None,
+            config: None,
+            started: false,
+            last: None,
+            dets: [Detection {
+                u: 0.0,
+                v: 0.0,
+                depth: 0.0,
+                logits: [0.0; NUM_COCO],
+            }; MAX_DETECTIONS],
+            stats: Stats::default(),
+            platform,
+            last_error: None,
+        })
+    }
+
+    /// Handle one message; returns the reply.
+    pub fn handle(&mut self, msg: &HostMsg<'_>) -> McuMsg {
+        let r = match *msg {
+            HostMsg::Hello { version } => self.hello(version),
+            HostMsg::MapInit {
+                width,
+                height,
+                resolution,
+                origin_x,
+                origin_y,
+                chunk,
+                chunks,
+                cells,
+            } => self.map_init(
+                (width, height),
+                resolution,
+                (origin_x, origin_y),
+                (chunk, chunks),
+                cells,
+            ),
+            HostMsg::SetTarget { class } => self.set_target(class),
+            HostMsg::Config {
+                temperature,
+                tau,
+                eta,
+                lambda,
+                method,
+                seed,
+                weights_crc,
+            } => self.configure(temperature, tau, eta, lambda, method, seed, weights_crc),
+            HostMsg::Observation {
+                seq,
+                x,
+                y,
+                yaw,
+                detections,
+            } => self.observation(seq, Pose { x, y, yaw }, detections),
+            HostMsg::Reset => {
+                self.new_episode();
+                Ok(McuMsg::Ready)
+            }
+            HostMsg::QueryStats => {
+                let mut s = self.stats;
+                s.stack_used = (self.platform.stack_used)();
+                Ok(McuMsg::Stats(s))
+            }
+        };
+        match r {
+            Ok(m) => m,
+            Err(code) => self.error(code),
+        }
+    }
+
+    /// Count a frame the decoder dropped and build its reply.
+    pub fn dropped_frame(&mut self, code: ErrorCode) -> McuMsg {
+        self.stats.dropped_frames = self.stats.dropped_frames.saturating_add(1);
+        self.error(code)
+    }
+
+    /// The measurements so far.
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    /// The searcher (read-only, for tests and the log).
+    pub fn searcher(&self) -> &FwSearcher<'s> {
+        &self.searcher
+    }
+
+    fn error(&mut self, code: ErrorCode) -> McuMsg {
+        self.last_error = Some(code);
+        McuMsg::Error(code as u8)
+    }
+
+    fn new_episode(&mut self) {
+        self.started = false;
+        self.last = None;
+    }
+
+    fn hello(&mut self, version: u16) -> Result<McuMsg, ErrorCode> {
+        if version != PROTOCOL_VERSION {
+            return Err(ErrorCode::BadVersion);
+        }
+        self.map_ready = false;
+        self.map.received = 0;
+        self.target = None;
+        self.config = None;
+        self.new_episode();
+        Ok(McuMsg::Ready)
+    }
+
+    fn map_init(
+        &mut self,
+        (width, height): (u16, u16),
+        resolution: f32,
+        origin: (f32, f32),
+        (chunk, chunks): (u16, u16),
+        cells: &[u8],
+    ) -> Result<McuMsg, ErrorCode> {
+        let n = width as usize * height as usize;
+        let bytes = n.div_ceil(4);
+        if n == 0 || n > N || !(resolution.is_finite() && resolution > 0.0) {
+            return Err(ErrorCode::BadMap);
+        }
+        if !(origin.0.is_finite() && origin.1.is_finite()) {
+            return Err(ErrorCode::BadMap);
+        }
+        if chunks as usize != bytes.div_ceil(MAP_CHUNK_BYTES) || chunk >= chunks {
+            return Err(ErrorCode::BadMap);
+        }
+        let start = chunk as usize * MAP_CHUNK_BYTES;
+        let len = (bytes - start).min(MAP_CHUNK_BYTES);
+        if cells.len() != len {
+            return Err(ErrorCode::BadMap);
+        }
+        let m = &mut self.map;
+        let same = m.width == width
+            && m.height == height
+            && m.resolution.to_bits() == resolution.to_bits()
+            && m.origin.0.to_bits() == origin.0.to_bits()
+            && m.origin.1.to_bits() == origin.1.to_bits()
+            && m.chunks == chunks;
+        if !same {
+            *m = MapAssembly {
+                width,
+                height,
+                resolution,
+                origin,
+                chunks,
+                received: 0,
+                cells: m.cells,
+            };
+        }
+        m.cells[start..start + len].copy_from_slice(cells);
+        m.received |= 1 << chunk;
+        if m.received.count_ones() as u16 == chunks {
+            self.map_ready = false;
+            let mut grid = Grid::new(width, height, resolution, origin).map_err(|_| ErrorCode::BadMap)?;
+            for i in 0..n {
+                let state = match (m.cells[i / 4] >> (2 * (i % 4))) & 3 {
+                    0 => CellState::Free,
+                    1 => CellState::Occupied,
+                    2 => CellState::Unknown,
+                    _ => return Err(ErrorCode::BadMap),
+                };
+                grid.set_index(i, state);
+            }
+            self.searcher.set_grid(grid);
+            self.map_ready = true;
+            self.new_episode();
+        }
+        Ok(McuMsg::Ready)
+    }
+
+    fn set_target(&mut self, class: u8) -> Result<McuMsg, ErrorCode> {
+        if !TRACKED.contains(&class) {
+            return Err(ErrorCode::BadConfig);
+        }
+        self.target = Some(class);
+        self.new_episode();
+        Ok(McuMsg::Ready)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn configure(
+        &mut self,
+        temperature: f32,
+        tau: f32,
+        eta: f32,
+        lambda: f32,
+        method: u8,
+        seed: u64,
+        weights_crc: u32,
+    ) -> Result<McuMsg, ErrorCode> {
+        let method = Method::from_code(method).ok_or(ErrorCode::BadConfig)?;
+        let ok = temperature.is_finite()
+            && temperature > 0.0
+            && tau.is_finite()
+            && tau > 0.0
+            && tau <= 1.0
+            && eta.is_finite()
+            && (0.0..1.0).contains(&eta)
+            && lambda.is_finite()
+            && lambda >= 0.0;
+        if !ok {
+            return Err(ErrorCode::BadConfig);
+        }
+        let mut cfg = SearchConfig::default();
+        cfg.perception.temperature = temperature;
+        cfg.perception.evidence.eta = eta;
+        cfg.perception.evidence.lambda = lambda;
+        cfg.tau = tau;
+        if method == Method::Bbdps {
+            let net = self
+                .nets
+                .iter()
+                .flatten()
+                .find(|n| n.crc() == weights_crc)
+                .ok_or(ErrorCode::NoWeights)?;
+            self.searcher.policy_mut().bbdps.net.net = Some(*net);
+        }
+        self.searcher.policy_mut().method = method;
+        self.config = Some((cfg, seed));
+        self.new_episode();
+        Ok(McuMsg::Ready)
+    }
+
+    fn observation(&mut self, seq: u16, pose: Pose, bytes: &[u8]) -> Result<McuMsg, ErrorCode> {
+        let (Some(target), Some((cfg, seed)), true) = (self.target, self.config, self.map_ready)
+        else {
+            return Err(ErrorCode::NotReady);
+        };
+        if let Some((s, reply)) = self.last {
+            if s == seq {
+                self.stats.retries = self.stats.retries.saturating_add(1);
+                return Ok(reply);
+            }
+        }
+        let count = bytes.len() / DETECTION_BYTES;
+        if bytes.len() % DETECTION_BYTES != 0 || count > MAX_DETECTIONS {
+            return Err(ErrorCode::Malformed);
+        }
+        for i in 0..count {
+            // In range: `count` whole detections are present.
+            if let Some(d) = unpack_detection(bytes, i) {
+                self.dets[i] = d;
+            }
+        }
+        if !self.started {
+            let mut cfg = cfg;
+            cfg.target = target;
+            self.searcher
+                .reset(cfg, seed, Some(pose))
+                .map_err(search_code)?;
+            self.started = true;
+        }
+        let now = self.platform.now;
+        let t0 = now();
+        let seen = self.searcher.observe(pose, &self.dets[..count]);
+        let t1 = now();
+        let step = match seen.map_err(search_code)? {
+            Some(end) => end,
+            None => {
+                let decisions = self.searcher.counters().decisions;
+                let step = self.searcher.act(pose).map_err(search_code)?;
+                let t2 = now();
+                if self.searcher.counters().decisions != decisions {
+                    let ins = self.insns(t2.wrapping_sub(t1));
+                    let dqn = self.insns(self.searcher.policy().bbdps.net.last_ticks);
+                    let bbdps = self.searcher.policy().method == Method::Bbdps;
+                    let s = &mut self.stats;
+                    s.decisions = s.decisions.saturating_add(1);
+                    s.decision_total = s.decision_total.saturating_add(ins);
+                    s.decision_max = s.decision_max.max(ins.min(u32::MAX as u64) as u32);
+                    if bbdps {
+                        s.dqn_max = s.dqn_max.max(dqn.min(u32::MAX as u64) as u32);
+                    }
+                }
+                step
+            }
+        };
+        let ins = self.insns(t1.wrapping_sub(t0));
+        let s = &mut self.stats;
+        s.steps = s.steps.saturating_add(1);
+        s.step_total = s.step_total.saturating_add(ins);
+        s.step_max = s.step_max.max(ins.min(u32::MAX as u64) as u32);
+        let reply = match step {
+            Step::Act(p) => McuMsg::Primitive(p as u8),
+            Step::Found { cell, confidence } => McuMsg::Found { cell, confidence },
+            Step::GaveUp => McuMsg::GaveUp,
+        };
+        self.last = Some((seq, reply));
+        Ok(reply)
+    }
+
+    fn insns(&self, ticks: u64) -> u64 {
+        (self.platform.to_instructions)(ticks)
+    }
+
+    /// Whether an episode is running (started by its first observation).
+    pub fn in_episode(&self) -> bool {
+        self.started && !self.searcher.is_finished()
+    }
+}
+
+fn search_code(e: SearchError) -> ErrorCode {
+    match e {
+        SearchError::Update(UpdateError::BadConfig) => ErrorCode::BadConfig,
+        SearchError::Update(_) => ErrorCode::BadObservation,
+        SearchError::Grid(_) | SearchError::Belief(_) | SearchError::Cluster(_) => ErrorCode::BadMap,
+        SearchError::TargetNotTracked | SearchError::BadConfig => ErrorCode::BadConfig,
+        SearchError::Finished => ErrorCode::Finished,
+        SearchError::NotReady => ErrorCode::NotReady,
+    }
+}

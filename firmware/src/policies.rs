@@ -1,0 +1,105 @@
+//! The four policies of Sec. IV-B side by side, selected by the `Config`
+//! message's method code without moving any large buffer.
+//!
+//! The simulator uses `objsearch_core::policy::AnyPolicy`, an enum; swapping
+//! its variant on the MCU would build a 19 KiB `Bbdps` temporary on the stack.
+//! `Policies` keeps one of each and dispatches on [`Policies::method`], so a
+//! method switch is a byte write. The decisions are the same as `AnyPolicy`'s
+//! (the HIL parity test in `tests/tests/hil.rs` checks it).
+
+use crate::capacity::{C, K, M, N, W};
+use objsearch_core::dqn::{EngineError, Int8Net, Int8Q};
+use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
+use objsearch_core::rng::Rng;
+
+/// Why the firmware's network could not run.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum NetError {
+    /// No validated weights are selected.
+    NoNetwork,
+    /// The engine refused its buffers.
+    Engine(EngineError),
+}
+
+/// The int8 BBDPS network over caller-provided scratch, timed with the
+/// platform clock.
+pub struct FwNet<'s> {
+    /// The selected network (`None`: BBDPS is refused at `Config`).
+    pub net: Option<Int8Net<'static>>,
+    scratch: &'s mut [i8],
+    acc: &'s mut [i32],
+    now: fn() -> u64,
+    /// Clock ticks of the last forward pass.
+    pub last_ticks: u64,
+}
+
+impl<'s> FwNet<'s> {
+    /// A network slot with scratch (≥ `dqn::scratch_len(5, 46, 46)` bytes)
+    /// and accumulators (≥ `N`).
+    pub fn new(scratch: &'s mut [i8], acc: &'s mut [i32], now: fn() -> u64) -> Self {
+        Self {
+            net: None,
+            scratch,
+            acc,
+            now,
+            last_ticks: 0,
+        }
+    }
+}
+
+impl QNetwork for FwNet<'_> {
+    type Error = NetError;
+    fn channels(&self) -> usize {
+        self.net.map_or(4, |n| n.variant().channels())
+    }
+    fn q_map(
+        &mut self,
+        input: &[u8],
+        width: u16,
+        height: u16,
+        q: &mut [f32],
+    ) -> Result<(), NetError> {
+        let net = self.net.ok_or(NetError::NoNetwork)?;
+        let t0 = (self.now)();
+        let r = Int8Q::new(net, self.scratch, self.acc).q_map(input, width, height, q);
+        self.last_ticks = (self.now)().wrapping_sub(t0);
+        r.map_err(NetError::Engine)
+    }
+}
+
+/// One of each policy; [`Policies::method`] picks the one that decides.
+pub struct Policies<'s> {
+    /// The active method.
+    pub method: Method,
+    /// BBUMS (its default weights, Sec. IV-B c).
+    pub bbums: Bbums,
+    /// BBDPS with the firmware's int8 network.
+    pub bbdps: Bbdps<FwNet<'s>, N>,
+}
+
+impl<'s> Policies<'s> {
+    /// PCSS active; BBDPS over `net`.
+    pub fn new(net: FwNet<'s>) -> Self {
+        Self {
+            method: Method::Pcss,
+            bbums: Bbums::default(),
+            bbdps: Bbdps::new(net),
+        }
+    }
+}
+
+impl Policy<K, N, W, C, M> for Policies<'_> {
+    fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
+        match self.method {
+            Method::Rws => Rws.choose(ctx, rng),
+            Method::Pcss => Pcss.choose(ctx, rng),
+            Method::Bbums => self.bbums.choose(ctx, rng),
+            Method::Bbdps => self.bbdps.choose(ctx, rng),
+        }
+    }
+
+    fn uses_goals(&self) -> bool {
+        // RWS returns primitives (as `Rws::uses_goals` says); the rest goals.
+        self.method != Method::Rws
+    }
+}

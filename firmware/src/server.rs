@@ -1,0 +1,110 @@
+//! Framing around [`App`]: bytes in, reply frames out (COBS + CRC, see
+//! `objsearch_core::protocol`), and the serve loop over embedded-io.
+//!
+//! A frame the decoder drops (bad CRC, bad COBS, oversize) or a payload that
+//! is not a message is answered with `Error(code)`; the decoder has already
+//! resynchronised at that frame's delimiter. No byte sequence can make this
+//! panic: the decoder is bounded and every reply fits [`REPLY_FRAME`].
+
+use crate::app::App;
+use embedded_hal::delay::DelayNs;
+use embedded_hal::digital::OutputPin;
+use embedded_io::{Read, Write};
+use objsearch_core::protocol::{decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME};
+
+/// Largest reply payload (`Stats` is the longest, about 45 bytes).
+pub const REPLY_PAYLOAD: usize = 64;
+/// Largest reply frame.
+pub const REPLY_FRAME: usize = REPLY_PAYLOAD + 8;
+
+/// The app behind its frame decoder.
+pub struct Server<'s> {
+    /// The application.
+    pub app: App<'s>,
+    decoder: FrameDecoder<MAX_FRAME>,
+    scratch: [u8; REPLY_PAYLOAD],
+    out: [u8; REPLY_FRAME],
+}
+
+/// What one [`Server::serve`] call did.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, Default)]
+pub struct Served {
+    /// Bytes read.
+    pub bytes: usize,
+    /// Replies written.
+    pub replies: usize,
+}
+
+impl<'s> Server<'s> {
+    /// Wrap an app.
+    pub fn new(app: App<'s>) -> Self {
+        Self {
+            app,
+            decoder: FrameDecoder::new(),
+            scratch: [0; REPLY_PAYLOAD],
+            out: [0; REPLY_FRAME],
+        }
+    }
+
+    /// Take one byte from the link; at a frame's end, returns the reply frame.
+    pub fn push(&mut self, byte: u8) -> Option<&[u8]> {
+        let reply = match self.decoder.push(byte)? {
+            Err(e) => self.app.dropped_frame(e.code()),
+            Ok(()) => match decode_host(self.decoder.payload()) {
+                Ok(msg) => self.app.handle(&msg),
+                Err(code) => self.app.dropped_frame(code),
+            },
+        };
+        self.encode(&reply)
+    }
+
+    fn encode(&mut self, reply: &McuMsg) -> Option<&[u8]> {
+        match encode_frame(reply, &mut self.scratch, &mut self.out) {
+            Ok(n) => Some(&self.out[..n]),
+            // Every McuMsg fits REPLY_PAYLOAD (a unit test checks Stats at its
+            // largest); if not, say so with the shortest reply.
+            Err(_) => {
+                let n = encode_frame(
+                    &McuMsg::Error(ErrorCode::Oversize as u8),
+                    &mut self.scratch,
+                    &mut self.out,
+                )
+                .ok()?;
+                Some(&self.out[..n])
+            }
+        }
+    }
+
+    /// One blocking read from `link`, then a reply written for every frame
+    /// that ended in it. `status` is high while a reply is being written;
+    /// after a link error the loop backs off for `delay` 100 µs.
+    pub fn serve<L: Read + Write, P: OutputPin, D: DelayNs>(
+        &mut self,
+        link: &mut L,
+        status: &mut P,
+        delay: &mut D,
+    ) -> Served {
+        let mut buf = [0u8; 64];
+        let n = match link.read(&mut buf) {
+            Ok(n) => n,
+            Err(_) => {
+                delay.delay_us(100);
+                return Served::default();
+            }
+        };
+        let mut served = Served {
+            bytes: n,
+            replies: 0,
+        };
+        for &b in &buf[..n] {
+            if let Some(frame) = self.push(b) {
+                let _ = status.set_high();
+                // A write error loses this reply; the host times out and resends.
+                let _ = link.write_all(frame).and_then(|_| link.flush());
+                let _ = status.set_low();
+                served.replies += 1;
+            }
+        }
+        served
+    }
+}

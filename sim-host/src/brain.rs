@@ -1,0 +1,487 @@
+//! Who decides: the core in-process (`native`), or the firmware behind the
+//! wire protocol (`docs/protocol.md`), either linked in-process over a
+//! simulated serial link ([`InProcess`], optionally with faults) or running
+//! in QEMU's netduinoplus2 over a loopback TCP serial port ([`Qemu`]).
+//!
+//! The host side of the protocol is [`LinkBrain`]: one request, one reply.
+//! A reply that is a link error (`BadCrc`, `BadCobs`, `Oversize`,
+//! `Malformed`), a reply that does not decode, or no reply within the link's
+//! timeout makes it resend the same frame. Every host message is idempotent
+//! on the MCU (observations by their `seq`), so resending is safe.
+
+use crate::world::World;
+use objsearch_core::grid::CellState;
+use objsearch_core::motion::Primitive;
+use objsearch_core::policy::Method;
+use objsearch_core::protocol::{
+    decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, HostMsg, McuMsg, Stats,
+    DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION,
+};
+use objsearch_core::rng::Rng;
+use objsearch_core::searcher::{SearchConfig, Step};
+use objsearch_core::{Detection, Pose};
+use std::collections::VecDeque;
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Why a remote brain failed.
+#[derive(Debug)]
+pub enum BrainError {
+    /// The link failed (I/O), with what was being done.
+    Io(String),
+    /// No valid reply after this many attempts.
+    NoReply(u32),
+    /// The MCU answered with a non-link error.
+    Mcu(u8),
+    /// The MCU answered with a message that does not fit the request.
+    Unexpected(McuMsg),
+}
+
+impl std::fmt::Display for BrainError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BrainError::Io(e) => write!(f, "link: {e}"),
+            BrainError::NoReply(n) => write!(f, "no valid reply after {n} attempts"),
+            BrainError::Mcu(c) => write!(f, "MCU error code {c}"),
+            BrainError::Unexpected(m) => write!(f, "unexpected reply {m:?}"),
+        }
+    }
+}
+
+impl std::error::Error for BrainError {}
+
+/// A byte link to an MCU.
+pub trait Wire {
+    /// Write all of `bytes`.
+    fn send(&mut self, bytes: &[u8]) -> Result<(), BrainError>;
+    /// Read some bytes into `buf`, waiting at most the link's timeout;
+    /// `Ok(0)` means the timeout passed.
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, BrainError>;
+    /// Drop bytes that arrived after the last complete reply (stale
+    /// duplicates of it). Only a link that knows it has no reply in flight
+    /// can do this; the default does nothing.
+    fn discard(&mut self) {}
+}
+
+/// A brain behind a link: the host half of the protocol.
+pub trait Remote {
+    /// Start an episode: map, target, configuration and seed. The first
+    /// `step` gives the start pose.
+    fn start(
+        &mut self,
+        world: &World,
+        method: Method,
+        search: &SearchConfig,
+        seed: u64,
+        weights_crc: u32,
+    ) -> Result<(), BrainError>;
+    /// One frame in, the decision out.
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError>;
+}
+
+impl<T: Remote + ?Sized> Remote for &mut T {
+    fn start(
+        &mut self,
+        world: &World,
+        method: Method,
+        search: &SearchConfig,
+        seed: u64,
+        weights_crc: u32,
+    ) -> Result<(), BrainError> {
+        (**self).start(world, method, search, seed, weights_crc)
+    }
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
+        (**self).step(pose, detections)
+    }
+}
+
+/// The protocol client over any [`Wire`].
+pub struct LinkBrain<L: Wire> {
+    /// The link.
+    pub link: L,
+    decoder: Box<FrameDecoder<256>>,
+    seq: u16,
+    /// Frames resent so far.
+    pub resends: u64,
+    /// Attempts per request before giving up.
+    pub max_attempts: u32,
+}
+
+impl<L: Wire> LinkBrain<L> {
+    /// A client over `link`.
+    pub fn new(link: L) -> Self {
+        Self {
+            link,
+            decoder: Box::new(FrameDecoder::new()),
+            seq: 0,
+            resends: 0,
+            max_attempts: 200,
+        }
+    }
+
+    /// Send `msg` and return the MCU's reply, resending on link errors and
+    /// timeouts.
+    pub fn request(&mut self, msg: &HostMsg<'_>) -> Result<McuMsg, BrainError> {
+        let mut scratch = vec![0u8; MAX_PAYLOAD];
+        let mut frame = vec![0u8; MAX_FRAME + 1];
+        let n = encode_frame(msg, &mut scratch, &mut frame)
+            .map_err(|e| BrainError::Io(format!("encoding {msg:?}: {e:?}")))?;
+        let mut buf = [0u8; 512];
+        for attempt in 0..self.max_attempts {
+            if attempt > 0 {
+                self.resends += 1;
+            }
+            self.link.discard();
+            *self.decoder = FrameDecoder::new();
+            self.link.send(&frame[..n])?;
+            'read: loop {
+                let got = self.link.recv(&mut buf)?;
+                if got == 0 {
+                    break 'read; // timeout: resend
+                }
+                for &b in &buf[..got] {
+                    match self.decoder.push(b) {
+                        None | Some(Err(_)) => {}
+                        Some(Ok(())) => match decode_mcu(self.decoder.payload()) {
+                            Ok(McuMsg::Error(c)) if is_link_error(c) => break 'read,
+                            Ok(reply) => return Ok(reply),
+                            Err(_) => break 'read,
+                        },
+                    }
+                }
+            }
+        }
+        Err(BrainError::NoReply(self.max_attempts))
+    }
+
+    fn expect_ready(&mut self, msg: &HostMsg<'_>) -> Result<(), BrainError> {
+        match self.request(msg)? {
+            McuMsg::Ready => Ok(()),
+            McuMsg::Error(c) => Err(BrainError::Mcu(c)),
+            other => Err(BrainError::Unexpected(other)),
+        }
+    }
+
+    /// The MCU's measurements.
+    pub fn stats(&mut self) -> Result<Stats, BrainError> {
+        match self.request(&HostMsg::QueryStats)? {
+            McuMsg::Stats(s) => Ok(s),
+            McuMsg::Error(c) => Err(BrainError::Mcu(c)),
+            other => Err(BrainError::Unexpected(other)),
+        }
+    }
+}
+
+fn is_link_error(code: u8) -> bool {
+    [
+        ErrorCode::BadCrc,
+        ErrorCode::BadCobs,
+        ErrorCode::Oversize,
+        ErrorCode::Malformed,
+    ]
+    .iter()
+    .any(|&c| c as u8 == code)
+}
+
+/// The world's occupancy as the protocol's 2-bit cells.
+pub fn map_bytes(world: &World) -> Vec<u8> {
+    let g = &world.grid;
+    let mut out = vec![0u8; g.len().div_ceil(4)];
+    for i in 0..g.len() {
+        let v = match g.state(i) {
+            CellState::Free => 0u8,
+            CellState::Occupied => 1,
+            CellState::Unknown => 2,
+        };
+        out[i / 4] |= v << (2 * (i % 4));
+    }
+    out
+}
+
+impl<L: Wire> Remote for LinkBrain<L> {
+    fn start(
+        &mut self,
+        world: &World,
+        method: Method,
+        search: &SearchConfig,
+        seed: u64,
+        weights_crc: u32,
+    ) -> Result<(), BrainError> {
+        self.expect_ready(&HostMsg::Hello {
+            version: PROTOCOL_VERSION,
+        })?;
+        let g = &world.grid;
+        let cells = map_bytes(world);
+        let chunks = cells.len().div_ceil(MAP_CHUNK_BYTES);
+        for (i, c) in cells.chunks(MAP_CHUNK_BYTES).enumerate() {
+            self.expect_ready(&HostMsg::MapInit {
+                width: g.width(),
+                height: g.height(),
+                resolution: g.resolution(),
+                origin_x: g.origin().0,
+                origin_y: g.origin().1,
+                chunk: i as u16,
+                chunks: chunks as u16,
+                cells: c,
+            })?;
+        }
+        self.expect_ready(&HostMsg::SetTarget {
+            class: search.target,
+        })?;
+        self.expect_ready(&HostMsg::Config {
+            temperature: search.perception.temperature,
+            tau: search.tau,
+            eta: search.perception.evidence.eta,
+            lambda: search.perception.evidence.lambda,
+            method: method as u8,
+            seed,
+            weights_crc,
+        })?;
+        self.expect_ready(&HostMsg::Reset)
+    }
+
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
+        self.seq = self.seq.wrapping_add(1);
+        let mut packed = vec![0u8; detections.len() * DETECTION_BYTES];
+        for (d, out) in detections
+            .iter()
+            .zip(packed.chunks_exact_mut(DETECTION_BYTES))
+        {
+            pack_detection(d, out).map_err(|e| BrainError::Io(format!("{e:?}")))?;
+        }
+        let reply = self.request(&HostMsg::Observation {
+            seq: self.seq,
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            detections: &packed,
+        })?;
+        match reply {
+            McuMsg::Primitive(p) => Primitive::ALL
+                .get(p as usize)
+                .map(|&p| Step::Act(p))
+                .ok_or(BrainError::Unexpected(reply)),
+            McuMsg::Found { cell, confidence } => Ok(Step::Found { cell, confidence }),
+            McuMsg::GaveUp => Ok(Step::GaveUp),
+            McuMsg::Error(c) => Err(BrainError::Mcu(c)),
+            other => Err(BrainError::Unexpected(other)),
+        }
+    }
+}
+
+/// Byte faults on a simulated link: each byte, in each direction, is
+/// dropped with probability `drop` and has one random bit flipped with
+/// probability `flip`. Seeded, so a run is reproducible.
+#[derive(Clone, Copy, Debug)]
+pub struct Faults {
+    /// Flip probability per byte.
+    pub flip: f32,
+    /// Drop probability per byte.
+    pub drop: f32,
+    /// Seed of the fault stream.
+    pub seed: u64,
+}
+
+fn corrupt(bytes: &[u8], faults: &Faults, rng: &mut Rng, out: &mut Vec<u8>, count: &mut u64) {
+    for &b in bytes {
+        if rng.unit() < faults.drop {
+            *count += 1;
+            continue;
+        }
+        if rng.unit() < faults.flip {
+            *count += 1;
+            out.push(b ^ (1 << rng.below(8)));
+        } else {
+            out.push(b);
+        }
+    }
+}
+
+/// The firmware application linked into this process, behind a simulated
+/// serial link: every byte the host sends is fed to the firmware's
+/// [`objsearch_firmware::Server`] at once, and its replies queue up for the
+/// host to read. Synchronous, so a timeout is simply an empty queue.
+pub struct InProcess {
+    server: Box<objsearch_firmware::Server<'static>>,
+    rx: VecDeque<u8>,
+    faults: Option<(Faults, Rng)>,
+    /// Bytes dropped or flipped so far.
+    pub faulted: u64,
+}
+
+impl InProcess {
+    /// The firmware with its embedded weights. Its int8 scratch is leaked
+    /// (one per `InProcess`, about 38 KiB).
+    pub fn new(faults: Option<Faults>) -> Result<Self, String> {
+        let scratch: &'static mut [i8] =
+            Box::leak(vec![0i8; objsearch_firmware::capacity::SCRATCH].into_boxed_slice());
+        let acc: &'static mut [i32] =
+            Box::leak(vec![0i32; objsearch_firmware::capacity::N].into_boxed_slice());
+        let mut status = [None; objsearch_firmware::app::MAX_NETS];
+        let app = objsearch_firmware::App::new(
+            &objsearch_firmware::blobs::WEIGHTS,
+            &mut status,
+            scratch,
+            acc,
+            objsearch_firmware::Platform::NONE,
+        )
+        .map_err(|e| format!("firmware app: {e:?}"))?;
+        Ok(Self {
+            server: Box::new(objsearch_firmware::Server::new(app)),
+            rx: VecDeque::new(),
+            faults: faults.map(|f| (f, Rng::with_stream(f.seed, 0xfa17))),
+            faulted: 0,
+        })
+    }
+
+    /// The firmware's measurements (zero clocks on the host).
+    pub fn stats(&self) -> Stats {
+        *self.server.app.stats()
+    }
+}
+
+impl Wire for InProcess {
+    fn send(&mut self, bytes: &[u8]) -> Result<(), BrainError> {
+        let mut tx = Vec::with_capacity(bytes.len());
+        match &mut self.faults {
+            Some((f, rng)) => corrupt(bytes, f, rng, &mut tx, &mut self.faulted),
+            None => tx.extend_from_slice(bytes),
+        }
+        let mut replies = Vec::new();
+        for b in tx {
+            if let Some(frame) = self.server.push(b) {
+                replies.extend_from_slice(frame);
+            }
+        }
+        match &mut self.faults {
+            Some((f, rng)) => {
+                let mut out = Vec::with_capacity(replies.len());
+                corrupt(&replies, f, rng, &mut out, &mut self.faulted);
+                self.rx.extend(out);
+            }
+            None => self.rx.extend(replies),
+        }
+        Ok(())
+    }
+
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, BrainError> {
+        let n = buf.len().min(self.rx.len());
+        for b in buf.iter_mut().take(n) {
+            // n ≤ rx.len()
+            *b = self.rx.pop_front().unwrap_or(0);
+        }
+        Ok(n)
+    }
+
+    fn discard(&mut self) {
+        self.rx.clear();
+    }
+}
+
+/// The firmware in `qemu-system-arm -machine netduinoplus2 -icount shift=0`,
+/// its USART2 on a loopback TCP socket (`-serial null -serial tcp:...`).
+pub struct Qemu {
+    child: Child,
+    stream: TcpStream,
+    /// The log file holding QEMU's stdout and stderr (defmt frames from
+    /// semihosting, QEMU's messages).
+    pub log: PathBuf,
+}
+
+/// Where the release firmware ELF is built by
+/// `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`.
+pub const DEFAULT_ELF: &str = "target/thumbv7em-none-eabihf/release/objsearch-firmware";
+
+impl Qemu {
+    /// Start QEMU on `elf`, listening on a free loopback port, and connect.
+    /// `timeout` bounds every read (it must exceed the slowest decision).
+    pub fn start(elf: &Path, log: &Path, timeout: Duration) -> Result<Self, BrainError> {
+        let io = |what: &str, e: std::io::Error| BrainError::Io(format!("{what}: {e}"));
+        if !elf.exists() {
+            return Err(BrainError::Io(format!(
+                "{}: no firmware ELF; build it with `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`",
+                elf.display()
+            )));
+        }
+        let port = TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map_err(|e| io("finding a free port", e))?
+            .port();
+        let logf = std::fs::File::create(log).map_err(|e| io(&log.display().to_string(), e))?;
+        let child = Command::new("qemu-system-arm")
+            .args(["-machine", "netduinoplus2", "-nographic", "-monitor", "none"])
+            .args(["-icount", "shift=0"])
+            .args(["-semihosting-config", "enable=on,target=native"])
+            .arg("-kernel")
+            .arg(elf)
+            .args(["-serial", "null", "-serial"])
+            .arg(format!("tcp:127.0.0.1:{port},server=on,wait=on"))
+            .stdin(Stdio::null())
+            .stdout(logf.try_clone().map_err(|e| io("log", e))?)
+            .stderr(logf)
+            .spawn()
+            .map_err(|e| io("starting qemu-system-arm (apt-get install qemu-system-arm)", e))?;
+        let t0 = Instant::now();
+        let stream = loop {
+            match TcpStream::connect(("127.0.0.1", port)) {
+                Ok(s) => break s,
+                Err(e) if t0.elapsed() > Duration::from_secs(20) => {
+                    return Err(io("connecting to QEMU's serial port", e))
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        };
+        stream
+            .set_read_timeout(Some(timeout))
+            .map_err(|e| io("timeout", e))?;
+        stream.set_nodelay(true).map_err(|e| io("nodelay", e))?;
+        Ok(Self {
+            child,
+            stream,
+            log: log.to_path_buf(),
+        })
+    }
+
+    /// Stop QEMU and return its exit status, if it had exited by itself.
+    pub fn stop(mut self) -> Option<std::process::ExitStatus> {
+        let exited = self.child.try_wait().ok().flatten();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        exited
+    }
+}
+
+impl Drop for Qemu {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Wire for Qemu {
+    fn send(&mut self, bytes: &[u8]) -> Result<(), BrainError> {
+        self.stream
+            .write_all(bytes)
+            .map_err(|e| BrainError::Io(format!("writing to QEMU: {e}")))
+    }
+
+    fn recv(&mut self, buf: &mut [u8]) -> Result<usize, BrainError> {
+        match self.stream.read(buf) {
+            Ok(0) => Err(BrainError::Io(format!(
+                "QEMU closed the serial port (see {})",
+                self.log.display()
+            ))),
+            Ok(n) => Ok(n),
+            Err(e)
+                if e.kind() == std::io::ErrorKind::WouldBlock
+                    || e.kind() == std::io::ErrorKind::TimedOut =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(BrainError::Io(format!("reading from QEMU: {e}"))),
+        }
+    }
+}

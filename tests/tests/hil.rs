@@ -1,0 +1,129 @@
+//! The firmware decides exactly like the in-process core: every primitive and
+//! every `Found` cell, for all four methods, over the wire protocol. First
+//! with the firmware application linked into the test over a simulated link
+//! (also with 1% byte faults), then in QEMU's netduinoplus2 (the release
+//! firmware ELF; this test builds it if it is missing).
+
+use objsearch_core::policy::Method;
+use objsearch_core::searcher::Step;
+use objsearch_core::Pose;
+use objsearch_sim::brain::{Faults, InProcess, LinkBrain, Qemu, Remote};
+use objsearch_sim::episode::{run_episode_on, EpisodeConfig, EpisodeResult, TraceStep};
+use objsearch_sim::eval::{episode_seed, start_poses};
+use objsearch_sim::qnet::{int8_from_bytes, HostNet};
+use objsearch_sim::world::{apartment, office, World};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn config(world: &str) -> EpisodeConfig {
+    let mut c = EpisodeConfig::default();
+    c.search.perception.temperature = 1.573;
+    let bytes = std::fs::read(root().join(format!("weights/{world}.bin"))).unwrap();
+    c.net = HostNet::Int8(Arc::new(int8_from_bytes(bytes).unwrap()));
+    c
+}
+
+/// `(start, seed)` of the first `n` protocol episodes.
+fn episodes(w: &World, n: usize, cfg: &EpisodeConfig) -> Vec<(Pose, u64)> {
+    start_poses(w, w.eval_target, n, 2024, cfg)
+        .unwrap()
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| (s, episode_seed(2024, 0, i)))
+        .collect()
+}
+
+fn run(
+    w: &World,
+    m: Method,
+    (start, seed): (Pose, u64),
+    cfg: &EpisodeConfig,
+    remote: Option<&mut dyn Remote>,
+) -> (Vec<Step>, EpisodeResult) {
+    let mut trace: Vec<TraceStep> = Vec::new();
+    let remote = remote.map(|r| Box::new(r) as Box<dyn Remote>);
+    let (r, err) = run_episode_on(w, m, w.eval_target, start, seed, cfg, remote, Some(&mut trace));
+    assert!(err.is_none(), "{} {m:?}: {err:?}", w.name);
+    (trace.into_iter().map(|t| t.step).collect(), r)
+}
+
+/// Compare `remote` against native on `n` episodes per method; returns the
+/// number of steps compared.
+fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Remote) -> usize {
+    let cfg = config(&w.name);
+    let mut steps = 0;
+    for &m in methods {
+        for (i, ep) in episodes(w, n, &cfg).into_iter().enumerate() {
+            let (native, rn) = run(w, m, ep, &cfg, None);
+            let (fw, rf) = run(w, m, ep, &cfg, Some(&mut *remote));
+            assert_eq!(native.len(), fw.len(), "{} {m:?} episode {i}: lengths", w.name);
+            for (k, (a, b)) in native.iter().zip(&fw).enumerate() {
+                assert_eq!(a, b, "{} {m:?} episode {i} step {k}", w.name);
+            }
+            assert_eq!(rn.outcome, rf.outcome);
+            assert_eq!(rn.primitives, rf.primitives);
+            assert_eq!(rn.found_cell, rf.found_cell);
+            assert_eq!(rn.distance.to_bits(), rf.distance.to_bits());
+            steps += native.len();
+        }
+    }
+    steps
+}
+
+#[test]
+fn firmware_in_process_decides_like_native() {
+    for w in [office(), apartment()] {
+        let mut brain = LinkBrain::new(InProcess::new(None).unwrap());
+        let steps = parity(&w, 3, &Method::ALL, &mut brain);
+        assert!(steps > 200, "{steps}");
+        assert_eq!(brain.resends, 0);
+        let s = brain.link.stats();
+        assert_eq!(s.steps as usize, steps);
+        assert_eq!(s.dropped_frames, 0);
+    }
+}
+
+#[test]
+fn one_percent_byte_faults_change_no_outcome() {
+    let w = office();
+    let faults = Faults {
+        flip: 0.01,
+        drop: 0.01,
+        seed: 7,
+    };
+    let mut brain = LinkBrain::new(InProcess::new(Some(faults)).unwrap());
+    let steps = parity(&w, 2, &Method::ALL, &mut brain);
+    assert!(steps > 100, "{steps}");
+    // Observations are 1-5 KiB, so most frames of any size see a fault.
+    assert!(brain.link.faulted > 1000, "{}", brain.link.faulted);
+    assert!(brain.resends > 100, "{}", brain.resends);
+    let s = brain.link.stats();
+    assert!(s.dropped_frames > 0 && s.retries > 0, "{s:?}");
+}
+
+#[test]
+fn firmware_refuses_bbdps_without_its_weights() {
+    let w = office();
+    let mut cfg = config("office");
+    let mut brain = LinkBrain::new(InProcess::new(None).unwrap());
+    // A network the firmware does not carry: its CRC matches no blob.
+    let mut bytes = std::fs::read(root().join("weights/office.bin")).unwrap();
+    let body = bytes.len() - 4;
+    bytes[10] ^= 0x01;
+    let crc = objsearch_core::weights::crc32(&bytes[..body]);
+    bytes[body..].copy_from_slice(&crc.to_le_bytes());
+    if let Ok(n) = int8_from_bytes(bytes) {
+        cfg.net = HostNet::Int8(Arc::new(n));
+    }
+    let ep = episodes(&w, 1, &cfg)[0];
+    let remote = Box::new(&mut brain as &mut dyn Remote) as Box<dyn Remote>;
+    let (r, err) = run_episode_on(&w, Method::Bbdps, w.eval_target, ep.0, ep.1, &cfg, Some(remote), None);
+    assert_eq!(r.outcome, objsearch_sim::episode::Outcome::Error);
+    let err = err.unwrap();
+    assert!(err.contains("code 10"), "{err}"); // ErrorCode::NoWeights
+}

@@ -50,6 +50,13 @@ fn main() {
         y: 2.25,
         yaw: 0.0,
         detections: &[],
+        staged: 0,
+    });
+    show(&HostMsg::Detections {
+        seq: 2,
+        count: 1,
+        offset: 64,
+        bytes: &[0x00, 0x00, 0x80, 0x3f],
     });
     show(&HostMsg::Reset);
     show(&HostMsg::QueryStats);

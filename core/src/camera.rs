@@ -44,13 +44,20 @@ pub struct Intrinsics {
     pub height: u16,
 }
 
+impl Intrinsics {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        hfov: core::f32::consts::FRAC_PI_2,
+        width: 1024,
+        height: 576,
+    };
+}
+
 impl Default for Intrinsics {
     fn default() -> Self {
-        Self {
-            hfov: core::f32::consts::FRAC_PI_2,
-            width: 1024,
-            height: 576,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -86,13 +93,20 @@ pub struct CameraMount {
     pub height: f32,
 }
 
+impl CameraMount {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        forward: 0.0,
+        left: 0.0,
+        height: 0.88,
+    };
+}
+
 impl Default for CameraMount {
     fn default() -> Self {
-        Self {
-            forward: 0.0,
-            left: 0.0,
-            height: 0.88,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -122,13 +136,20 @@ pub struct Camera {
     pub max_range: f32,
 }
 
+impl Camera {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        intrinsics: Intrinsics::DEFAULT,
+        mount: CameraMount::DEFAULT,
+        max_range: 5.0,
+    };
+}
+
 impl Default for Camera {
     fn default() -> Self {
-        Self {
-            intrinsics: Intrinsics::default(),
-            mount: CameraMount::default(),
-            max_range: 5.0,
-        }
+        Self::DEFAULT
     }
 }
 

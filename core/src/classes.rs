@@ -127,14 +127,22 @@ pub struct ClassMap<const K: usize> {
 
 impl<const K: usize> ClassMap<K> {
     /// Track these COCO ids, in this order.
-    pub fn new(tracked: [u8; K]) -> Result<Self, ClassMapError> {
-        for (i, &id) in tracked.iter().enumerate() {
+    pub const fn new(tracked: [u8; K]) -> Result<Self, ClassMapError> {
+        // Index loops: this is a `const fn` (firmware statics use it).
+        let mut i = 0;
+        while i < K {
+            let id = tracked[i];
             if id as usize >= NUM_COCO {
                 return Err(ClassMapError::BadId(id));
             }
-            if tracked[..i].contains(&id) {
-                return Err(ClassMapError::Duplicate(id));
+            let mut j = 0;
+            while j < i {
+                if tracked[j] == id {
+                    return Err(ClassMapError::Duplicate(id));
+                }
+                j += 1;
             }
+            i += 1;
         }
         Ok(Self { tracked })
     }

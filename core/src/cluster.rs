@@ -46,12 +46,19 @@ pub struct ClusterConfig {
     pub max_iterations: u8,
 }
 
+impl ClusterConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        k0: 8,
+        max_iterations: 20,
+    };
+}
+
 impl Default for ClusterConfig {
     fn default() -> Self {
-        Self {
-            k0: 8,
-            max_iterations: 20,
-        }
+        Self::DEFAULT
     }
 }
 

@@ -22,12 +22,19 @@ pub struct EvidenceConfig {
     pub lambda: f32,
 }
 
+impl EvidenceConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        eta: 0.1,
+        lambda: 0.25,
+    };
+}
+
 impl Default for EvidenceConfig {
     fn default() -> Self {
-        Self {
-            eta: 0.1,
-            lambda: 0.25,
-        }
+        Self::DEFAULT
     }
 }
 

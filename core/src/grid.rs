@@ -91,7 +91,7 @@ pub const NEIGHBOURS8: [(i32, i32); 8] = [
 impl<const N: usize, const W: usize> Grid<N, W> {
     /// A `width` × `height` grid, every cell free, with the given resolution
     /// (metres per cell) and the world position of the corner of cell (0, 0).
-    pub fn new(
+    pub const fn new(
         width: u16,
         height: u16,
         resolution: f32,

@@ -37,12 +37,19 @@ pub struct MotionConfig {
     pub turn_step: f32,
 }
 
+impl MotionConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        forward_step: 0.25,
+        turn_step: core::f32::consts::PI / 6.0,
+    };
+}
+
 impl Default for MotionConfig {
     fn default() -> Self {
-        Self {
-            forward_step: 0.25,
-            turn_step: core::f32::consts::PI / 6.0,
-        }
+        Self::DEFAULT
     }
 }
 

@@ -51,14 +51,21 @@ pub struct PerceptionConfig {
     pub evidence: EvidenceConfig,
 }
 
+impl PerceptionConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        camera: Camera::DEFAULT,
+        temperature: 1.0,
+        snap_radius: 2,
+        evidence: EvidenceConfig::DEFAULT,
+    };
+}
+
 impl Default for PerceptionConfig {
     fn default() -> Self {
-        Self {
-            camera: Camera::default(),
-            temperature: 1.0,
-            snap_radius: 2,
-            evidence: EvidenceConfig::default(),
-        }
+        Self::DEFAULT
     }
 }
 
@@ -87,6 +94,11 @@ pub const DROP_REASONS: usize = 6;
 #[derive(Clone, Copy, PartialEq, Eq, Debug, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct DropCounts(pub [u32; DROP_REASONS]);
+
+impl DropCounts {
+    /// No drops.
+    pub const ZERO: Self = DropCounts([0; DROP_REASONS]);
+}
 
 impl DropCounts {
     /// Count one drop.

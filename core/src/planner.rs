@@ -35,9 +35,16 @@ pub struct PlannerConfig {
     pub robot_radius: f32,
 }
 
+impl PlannerConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self { robot_radius: 0.15 };
+}
+
 impl Default for PlannerConfig {
     fn default() -> Self {
-        Self { robot_radius: 0.15 }
+        Self::DEFAULT
     }
 }
 

@@ -198,13 +198,20 @@ pub struct BbumsWeights {
     pub posterior: f32,
 }
 
+impl BbumsWeights {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        entropy: 0.4,
+        distance: 0.5,
+        posterior: 0.1,
+    };
+}
+
 impl Default for BbumsWeights {
     fn default() -> Self {
-        Self {
-            entropy: 0.4,
-            distance: 0.5,
-            posterior: 0.1,
-        }
+        Self::DEFAULT
     }
 }
 
@@ -227,6 +234,13 @@ impl Default for BbumsWeights {
 pub struct Bbums {
     /// The utility weights.
     pub weights: BbumsWeights,
+}
+
+impl Bbums {
+    /// BBUMS with the paper's weights.
+    pub const DEFAULT: Self = Bbums {
+        weights: BbumsWeights::DEFAULT,
+    };
 }
 
 /// Per-cluster belief summaries used by BBUMS: `(mean entropy, max target
@@ -368,7 +382,7 @@ pub struct Bbdps<Q, const N: usize> {
 
 impl<Q, const N: usize> Bbdps<Q, N> {
     /// Wrap a network.
-    pub fn new(net: Q) -> Self {
+    pub const fn new(net: Q) -> Self {
         Self {
             net,
             tensor: [[0; N]; MAX_IN],

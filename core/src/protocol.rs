@@ -96,15 +96,36 @@ pub enum HostMsg<'a> {
         y: f32,
         /// Heading.
         yaw: f32,
-        /// Packed detections.
+        /// Packed detections sent inline (empty when `staged > 0`).
         #[serde(borrow)]
         detections: &'a [u8],
+        /// Detections sent beforehand in `Detections` chunks of this `seq`
+        /// (0: the inline ones are used).
+        staged: u8,
     },
     /// Start a new episode with the same map and configuration.
     Reset,
     /// Ask for the MCU's measurements; answered with `Stats`.
     QueryStats,
+    /// One chunk of packed detections for observation `seq`, for lossy
+    /// links: a short frame survives byte errors that would almost surely
+    /// hit a 5 KiB one. `offset` is a multiple of [`STAGE_CHUNK`]; every
+    /// chunk but the last is [`STAGE_CHUNK`] bytes. Answered with `Ready`.
+    Detections {
+        /// The observation these belong to.
+        seq: u16,
+        /// Detections staged in all (the observation's `staged`).
+        count: u8,
+        /// Byte offset into the packed detections.
+        offset: u16,
+        /// The bytes.
+        #[serde(borrow)]
+        bytes: &'a [u8],
+    },
 }
+
+/// Bytes per `Detections` chunk.
+pub const STAGE_CHUNK: usize = 64;
 
 /// MCU → host.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -154,6 +175,22 @@ pub struct Stats {
     pub dropped_frames: u32,
     /// Retried observations answered from the cache.
     pub retries: u32,
+}
+
+impl Stats {
+    /// Nothing measured yet.
+    pub const ZERO: Stats = Stats {
+        steps: 0,
+        step_total: 0,
+        step_max: 0,
+        decisions: 0,
+        decision_total: 0,
+        decision_max: 0,
+        dqn_max: 0,
+        stack_used: 0,
+        dropped_frames: 0,
+        retries: 0,
+    };
 }
 
 /// Error codes carried by `McuMsg::Error`.

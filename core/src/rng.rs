@@ -15,12 +15,12 @@ const MULT: u64 = 6364136223846793005;
 
 impl Rng {
     /// A generator for `seed` on the default stream.
-    pub fn new(seed: u64) -> Self {
+    pub const fn new(seed: u64) -> Self {
         Self::with_stream(seed, 0x5851_f42d_4c95_7f2d)
     }
 
     /// A generator for `seed` on stream `stream` (streams are independent).
-    pub fn with_stream(seed: u64, stream: u64) -> Self {
+    pub const fn with_stream(seed: u64, stream: u64) -> Self {
         let mut r = Self {
             state: 0,
             inc: (stream << 1) | 1,
@@ -32,7 +32,7 @@ impl Rng {
     }
 
     /// Next 32 random bits.
-    pub fn next_u32(&mut self) -> u32 {
+    pub const fn next_u32(&mut self) -> u32 {
         let old = self.state;
         self.state = old.wrapping_mul(MULT).wrapping_add(self.inc);
         let xorshifted = (((old >> 18) ^ old) >> 27) as u32;

@@ -59,19 +59,26 @@ pub struct SearchConfig {
     pub target: u8,
 }
 
+impl SearchConfig {
+    /// The defaults: the paper's values where it gives them (see the
+    /// fields). A `const`, so that firmware statics can be built at compile
+    /// time.
+    pub const DEFAULT: Self = Self {
+        perception: PerceptionConfig::DEFAULT,
+        motion: MotionConfig::DEFAULT,
+        cluster: ClusterConfig::DEFAULT,
+        planner: PlannerConfig::DEFAULT,
+        tau: 0.8,
+        horizon_factor: 0.75,
+        epsilon: 0.0,
+        max_blocked: 3,
+        target: 62, // tv
+    };
+}
+
 impl Default for SearchConfig {
     fn default() -> Self {
-        Self {
-            perception: PerceptionConfig::default(),
-            motion: MotionConfig::default(),
-            cluster: ClusterConfig::default(),
-            planner: PlannerConfig::default(),
-            tau: 0.8,
-            horizon_factor: 0.75,
-            epsilon: 0.0,
-            max_blocked: 3,
-            target: 62, // tv
-        }
+        Self::DEFAULT
     }
 }
 
@@ -134,6 +141,19 @@ pub struct Counters {
     pub abandoned: u32,
 }
 
+impl Counters {
+    /// All zero (a new episode).
+    pub const ZERO: Self = Counters {
+        primitives: 0,
+        decisions: 0,
+        distance: 0.0,
+        dropped: DropCounts::ZERO,
+        fused: 0,
+        blocked: 0,
+        abandoned: 0,
+    };
+}
+
 /// The search state machine for `K` tracked classes on an `N`-cell grid
 /// (`W = words_for(N)`), with `C` candidate cells and `M` clusters.
 pub struct Searcher<
@@ -174,7 +194,7 @@ where
 {
     /// A searcher for `grid`, tracking `classes`, deciding with `policy`.
     /// It is not ready until [`Searcher::reset`] succeeds.
-    pub fn new(grid: Grid<N, W>, classes: ClassMap<K>, policy: P) -> Self {
+    pub const fn new(grid: Grid<N, W>, classes: ClassMap<K>, policy: P) -> Self {
         Self {
             grid,
             belief: Belief::new(),
@@ -184,7 +204,7 @@ where
             distances: [UNREACHED; M],
             policy,
             rng: Rng::new(0),
-            cfg: SearchConfig::default(),
+            cfg: SearchConfig::DEFAULT,
             classes,
             target_index: 0,
             goal: None,
@@ -193,7 +213,7 @@ where
             last_pose: None,
             last_primitive: None,
             horizon: 0,
-            counters: Counters::default(),
+            counters: Counters::ZERO,
             ready: false,
             finished: false,
             observed: false,

@@ -10,7 +10,7 @@ fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
         *b = rng.next_u32() as u8;
     }
     let f = |r: &mut Rng| f32::from_bits(r.next_u32());
-    match rng.below(7) {
+    match rng.below(8) {
         0 => HostMsg::Hello {
             version: rng.next_u32() as u16,
         },
@@ -47,9 +47,19 @@ fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
                 y: f(rng),
                 yaw: f(rng),
                 detections: &buf[..n],
+                staged: rng.below(3) as u8,
             }
         }
         5 => HostMsg::QueryStats,
+        6 => {
+            let n = rng.below(STAGE_CHUNK as u32 + 1) as usize;
+            HostMsg::Detections {
+                seq: rng.next_u32() as u16,
+                count: rng.below(17) as u8,
+                offset: rng.next_u32() as u16,
+                bytes: &buf[..n],
+            }
+        }
         _ => HostMsg::Reset,
     }
 }

@@ -16,7 +16,7 @@
 //! and steering), and each is timed with the platform clock for
 //! [`Stats`].
 
-use crate::capacity::{FwSearcher, K, N};
+use crate::capacity::{FwSearcher, K, N, W};
 use crate::policies::{FwNet, Policies};
 use objsearch_core::camera::Pose;
 use objsearch_core::classes::ClassMap;
@@ -27,7 +27,7 @@ use objsearch_core::policy::Method;
 use objsearch_core::presets::TRACKED;
 use objsearch_core::protocol::{
     unpack_detection, ErrorCode, HostMsg, McuMsg, Stats, DETECTION_BYTES, MAP_CHUNK_BYTES,
-    PROTOCOL_VERSION,
+    PROTOCOL_VERSION, STAGE_CHUNK,
 };
 use objsearch_core::searcher::{SearchConfig, SearchError, Searcher, Step};
 use objsearch_core::weights::WeightsError;
@@ -92,20 +92,10 @@ struct MapAssembly {
     cells: [u8; MAP_BYTES],
 }
 
-/// Why the app could not be built (a capacity or preset mismatch in this
-/// build, not a run-time condition).
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-pub enum BootError {
-    /// The compiled grid capacity is inconsistent.
-    Grid(objsearch_core::GridError),
-    /// The preset class map is invalid.
-    Classes,
-}
-
 /// The MCU application: the searcher, the session state and the embedded
 /// networks. Lives in one place for the firmware's whole run.
-pub struct App<'s> {
-    searcher: FwSearcher<'s>,
+pub struct App {
+    searcher: FwSearcher,
     nets: [Option<Int8Net<'static>>; MAX_NETS],
     map: MapAssembly,
     map_ready: bool,
@@ -114,39 +104,38 @@ pub struct App<'s> {
     started: bool,
     last: Option<(u16, McuMsg)>,
     dets: [Detection; MAX_DETECTIONS],
+    /// `Detections` chunks received: (seq, count, block mask).
+    stage: Option<(u16, u8, u128)>,
     stats: Stats,
     platform: Platform,
     /// The last error this app answered with (for the firmware's log).
     pub last_error: Option<ErrorCode>,
 }
 
-impl<'s> App<'s> {
-    /// An app over `blobs` (validated here; a refused blob is reported in
-    /// `status` and never used), with the int8 scratch and accumulators for
-    /// BBDPS.
-    pub fn new(
-        blobs: &[&'static [u8]],
-        status: &mut [Option<BlobStatus>; MAX_NETS],
-        scratch: &'s mut [i8],
-        acc: &'s mut [i32],
-        platform: Platform,
-    ) -> Result<Self, BootError> {
-        let mut nets = [None; MAX_NETS];
-        for (i, b) in blobs.iter().take(MAX_NETS).enumerate() {
-            status[i] = Some(match Int8Net::from_bytes(b) {
-                Ok(n) => {
-                    nets[i] = Some(n);
-                    BlobStatus::Valid(n.crc())
-                }
-                Err(e) => BlobStatus::Invalid(e),
-            });
-        }
-        let grid = Grid::new(1, 1, 1.0, (0.0, 0.0)).map_err(BootError::Grid)?;
-        let classes = ClassMap::<K>::new(TRACKED).map_err(|_| BootError::Classes)?;
-        let policies = Policies::new(FwNet::new(scratch, acc, platform.now));
-        Ok(Self {
-            searcher: Searcher::new(grid, classes, policies),
-            nets,
+const IDLE_GRID: Grid<N, W> = match Grid::new(1, 1, 1.0, (0.0, 0.0)) {
+    Ok(g) => g,
+    Err(_) => panic!("a 1 x 1 grid fits any capacity"),
+};
+const CLASSES: ClassMap<K> = match ClassMap::new(TRACKED) {
+    Ok(c) => c,
+    Err(_) => panic!("the preset tracked classes are distinct COCO ids"),
+};
+const NO_DETECTION: Detection = Detection {
+    u: 0.0,
+    v: 0.0,
+    depth: 0.0,
+    logits: [0.0; NUM_COCO],
+};
+
+impl App {
+    /// An app with no map, no weights and no session. A `const fn`: the
+    /// firmware builds it at compile time into a static, because building
+    /// its ~120 KiB at run time would need as much again in stack
+    /// temporaries. (The two `panic!`s above are compile-time checks.)
+    pub const fn new(platform: Platform) -> Self {
+        Self {
+            searcher: Searcher::new(IDLE_GRID, CLASSES, Policies::new(FwNet::new(platform.now))),
+            nets: [None; MAX_NETS],
             map: MapAssembly {
                 width: 0,
                 height: 0,
@@ -161,16 +150,30 @@ impl<'s> App<'s> {
             config: None,
             started: false,
             last: None,
-            dets: [Detection {
-                u: 0.0,
-                v: 0.0,
-                depth: 0.0,
-                logits: [0.0; NUM_COCO],
-            }; MAX_DETECTIONS],
-            stats: Stats::default(),
+            dets: [NO_DETECTION; MAX_DETECTIONS],
+            stage: None,
+            stats: Stats::ZERO,
             platform,
             last_error: None,
-        })
+        }
+    }
+
+    /// Validate the embedded weight files (at most [`MAX_NETS`]); a refused
+    /// file is reported and never used, so BBDPS naming it is answered
+    /// with `Error(NoWeights)`.
+    pub fn load_weights(&mut self, blobs: &[&'static [u8]]) -> [Option<BlobStatus>; MAX_NETS] {
+        let mut status = [None; MAX_NETS];
+        self.nets = [None; MAX_NETS];
+        for (i, b) in blobs.iter().take(MAX_NETS).enumerate() {
+            status[i] = Some(match Int8Net::from_bytes(b) {
+                Ok(n) => {
+                    self.nets[i] = Some(n);
+                    BlobStatus::Valid(n.crc())
+                }
+                Err(e) => BlobStatus::Invalid(e),
+            });
+        }
+        status
     }
 
     /// Handle one message; returns the reply.
@@ -209,7 +212,14 @@ impl<'s> App<'s> {
                 y,
                 yaw,
                 detections,
-            } => self.observation(seq, Pose { x, y, yaw }, detections),
+                staged,
+            } => self.observation(seq, Pose { x, y, yaw }, detections, staged),
+            HostMsg::Detections {
+                seq,
+                count,
+                offset,
+                bytes,
+            } => self.stage(seq, count, offset, bytes),
             HostMsg::Reset => {
                 self.new_episode();
                 Ok(McuMsg::Ready)
@@ -238,7 +248,7 @@ impl<'s> App<'s> {
     }
 
     /// The searcher (read-only, for tests and the log).
-    pub fn searcher(&self) -> &FwSearcher<'s> {
+    pub fn searcher(&self) -> &FwSearcher {
         &self.searcher
     }
 
@@ -250,6 +260,7 @@ impl<'s> App<'s> {
     fn new_episode(&mut self) {
         self.started = false;
         self.last = None;
+        self.stage = None;
     }
 
     fn hello(&mut self, version: u16) -> Result<McuMsg, ErrorCode> {
@@ -310,7 +321,8 @@ impl<'s> App<'s> {
         m.received |= 1 << chunk;
         if m.received.count_ones() as u16 == chunks {
             self.map_ready = false;
-            let mut grid = Grid::new(width, height, resolution, origin).map_err(|_| ErrorCode::BadMap)?;
+            let mut grid =
+                Grid::new(width, height, resolution, origin).map_err(|_| ErrorCode::BadMap)?;
             for i in 0..n {
                 let state = match (m.cells[i / 4] >> (2 * (i % 4))) & 3 {
                     0 => CellState::Free,
@@ -380,7 +392,49 @@ impl<'s> App<'s> {
         Ok(McuMsg::Ready)
     }
 
-    fn observation(&mut self, seq: u16, pose: Pose, bytes: &[u8]) -> Result<McuMsg, ErrorCode> {
+    /// Store one `Detections` chunk straight into the detection array.
+    fn stage(
+        &mut self,
+        seq: u16,
+        count: u8,
+        offset: u16,
+        bytes: &[u8],
+    ) -> Result<McuMsg, ErrorCode> {
+        if self.last.is_some_and(|(s, _)| s == seq) {
+            return Ok(McuMsg::Ready); // a late duplicate of a fused frame
+        }
+        let total = count as usize * DETECTION_BYTES;
+        let offset = offset as usize;
+        if count as usize > MAX_DETECTIONS
+            || offset % STAGE_CHUNK != 0
+            || offset >= total
+            || bytes.len() != (total - offset).min(STAGE_CHUNK)
+        {
+            return Err(ErrorCode::BadObservation);
+        }
+        let mask = match self.stage {
+            Some((s, c, m)) if s == seq && c == count => m,
+            _ => 0,
+        };
+        for (k, w) in bytes.chunks_exact(4).enumerate() {
+            let g = offset / 4 + k;
+            set_word(
+                &mut self.dets[g / WORDS],
+                g % WORDS,
+                [w[0], w[1], w[2], w[3]],
+            );
+        }
+        self.stage = Some((seq, count, mask | 1 << (offset / STAGE_CHUNK)));
+        Ok(McuMsg::Ready)
+    }
+
+    fn observation(
+        &mut self,
+        seq: u16,
+        pose: Pose,
+        bytes: &[u8],
+        staged: u8,
+    ) -> Result<McuMsg, ErrorCode> {
         let (Some(target), Some((cfg, seed)), true) = (self.target, self.config, self.map_ready)
         else {
             return Err(ErrorCode::NotReady);
@@ -391,16 +445,31 @@ impl<'s> App<'s> {
                 return Ok(reply);
             }
         }
-        let count = bytes.len() / DETECTION_BYTES;
-        if bytes.len() % DETECTION_BYTES != 0 || count > MAX_DETECTIONS {
-            return Err(ErrorCode::Malformed);
-        }
-        for i in 0..count {
-            // In range: `count` whole detections are present.
-            if let Some(d) = unpack_detection(bytes, i) {
-                self.dets[i] = d;
+        let count = if staged > 0 {
+            let blocks = (staged as usize * DETECTION_BYTES).div_ceil(STAGE_CHUNK);
+            let full = if blocks >= 128 {
+                u128::MAX
+            } else {
+                (1u128 << blocks) - 1
+            };
+            match self.stage {
+                Some((s, c, m)) if s == seq && c == staged && m & full == full => {}
+                _ => return Err(ErrorCode::BadObservation),
             }
-        }
+            staged as usize
+        } else {
+            let count = bytes.len() / DETECTION_BYTES;
+            if bytes.len() % DETECTION_BYTES != 0 || count > MAX_DETECTIONS {
+                return Err(ErrorCode::Malformed);
+            }
+            for i in 0..count {
+                // In range: `count` whole detections are present.
+                if let Some(d) = unpack_detection(bytes, i) {
+                    self.dets[i] = d;
+                }
+            }
+            count
+        };
         if !self.started {
             let mut cfg = cfg;
             cfg.target = target;
@@ -462,9 +531,29 @@ fn search_code(e: SearchError) -> ErrorCode {
     match e {
         SearchError::Update(UpdateError::BadConfig) => ErrorCode::BadConfig,
         SearchError::Update(_) => ErrorCode::BadObservation,
-        SearchError::Grid(_) | SearchError::Belief(_) | SearchError::Cluster(_) => ErrorCode::BadMap,
+        SearchError::Grid(_) | SearchError::Belief(_) | SearchError::Cluster(_) => {
+            ErrorCode::BadMap
+        }
         SearchError::TargetNotTracked | SearchError::BadConfig => ErrorCode::BadConfig,
         SearchError::Finished => ErrorCode::Finished,
         SearchError::NotReady => ErrorCode::NotReady,
+    }
+}
+
+/// `f32` words per packed detection.
+const WORDS: usize = DETECTION_BYTES / 4;
+
+/// Word `k` of a packed detection (`u, v, depth`, then the logits).
+fn set_word(d: &mut Detection, k: usize, le: [u8; 4]) {
+    let v = f32::from_le_bytes(le);
+    match k {
+        0 => d.u = v,
+        1 => d.v = v,
+        2 => d.depth = v,
+        _ => {
+            if let Some(l) = d.logits.get_mut(k - 3) {
+                *l = v;
+            }
+        }
     }
 }

@@ -11,4 +11,9 @@ pub static WEIGHTS: [&[u8]; 4] = [
 ];
 
 /// Their names, for the boot log.
-pub const NAMES: [&str; 4] = ["apartment", "office", "apartment-geodesic5", "office-geodesic5"];
+pub const NAMES: [&str; 4] = [
+    "apartment",
+    "office",
+    "apartment-geodesic5",
+    "office-geodesic5",
+];

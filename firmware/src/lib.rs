@@ -18,5 +18,5 @@ pub mod capacity;
 pub mod policies;
 pub mod server;
 
-pub use app::{App, BlobStatus, BootError, Platform};
+pub use app::{App, BlobStatus, Platform};
 pub use server::Server;

@@ -1,1 +1,135 @@
-fn main() {}
+//! The objsearch firmware for an STM32F405 (Cortex-M4F, 168 MHz): the whole
+//! search (belief update, visibility, clusters, planning, int8 BBDPS) served
+//! over USART2 with the wire protocol of `docs/protocol.md`.
+//!
+//! Memory: the application state (`App`, int8 scratch included, see
+//! `firmware/src/capacity.rs`) is one static in SRAM, built at compile time;
+//! the stack takes the rest of SRAM. CCM is not used: QEMU 7.2's
+//! netduinoplus2 does not model it, and it is not needed. Logging is
+//! defmt over semihosting (QEMU) or RTT (`--no-default-features --features
+//! rtt`). A panic logs and, under semihosting, exits QEMU with status 1.
+//!
+//! Run: `qemu-system-arm -machine netduinoplus2 -nographic -icount shift=0
+//! -semihosting-config enable=on,target=native -kernel <elf> -serial null
+//! -serial tcp:127.0.0.1:PORT,server=on,wait=on` (what `objsearch eval
+//! --brain qemu` does).
+#![cfg_attr(target_os = "none", no_std, no_main)]
+
+#[cfg(not(target_os = "none"))]
+fn main() {
+    eprintln!(
+        "objsearch-firmware runs on the MCU: cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf"
+    );
+    std::process::exit(2);
+}
+
+#[cfg(target_os = "none")]
+mod board;
+
+#[cfg(target_os = "none")]
+mod target {
+    use crate::board::{clock, stack, usart::Usart2, StatusPin, TickDelay};
+    use core::ptr::addr_of_mut;
+    use cortex_m_rt::entry;
+    use embedded_io::Write;
+    use objsearch_firmware::app::BlobStatus;
+    use objsearch_firmware::blobs::{NAMES, WEIGHTS};
+    use objsearch_firmware::capacity::{APP_BYTES, SCRATCH_BYTES};
+    use objsearch_firmware::{App, Platform, Server};
+
+    #[cfg(feature = "rtt")]
+    use defmt_rtt as _;
+    #[cfg(feature = "semihosting")]
+    use defmt_semihosting as _;
+
+    /// APB1 clock after reset: the 16 MHz HSI (RM0090 §6.2). QEMU's SysTick
+    /// runs at its model's 168 MHz whatever the RCC says; the calibration
+    /// absorbs it.
+    const PCLK1: u32 = 16_000_000;
+    const BAUD: u32 = 115_200;
+
+    const PLATFORM: Platform = Platform {
+        now: clock::now,
+        to_instructions: clock::to_instructions,
+        stack_used: stack::used,
+    };
+
+    /// The whole application, built at compile time (`App::new` is a `const
+    /// fn`); it lands in .data and is copied from flash at reset.
+    static mut SERVER: Server = Server::new(App::new(PLATFORM));
+
+    #[entry]
+    fn main() -> ! {
+        stack::paint();
+        let cp = cortex_m::Peripherals::take().unwrap_or_else(|| halt("peripherals taken"));
+        clock::start(cp.SYST);
+        let (insns, ticks) = clock::calibrate();
+        defmt::info!(
+            "objsearch firmware: app {=usize} B in SRAM (int8 scratch {=usize} B); clock: {=u64} instructions in {=u64} ticks",
+            APP_BYTES,
+            SCRATCH_BYTES,
+            insns,
+            ticks
+        );
+        // SAFETY: main runs once and never returns; SERVER is reached only
+        // through this reference.
+        let server: &'static mut Server = unsafe { &mut *addr_of_mut!(SERVER) };
+        let status = server.app.load_weights(&WEIGHTS);
+        for (name, s) in NAMES.iter().zip(status) {
+            match s {
+                Some(BlobStatus::Valid(crc)) => {
+                    defmt::info!("weights {=str}: valid, crc {=u32:#x}", name, crc)
+                }
+                Some(BlobStatus::Invalid(e)) => defmt::warn!(
+                    "weights {=str}: refused ({}); BBDPS with it answers NoWeights",
+                    name,
+                    e
+                ),
+                None => {}
+            }
+        }
+        let mut link = Usart2::new(PCLK1, BAUD);
+        let mut pin = StatusPin::new();
+        let mut delay = TickDelay { ticks_per_us: 168 };
+        if let Some(f) = server.boot_frame() {
+            let _ = link.write_all(f);
+        }
+        defmt::info!(
+            "ready; stack used so far {=u32} of {=u32} B",
+            stack::used(),
+            stack::size()
+        );
+        loop {
+            server.serve(&mut link, &mut pin, &mut delay);
+            if let Some(code) = server.app.last_error.take() {
+                defmt::debug!("answered error {}", code);
+            }
+        }
+    }
+
+    fn halt(why: &str) -> ! {
+        defmt::error!("{=str}", why);
+        exit_failure()
+    }
+
+    fn exit_failure() -> ! {
+        #[cfg(feature = "semihosting")]
+        semihosting::process::exit(1);
+        #[cfg(not(feature = "semihosting"))]
+        loop {
+            cortex_m::asm::bkpt();
+        }
+    }
+
+    #[panic_handler]
+    fn panic(info: &core::panic::PanicInfo) -> ! {
+        defmt::error!("panic: {}", defmt::Display2Format(info));
+        exit_failure()
+    }
+
+    #[cortex_m_rt::exception]
+    unsafe fn HardFault(ef: &cortex_m_rt::ExceptionFrame) -> ! {
+        defmt::error!("hard fault at pc {=u32:#x}", ef.pc());
+        exit_failure()
+    }
+}

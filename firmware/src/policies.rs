@@ -7,7 +7,7 @@
 //! method switch is a byte write. The decisions are the same as `AnyPolicy`'s
 //! (the HIL parity test in `tests/tests/hil.rs` checks it).
 
-use crate::capacity::{C, K, M, N, W};
+use crate::capacity::{C, K, M, N, SCRATCH, W};
 use objsearch_core::dqn::{EngineError, Int8Net, Int8Q};
 use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
 use objsearch_core::rng::Rng;
@@ -21,33 +21,32 @@ pub enum NetError {
     Engine(EngineError),
 }
 
-/// The int8 BBDPS network over caller-provided scratch, timed with the
-/// platform clock.
-pub struct FwNet<'s> {
+/// The int8 BBDPS network with its own scratch (sized for the 5-channel
+/// variant on a 46 × 46 grid), timed with the platform clock.
+pub struct FwNet {
     /// The selected network (`None`: BBDPS is refused at `Config`).
     pub net: Option<Int8Net<'static>>,
-    scratch: &'s mut [i8],
-    acc: &'s mut [i32],
+    scratch: [i8; SCRATCH],
+    acc: [i32; N],
     now: fn() -> u64,
     /// Clock ticks of the last forward pass.
     pub last_ticks: u64,
 }
 
-impl<'s> FwNet<'s> {
-    /// A network slot with scratch (≥ `dqn::scratch_len(5, 46, 46)` bytes)
-    /// and accumulators (≥ `N`).
-    pub fn new(scratch: &'s mut [i8], acc: &'s mut [i32], now: fn() -> u64) -> Self {
+impl FwNet {
+    /// An empty network slot.
+    pub const fn new(now: fn() -> u64) -> Self {
         Self {
             net: None,
-            scratch,
-            acc,
+            scratch: [0; SCRATCH],
+            acc: [0; N],
             now,
             last_ticks: 0,
         }
     }
 }
 
-impl QNetwork for FwNet<'_> {
+impl QNetwork for FwNet {
     type Error = NetError;
     fn channels(&self) -> usize {
         self.net.map_or(4, |n| n.variant().channels())
@@ -61,34 +60,34 @@ impl QNetwork for FwNet<'_> {
     ) -> Result<(), NetError> {
         let net = self.net.ok_or(NetError::NoNetwork)?;
         let t0 = (self.now)();
-        let r = Int8Q::new(net, self.scratch, self.acc).q_map(input, width, height, q);
+        let r = Int8Q::new(net, &mut self.scratch, &mut self.acc).q_map(input, width, height, q);
         self.last_ticks = (self.now)().wrapping_sub(t0);
         r.map_err(NetError::Engine)
     }
 }
 
 /// One of each policy; [`Policies::method`] picks the one that decides.
-pub struct Policies<'s> {
+pub struct Policies {
     /// The active method.
     pub method: Method,
     /// BBUMS (its default weights, Sec. IV-B c).
     pub bbums: Bbums,
     /// BBDPS with the firmware's int8 network.
-    pub bbdps: Bbdps<FwNet<'s>, N>,
+    pub bbdps: Bbdps<FwNet, N>,
 }
 
-impl<'s> Policies<'s> {
+impl Policies {
     /// PCSS active; BBDPS over `net`.
-    pub fn new(net: FwNet<'s>) -> Self {
+    pub const fn new(net: FwNet) -> Self {
         Self {
             method: Method::Pcss,
-            bbums: Bbums::default(),
+            bbums: Bbums::DEFAULT,
             bbdps: Bbdps::new(net),
         }
     }
 }
 
-impl Policy<K, N, W, C, M> for Policies<'_> {
+impl Policy<K, N, W, C, M> for Policies {
     fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
         match self.method {
             Method::Rws => Rws.choose(ctx, rng),

@@ -10,7 +10,9 @@ use crate::app::App;
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, Write};
-use objsearch_core::protocol::{decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME};
+use objsearch_core::protocol::{
+    decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME,
+};
 
 /// Largest reply payload (`Stats` is the longest, about 45 bytes).
 pub const REPLY_PAYLOAD: usize = 64;
@@ -18,9 +20,9 @@ pub const REPLY_PAYLOAD: usize = 64;
 pub const REPLY_FRAME: usize = REPLY_PAYLOAD + 8;
 
 /// The app behind its frame decoder.
-pub struct Server<'s> {
+pub struct Server {
     /// The application.
-    pub app: App<'s>,
+    pub app: App,
     decoder: FrameDecoder<MAX_FRAME>,
     scratch: [u8; REPLY_PAYLOAD],
     out: [u8; REPLY_FRAME],
@@ -35,9 +37,9 @@ pub struct Served {
     pub replies: usize,
 }
 
-impl<'s> Server<'s> {
+impl Server {
     /// Wrap an app.
-    pub fn new(app: App<'s>) -> Self {
+    pub const fn new(app: App) -> Self {
         Self {
             app,
             decoder: FrameDecoder::new(),
@@ -56,6 +58,12 @@ impl<'s> Server<'s> {
             },
         };
         self.encode(&reply)
+    }
+
+    /// The frame the firmware sends once at boot, unasked: `Ready`, so the
+    /// host knows the link is up before it sends anything.
+    pub fn boot_frame(&mut self) -> Option<&[u8]> {
+        self.encode(&McuMsg::Ready)
     }
 
     fn encode(&mut self, reply: &McuMsg) -> Option<&[u8]> {

@@ -15,7 +15,7 @@ use objsearch_core::motion::Primitive;
 use objsearch_core::policy::Method;
 use objsearch_core::protocol::{
     decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, HostMsg, McuMsg, Stats,
-    DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION,
+    DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION, STAGE_CHUNK,
 };
 use objsearch_core::rng::Rng;
 use objsearch_core::searcher::{SearchConfig, Step};
@@ -108,6 +108,9 @@ pub struct LinkBrain<L: Wire> {
     pub resends: u64,
     /// Attempts per request before giving up.
     pub max_attempts: u32,
+    /// Send detections in short `Detections` chunks (for lossy links)
+    /// instead of inline in the `Observation` frame.
+    pub chunked: bool,
 }
 
 impl<L: Wire> LinkBrain<L> {
@@ -119,6 +122,7 @@ impl<L: Wire> LinkBrain<L> {
             seq: 0,
             resends: 0,
             max_attempts: 200,
+            chunked: false,
         }
     }
 
@@ -252,12 +256,27 @@ impl<L: Wire> Remote for LinkBrain<L> {
         {
             pack_detection(d, out).map_err(|e| BrainError::Io(format!("{e:?}")))?;
         }
+        let staged = if self.chunked && !packed.is_empty() {
+            for (i, c) in packed.chunks(STAGE_CHUNK).enumerate() {
+                self.expect_ready(&HostMsg::Detections {
+                    seq: self.seq,
+                    count: detections.len() as u8,
+                    offset: (i * STAGE_CHUNK) as u16,
+                    bytes: c,
+                })?;
+            }
+            detections.len() as u8
+        } else {
+            0
+        };
+        let inline: &[u8] = if staged > 0 { &[] } else { &packed };
         let reply = self.request(&HostMsg::Observation {
             seq: self.seq,
             x: pose.x,
             y: pose.y,
             yaw: pose.yaw,
-            detections: &packed,
+            detections: inline,
+            staged,
         })?;
         match reply {
             McuMsg::Primitive(p) => Primitive::ALL
@@ -305,7 +324,7 @@ fn corrupt(bytes: &[u8], faults: &Faults, rng: &mut Rng, out: &mut Vec<u8>, coun
 /// [`objsearch_firmware::Server`] at once, and its replies queue up for the
 /// host to read. Synchronous, so a timeout is simply an empty queue.
 pub struct InProcess {
-    server: Box<objsearch_firmware::Server<'static>>,
+    server: Box<objsearch_firmware::Server>,
     rx: VecDeque<u8>,
     faults: Option<(Faults, Rng)>,
     /// Bytes dropped or flipped so far.
@@ -313,24 +332,23 @@ pub struct InProcess {
 }
 
 impl InProcess {
-    /// The firmware with its embedded weights. Its int8 scratch is leaked
-    /// (one per `InProcess`, about 38 KiB).
+    /// The firmware with its embedded weights.
     pub fn new(faults: Option<Faults>) -> Result<Self, String> {
-        let scratch: &'static mut [i8] =
-            Box::leak(vec![0i8; objsearch_firmware::capacity::SCRATCH].into_boxed_slice());
-        let acc: &'static mut [i32] =
-            Box::leak(vec![0i32; objsearch_firmware::capacity::N].into_boxed_slice());
-        let mut status = [None; objsearch_firmware::app::MAX_NETS];
-        let app = objsearch_firmware::App::new(
-            &objsearch_firmware::blobs::WEIGHTS,
-            &mut status,
-            scratch,
-            acc,
-            objsearch_firmware::Platform::NONE,
-        )
-        .map_err(|e| format!("firmware app: {e:?}"))?;
+        let mut server = Box::new(objsearch_firmware::Server::new(
+            objsearch_firmware::App::new(objsearch_firmware::Platform::NONE),
+        ));
+        for s in server
+            .app
+            .load_weights(&objsearch_firmware::blobs::WEIGHTS)
+            .iter()
+            .flatten()
+        {
+            if let objsearch_firmware::BlobStatus::Invalid(e) = s {
+                return Err(format!("embedded weights refused: {e}"));
+            }
+        }
         Ok(Self {
-            server: Box::new(objsearch_firmware::Server::new(app)),
+            server,
             rx: VecDeque::new(),
             faults: faults.map(|f| (f, Rng::with_stream(f.seed, 0xfa17))),
             faulted: 0,
@@ -412,7 +430,13 @@ impl Qemu {
             .port();
         let logf = std::fs::File::create(log).map_err(|e| io(&log.display().to_string(), e))?;
         let child = Command::new("qemu-system-arm")
-            .args(["-machine", "netduinoplus2", "-nographic", "-monitor", "none"])
+            .args([
+                "-machine",
+                "netduinoplus2",
+                "-nographic",
+                "-monitor",
+                "none",
+            ])
             .args(["-icount", "shift=0"])
             .args(["-semihosting-config", "enable=on,target=native"])
             .arg("-kernel")
@@ -423,7 +447,12 @@ impl Qemu {
             .stdout(logf.try_clone().map_err(|e| io("log", e))?)
             .stderr(logf)
             .spawn()
-            .map_err(|e| io("starting qemu-system-arm (apt-get install qemu-system-arm)", e))?;
+            .map_err(|e| {
+                io(
+                    "starting qemu-system-arm (apt-get install qemu-system-arm)",
+                    e,
+                )
+            })?;
         let t0 = Instant::now();
         let stream = loop {
             match TcpStream::connect(("127.0.0.1", port)) {
@@ -434,15 +463,36 @@ impl Qemu {
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
             }
         };
-        stream
-            .set_read_timeout(Some(timeout))
-            .map_err(|e| io("timeout", e))?;
         stream.set_nodelay(true).map_err(|e| io("nodelay", e))?;
-        Ok(Self {
+        let mut q = Self {
             child,
             stream,
             log: log.to_path_buf(),
-        })
+        };
+        // The firmware announces itself with one `Ready` once its USART is up;
+        // bytes sent before that would be lost.
+        q.stream
+            .set_read_timeout(Some(Duration::from_secs(30)))
+            .map_err(|e| io("timeout", e))?;
+        let mut dec = FrameDecoder::<64>::new();
+        let mut b = [0u8; 1];
+        loop {
+            if q.recv(&mut b)? == 0 {
+                return Err(BrainError::Io(format!(
+                    "the firmware did not announce itself within 30 s (see {})",
+                    q.log.display()
+                )));
+            }
+            if let Some(Ok(())) = dec.push(b[0]) {
+                if decode_mcu(dec.payload()) == Ok(McuMsg::Ready) {
+                    break;
+                }
+            }
+        }
+        q.stream
+            .set_read_timeout(Some(timeout))
+            .map_err(|e| io("timeout", e))?;
+        Ok(q)
     }
 
     /// Stop QEMU and return its exit status, if it had exited by itself.

@@ -283,7 +283,10 @@ impl<'w> Episode<'w> {
         self.last_frame = frame;
         let step = match &mut self.remote {
             Some(r) => r.step(self.pose, &dets).map_err(|e| e.to_string()),
-            None => self.searcher.step(self.pose, &dets).map_err(|e| format!("{e:?}")),
+            None => self
+                .searcher
+                .step(self.pose, &dets)
+                .map_err(|e| format!("{e:?}")),
         };
         let step = match step {
             Ok(step) => step,

@@ -47,7 +47,16 @@ fn run(
 ) -> (Vec<Step>, EpisodeResult) {
     let mut trace: Vec<TraceStep> = Vec::new();
     let remote = remote.map(|r| Box::new(r) as Box<dyn Remote>);
-    let (r, err) = run_episode_on(w, m, w.eval_target, start, seed, cfg, remote, Some(&mut trace));
+    let (r, err) = run_episode_on(
+        w,
+        m,
+        w.eval_target,
+        start,
+        seed,
+        cfg,
+        remote,
+        Some(&mut trace),
+    );
     assert!(err.is_none(), "{} {m:?}: {err:?}", w.name);
     (trace.into_iter().map(|t| t.step).collect(), r)
 }
@@ -61,7 +70,12 @@ fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Remote) -> u
         for (i, ep) in episodes(w, n, &cfg).into_iter().enumerate() {
             let (native, rn) = run(w, m, ep, &cfg, None);
             let (fw, rf) = run(w, m, ep, &cfg, Some(&mut *remote));
-            assert_eq!(native.len(), fw.len(), "{} {m:?} episode {i}: lengths", w.name);
+            assert_eq!(
+                native.len(),
+                fw.len(),
+                "{} {m:?} episode {i}: lengths",
+                w.name
+            );
             for (k, (a, b)) in native.iter().zip(&fw).enumerate() {
                 assert_eq!(a, b, "{} {m:?} episode {i} step {k}", w.name);
             }
@@ -97,6 +111,7 @@ fn one_percent_byte_faults_change_no_outcome() {
         seed: 7,
     };
     let mut brain = LinkBrain::new(InProcess::new(Some(faults)).unwrap());
+    brain.chunked = true;
     let steps = parity(&w, 2, &Method::ALL, &mut brain);
     assert!(steps > 100, "{steps}");
     // Observations are 1-5 KiB, so most frames of any size see a fault.
@@ -122,8 +137,62 @@ fn firmware_refuses_bbdps_without_its_weights() {
     }
     let ep = episodes(&w, 1, &cfg)[0];
     let remote = Box::new(&mut brain as &mut dyn Remote) as Box<dyn Remote>;
-    let (r, err) = run_episode_on(&w, Method::Bbdps, w.eval_target, ep.0, ep.1, &cfg, Some(remote), None);
+    let (r, err) = run_episode_on(
+        &w,
+        Method::Bbdps,
+        w.eval_target,
+        ep.0,
+        ep.1,
+        &cfg,
+        Some(remote),
+        None,
+    );
     assert_eq!(r.outcome, objsearch_sim::episode::Outcome::Error);
     let err = err.unwrap();
     assert!(err.contains("code 10"), "{err}"); // ErrorCode::NoWeights
+}
+
+/// Build the release firmware (a no-op when it is up to date) and return
+/// its ELF.
+fn firmware_elf() -> PathBuf {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let st = std::process::Command::new(cargo)
+        .current_dir(root())
+        .args(["build", "-p", "objsearch-firmware", "--release"])
+        .args(["--target", "thumbv7em-none-eabihf"])
+        .status()
+        .expect("running cargo build for the firmware");
+    assert!(st.success(), "firmware build failed");
+    root().join(objsearch_sim::brain::DEFAULT_ELF)
+}
+
+#[test]
+fn qemu_firmware_decides_like_native() {
+    let elf = firmware_elf();
+    let log = std::env::temp_dir().join(format!("objsearch-hil-{}.log", std::process::id()));
+    let qemu = Qemu::start(&elf, &log, Duration::from_secs(60)).unwrap();
+    let mut brain = LinkBrain::new(qemu);
+    let t0 = std::time::Instant::now();
+    let mut steps = 0;
+    for w in [office(), apartment()] {
+        steps += parity(&w, 1, &Method::ALL, &mut brain);
+    }
+    let s = brain.stats().unwrap();
+    eprintln!(
+        "{steps} steps in {:.1} s; {s:?}",
+        t0.elapsed().as_secs_f64()
+    );
+    assert_eq!(s.steps as usize, steps);
+    assert_eq!(brain.resends, 0);
+    assert!(
+        s.step_max > 0 && s.decision_max > 0 && s.dqn_max > 0,
+        "{s:?}"
+    );
+    assert!(s.stack_used > 0);
+    let exited = brain.link.stop();
+    assert!(
+        exited.is_none(),
+        "QEMU exited by itself: {exited:?} (see {})",
+        log.display()
+    );
 }

@@ -249,6 +249,7 @@ pub fn quantize_multiplier(x: f64) -> Option<(i32, u8)> {
     Some((m as i32, s as u8))
 }
 
+use crate::dsp::{pack, smlad};
 use crate::weights::{le_i32, parse, WeightsError, WeightsRecord};
 
 /// Why a forward pass could not run.
@@ -315,6 +316,133 @@ impl<'a> Int8Net<'a> {
         scratch: &mut [i8],
         q: &mut [i32],
     ) -> Result<(), EngineError> {
+        let n = width * height;
+        if q.len() < n {
+            return Err(EngineError::BadBuffer);
+        }
+        self.trunk(input, width, height, scratch)?;
+        for (cell, out) in q.iter_mut().enumerate().take(n) {
+            *out = self.head(scratch, width, height, cell);
+        }
+        Ok(())
+    }
+
+    /// Q accumulators at `cells` only: `q[i]` for `cells[i]`. The trunk
+    /// (layers 0–5) is computed densely, the 1×1 head (layers 6–7) only
+    /// where asked, so a decision over `M` centroids skips almost all of the
+    /// head's 0.71 M MACs. The values equal [`Int8Net::forward`]'s at those
+    /// cells. A cell off the grid is an error.
+    pub fn forward_cells(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        scratch: &mut [i8],
+        cells: &[u16],
+        q: &mut [i32],
+    ) -> Result<(), EngineError> {
+        let n = width * height;
+        if q.len() < cells.len() || cells.iter().any(|&c| c as usize >= n) {
+            return Err(EngineError::BadBuffer);
+        }
+        self.trunk(input, width, height, scratch)?;
+        for (out, &cell) in q.iter_mut().zip(cells) {
+            *out = self.head(scratch, width, height, cell as usize);
+        }
+        Ok(())
+    }
+
+    /// Layers 0–5 into `scratch`: layer 0's output (full canvas) first, then
+    /// two half-resolution buffers, of which the second holds layer 5.
+    fn trunk(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        scratch: &mut [i8],
+    ) -> Result<(), EngineError> {
+        let cin = self.variant.channels();
+        if width == 0 || height == 0 {
+            return Err(EngineError::EmptyGrid);
+        }
+        let n = width * height;
+        if input.len() < cin * n {
+            return Err(EngineError::BadBuffer);
+        }
+        if scratch.len() < scratch_len(cin, width, height) {
+            return Err(EngineError::ScratchTooSmall);
+        }
+        let (we, he) = canvas(width, height);
+        let full = we * he;
+        let (hw, hh) = (we / 2, he / 2);
+        let half = hw * hh;
+        let (a0, rest) = scratch.split_at_mut(C0 * full);
+        let (ha, rest) = rest.split_at_mut(CM * half);
+        let hb = &mut rest[..CM * half];
+        let l = &self.rec.layers;
+        conv3x3(input, cin, (height, width), (he, we), &l[0], 1, a0);
+        // 2x2 max-pool into ha (first C0 planes).
+        for ch in 0..C0 {
+            let src = &a0[ch * full..(ch + 1) * full];
+            let dst = &mut ha[ch * half..(ch + 1) * half];
+            for r in 0..hh {
+                let (top, bottom) = src[2 * r * we..(2 * r + 2) * we].split_at(we);
+                for (c, o) in dst[r * hw..(r + 1) * hw].iter_mut().enumerate() {
+                    let a = top[2 * c].max(top[2 * c + 1]);
+                    *o = a.max(bottom[2 * c]).max(bottom[2 * c + 1]);
+                }
+            }
+        }
+        conv3x3(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
+        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
+        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
+        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
+        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
+        Ok(())
+    }
+
+    /// Layers 6–7 at one cell, from the trunk in `scratch`: a 1×1 conv over
+    /// [layer 0 (8), upsampled layer 5 (12)], then a 1×1 conv to Q.
+    fn head(&self, scratch: &[i8], width: usize, height: usize, cell: usize) -> i32 {
+        let (we, he) = canvas(width, height);
+        let full = we * he;
+        let (hw, hh) = (we / 2, he / 2);
+        let half = hw * hh;
+        let (r, c) = (cell / width, cell % width);
+        let hb = &scratch[C0 * full + CM * half..];
+        let mut f = [0i8; C0 + CM];
+        for ch in 0..C0 {
+            f[ch] = scratch[ch * full + r * we + c];
+        }
+        for ch in 0..CM {
+            f[C0 + ch] = hb[ch * half + (r / 2) * hw + c / 2];
+        }
+        let (l6, l7) = (&self.rec.layers[6], &self.rec.layers[7]);
+        let mut acc7 = le_i32(l7.bias, 0);
+        for (o, w7) in l7.weights.iter().enumerate().take(CH) {
+            let mut acc = le_i32(l6.bias, o);
+            let w = &l6.weights[o * (C0 + CM)..(o + 1) * (C0 + CM)];
+            for (wi, xi) in w.iter().zip(f.iter()) {
+                acc += (*wi as i8) as i32 * *xi as i32;
+            }
+            let h = requantize(acc, le_i32(l6.multiplier, o), l6.shift[o], 0, 127);
+            acc7 += (*w7 as i8) as i32 * h as i32;
+        }
+        let _ = hh;
+        acc7
+    }
+
+    /// The reference forward pass: the architecture's loops written out
+    /// plainly, one multiply-accumulate at a time. [`Int8Net::forward`]
+    /// computes the same integers faster; a test holds them equal.
+    pub fn forward_reference(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        scratch: &mut [i8],
+        q: &mut [i32],
+    ) -> Result<(), EngineError> {
         let cin = self.variant.channels();
         if width == 0 || height == 0 {
             return Err(EngineError::EmptyGrid);
@@ -334,7 +462,7 @@ impl<'a> Int8Net<'a> {
         let (ha, rest) = rest.split_at_mut(CM * half);
         let hb = &mut rest[..CM * half];
         let l = &self.rec.layers;
-        conv3x3(input, cin, (height, width), (he, we), &l[0], 1, a0);
+        conv3x3_reference(input, cin, (height, width), (he, we), &l[0], 1, a0);
         // 2x2 max-pool into ha (first C0 planes).
         for ch in 0..C0 {
             for r in 0..hh {
@@ -344,11 +472,11 @@ impl<'a> Int8Net<'a> {
                 }
             }
         }
-        conv3x3(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
-        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
-        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
-        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
-        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
+        conv3x3_reference(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
+        conv3x3_reference(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
+        conv3x3_reference(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
+        conv3x3_reference(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
+        conv3x3_reference(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
         // Head: 1x1 over [a0 (8), upsampled hb (12)], then 1x1 to Q.
         let (l6, l7) = (&l[6], &l[7]);
         let mut f = [0i8; C0 + CM];
@@ -380,13 +508,143 @@ impl<'a> Int8Net<'a> {
     }
 }
 
+/// `(acc0 + a·b0, acc1 + a·b1)` over `L` words of two i16 lanes each
+/// ([`crate::dsp::smlad`]): two output channels share each input load.
+#[inline(always)]
+fn dot2<const L: usize>(a: &[u32; L], b0: &[u32; L], b1: &[u32; L], acc: (i32, i32)) -> (i32, i32) {
+    let (mut s0, mut s1) = acc;
+    for i in 0..L {
+        s0 = smlad(a[i], b0[i], s0);
+        s1 = smlad(a[i], b1[i], s1);
+    }
+    (s0, s1)
+}
+
+/// 3×3 convolution with zero padding, dilation `d`, ReLU and
+/// requantisation: the fast path (see [`conv3x3_reference`] for the plain
+/// loops), dispatching on the padded input channel count.
+#[allow(clippy::too_many_arguments)]
+fn conv3x3<T: Copy + Into<i32>>(
+    input: &[T],
+    cin: usize,
+    ih_iw: (usize, usize),
+    oh_ow: (usize, usize),
+    l: &crate::weights::LayerRecord<'_>,
+    d: usize,
+    out: &mut [i8],
+) {
+    match cin {
+        0..=4 => conv3x3_cp::<T, 2>(input, cin, ih_iw, oh_ow, l, d, out),
+        5..=6 => conv3x3_cp::<T, 3>(input, cin, ih_iw, oh_ow, l, d, out),
+        7..=8 => conv3x3_cp::<T, 4>(input, cin, ih_iw, oh_ow, l, d, out),
+        _ => conv3x3_cp::<T, { CM / 2 }>(input, cin.min(CM), ih_iw, oh_ow, l, d, out),
+    }
+}
+
+/// [`conv3x3`] with `cin ≤ 2·P` input channels in `P` two-lane words.
+///
+/// Per output pixel, the valid taps' input values are gathered once into a
+/// column of i16 pairs (`im2col`), and the output channels, two at a time,
+/// are dot products of that column with their i16 weight pairs ([`dot2`]).
+/// Taps outside the input are skipped, as in the reference; integer sums do
+/// not depend on order, so the outputs are identical (a test in
+/// `tests/tests/quant.rs` checks).
+#[allow(clippy::too_many_arguments)]
+fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
+    input: &[T],
+    cin: usize,
+    (ih, iw): (usize, usize),
+    (oh, ow): (usize, usize),
+    l: &crate::weights::LayerRecord<'_>,
+    d: usize,
+    out: &mut [i8],
+) {
+    let cout = (l.cout as usize).min(CM);
+    let plane = ih * iw;
+    let wt = |o: usize, ci: usize, t: usize| -> i16 {
+        if ci < cin {
+            l.weights[(o * cin + ci) * 9 + t] as i8 as i16
+        } else {
+            0
+        }
+    };
+    // Weights as i16 pairs, [o][tap][channel pair].
+    let mut w = [[[0u32; P]; 9]; CM];
+    for (o, wo) in w.iter_mut().enumerate().take(cout) {
+        for (t, wtap) in wo.iter_mut().enumerate() {
+            for (p, x) in wtap.iter_mut().enumerate() {
+                *x = pack(wt(o, 2 * p, t), wt(o, 2 * p + 1, t));
+            }
+        }
+    }
+    let mut bias = [0i32; CM];
+    let mut mult = [0i32; CM];
+    for o in 0..cout {
+        bias[o] = le_i32(l.bias, o);
+        mult[o] = le_i32(l.multiplier, o);
+    }
+    let at = |ci: usize, src: usize| -> i16 {
+        if ci < cin {
+            input[ci * plane + src].into() as i16
+        } else {
+            0
+        }
+    };
+    let mut col = [[0u32; P]; 9];
+    let mut taps = [0usize; 9];
+    let mut acc = [0i32; CM];
+    for r in 0..oh {
+        for c in 0..ow {
+            let mut nt = 0;
+            for ky in 0..3 {
+                let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < ih) else {
+                    continue;
+                };
+                for kx in 0..3 {
+                    let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < iw) else {
+                        continue;
+                    };
+                    let src = rr * iw + cc;
+                    for (p, x) in col[nt].iter_mut().enumerate() {
+                        *x = pack(at(2 * p, src), at(2 * p + 1, src));
+                    }
+                    taps[nt] = ky * 3 + kx;
+                    nt += 1;
+                }
+            }
+            let mut o = 0;
+            while o + 1 < cout {
+                let mut s = (bias[o], bias[o + 1]);
+                for (k, &t) in taps.iter().enumerate().take(nt) {
+                    s = dot2(&col[k], &w[o][t], &w[o + 1][t], s);
+                }
+                (acc[o], acc[o + 1]) = s;
+                o += 2;
+            }
+            if o < cout {
+                // An odd channel count (not in this architecture): pair it
+                // with itself.
+                let mut s = (bias[o], bias[o]);
+                for (k, &t) in taps.iter().enumerate().take(nt) {
+                    s = dot2(&col[k], &w[o][t], &w[o][t], s);
+                }
+                acc[o] = s.0;
+            }
+            let px = r * ow + c;
+            for o in 0..cout {
+                out[o * oh * ow + px] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
+            }
+        }
+    }
+}
+
 /// 3×3 convolution with zero padding, dilation `d`, ReLU and
 /// requantisation. The input planes are `ih × iw`; the output planes `oh ×
 /// ow` may be larger (layer 0 writes the even canvas from the unpadded input
 /// bytes), and input outside `ih × iw` reads as zero. `T` is `u8` for the
 /// input bytes and `i8` for activations.
 #[allow(clippy::too_many_arguments)]
-fn conv3x3<T: Copy + Into<i32>>(
+fn conv3x3_reference<T: Copy + Into<i32>>(
     input: &[T],
     cin: usize,
     (ih, iw): (usize, usize),

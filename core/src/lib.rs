@@ -3,7 +3,8 @@
 //! The onboard half of object search, after "Integrating Deep RL and Bayesian
 //! Inference for ObjectNav in Mobile Robotics" (`shared/paper/bbdps-paper.tex`).
 //!
-//! `#![no_std]`, no `alloc`, no `unsafe`. Every buffer is either a const-generic
+//! `#![no_std]`, no `alloc`, no `unsafe` (but one Arm `SMLAD` in [`dsp`],
+//! behind the `arm-dsp` feature). Every buffer is either a const-generic
 //! array inside a struct or a slice the caller passes in, so the same code runs
 //! on a host and on a Cortex-M4F with its memory fixed at link time.
 //!
@@ -25,6 +26,7 @@
 //! | [`policy`] | Sec. III-C c, IV-B | RWS, PCSS, BBUMS, BBDPS behind one trait |
 //! | [`tensor`] | Sec. III-C a | the DQN input `T_t` and the admissible mask |
 //! | [`dqn`], [`weights`] | Sec. III-C c | the Q-network, its int8 engine and weights file |
+//! | [`dsp`] | – | two-lane 16-bit multiply-accumulate (`SMLAD`) for the engine |
 //! | [`searcher`] | Sec. III-C d, IV-A | the search state machine |
 //! | [`protocol`] | – | the serial wire protocol (COBS + CRC framed postcard) |
 //!
@@ -32,7 +34,8 @@
 //! multiply-add is requested anywhere, and every loop runs in index order, so
 //! x86_64 and thumbv7em produce bit-identical results (see `README.md`).
 #![no_std]
-#![forbid(unsafe_code)]
+// `unsafe` only in `dsp`, for one Arm DSP instruction behind a feature.
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x > 0.0)` is how this crate rejects NaN along with non-positive values;
 // clippy's rewrites of it would let NaN through.
@@ -47,6 +50,7 @@ pub mod camera;
 pub mod classes;
 pub mod cluster;
 pub mod dqn;
+pub mod dsp;
 pub mod evidence;
 pub mod fusion;
 pub mod grid;

@@ -362,6 +362,21 @@ pub trait QNetwork {
         height: u16,
         q: &mut [f32],
     ) -> Result<(), Self::Error>;
+    /// Fill `q[cell]` for every cell in `cells` (other entries of `q` are
+    /// unspecified afterwards). BBDPS only reads Q at the selectable
+    /// centroids, so a network may skip the rest; the default computes the
+    /// dense map.
+    fn q_cells(
+        &mut self,
+        input: &[u8],
+        width: u16,
+        height: u16,
+        cells: &[u16],
+        q: &mut [f32],
+    ) -> Result<(), Self::Error> {
+        let _ = cells;
+        self.q_map(input, width, height, q)
+    }
 }
 
 /// Bayesian Belief-Driven Policy Search (Sec. III-C c-d): the goal is
@@ -390,7 +405,9 @@ impl<Q, const N: usize> Bbdps<Q, N> {
             failures: 0,
         }
     }
-    /// The last Q-map.
+    /// The last Q-map. With a network that computes only the requested
+    /// cells ([`QNetwork::q_cells`]), only the selectable centroids' entries
+    /// are from the last decision.
     pub fn q_values(&self) -> &[f32; N] {
         &self.q
     }
@@ -429,13 +446,23 @@ impl<
         if written && ctx.epsilon > 0.0 && rng.unit() < ctx.epsilon {
             return random_selectable(ctx, rng);
         }
+        // Q is read only at the selectable clusters' centroids.
+        let mut cells = [0u16; M];
+        let mut nc = 0;
+        for m in 0..ctx.clusters.len().min(M) {
+            if let (true, Some(c)) = (ctx.selectable(m), ctx.clusters.centroid(m)) {
+                cells[nc] = c as u16;
+                nc += 1;
+            }
+        }
         let ok = written
             && self
                 .net
-                .q_map(
+                .q_cells(
                     &flat[..ch * n],
                     ctx.grid.width(),
                     ctx.grid.height(),
+                    &cells[..nc],
                     &mut self.q[..n],
                 )
                 .is_ok();

@@ -40,8 +40,8 @@ pub const SRAM_RESERVE: usize = 12 * 1024;
 /// The application state (int8 scratch included), one static in SRAM built
 /// at compile time (`firmware/src/main.rs`).
 pub const APP_BYTES: usize = core::mem::size_of::<App>();
-/// Of which the int8 scratch plus accumulators.
-pub const SCRATCH_BYTES: usize = SCRATCH + 4 * N;
+/// Of which the int8 scratch plus the Q accumulators (one per cluster).
+pub const SCRATCH_BYTES: usize = SCRATCH + 4 * M;
 
 const _: () = assert!(
     APP_BYTES + SRAM_RESERVE <= SRAM,

@@ -8,7 +8,7 @@
 //! (the HIL parity test in `tests/tests/hil.rs` checks it).
 
 use crate::capacity::{C, K, M, N, SCRATCH, W};
-use objsearch_core::dqn::{EngineError, Int8Net, Int8Q};
+use objsearch_core::dqn::{EngineError, Int8Net};
 use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
 use objsearch_core::rng::Rng;
 
@@ -27,7 +27,7 @@ pub struct FwNet {
     /// The selected network (`None`: BBDPS is refused at `Config`).
     pub net: Option<Int8Net<'static>>,
     scratch: [i8; SCRATCH],
-    acc: [i32; N],
+    acc: [i32; M],
     now: fn() -> u64,
     /// Clock ticks of the last forward pass.
     pub last_ticks: u64,
@@ -39,7 +39,7 @@ impl FwNet {
         Self {
             net: None,
             scratch: [0; SCRATCH],
-            acc: [0; N],
+            acc: [0; M],
             now,
             last_ticks: 0,
         }
@@ -51,6 +51,8 @@ impl QNetwork for FwNet {
     fn channels(&self) -> usize {
         self.net.map_or(4, |n| n.variant().channels())
     }
+    /// Not available on the MCU: a dense map needs `N` accumulators, and
+    /// BBDPS asks only for its centroids ([`QNetwork::q_cells`]).
     fn q_map(
         &mut self,
         input: &[u8],
@@ -58,9 +60,32 @@ impl QNetwork for FwNet {
         height: u16,
         q: &mut [f32],
     ) -> Result<(), NetError> {
+        let _ = (input, width, height, q);
+        Err(NetError::Engine(EngineError::BadBuffer))
+    }
+
+    fn q_cells(
+        &mut self,
+        input: &[u8],
+        width: u16,
+        height: u16,
+        cells: &[u16],
+        q: &mut [f32],
+    ) -> Result<(), NetError> {
         let net = self.net.ok_or(NetError::NoNetwork)?;
+        if cells.len() > M {
+            return Err(NetError::Engine(EngineError::BadBuffer));
+        }
         let t0 = (self.now)();
-        let r = Int8Q::new(net, &mut self.scratch, &mut self.acc).q_map(input, width, height, q);
+        let (w, h) = (width as usize, height as usize);
+        let acc = &mut self.acc[..cells.len()];
+        let r = net.forward_cells(input, w, h, &mut self.scratch, cells, acc);
+        let s = net.q_scale();
+        for (&c, &a) in cells.iter().zip(acc.iter()) {
+            if let Some(v) = q.get_mut(c as usize) {
+                *v = a as f32 * s;
+            }
+        }
         self.last_ticks = (self.now)().wrapping_sub(t0);
         r.map_err(NetError::Engine)
     }

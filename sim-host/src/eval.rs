@@ -14,14 +14,17 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
-use crate::episode::{run_episode, EpisodeConfig, EpisodeResult, Outcome};
+use crate::brain::{Faults, InProcess, LinkBrain, Qemu, Remote};
+use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
 use crate::sensor::viewpoints;
 use crate::world::World;
 use objsearch_core::policy::Method;
+use objsearch_core::protocol::Stats;
 use objsearch_core::rng::Rng;
 use objsearch_core::Pose;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::path::PathBuf;
 
 /// Seed stream for start poses.
 const START_STREAM: u64 = 0x57a7;
@@ -157,6 +160,35 @@ pub struct EvalResult {
     /// Every episode: (world, method index, episode index, result).
     #[serde(skip)]
     pub episodes: Vec<(usize, usize, usize, EpisodeResult)>,
+    /// The firmware's measurements, when it decided.
+    pub mcu: Option<McuReport>,
+}
+
+/// What the firmware measured over an eval run (`--brain qemu|firmware`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct McuReport {
+    /// The firmware's counters (instruction counts are zero in-process).
+    pub stats: Stats,
+    /// Frames the host resent.
+    pub resends: u64,
+}
+
+/// Who decides.
+#[derive(Clone, Debug, Default)]
+pub enum BrainSpec {
+    /// The core in-process (parallel episodes).
+    #[default]
+    Native,
+    /// The firmware application linked in-process, behind a simulated link
+    /// with optional byte faults (episodes in sequence).
+    Firmware(Option<Faults>),
+    /// The firmware ELF in QEMU's netduinoplus2 (episodes in sequence).
+    Qemu {
+        /// The ELF.
+        elf: PathBuf,
+        /// Where QEMU's output (defmt over semihosting) goes.
+        log: PathBuf,
+    },
 }
 
 /// A method as evaluated: a name for the tables, the core policy, and for
@@ -194,6 +226,8 @@ pub struct EvalSpec<'a> {
     pub seed: u64,
     /// Episode configuration.
     pub cfg: EpisodeConfig,
+    /// Who decides.
+    pub brain: BrainSpec,
 }
 
 /// Run the protocol. `progress` is called once per finished episode.
@@ -210,30 +244,55 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
             }
         }
     }
-    let results: Vec<EpisodeResult> = tasks
-        .par_iter()
-        .map(|&(wi, mi, e)| {
-            let (w, t) = &spec.worlds[wi];
-            let m = &spec.methods[mi];
-            let mut cfg = spec.cfg.clone();
-            cfg.net = m
-                .nets
-                .get(wi)
-                .cloned()
-                .unwrap_or(crate::qnet::HostNet::None);
-            let r = run_episode(
-                w,
-                m.method,
-                *t,
-                starts[wi][e],
-                episode_seed(spec.seed, wi, e),
-                &cfg,
-                None,
-            );
-            progress();
-            r
-        })
-        .collect();
+    let cfg_of = |wi: usize, mi: usize| {
+        let mut cfg = spec.cfg.clone();
+        cfg.net = spec.methods[mi]
+            .nets
+            .get(wi)
+            .cloned()
+            .unwrap_or(crate::qnet::HostNet::None);
+        cfg
+    };
+    let mut mcu = None;
+    let results: Vec<EpisodeResult> = match &spec.brain {
+        BrainSpec::Native => tasks
+            .par_iter()
+            .map(|&(wi, mi, e)| {
+                let (w, t) = &spec.worlds[wi];
+                let r = run_episode(
+                    w,
+                    spec.methods[mi].method,
+                    *t,
+                    starts[wi][e],
+                    episode_seed(spec.seed, wi, e),
+                    &cfg_of(wi, mi),
+                    None,
+                );
+                progress();
+                r
+            })
+            .collect(),
+        BrainSpec::Firmware(faults) => {
+            let mut b = LinkBrain::new(InProcess::new(*faults)?);
+            b.chunked = faults.is_some();
+            let rs = remote_episodes(spec, &tasks, &starts, &cfg_of, &mut b, progress)?;
+            mcu = Some(McuReport {
+                stats: b.link.stats(),
+                resends: b.resends,
+            });
+            rs
+        }
+        BrainSpec::Qemu { elf, log } => {
+            let q = Qemu::start(elf, log, QEMU_TIMEOUT).map_err(|e| e.to_string())?;
+            let mut b = LinkBrain::new(q);
+            let rs = remote_episodes(spec, &tasks, &starts, &cfg_of, &mut b, progress)?;
+            mcu = Some(McuReport {
+                stats: b.stats().map_err(|e| e.to_string())?,
+                resends: b.resends,
+            });
+            rs
+        }
+    };
     let episodes: Vec<_> = tasks
         .iter()
         .zip(results)
@@ -305,7 +364,72 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
         temperature: spec.cfg.search.perception.temperature,
         worlds,
         episodes,
+        mcu,
     })
+}
+
+/// The longest the host waits for one reply from QEMU (a decision is a few
+/// million instructions; QEMU runs several million a second).
+pub const QEMU_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
+
+type Task = (usize, usize, usize);
+
+/// Episodes in sequence on one remote brain. A remote failure (the link or
+/// the MCU refusing) stops the run with its reason.
+fn remote_episodes(
+    spec: &EvalSpec,
+    tasks: &[Task],
+    starts: &[Vec<Pose>],
+    cfg_of: &dyn Fn(usize, usize) -> EpisodeConfig,
+    brain: &mut dyn Remote,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeResult>, String> {
+    let mut out = Vec::with_capacity(tasks.len());
+    for &(wi, mi, e) in tasks {
+        let (w, t) = &spec.worlds[wi];
+        let m = &spec.methods[mi];
+        let (r, err) = run_episode_on(
+            w,
+            m.method,
+            *t,
+            starts[wi][e],
+            episode_seed(spec.seed, wi, e),
+            &cfg_of(wi, mi),
+            Some(Box::new(&mut *brain)),
+            None,
+        );
+        if let Some(err) = err {
+            return Err(format!("{} {} episode {e}: {err}", w.name, m.name));
+        }
+        out.push(r);
+        progress();
+    }
+    Ok(out)
+}
+
+/// The firmware's measurements as markdown.
+pub fn mcu_table(m: &McuReport) -> String {
+    let s = &m.stats;
+    let mean = |t: u64, n: u32| if n == 0 { 0 } else { t / n as u64 };
+    format!(
+        "Firmware measurements (instructions, SysTick under QEMU -icount shift=0)\n\n\
+         | quantity | mean | max | count |\n|---|---|---|---|\n\
+         | step (belief update with visibility) | {} | {} | {} |\n\
+         | decision (goal selection, incl. DQN) | {} | {} | {} |\n\
+         | DQN forward pass (BBDPS) | – | {} | – |\n\n\
+         stack high-water mark {} B; frames dropped by the MCU {}, retried observations {}, host resends {}\n",
+        mean(s.step_total, s.steps),
+        s.step_max,
+        s.steps,
+        mean(s.decision_total, s.decisions),
+        s.decision_max,
+        s.decisions,
+        s.dqn_max,
+        s.stack_used,
+        s.dropped_frames,
+        s.retries,
+        m.resends
+    )
 }
 
 /// The paper's two tables (and our extra columns) as markdown.

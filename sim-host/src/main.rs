@@ -5,7 +5,8 @@ use objsearch_core::policy::Method;
 use objsearch_sim::calibrate::{calibrate, Calibration};
 use objsearch_sim::episode::{run_episode, Episode, EpisodeConfig, TraceStep};
 use objsearch_sim::eval::{
-    episode_seed, episodes_csv, evaluate, start_poses, tables, EvalSpec, MethodSpec,
+    episode_seed, episodes_csv, evaluate, mcu_table, start_poses, tables, BrainSpec, EvalSpec,
+    MethodSpec,
 };
 use objsearch_sim::qnet::{int8_from_bytes, FloatNet, HostNet};
 use objsearch_sim::render::render;
@@ -115,6 +116,18 @@ enum Cmd {
         /// `<dir>/<world>.float.json` for `bbdps-float`.
         #[arg(long, default_value = "weights")]
         weights: PathBuf,
+        /// Who decides: `native` (the core in-process), `firmware` (the
+        /// firmware app in-process over a simulated serial link) or `qemu`
+        /// (the firmware ELF in qemu-system-arm's netduinoplus2).
+        #[arg(long, default_value = "native")]
+        brain: String,
+        /// Firmware ELF for `--brain qemu`.
+        #[arg(long, default_value = objsearch_sim::brain::DEFAULT_ELF)]
+        elf: PathBuf,
+        /// Byte fault rate on the simulated link of `--brain firmware`: each
+        /// byte is flipped with this probability and dropped with it.
+        #[arg(long, default_value_t = 0.0)]
+        link_faults: f32,
         #[command(flatten)]
         common: Common,
     },
@@ -293,6 +306,30 @@ fn episode_config(calibration: &Path) -> Result<EpisodeConfig, String> {
     Ok(cfg)
 }
 
+fn brain_spec(name: &str, elf: PathBuf, faults: f32, out: &Path) -> Result<BrainSpec, String> {
+    if !(0.0..0.5).contains(&faults) {
+        return Err(format!("--link-faults {faults}: must be in [0, 0.5)"));
+    }
+    match name {
+        "native" => Ok(BrainSpec::Native),
+        "firmware" => Ok(BrainSpec::Firmware((faults > 0.0).then_some(
+            objsearch_sim::brain::Faults {
+                flip: faults,
+                drop: faults,
+                seed: 1,
+            },
+        ))),
+        "qemu" => {
+            std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+            Ok(BrainSpec::Qemu {
+                elf,
+                log: out.join("qemu.log"),
+            })
+        }
+        other => Err(format!("--brain {other:?}: use native, firmware or qemu")),
+    }
+}
+
 fn variant_of(name: &str) -> Result<objsearch_core::dqn::Variant, String> {
     match name {
         "paper4" => Ok(objsearch_core::dqn::Variant::Paper),
@@ -370,9 +407,13 @@ fn run(cli: Cli) -> Result<(), String> {
             seed,
             out,
             weights,
+            brain,
+            elf,
+            link_faults,
             common,
         } => {
             let cfg = episode_config(&common.calibration)?;
+            let brain = brain_spec(&brain, elf, link_faults, &out)?;
             let ws = load_worlds(worlds, &common)?;
             let names: Vec<String> = if methods.is_empty() {
                 let mut v: Vec<String> = ["rws", "pcss", "bbums"]
@@ -413,6 +454,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 episodes,
                 seed,
                 cfg,
+                brain,
             };
             let r = evaluate(&spec, &|| bar.inc(1))?;
             bar.finish_and_clear();
@@ -424,6 +466,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 rayon::current_num_threads(),
                 r.temperature
             );
+            if let Some(m) = &r.mcu {
+                println!("\n{}", mcu_table(m));
+            }
             std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
             let json = serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?;
             std::fs::write(out.join("results.json"), json)

@@ -377,6 +377,7 @@ pub fn quant_check(
         episodes,
         seed,
         cfg: base.clone(),
+        brain: crate::eval::BrainSpec::Native,
     };
     let r = crate::eval::evaluate(&spec, &|| {})?;
     let eval: Vec<QuantEval> = r

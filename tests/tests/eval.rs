@@ -42,6 +42,7 @@ fn run(threads: usize, episodes: usize, methods: &[Method]) -> EvalResult {
             episodes,
             seed: 5,
             cfg,
+            brain: Default::default(),
         };
         evaluate(&spec, &|| {}).unwrap()
     })

@@ -55,6 +55,7 @@ fn a_short_eval_runs_on_a_real_map() {
         episodes: 6,
         seed: 3,
         cfg: EpisodeConfig::default(),
+        brain: Default::default(),
     };
     let r = evaluate(&spec, &|| {}).unwrap();
     let ms = &r.worlds[0].methods;

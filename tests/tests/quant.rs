@@ -148,3 +148,49 @@ fn committed_weights_agree_with_their_float_reference() {
         assert!(a.top1 >= 0.9, "{}: top-1 {}", worlds[0].0.name, a.top1);
     }
 }
+
+#[test]
+fn fast_int8_engine_equals_the_reference_loops() {
+    use objsearch_core::dqn::scratch_len;
+    use objsearch_core::rng::Rng;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights");
+    let mut rng = Rng::new(11);
+    for name in [
+        "office",
+        "apartment",
+        "office-geodesic5",
+        "apartment-geodesic5",
+    ] {
+        let bytes = std::fs::read(root.join(format!("{name}.bin"))).unwrap();
+        let net = Int8Net::from_bytes(&bytes).unwrap();
+        let cin = net.variant().channels();
+        for (w, h) in [(46, 46), (33, 20), (7, 5), (1, 1), (2, 9)] {
+            let n = w * h;
+            // Random bytes, with runs of 0 and 255 (the tensor's extremes).
+            let input: Vec<u8> = (0..cin * n)
+                .map(|_| match rng.below(4) {
+                    0 => 0,
+                    1 => 255,
+                    _ => rng.next_u32() as u8,
+                })
+                .collect();
+            let mut s1 = vec![0i8; scratch_len(cin, w, h)];
+            let mut s2 = s1.clone();
+            let (mut q1, mut q2) = (vec![0i32; n], vec![0i32; n]);
+            net.forward(&input, w, h, &mut s1, &mut q1).unwrap();
+            net.forward_reference(&input, w, h, &mut s2, &mut q2)
+                .unwrap();
+            assert_eq!(q1, q2, "{name} {w}x{h}");
+            let cells: Vec<u16> = (0..20).map(|_| rng.below(n as u32) as u16).collect();
+            let mut q3 = vec![0i32; cells.len()];
+            net.forward_cells(&input, w, h, &mut s1, &cells, &mut q3)
+                .unwrap();
+            for (c, v) in cells.iter().zip(&q3) {
+                assert_eq!(*v, q2[*c as usize], "{name} {w}x{h} cell {c}");
+            }
+            assert!(net
+                .forward_cells(&input, w, h, &mut s1, &[n as u16], &mut q3)
+                .is_err());
+        }
+    }
+}

@@ -406,7 +406,7 @@ impl App {
         let total = count as usize * DETECTION_BYTES;
         let offset = offset as usize;
         if count as usize > MAX_DETECTIONS
-            || offset % STAGE_CHUNK != 0
+            || !offset.is_multiple_of(STAGE_CHUNK)
             || offset >= total
             || bytes.len() != (total - offset).min(STAGE_CHUNK)
         {
@@ -459,7 +459,7 @@ impl App {
             staged as usize
         } else {
             let count = bytes.len() / DETECTION_BYTES;
-            if bytes.len() % DETECTION_BYTES != 0 || count > MAX_DETECTIONS {
+            if !bytes.len().is_multiple_of(DETECTION_BYTES) || count > MAX_DETECTIONS {
                 return Err(ErrorCode::Malformed);
             }
             for i in 0..count {

@@ -47,3 +47,32 @@ const _: () = assert!(
     APP_BYTES + SRAM_RESERVE <= SRAM,
     "the application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM"
 );
+
+/// Target-exact sizes of the application's parts, in this order, for
+/// `scripts/memory-budget.sh` (the firmware puts them in the ELF as the
+/// symbol `OBJSEARCH_MEMORY`): the whole app; its searcher; the searcher's
+/// belief, planner, clusters and grid; the policy set; of which the BBDPS
+/// input tensor and Q-map; of which the int8 scratch and accumulators; the
+/// app's detection buffer; and the server's frame decoder.
+pub const COMPONENTS: [(&str, usize); 11] = [
+    ("App (all application state)", APP_BYTES),
+    ("Searcher", core::mem::size_of::<FwSearcher>()),
+    ("Belief", core::mem::size_of::<objsearch_core::Belief<K, N, C>>()),
+    ("Planner", core::mem::size_of::<objsearch_core::planner::Planner<N, W>>()),
+    ("Clusters", core::mem::size_of::<objsearch_core::cluster::Clusters<N, M>>()),
+    ("Grid", core::mem::size_of::<objsearch_core::Grid<N, W>>()),
+    ("Policies (4 methods)", core::mem::size_of::<Policies>()),
+    (
+        "BBDPS tensor + Q-map",
+        core::mem::size_of::<Policies>() - core::mem::size_of::<crate::policies::FwNet>(),
+    ),
+    ("int8 scratch + accumulators", SCRATCH_BYTES),
+    (
+        "detection buffer",
+        core::mem::size_of::<[objsearch_core::Detection; objsearch_core::observation::MAX_DETECTIONS]>(),
+    ),
+    (
+        "frame decoder",
+        core::mem::size_of::<objsearch_core::protocol::FrameDecoder<{ objsearch_core::protocol::MAX_FRAME }>>(),
+    ),
+];

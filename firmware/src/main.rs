@@ -34,7 +34,7 @@ mod target {
     use embedded_io::Write;
     use objsearch_firmware::app::BlobStatus;
     use objsearch_firmware::blobs::{NAMES, WEIGHTS};
-    use objsearch_firmware::capacity::{APP_BYTES, SCRATCH_BYTES};
+    use objsearch_firmware::capacity::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
     use objsearch_firmware::{App, Platform, Server};
 
     #[cfg(feature = "rtt")]
@@ -52,6 +52,20 @@ mod target {
         now: clock::now,
         to_instructions: clock::to_instructions,
         stack_used: stack::used,
+    };
+
+    /// [`objsearch_firmware::capacity::COMPONENTS`]' sizes, read from the
+    /// ELF by `scripts/memory-budget.sh`.
+    #[used]
+    #[no_mangle]
+    static OBJSEARCH_MEMORY: [u32; COMPONENTS.len()] = {
+        let mut out = [0u32; COMPONENTS.len()];
+        let mut i = 0;
+        while i < COMPONENTS.len() {
+            out[i] = COMPONENTS[i].1 as u32;
+            i += 1;
+        }
+        out
     };
 
     /// The whole application, built at compile time (`App::new` is a `const

@@ -20,4 +20,9 @@ pub static OFFICE_GEODESIC5: [u8; include_bytes!("../../weights/office-geodesic5
 pub static WEIGHTS: [&[u8]; 4] = [&APARTMENT, &OFFICE, &APARTMENT_GEODESIC5, &OFFICE_GEODESIC5];
 
 /// Their names, for the boot log.
-pub const NAMES: [&str; 4] = ["apartment", "office", "apartment-geodesic5", "office-geodesic5"];
+pub const NAMES: [&str; 4] = [
+    "apartment",
+    "office",
+    "apartment-geodesic5",
+    "office-geodesic5",
+];

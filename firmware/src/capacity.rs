@@ -57,9 +57,18 @@ const _: () = assert!(
 pub const COMPONENTS: [(&str, usize); 11] = [
     ("App (all application state)", APP_BYTES),
     ("Searcher", core::mem::size_of::<FwSearcher>()),
-    ("Belief", core::mem::size_of::<objsearch_core::Belief<K, N, C>>()),
-    ("Planner", core::mem::size_of::<objsearch_core::planner::Planner<N, W>>()),
-    ("Clusters", core::mem::size_of::<objsearch_core::cluster::Clusters<N, M>>()),
+    (
+        "Belief",
+        core::mem::size_of::<objsearch_core::Belief<K, N, C>>(),
+    ),
+    (
+        "Planner",
+        core::mem::size_of::<objsearch_core::planner::Planner<N, W>>(),
+    ),
+    (
+        "Clusters",
+        core::mem::size_of::<objsearch_core::cluster::Clusters<N, M>>(),
+    ),
     ("Grid", core::mem::size_of::<objsearch_core::Grid<N, W>>()),
     ("Policies (4 methods)", core::mem::size_of::<Policies>()),
     (
@@ -69,10 +78,14 @@ pub const COMPONENTS: [(&str, usize); 11] = [
     ("int8 scratch + accumulators", SCRATCH_BYTES),
     (
         "detection buffer",
-        core::mem::size_of::<[objsearch_core::Detection; objsearch_core::observation::MAX_DETECTIONS]>(),
+        core::mem::size_of::<
+            [objsearch_core::Detection; objsearch_core::observation::MAX_DETECTIONS],
+        >(),
     ),
     (
         "frame decoder",
-        core::mem::size_of::<objsearch_core::protocol::FrameDecoder<{ objsearch_core::protocol::MAX_FRAME }>>(),
+        core::mem::size_of::<
+            objsearch_core::protocol::FrameDecoder<{ objsearch_core::protocol::MAX_FRAME }>,
+        >(),
     ),
 ];

@@ -204,7 +204,10 @@ fn session_errors_are_typed_and_change_nothing() {
         ask(&mut s, &cfg(3, 0xdead_beef)),
         McuMsg::Error(ErrorCode::NoWeights as u8)
     );
-    assert_eq!(ask(&mut s, &cfg(9, 0)), McuMsg::Error(ErrorCode::BadConfig as u8));
+    assert_eq!(
+        ask(&mut s, &cfg(9, 0)),
+        McuMsg::Error(ErrorCode::BadConfig as u8)
+    );
     assert_eq!(ask(&mut s, &cfg(1, 0)), McuMsg::Ready);
     // A 4x4 room: walls around a 2x2 free square.
     let mut cells = [0u8; 4];
@@ -225,7 +228,10 @@ fn session_errors_are_typed_and_change_nothing() {
         cells: &cells,
     };
     assert_eq!(ask(&mut s, &map), McuMsg::Ready);
-    assert_eq!(ask(&mut s, &HostMsg::SetTarget { class: 62 }), McuMsg::Ready);
+    assert_eq!(
+        ask(&mut s, &HostMsg::SetTarget { class: 62 }),
+        McuMsg::Ready
+    );
     // In a wall: refused, and the episode has not started.
     let wall = HostMsg::Observation {
         seq: 1,
@@ -235,7 +241,10 @@ fn session_errors_are_typed_and_change_nothing() {
         detections: &[],
         staged: 0,
     };
-    assert_eq!(ask(&mut s, &wall), McuMsg::Error(ErrorCode::BadObservation as u8));
+    assert_eq!(
+        ask(&mut s, &wall),
+        McuMsg::Error(ErrorCode::BadObservation as u8)
+    );
     assert!(!s.app.in_episode());
     let ok = HostMsg::Observation {
         seq: 2,
@@ -260,7 +269,10 @@ fn session_errors_are_typed_and_change_nothing() {
         detections: &[0; 10],
         staged: 0,
     };
-    assert_eq!(ask(&mut s, &partial), McuMsg::Error(ErrorCode::Malformed as u8));
+    assert_eq!(
+        ask(&mut s, &partial),
+        McuMsg::Error(ErrorCode::Malformed as u8)
+    );
     // Staged detections that never arrived are refused.
     let staged = HostMsg::Observation {
         seq: 4,
@@ -270,7 +282,10 @@ fn session_errors_are_typed_and_change_nothing() {
         detections: &[],
         staged: 1,
     };
-    assert_eq!(ask(&mut s, &staged), McuMsg::Error(ErrorCode::BadObservation as u8));
+    assert_eq!(
+        ask(&mut s, &staged),
+        McuMsg::Error(ErrorCode::BadObservation as u8)
+    );
     assert_eq!(s.app.stats().steps, 1);
 }
 
@@ -300,9 +315,12 @@ fn random_bytes_never_panic_and_every_reply_decodes() {
         assert!(matches!(replies(f)[0], McuMsg::Error(_)));
     }
     assert_eq!(
-        ask(&mut s, &HostMsg::Hello {
-            version: PROTOCOL_VERSION
-        }),
+        ask(
+            &mut s,
+            &HostMsg::Hello {
+                version: PROTOCOL_VERSION
+            }
+        ),
         McuMsg::Ready
     );
 }

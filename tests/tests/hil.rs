@@ -182,6 +182,19 @@ fn qemu_firmware_decides_like_native() {
         "{steps} steps in {:.1} s; {s:?}",
         t0.elapsed().as_secs_f64()
     );
+    // For scripts/memory-budget.sh (the stack high-water mark) and the README.
+    let json = format!(
+        "{{\"steps\": {}, \"step_mean\": {}, \"step_max\": {}, \"decisions\": {}, \"decision_mean\": {}, \"decision_max\": {}, \"dqn_max\": {}, \"stack_used\": {}}}\n",
+        s.steps,
+        s.step_total / s.steps.max(1) as u64,
+        s.step_max,
+        s.decisions,
+        s.decision_total / s.decisions.max(1) as u64,
+        s.decision_max,
+        s.dqn_max,
+        s.stack_used
+    );
+    std::fs::write(root().join("target/hil-stats.json"), json).unwrap();
     assert_eq!(s.steps as usize, steps);
     assert_eq!(brain.resends, 0);
     assert!(

@@ -249,7 +249,7 @@ pub fn quantize_multiplier(x: f64) -> Option<(i32, u8)> {
     Some((m as i32, s as u8))
 }
 
-use crate::dsp::{pack, smlad};
+use crate::dsp::{dot3s, pack, rows6};
 use crate::weights::{le_i32, parse, WeightsError, WeightsRecord};
 
 /// Why a forward pass could not run.
@@ -320,18 +320,21 @@ impl<'a> Int8Net<'a> {
         if q.len() < n {
             return Err(EngineError::BadBuffer);
         }
-        self.trunk(input, width, height, scratch)?;
+        self.trunk(input, width, height, scratch, None)?;
         for (cell, out) in q.iter_mut().enumerate().take(n) {
             *out = self.head(scratch, width, height, cell);
         }
         Ok(())
     }
 
-    /// Q accumulators at `cells` only: `q[i]` for `cells[i]`. The trunk
-    /// (layers 0–5) is computed densely, the 1×1 head (layers 6–7) only
-    /// where asked, so a decision over `M` centroids skips almost all of the
-    /// head's 0.71 M MACs. The values equal [`Int8Net::forward`]'s at those
-    /// cells. A cell off the grid is an error.
+    /// Q accumulators at `cells` only: `q[i]` for `cells[i]`. Every layer
+    /// computes only the outputs the head at those cells depends on (layer
+    /// 5 at the cells' half-resolution pixels, layer 4 at their dilated
+    /// taps, and so on down), and the 1×1 head runs only at the cells, so a
+    /// decision over a few dozen centroids skips the head's 0.71 M MACs and
+    /// most of the last dilated layers. The values equal
+    /// [`Int8Net::forward`]'s at those cells. A cell off the grid is an
+    /// error.
     pub fn forward_cells(
         &self,
         input: &[u8],
@@ -345,7 +348,7 @@ impl<'a> Int8Net<'a> {
         if q.len() < cells.len() || cells.iter().any(|&c| c as usize >= n) {
             return Err(EngineError::BadBuffer);
         }
-        self.trunk(input, width, height, scratch)?;
+        self.trunk(input, width, height, scratch, Some(cells))?;
         for (out, &cell) in q.iter_mut().zip(cells) {
             *out = self.head(scratch, width, height, cell as usize);
         }
@@ -360,6 +363,7 @@ impl<'a> Int8Net<'a> {
         width: usize,
         height: usize,
         scratch: &mut [i8],
+        cells: Option<&[u16]>,
     ) -> Result<(), EngineError> {
         let cin = self.variant.channels();
         if width == 0 || height == 0 {
@@ -376,28 +380,79 @@ impl<'a> Int8Net<'a> {
         let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
         let half = hw * hh;
+        let l = &self.rec.layers;
+        // Which outputs each layer must produce for the head at `cells`
+        // (all of them for a dense map): layer 5 at the cells' half-res
+        // pixels, each earlier layer at the taps of the next one's, layer 0
+        // under the pooled pixels layer 1 reads and at the cells themselves.
+        // Skipped outputs are never read, so the Q values are unchanged.
+        let mut masks = [HalfMask::EMPTY; 6];
+        let mut m0 = FullMask::EMPTY;
+        let sparse = match cells {
+            Some(cells) if half <= HalfMask::BITS && full <= FullMask::BITS => {
+                for &cell in cells {
+                    let (r, c) = (cell as usize / width, cell as usize % width);
+                    masks[5].set((r / 2) * hw + c / 2);
+                }
+                for k in (1..5).rev() {
+                    masks[k] = masks[k + 1].dilate(hh, hw, DILATIONS[k]);
+                }
+                let pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
+                for p in 0..half {
+                    if pooled.get(p) {
+                        let (r, c) = (p / hw, p % hw);
+                        for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                            m0.set((2 * r + dr) * we + 2 * c + dc);
+                        }
+                    }
+                }
+                for &cell in cells {
+                    let (r, c) = (cell as usize / width, cell as usize % width);
+                    m0.set(r * we + c);
+                }
+                true
+            }
+            _ => false,
+        };
+        let need = |k: usize| sparse.then_some(&masks[k]);
+        let n0 = sparse.then_some(&m0);
+        // Activations are stored pixel-major (all channels of a pixel
+        // together: `C0` bytes per pixel on the canvas, `CM` at half
+        // resolution), so a tap's channels are whole 32-bit words.
         let (a0, rest) = scratch.split_at_mut(C0 * full);
+        if cin == 4 {
+            // The four input planes, transposed to one word per pixel in the
+            // half-resolution buffers (free until layer 1; 6·full ≥ 4·n).
+            let tin = &mut rest[..4 * n];
+            for (i, px) in tin.chunks_exact_mut(4).enumerate() {
+                for (ch, b) in px.iter_mut().enumerate() {
+                    *b = input[ch * n + i] as i8;
+                }
+            }
+            conv3x3_in4(tin, (height, width), (he, we), &l[0], n0, a0);
+        } else {
+            conv3x3(input, cin, (height, width), (he, we), &l[0], 1, n0, a0);
+        }
         let (ha, rest) = rest.split_at_mut(CM * half);
         let hb = &mut rest[..CM * half];
-        let l = &self.rec.layers;
-        conv3x3(input, cin, (height, width), (he, we), &l[0], 1, a0);
-        // 2x2 max-pool into ha (first C0 planes).
-        for ch in 0..C0 {
-            let src = &a0[ch * full..(ch + 1) * full];
-            let dst = &mut ha[ch * half..(ch + 1) * half];
-            for r in 0..hh {
-                let (top, bottom) = src[2 * r * we..(2 * r + 2) * we].split_at(we);
-                for (c, o) in dst[r * hw..(r + 1) * hw].iter_mut().enumerate() {
-                    let a = top[2 * c].max(top[2 * c + 1]);
-                    *o = a.max(bottom[2 * c]).max(bottom[2 * c + 1]);
+        // 2x2 max-pool into ha (C0 bytes per pixel).
+        for r in 0..hh {
+            for c in 0..hw {
+                let p = |dr: usize, dc: usize| ((2 * r + dr) * we + 2 * c + dc) * C0;
+                let (p00, p01, p10, p11) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
+                let o = (r * hw + c) * C0;
+                for ch in 0..C0 {
+                    let a = a0[p00 + ch].max(a0[p01 + ch]);
+                    ha[o + ch] = a.max(a0[p10 + ch]).max(a0[p11 + ch]);
                 }
             }
         }
-        conv3x3(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
-        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
-        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
-        conv3x3(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
-        conv3x3(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
+        let hs = (hh, hw);
+        conv3x3_words::<{ C0 / 4 }, 32>(ha, hs, hs, &l[1], DILATIONS[0], need(1), hb);
+        conv3x3_words::<{ CM / 4 }, 32>(hb, hs, hs, &l[2], DILATIONS[1], need(2), ha);
+        conv3x3_words::<{ CM / 4 }, 32>(ha, hs, hs, &l[3], DILATIONS[2], need(3), hb);
+        conv3x3_words::<{ CM / 4 }, 32>(hb, hs, hs, &l[4], DILATIONS[3], need(4), ha);
+        conv3x3_words::<{ CM / 4 }, 32>(ha, hs, hs, &l[5], DILATIONS[4], need(5), hb);
         Ok(())
     }
 
@@ -411,12 +466,10 @@ impl<'a> Int8Net<'a> {
         let (r, c) = (cell / width, cell % width);
         let hb = &scratch[C0 * full + CM * half..];
         let mut f = [0i8; C0 + CM];
-        for ch in 0..C0 {
-            f[ch] = scratch[ch * full + r * we + c];
-        }
-        for ch in 0..CM {
-            f[C0 + ch] = hb[ch * half + (r / 2) * hw + c / 2];
-        }
+        let at0 = (r * we + c) * C0;
+        f[..C0].copy_from_slice(&scratch[at0..at0 + C0]);
+        let at5 = ((r / 2) * hw + c / 2) * CM;
+        f[C0..].copy_from_slice(&hb[at5..at5 + CM]);
         let (l6, l7) = (&self.rec.layers[6], &self.rec.layers[7]);
         let mut acc7 = le_i32(l7.bias, 0);
         for (o, w7) in l7.weights.iter().enumerate().take(CH) {
@@ -508,21 +561,59 @@ impl<'a> Int8Net<'a> {
     }
 }
 
-/// `(acc0 + a·b0, acc1 + a·b1)` over `L` words of two i16 lanes each
-/// ([`crate::dsp::smlad`]): two output channels share each input load.
-#[inline(always)]
-fn dot2<const L: usize>(a: &[u32; L], b0: &[u32; L], b1: &[u32; L], acc: (i32, i32)) -> (i32, i32) {
-    let (mut s0, mut s1) = acc;
-    for i in 0..L {
-        s0 = smlad(a[i], b0[i], s0);
-        s1 = smlad(a[i], b1[i], s1);
+/// A bit per pixel of a layer's output, `32·W` pixels at most (larger
+/// grids run densely).
+#[derive(Clone, Copy)]
+struct Mask<const W: usize>([u32; W]);
+
+/// Half-resolution layers: up to 1024 pixels (a 64 × 64 grid).
+type HalfMask = Mask<32>;
+/// Layer 0 on the canvas: up to 2304 pixels (a 48 × 48 grid).
+type FullMask = Mask<72>;
+
+impl<const W: usize> Mask<W> {
+    const BITS: usize = 32 * W;
+    const EMPTY: Self = Mask([0; W]);
+
+    fn get(&self, i: usize) -> bool {
+        self.0.get(i / 32).is_some_and(|w| w & (1 << (i % 32)) != 0)
     }
-    (s0, s1)
+
+    fn set(&mut self, i: usize) {
+        if let Some(w) = self.0.get_mut(i / 32) {
+            *w |= 1 << (i % 32);
+        }
+    }
+
+    /// The pixels a 3×3 convolution with dilation `d` reads to produce the
+    /// pixels of `self` on an `h × w` layer.
+    fn dilate(&self, h: usize, w: usize, d: usize) -> Self {
+        let mut out = Self::EMPTY;
+        for p in 0..h * w {
+            if !self.get(p) {
+                continue;
+            }
+            let (r, c) = (p / w, p % w);
+            for ky in 0..3 {
+                let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < h) else {
+                    continue;
+                };
+                for kx in 0..3 {
+                    if let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < w) {
+                        out.set(rr * w + cc);
+                    }
+                }
+            }
+        }
+        out
+    }
 }
 
-/// 3×3 convolution with zero padding, dilation `d`, ReLU and
-/// requantisation: the fast path (see [`conv3x3_reference`] for the plain
-/// loops), dispatching on the padded input channel count.
+/// Layer 0: 3×3 convolution over the input planes (channel-major bytes)
+/// with zero padding, dilation `d`, ReLU and requantisation, written
+/// pixel-major (`cout` bytes per pixel); the fast path (see
+/// [`conv3x3_reference`] for the plain loops), dispatching on the padded
+/// input channel count.
 #[allow(clippy::too_many_arguments)]
 fn conv3x3<T: Copy + Into<i32>>(
     input: &[T],
@@ -531,23 +622,24 @@ fn conv3x3<T: Copy + Into<i32>>(
     oh_ow: (usize, usize),
     l: &crate::weights::LayerRecord<'_>,
     d: usize,
+    need: Option<&FullMask>,
     out: &mut [i8],
 ) {
     match cin {
-        0..=4 => conv3x3_cp::<T, 2>(input, cin, ih_iw, oh_ow, l, d, out),
-        5..=6 => conv3x3_cp::<T, 3>(input, cin, ih_iw, oh_ow, l, d, out),
-        7..=8 => conv3x3_cp::<T, 4>(input, cin, ih_iw, oh_ow, l, d, out),
-        _ => conv3x3_cp::<T, { CM / 2 }>(input, cin.min(CM), ih_iw, oh_ow, l, d, out),
+        0..=4 => conv3x3_cp::<T, 2>(input, cin, ih_iw, oh_ow, l, d, need, out),
+        5..=6 => conv3x3_cp::<T, 3>(input, cin, ih_iw, oh_ow, l, d, need, out),
+        7..=8 => conv3x3_cp::<T, 4>(input, cin, ih_iw, oh_ow, l, d, need, out),
+        _ => conv3x3_cp::<T, { CM / 2 }>(input, cin.min(CM), ih_iw, oh_ow, l, d, need, out),
     }
 }
 
 /// [`conv3x3`] with `cin ≤ 2·P` input channels in `P` two-lane words.
 ///
-/// Per output pixel, the valid taps' input values are gathered once into a
-/// column of i16 pairs (`im2col`), and the output channels, two at a time,
-/// are dot products of that column with their i16 weight pairs ([`dot2`]).
-/// Taps outside the input are skipped, as in the reference; integer sums do
-/// not depend on order, so the outputs are identical (a test in
+/// Per output pixel, the nine taps' input values are gathered once into a
+/// column of i16 pairs (`im2col`, zeros outside the input), and every output
+/// channel is a dot product of that column with its i16 weight pairs
+/// ([`crate::dsp::dot3s`]). Zero columns add nothing, and integer sums do not depend on
+/// order, so the outputs equal the reference's (a test in
 /// `tests/tests/quant.rs` checks).
 #[allow(clippy::too_many_arguments)]
 fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
@@ -557,6 +649,7 @@ fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
     (oh, ow): (usize, usize),
     l: &crate::weights::LayerRecord<'_>,
     d: usize,
+    need: Option<&FullMask>,
     out: &mut [i8],
 ) {
     let cout = (l.cout as usize).min(CM);
@@ -590,11 +683,95 @@ fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
             0
         }
     };
+    // All nine taps every time: a tap outside the input is a zero column
+    // (this layer runs at full resolution with dilation 1, so only the
+    // border pixels have any).
     let mut col = [[0u32; P]; 9];
+    let mut acc = [0i32; CM];
+    for r in 0..oh {
+        for c in 0..ow {
+            if need.is_some_and(|m| !m.get(r * ow + c)) {
+                continue;
+            }
+            for ky in 0..3 {
+                let rr = (r + ky * d).checked_sub(d).filter(|&v| v < ih);
+                for kx in 0..3 {
+                    let cc = (c + kx * d).checked_sub(d).filter(|&v| v < iw);
+                    let tap = &mut col[ky * 3 + kx];
+                    match (rr, cc) {
+                        (Some(rr), Some(cc)) => {
+                            let src = rr * iw + cc;
+                            for (p, x) in tap.iter_mut().enumerate() {
+                                *x = pack(at(2 * p, src), at(2 * p + 1, src));
+                            }
+                        }
+                        _ => *tap = [0; P],
+                    }
+                }
+            }
+            let cf = col.as_flattened();
+            for (o, (a, wo)) in acc.iter_mut().zip(w.iter()).enumerate().take(cout) {
+                *a = dot3s(cf, wo.as_flattened(), bias[o]);
+            }
+            let px = (r * ow + c) * cout;
+            for o in 0..cout {
+                out[px + o] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
+            }
+        }
+    }
+}
+
+/// 3×3 convolution with zero padding, dilation `d`, ReLU and
+/// requantisation over pixel-major activations of `4·Q` channels (`Q` words
+/// per pixel; input `ih × iw`, output `oh × ow`, reading zeros outside the
+/// input), to `cout` channels per pixel. Layers 1–5, and layer 0 for the
+/// 4-channel input once transposed to pixel-major bytes.
+///
+/// Activations are ReLU outputs in `[0, 127]` (input bytes: `[0, 255]`),
+/// both non-negative, so a word's four bytes split
+/// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x & 0x00FF00FF`)
+/// and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). The weights are packed in
+/// the same lane order; each output is then a dot product over the valid
+/// taps' `2·Q` lane words.
+fn conv3x3_words<const Q: usize, const MW: usize>(
+    input: &[i8],
+    (ih, iw): (usize, usize),
+    (oh, ow): (usize, usize),
+    l: &crate::weights::LayerRecord<'_>,
+    d: usize,
+    need: Option<&Mask<MW>>,
+    out: &mut [i8],
+) {
+    const LO: u32 = 0x00FF_00FF;
+    let cin = 4 * Q;
+    let cout = (l.cout as usize).min(CM);
+    let wt =
+        |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * cin + ci) * 9 + t] as i8 as i16 };
+    // [tap][o][2q]: lanes (4q, 4q+2), then (4q+1, 4q+3); words past 2Q are
+    // zero (layer 1 has 8 channels, 4 words of 6).
+    let mut wp = [[[0u32; 6]; CM]; 9];
+    for (t, wtap) in wp.iter_mut().enumerate() {
+        for (o, wo) in wtap.iter_mut().enumerate().take(cout) {
+            for q in 0..Q {
+                wo[2 * q] = pack(wt(o, 4 * q, t), wt(o, 4 * q + 2, t));
+                wo[2 * q + 1] = pack(wt(o, 4 * q + 1, t), wt(o, 4 * q + 3, t));
+            }
+        }
+    }
+    let mut bias = [0i32; CM];
+    let mut mult = [0i32; CM];
+    for o in 0..cout {
+        bias[o] = le_i32(l.bias, o);
+        mult[o] = le_i32(l.multiplier, o);
+    }
+    let mut col = [[0u32; 6]; 9];
     let mut taps = [0usize; 9];
     let mut acc = [0i32; CM];
     for r in 0..oh {
         for c in 0..ow {
+            if need.is_some_and(|m| !m.get(r * ow + c)) {
+                continue;
+            }
             let mut nt = 0;
             for ky in 0..3 {
                 let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < ih) else {
@@ -604,35 +781,90 @@ fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
                     let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < iw) else {
                         continue;
                     };
-                    let src = rr * iw + cc;
-                    for (p, x) in col[nt].iter_mut().enumerate() {
-                        *x = pack(at(2 * p, src), at(2 * p + 1, src));
+                    let at = rr * iw + cc;
+                    let src = &input[at * cin..(at + 1) * cin];
+                    for (q, x) in src.chunks_exact(4).enumerate() {
+                        let x =
+                            u32::from_le_bytes([x[0] as u8, x[1] as u8, x[2] as u8, x[3] as u8]);
+                        col[nt][2 * q] = x & LO;
+                        col[nt][2 * q + 1] = (x >> 8) & LO;
                     }
                     taps[nt] = ky * 3 + kx;
                     nt += 1;
                 }
             }
-            let mut o = 0;
-            while o + 1 < cout {
-                let mut s = (bias[o], bias[o + 1]);
-                for (k, &t) in taps.iter().enumerate().take(nt) {
-                    s = dot2(&col[k], &w[o][t], &w[o + 1][t], s);
-                }
-                (acc[o], acc[o + 1]) = s;
-                o += 2;
+            // Tap by tap: the tap's lane words stay in registers while every
+            // output channel accumulates its dot product with them.
+            acc[..cout].copy_from_slice(&bias[..cout]);
+            for (k, &t) in taps.iter().enumerate().take(nt) {
+                rows6(&col[k], wp[t.min(8)].as_flattened(), &mut acc[..cout]);
             }
-            if o < cout {
-                // An odd channel count (not in this architecture): pair it
-                // with itself.
-                let mut s = (bias[o], bias[o]);
-                for (k, &t) in taps.iter().enumerate().take(nt) {
-                    s = dot2(&col[k], &w[o][t], &w[o][t], s);
-                }
-                acc[o] = s.0;
-            }
-            let px = r * ow + c;
+            let px = (r * ow + c) * cout;
             for o in 0..cout {
-                out[o * oh * ow + px] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
+                out[px + o] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
+            }
+        }
+    }
+}
+
+/// Layer 0 for four input channels, transposed to one word per pixel: a
+/// 3×3 convolution (dilation 1) with zero padding, ReLU and requantisation,
+/// to `cout` bytes per output pixel. Each tap is one input word split into
+/// two lane words (bytes 0, 2 and 1, 3, as in [`conv3x3_words`]); all nine
+/// taps (zero outside the input) make an 18-word column, and each output
+/// is one [`crate::dsp::dot3s`] over it.
+fn conv3x3_in4(
+    input: &[i8],
+    (ih, iw): (usize, usize),
+    (oh, ow): (usize, usize),
+    l: &crate::weights::LayerRecord<'_>,
+    need: Option<&FullMask>,
+    out: &mut [i8],
+) {
+    const LO: u32 = 0x00FF_00FF;
+    let cout = (l.cout as usize).min(CM);
+    let wt =
+        |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * 4 + ci) * 9 + t] as i8 as i16 };
+    let mut w = [[0u32; 18]; CM];
+    for (o, wo) in w.iter_mut().enumerate().take(cout) {
+        for t in 0..9 {
+            wo[2 * t] = pack(wt(o, 0, t), wt(o, 2, t));
+            wo[2 * t + 1] = pack(wt(o, 1, t), wt(o, 3, t));
+        }
+    }
+    let mut bias = [0i32; CM];
+    let mut mult = [0i32; CM];
+    for o in 0..cout {
+        bias[o] = le_i32(l.bias, o);
+        mult[o] = le_i32(l.multiplier, o);
+    }
+    let mut col = [0u32; 18];
+    for r in 0..oh {
+        for c in 0..ow {
+            if need.is_some_and(|m| !m.get(r * ow + c)) {
+                continue;
+            }
+            for ky in 0..3 {
+                let rr = (r + ky).checked_sub(1).filter(|&v| v < ih);
+                for kx in 0..3 {
+                    let cc = (c + kx).checked_sub(1).filter(|&v| v < iw);
+                    let x = match (rr, cc) {
+                        (Some(rr), Some(cc)) => {
+                            let a = (rr * iw + cc) * 4;
+                            let b = &input[a..a + 4];
+                            u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
+                        }
+                        _ => 0,
+                    };
+                    let t = ky * 3 + kx;
+                    col[2 * t] = x & LO;
+                    col[2 * t + 1] = (x >> 8) & LO;
+                }
+            }
+            let px = (r * ow + c) * cout;
+            for (o, wo) in w.iter().enumerate().take(cout) {
+                let acc = dot3s(&col, wo, bias[o]);
+                out[px + o] = requantize(acc, mult[o], l.shift[o], 0, 127);
             }
         }
     }

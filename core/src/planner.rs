@@ -67,6 +67,10 @@ pub struct Planner<const N: usize, const W: usize> {
     width: i32,
     height: i32,
     dist: [u32; N],
+    /// Per cell, bit `k` set if the step to neighbour `k` of
+    /// [`NEIGHBOURS8`] is allowed (from [`Planner::step_allowed`], cached by
+    /// `prepare` so that the searches test one bit).
+    moves: [u8; N],
     heap: [u16; N],
     pos: [u16; N],
     len: usize,
@@ -90,6 +94,7 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             width: 0,
             height: 0,
             dist: [UNREACHED; N],
+            moves: [0; N],
             heap: [0; N],
             pos: [NOT_IN_HEAP; N],
             len: 0,
@@ -116,6 +121,17 @@ impl<const N: usize, const W: usize> Planner<N, W> {
                 }
             }
             self.trav.set(i, ok);
+        }
+        for i in 0..grid.len().min(N) {
+            let (c, r) = grid.coords(i);
+            let mut m = 0u8;
+            for (k, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+                let (nc, nr) = (c + dc, r + dr);
+                if grid.index(nc, nr).is_some() && self.step_allowed(c, r, nc, nr) {
+                    m |= 1 << k;
+                }
+            }
+            self.moves[i] = m;
         }
         self.dist = [UNREACHED; N];
         self.source = None;
@@ -172,18 +188,20 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         }
         self.dist[source] = 0;
         self.push(source);
+        let offsets = self.offsets();
         // Each cell is popped at most once: at most n iterations.
         while let Some(cell) = self.pop() {
             let d = self.dist[cell];
-            let (c, r) = grid.coords(cell);
-            for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
-                let (nc, nr) = (c + dc, r + dr);
-                if !self.step_allowed(c, r, nc, nr) {
+            let moves = self.moves[cell];
+            for (i, off) in offsets.iter().enumerate() {
+                if moves & (1 << i) == 0 {
                     continue;
                 }
-                let Some(j) = grid.index(nc, nr) else {
+                // An allowed move stays on the grid (`prepare` checked).
+                let j = (cell as isize + off) as usize;
+                if j >= n {
                     continue;
-                };
+                }
                 let nd = d.saturating_add(if i < 4 { ORTHO } else { DIAG });
                 if nd < self.dist[j] {
                     self.dist[j] = nd;
@@ -195,6 +213,16 @@ impl<const N: usize, const W: usize> Planner<N, W> {
                 }
             }
         }
+    }
+
+    /// Index offsets of the [`NEIGHBOURS8`] on this grid.
+    fn offsets(&self) -> [isize; 8] {
+        let w = self.width as isize;
+        let mut o = [0isize; 8];
+        for (k, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+            o[k] = *dr as isize * w + *dc as isize;
+        }
+        o
     }
 
     /// Whether a single step from (`c`, `r`) to the 8-neighbour (`nc`, `nr`)
@@ -220,16 +248,17 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         if here == 0 || here == UNREACHED {
             return None;
         }
-        let (c, r) = grid.coords(cell);
+        let n = grid.len().min(N);
+        let moves = self.moves[cell];
         let mut best: Option<(usize, u32)> = None;
-        for (i, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
-            let (nc, nr) = (c + dc, r + dr);
-            if !self.step_allowed(c, r, nc, nr) {
+        for (i, off) in self.offsets().iter().enumerate() {
+            if moves & (1 << i) == 0 {
                 continue;
             }
-            let Some(j) = grid.index(nc, nr) else {
+            let j = (cell as isize + off) as usize;
+            if j >= n {
                 continue;
-            };
+            }
             let dj = self.dist[j];
             if dj == UNREACHED || dj >= here {
                 continue;

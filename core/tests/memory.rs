@@ -23,10 +23,11 @@ const fn belief_bytes(n: usize, c: usize, k: usize) -> usize {
 const fn cluster_bytes(n: usize, m: usize) -> usize {
     (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
 }
-/// Planner: traversable bits, distance (u32), heap and heap position (u16)
-/// per cell, plus a 33-byte header (size, heap length, inflation, source).
+/// Planner: traversable bits, distance (u32), allowed moves (u8), heap and
+/// heap position (u16) per cell, plus a 33-byte header (size, heap length,
+/// inflation, source).
 const fn planner_bytes(n: usize, w: usize) -> usize {
-    (4 * w + 4 * n + 2 * n + 2 * n + 33).next_multiple_of(8)
+    (4 * w + 4 * n + n + 2 * n + 2 * n + 33).next_multiple_of(8)
 }
 
 fn check<const N: usize, const W: usize, const C: usize>(name: &str) {

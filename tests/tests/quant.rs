@@ -181,13 +181,19 @@ fn fast_int8_engine_equals_the_reference_loops() {
             net.forward_reference(&input, w, h, &mut s2, &mut q2)
                 .unwrap();
             assert_eq!(q1, q2, "{name} {w}x{h}");
-            let cells: Vec<u16> = (0..20).map(|_| rng.below(n as u32) as u16).collect();
-            let mut q3 = vec![0i32; cells.len()];
-            net.forward_cells(&input, w, h, &mut s1, &cells, &mut q3)
-                .unwrap();
-            for (c, v) in cells.iter().zip(&q3) {
-                assert_eq!(*v, q2[*c as usize], "{name} {w}x{h} cell {c}");
+            // Many cells, a few, and one: the sparse trunk computes less
+            // the fewer cells are asked for, and must agree at every one.
+            for k in [20, 3, 1] {
+                let cells: Vec<u16> = (0..k).map(|_| rng.below(n as u32) as u16).collect();
+                let mut q3 = vec![0i32; cells.len()];
+                s1.iter_mut().for_each(|x| *x = 0x55); // stale scratch
+                net.forward_cells(&input, w, h, &mut s1, &cells, &mut q3)
+                    .unwrap();
+                for (c, v) in cells.iter().zip(&q3) {
+                    assert_eq!(*v, q2[*c as usize], "{name} {w}x{h} cell {c} of {k}");
+                }
             }
+            let mut q3 = vec![0i32; 1];
             assert!(net
                 .forward_cells(&input, w, h, &mut s1, &[n as u16], &mut q3)
                 .is_err());

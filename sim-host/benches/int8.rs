@@ -1,5 +1,6 @@
-//! Criterion: one int8 forward pass (dense Q-map) on the 46 × 46 apartment
-//! grid, against the float reference pass, for both variants.
+//! Criterion: one int8 forward pass (dense Q-map, and at 30 centroids) on
+//! the 46 × 46 apartment grid, against the float reference pass, for both
+//! variants.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use objsearch_core::dqn::{scratch_len, Int8Net, Variant};
@@ -19,6 +20,15 @@ fn forward(c: &mut Criterion) {
         let mut acc = vec![0i32; w * h];
         c.bench_function(&format!("int8_forward_46x46/{}", v.name()), |b| {
             b.iter(|| q8.forward(&input, w, h, &mut scratch, &mut acc).unwrap())
+        });
+        // A decision's worth of centroids (the firmware's sparse pass).
+        let cells: Vec<u16> = (0..30).map(|i| (i * 67 % (w * h)) as u16).collect();
+        let mut q = vec![0i32; cells.len()];
+        c.bench_function(&format!("int8_centroids30_46x46/{}", v.name()), |b| {
+            b.iter(|| {
+                q8.forward_cells(&input, w, h, &mut scratch, &cells, &mut q)
+                    .unwrap()
+            })
         });
         c.bench_function(&format!("float_forward_46x46/{}", v.name()), |b| {
             b.iter(|| net.forward(&input, w, h, None))

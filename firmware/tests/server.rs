@@ -324,3 +324,36 @@ fn random_bytes_never_panic_and_every_reply_decodes() {
         McuMsg::Ready
     );
 }
+
+#[test]
+fn a_refused_weights_blob_is_never_used() {
+    let mut bad = WEIGHTS[1].to_vec();
+    bad[20] ^= 0xff; // the trailer still names the office file
+    let t = bad.len() - 4;
+    let crc = u32::from_le_bytes([bad[t], bad[t + 1], bad[t + 2], bad[t + 3]]);
+    let bad: &'static [u8] = Box::leak(bad.into_boxed_slice());
+    let mut s = Box::new(Server::new(App::new(Platform::NONE)));
+    let status = s.app.load_weights(&[WEIGHTS[0], bad]);
+    let Some(BlobStatus::Valid(good)) = status[0] else {
+        panic!("{:?}", status[0])
+    };
+    assert!(
+        matches!(status[1], Some(BlobStatus::Invalid(_))),
+        "{:?}",
+        status[1]
+    );
+    let cfg = |crc| HostMsg::Config {
+        temperature: 1.5,
+        tau: 0.8,
+        eta: 0.1,
+        lambda: 0.25,
+        method: 3,
+        seed: 1,
+        weights_crc: crc,
+    };
+    assert_eq!(
+        ask(&mut s, &cfg(crc)),
+        McuMsg::Error(ErrorCode::NoWeights as u8)
+    );
+    assert_eq!(ask(&mut s, &cfg(good)), McuMsg::Ready);
+}

@@ -209,3 +209,58 @@ fn qemu_firmware_decides_like_native() {
         log.display()
     );
 }
+
+#[test]
+fn a_panic_is_logged_and_exits_qemu_with_status_1() {
+    // Its own target directory: the parity test runs the default ELF.
+    let dir = root().join("target/panic-test");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let st = std::process::Command::new(cargo)
+        .current_dir(root())
+        .args(["build", "-p", "objsearch-firmware", "--release"])
+        .args([
+            "--target",
+            "thumbv7em-none-eabihf",
+            "--features",
+            "boot-panic-test",
+        ])
+        .arg("--target-dir")
+        .arg(&dir)
+        .status()
+        .expect("running cargo build for the firmware");
+    assert!(st.success());
+    let elf = dir.join("thumbv7em-none-eabihf/release/objsearch-firmware");
+    let mut child = std::process::Command::new("qemu-system-arm")
+        .args([
+            "-machine",
+            "netduinoplus2",
+            "-nographic",
+            "-monitor",
+            "none",
+        ])
+        .args(["-icount", "shift=0"])
+        .args(["-semihosting-config", "enable=on,target=native"])
+        .arg("-kernel")
+        .arg(&elf)
+        .args(["-serial", "null", "-serial", "null"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("qemu-system-arm");
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("QEMU did not exit within 60 s after the panic");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(1), "{status:?}");
+    // Something was logged (defmt frames over semihosting) before the exit.
+    let mut out = Vec::new();
+    std::io::Read::read_to_end(&mut child.stdout.take().unwrap(), &mut out).unwrap();
+    assert!(out.len() > 20, "{} bytes of log", out.len());
+}

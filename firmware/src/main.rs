@@ -102,8 +102,9 @@ mod target {
                 None => {}
             }
         }
-        #[cfg(feature = "boot-panic-test")]
-        panic!("boot-panic-test: checking the panic handler");
+        if cfg!(feature = "boot-panic-test") {
+            panic!("boot-panic-test: checking the panic handler");
+        }
         let mut link = Usart2::new(PCLK1, BAUD);
         let mut pin = StatusPin::new();
         let mut delay = TickDelay { ticks_per_us: 168 };

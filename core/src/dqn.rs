@@ -838,6 +838,10 @@ fn conv3x3_in4(
         bias[o] = le_i32(l.bias, o);
         mult[o] = le_i32(l.multiplier, o);
     }
+    let mut at_bias = [0i8; CM];
+    for o in 0..cout {
+        at_bias[o] = requantize(bias[o], mult[o], l.shift[o], 0, 127);
+    }
     let mut col = [0u32; 18];
     for r in 0..oh {
         for c in 0..ow {
@@ -862,6 +866,12 @@ fn conv3x3_in4(
                 }
             }
             let px = (r * ow + c) * cout;
+            if col.iter().all(|&x| x == 0) {
+                // Nothing around this pixel (free space away from walls and
+                // candidates): every output is its bias, requantised.
+                out[px..px + cout].copy_from_slice(&at_bias[..cout]);
+                continue;
+            }
             for (o, wo) in w.iter().enumerate().take(cout) {
                 let acc = dot3s(&col, wo, bias[o]);
                 out[px + o] = requantize(acc, mult[o], l.shift[o], 0, 127);

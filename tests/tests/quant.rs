@@ -164,14 +164,17 @@ fn fast_int8_engine_equals_the_reference_loops() {
         let bytes = std::fs::read(root.join(format!("{name}.bin"))).unwrap();
         let net = Int8Net::from_bytes(&bytes).unwrap();
         let cin = net.variant().channels();
-        for (w, h) in [(46, 46), (33, 20), (7, 5), (1, 1), (2, 9)] {
+        let sizes = [(46, 46), (33, 20), (7, 5), (1, 1), (2, 9)];
+        for ((w, h), sparse) in sizes.iter().flat_map(|&s| [(s, false), (s, true)]) {
             let n = w * h;
-            // Random bytes, with runs of 0 and 255 (the tensor's extremes).
+            // Random bytes with many 0 and 255 (the tensor's extremes), or,
+            // like a real tensor, mostly zero (free space away from walls
+            // and candidates), so that whole 3×3 neighbourhoods are zero.
             let input: Vec<u8> = (0..cin * n)
-                .map(|_| match rng.below(4) {
-                    0 => 0,
+                .map(|_| match rng.below(if sparse { 40 } else { 4 }) {
                     1 => 255,
-                    _ => rng.next_u32() as u8,
+                    2 | 3 => rng.next_u32() as u8,
+                    _ => 0,
                 })
                 .collect();
             let mut s1 = vec![0i8; scratch_len(cin, w, h)];

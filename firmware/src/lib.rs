@@ -16,6 +16,7 @@ pub mod app;
 pub mod blobs;
 pub mod capacity;
 pub mod policies;
+pub mod selftest;
 pub mod server;
 
 pub use app::{App, BlobStatus, Platform};

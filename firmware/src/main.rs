@@ -88,7 +88,14 @@ mod target {
         // SAFETY: main runs once and never returns; SERVER is reached only
         // through this reference.
         let server: &'static mut Server = unsafe { &mut *addr_of_mut!(SERVER) };
-        let status = server.app.load_weights(&WEIGHTS);
+        // BBDPS runs only if the SMLAD kernels compute what they define.
+        let dsp_ok = objsearch_firmware::selftest::dsp_kernels_agree();
+        if dsp_ok {
+            defmt::info!("SMLAD kernels: self-test passed");
+        } else {
+            defmt::error!("SMLAD kernels disagree with their definition: BBDPS disabled");
+        }
+        let status = server.app.load_weights(if dsp_ok { &WEIGHTS } else { &[] });
         for (name, s) in NAMES.iter().zip(status) {
             match s {
                 Some(BlobStatus::Valid(crc)) => {

@@ -355,6 +355,28 @@ impl<'a> Int8Net<'a> {
         Ok(())
     }
 
+    /// The buffer checks every pass makes: a non-empty grid, `C_in` input
+    /// planes, enough scratch.
+    fn check(
+        &self,
+        input: &[u8],
+        width: usize,
+        height: usize,
+        scratch: &[i8],
+    ) -> Result<(), EngineError> {
+        let cin = self.variant.channels();
+        if width == 0 || height == 0 {
+            return Err(EngineError::EmptyGrid);
+        }
+        if input.len() < cin * width * height {
+            return Err(EngineError::BadBuffer);
+        }
+        if scratch.len() < scratch_len(cin, width, height) {
+            return Err(EngineError::ScratchTooSmall);
+        }
+        Ok(())
+    }
+
     /// Layers 0–5 into `scratch`: layer 0's output (full canvas) first, then
     /// two half-resolution buffers, of which the second holds layer 5.
     fn trunk(
@@ -365,17 +387,9 @@ impl<'a> Int8Net<'a> {
         scratch: &mut [i8],
         cells: Option<&[u16]>,
     ) -> Result<(), EngineError> {
+        self.check(input, width, height, scratch)?;
         let cin = self.variant.channels();
-        if width == 0 || height == 0 {
-            return Err(EngineError::EmptyGrid);
-        }
         let n = width * height;
-        if input.len() < cin * n {
-            return Err(EngineError::BadBuffer);
-        }
-        if scratch.len() < scratch_len(cin, width, height) {
-            return Err(EngineError::ScratchTooSmall);
-        }
         let (we, he) = canvas(width, height);
         let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
@@ -431,7 +445,7 @@ impl<'a> Int8Net<'a> {
             }
             conv3x3_in4(tin, (height, width), (he, we), &l[0], n0, a0);
         } else {
-            conv3x3(input, cin, (height, width), (he, we), &l[0], 1, n0, a0);
+            conv3x3_cp::<3>(input, cin, (height, width), (he, we), &l[0], 1, n0, a0);
         }
         let (ha, rest) = rest.split_at_mut(CM * half);
         let hb = &mut rest[..CM * half];
@@ -496,16 +510,10 @@ impl<'a> Int8Net<'a> {
         scratch: &mut [i8],
         q: &mut [i32],
     ) -> Result<(), EngineError> {
+        self.check(input, width, height, scratch)?;
         let cin = self.variant.channels();
-        if width == 0 || height == 0 {
-            return Err(EngineError::EmptyGrid);
-        }
-        let n = width * height;
-        if input.len() < cin * n || q.len() < n {
+        if q.len() < width * height {
             return Err(EngineError::BadBuffer);
-        }
-        if scratch.len() < scratch_len(cin, width, height) {
-            return Err(EngineError::ScratchTooSmall);
         }
         let (we, he) = canvas(width, height);
         let full = we * he;
@@ -609,31 +617,11 @@ impl<const W: usize> Mask<W> {
     }
 }
 
-/// Layer 0: 3×3 convolution over the input planes (channel-major bytes)
-/// with zero padding, dilation `d`, ReLU and requantisation, written
-/// pixel-major (`cout` bytes per pixel); the fast path (see
-/// [`conv3x3_reference`] for the plain loops), dispatching on the padded
-/// input channel count.
-#[allow(clippy::too_many_arguments)]
-fn conv3x3<T: Copy + Into<i32>>(
-    input: &[T],
-    cin: usize,
-    ih_iw: (usize, usize),
-    oh_ow: (usize, usize),
-    l: &crate::weights::LayerRecord<'_>,
-    d: usize,
-    need: Option<&FullMask>,
-    out: &mut [i8],
-) {
-    match cin {
-        0..=4 => conv3x3_cp::<T, 2>(input, cin, ih_iw, oh_ow, l, d, need, out),
-        5..=6 => conv3x3_cp::<T, 3>(input, cin, ih_iw, oh_ow, l, d, need, out),
-        7..=8 => conv3x3_cp::<T, 4>(input, cin, ih_iw, oh_ow, l, d, need, out),
-        _ => conv3x3_cp::<T, { CM / 2 }>(input, cin.min(CM), ih_iw, oh_ow, l, d, need, out),
-    }
-}
-
-/// [`conv3x3`] with `cin ≤ 2·P` input channels in `P` two-lane words.
+/// Layer 0 over the input planes (channel-major bytes) with `cin ≤ 2·P`
+/// channels in `P` two-lane words: a 3×3 convolution with zero padding,
+/// dilation `d`, ReLU and requantisation, written pixel-major (`cout` bytes
+/// per pixel). Used for the 5-channel variant ([`conv3x3_in4`] takes the
+/// 4-channel one); the plain loops are [`conv3x3_reference`].
 ///
 /// Per output pixel, the nine taps' input values are gathered once into a
 /// column of i16 pairs (`im2col`, zeros outside the input), and every output
@@ -642,8 +630,8 @@ fn conv3x3<T: Copy + Into<i32>>(
 /// order, so the outputs equal the reference's (a test in
 /// `tests/tests/quant.rs` checks).
 #[allow(clippy::too_many_arguments)]
-fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
-    input: &[T],
+fn conv3x3_cp<const P: usize>(
+    input: &[u8],
     cin: usize,
     (ih, iw): (usize, usize),
     (oh, ow): (usize, usize),
@@ -678,7 +666,7 @@ fn conv3x3_cp<T: Copy + Into<i32>, const P: usize>(
     }
     let at = |ci: usize, src: usize| -> i16 {
         if ci < cin {
-            input[ci * plane + src].into() as i16
+            input[ci * plane + src] as i16
         } else {
             0
         }

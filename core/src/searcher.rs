@@ -184,7 +184,8 @@ pub struct Searcher<
     counters: Counters,
     ready: bool,
     finished: bool,
-    observed: bool,
+    /// The robot's cell after an `observe` that asks for `act`.
+    observed: Option<usize>,
 }
 
 impl<P, const K: usize, const N: usize, const W: usize, const C: usize, const M: usize>
@@ -216,7 +217,7 @@ where
             counters: Counters::ZERO,
             ready: false,
             finished: false,
-            observed: false,
+            observed: None,
         }
     }
 
@@ -269,7 +270,7 @@ where
         self.counters = Counters::default();
         self.ready = true;
         self.finished = false;
-        self.observed = false;
+        self.observed = None;
         Ok(())
     }
 
@@ -298,7 +299,7 @@ where
         if self.finished {
             return Err(SearchError::Finished);
         }
-        check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
+        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
         let report = update(
             &mut self.belief,
             &self.grid,
@@ -335,7 +336,7 @@ where
             self.finished = true;
             return Ok(Some(Step::GaveUp));
         }
-        self.observed = true;
+        self.observed = Some(cell);
         Ok(None)
     }
 
@@ -347,11 +348,11 @@ where
         if self.finished {
             return Err(SearchError::Finished);
         }
-        if !self.ready || !self.observed || self.last_pose != Some(pose) {
+        let (true, Some(cell), true) = (self.ready, self.observed, self.last_pose == Some(pose))
+        else {
             return Err(SearchError::NotReady);
-        }
-        self.observed = false;
-        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
+        };
+        self.observed = None;
         let p = self.next_primitive(&pose, cell)?;
         self.counters.primitives += 1;
         self.last_primitive = Some(p);
@@ -466,7 +467,7 @@ where
         self.grid = grid;
         self.ready = false;
         self.finished = false;
-        self.observed = false;
+        self.observed = None;
     }
 
     /// Episode counters.

@@ -247,11 +247,6 @@ impl App {
         &self.stats
     }
 
-    /// The searcher (read-only, for tests and the log).
-    pub fn searcher(&self) -> &FwSearcher {
-        &self.searcher
-    }
-
     fn error(&mut self, code: ErrorCode) -> McuMsg {
         self.last_error = Some(code);
         McuMsg::Error(code as u8)
@@ -307,15 +302,9 @@ impl App {
             && m.origin.1.to_bits() == origin.1.to_bits()
             && m.chunks == chunks;
         if !same {
-            *m = MapAssembly {
-                width,
-                height,
-                resolution,
-                origin,
-                chunks,
-                received: 0,
-                cells: m.cells,
-            };
+            // A new map: start collecting its chunks afresh.
+            (m.width, m.height, m.resolution) = (width, height, resolution);
+            (m.origin, m.chunks, m.received) = (origin, chunks, 0);
         }
         m.cells[start..start + len].copy_from_slice(cells);
         m.received |= 1 << chunk;

@@ -357,3 +357,134 @@ fn a_refused_weights_blob_is_never_used() {
     );
     assert_eq!(ask(&mut s, &cfg(good)), McuMsg::Ready);
 }
+
+/// Random messages of every kind, with fields that are often plausible (a
+/// real map size, tracked classes, valid methods and weights, poses on the
+/// map) and otherwise anything (NaN, infinities, random bytes): the app
+/// answers each with a decodable reply and never panics, also mid-episode.
+#[test]
+fn random_messages_of_every_kind_never_panic() {
+    let mut s = server();
+    let mut rng = Rng::new(4242);
+    let crcs: Vec<u32> = WEIGHTS
+        .iter()
+        .map(|b| {
+            let t = b.len() - 4;
+            u32::from_le_bytes([b[t], b[t + 1], b[t + 2], b[t + 3]])
+        })
+        .collect();
+    let f = |r: &mut Rng, lo: f32, hi: f32| match r.below(10) {
+        0 => f32::from_bits(r.next_u32()),
+        1 => f32::NAN,
+        _ => lo + (hi - lo) * r.unit(),
+    };
+    let mut buf = vec![0u8; 17 * DETECTION_BYTES];
+    let mut answered = [0u32; 6];
+    for seq in 0..20_000u32 {
+        for b in buf.iter_mut() {
+            *b = rng.next_u32() as u8;
+        }
+        // Logits and geometry that are mostly finite and in range.
+        if rng.below(2) == 0 {
+            for (k, w) in buf.chunks_exact_mut(4).enumerate() {
+                let v = match k % 83 {
+                    0 => f(&mut rng, 0.0, 1024.0),
+                    1 => f(&mut rng, 0.0, 576.0),
+                    2 => f(&mut rng, 0.1, 6.0),
+                    _ => f(&mut rng, -8.0, 8.0),
+                };
+                w.copy_from_slice(&v.to_le_bytes());
+            }
+        }
+        let (w, h) = if rng.below(4) == 0 {
+            (rng.below(70) as u16, rng.below(70) as u16)
+        } else {
+            (46, 46)
+        };
+        let bytes = (w as usize * h as usize).div_ceil(4);
+        let chunks = bytes.div_ceil(MAP_CHUNK_BYTES).max(1) as u16;
+        let chunk = rng.below(chunks as u32) as u16;
+        let start = chunk as usize * MAP_CHUNK_BYTES;
+        let len = bytes.saturating_sub(start).min(MAP_CHUNK_BYTES);
+        // Cells: mostly free (0), some occupied (1), and in one chunk in
+        // 20 the invalid state 3.
+        let bad = rng.below(20) == 0;
+        let cells: Vec<u8> = (0..len)
+            .map(|i| match rng.below(10) {
+                _ if bad && i == 7 => 0xFF,
+                0 => 0x55,
+                _ => 0x00,
+            })
+            .collect();
+        let ndet = rng.below(17) as usize; // 16 fit a frame
+        let msg = match rng.below(12) {
+            0 if rng.below(8) == 0 => HostMsg::Hello {
+                version: if rng.below(4) == 0 {
+                    1
+                } else {
+                    PROTOCOL_VERSION
+                },
+            },
+            0..=2 => HostMsg::MapInit {
+                width: w,
+                height: h,
+                resolution: if rng.below(8) == 0 {
+                    f(&mut rng, 0.1, 0.5)
+                } else {
+                    0.3
+                },
+                origin_x: if rng.below(8) == 0 {
+                    f(&mut rng, -5.0, 5.0)
+                } else {
+                    0.0
+                },
+                origin_y: 0.0,
+                chunk,
+                chunks,
+                cells: &cells,
+            },
+            3 => HostMsg::SetTarget {
+                class: [62, 63, 58, 0, rng.next_u32() as u8][rng.below(5) as usize],
+            },
+            4 => HostMsg::Config {
+                temperature: f(&mut rng, 0.5, 3.0),
+                tau: f(&mut rng, 0.0, 1.2),
+                eta: f(&mut rng, 0.0, 1.0),
+                lambda: f(&mut rng, 0.0, 1.0),
+                method: rng.below(5) as u8,
+                seed: rng.next_u32() as u64,
+                weights_crc: crcs[rng.below(4) as usize] ^ (rng.below(8) == 0) as u32,
+            },
+            5 => HostMsg::Reset,
+            6 => HostMsg::QueryStats,
+            7 => HostMsg::Detections {
+                seq: seq as u16,
+                count: ndet as u8,
+                offset: (rng.below(90) as usize * STAGE_CHUNK) as u16,
+                bytes: &buf[..rng.below(STAGE_CHUNK as u32 + 4) as usize],
+            },
+            _ => HostMsg::Observation {
+                seq: if rng.below(10) == 0 { 0 } else { seq as u16 },
+                x: f(&mut rng, -1.0, 15.0),
+                y: f(&mut rng, -1.0, 15.0),
+                yaw: f(&mut rng, -4.0, 4.0),
+                detections: &buf[..(ndet * DETECTION_BYTES).min(buf.len())],
+                staged: (rng.below(8) == 0) as u8,
+            },
+        };
+        let reply = ask(&mut s, &msg);
+        let k = match reply {
+            McuMsg::Ready => 0,
+            McuMsg::Primitive(_) => 1,
+            McuMsg::Found { .. } => 2,
+            McuMsg::GaveUp => 3,
+            McuMsg::Error(_) => 4,
+            McuMsg::Stats(_) => 5,
+        };
+        answered[k] += 1;
+    }
+    // The fuzz reached the search itself, not only the refusals.
+    assert!(answered[0] > 1000 && answered[4] > 1000, "{answered:?}");
+    assert!(answered[1] > 100, "{answered:?}");
+    eprintln!("replies by kind: {answered:?}");
+}

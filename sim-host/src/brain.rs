@@ -413,6 +413,25 @@ pub struct Qemu {
 /// `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`.
 pub const DEFAULT_ELF: &str = "target/thumbv7em-none-eabihf/release/objsearch-firmware";
 
+/// `qemu-system-arm` for the netduinoplus2 (STM32F405) with `elf` loaded,
+/// counting instructions (`-icount shift=0`) and semihosting on (defmt goes
+/// to QEMU's stdout). The caller adds the two `-serial` ports.
+pub fn qemu_command(elf: &Path) -> Command {
+    let mut c = Command::new("qemu-system-arm");
+    c.args([
+        "-machine",
+        "netduinoplus2",
+        "-nographic",
+        "-monitor",
+        "none",
+    ])
+    .args(["-icount", "shift=0"])
+    .args(["-semihosting-config", "enable=on,target=native"])
+    .arg("-kernel")
+    .arg(elf);
+    c
+}
+
 impl Qemu {
     /// Start QEMU on `elf`, listening on a free loopback port, and connect.
     /// `timeout` bounds every read (it must exceed the slowest decision).
@@ -429,18 +448,7 @@ impl Qemu {
             .map_err(|e| io("finding a free port", e))?
             .port();
         let logf = std::fs::File::create(log).map_err(|e| io(&log.display().to_string(), e))?;
-        let child = Command::new("qemu-system-arm")
-            .args([
-                "-machine",
-                "netduinoplus2",
-                "-nographic",
-                "-monitor",
-                "none",
-            ])
-            .args(["-icount", "shift=0"])
-            .args(["-semihosting-config", "enable=on,target=native"])
-            .arg("-kernel")
-            .arg(elf)
+        let child = qemu_command(elf)
             .args(["-serial", "null", "-serial"])
             .arg(format!("tcp:127.0.0.1:{port},server=on,wait=on"))
             .stdin(Stdio::null())

@@ -202,6 +202,20 @@ impl<'w> Episode<'w> {
         seed: u64,
         cfg: &EpisodeConfig,
     ) -> Self {
+        Self::build(world, method, target, start, seed, cfg, None)
+    }
+
+    /// [`Episode::new`], or with `remote` deciding: then the in-process
+    /// searcher is left unstarted and the remote is started instead.
+    fn build(
+        world: &'w World,
+        method: Method,
+        target: u8,
+        start: Pose,
+        seed: u64,
+        cfg: &EpisodeConfig,
+        mut remote: Option<Box<dyn Remote + 'w>>,
+    ) -> Self {
         let t0 = std::time::Instant::now();
         let mut search = cfg.search;
         search.target = target;
@@ -211,10 +225,21 @@ impl<'w> Episode<'w> {
             shortest_to_view(world, &start, t, &search)
         });
         let mut searcher = searcher(world, method, &cfg.net);
-        let outcome = searcher
-            .reset(search, seed, Some(start))
-            .err()
-            .map(|_| Outcome::Error);
+        let mut error = None;
+        let started = match &mut remote {
+            Some(r) => {
+                let crc = match &cfg.net {
+                    HostNet::Int8(n) => n.crc(),
+                    _ => 0,
+                };
+                r.start(world, method, &search, seed, crc)
+                    .map_err(|e| error = Some(e.to_string()))
+            }
+            None => searcher
+                .reset(search, seed, Some(start))
+                .map_err(|e| error = Some(format!("{e:?}"))),
+        };
+        let outcome = started.err().map(|_| Outcome::Error);
         Self {
             world,
             searcher,
@@ -232,8 +257,8 @@ impl<'w> Episode<'w> {
             found_cell: None,
             shortest,
             t0,
-            remote: None,
-            error: None,
+            remote,
+            error,
         }
     }
 
@@ -246,19 +271,9 @@ impl<'w> Episode<'w> {
         start: Pose,
         seed: u64,
         cfg: &EpisodeConfig,
-        mut remote: Box<dyn Remote + 'w>,
+        remote: Box<dyn Remote + 'w>,
     ) -> Self {
-        let mut ep = Self::new(world, method, target, start, seed, cfg);
-        let crc = match &cfg.net {
-            HostNet::Int8(n) => n.crc(),
-            _ => 0,
-        };
-        if let Err(e) = remote.start(world, method, &ep.search, seed, crc) {
-            ep.outcome = Some(Outcome::Error);
-            ep.error = Some(e.to_string());
-        }
-        ep.remote = Some(remote);
-        ep
+        Self::build(world, method, target, start, seed, cfg, Some(remote))
     }
 
     /// Whether the episode has ended.

@@ -152,18 +152,30 @@ fn firmware_refuses_bbdps_without_its_weights() {
     assert!(err.contains("code 10"), "{err}"); // ErrorCode::NoWeights
 }
 
-/// Build the release firmware (a no-op when it is up to date) and return
-/// its ELF.
-fn firmware_elf() -> PathBuf {
+/// Build the release firmware into `target_dir` with `features` (a no-op
+/// when it is up to date) and return its ELF.
+fn build_firmware(target_dir: &Path, features: &[&str]) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let st = std::process::Command::new(cargo)
+    let mut build = std::process::Command::new(cargo);
+    build
         .current_dir(root())
         .args(["build", "-p", "objsearch-firmware", "--release"])
         .args(["--target", "thumbv7em-none-eabihf"])
+        .arg("--target-dir")
+        .arg(target_dir);
+    if !features.is_empty() {
+        build.arg("--features").arg(features.join(","));
+    }
+    let st = build
         .status()
         .expect("running cargo build for the firmware");
     assert!(st.success(), "firmware build failed");
-    root().join(objsearch_sim::brain::DEFAULT_ELF)
+    target_dir.join("thumbv7em-none-eabihf/release/objsearch-firmware")
+}
+
+/// The default release firmware ELF (the one `--brain qemu` runs).
+fn firmware_elf() -> PathBuf {
+    build_firmware(&root().join("target"), &[])
 }
 
 #[test]
@@ -183,17 +195,17 @@ fn qemu_firmware_decides_like_native() {
         t0.elapsed().as_secs_f64()
     );
     // For scripts/memory-budget.sh (the stack high-water mark) and the README.
-    let json = format!(
-        "{{\"steps\": {}, \"step_mean\": {}, \"step_max\": {}, \"decisions\": {}, \"decision_mean\": {}, \"decision_max\": {}, \"dqn_max\": {}, \"stack_used\": {}}}\n",
-        s.steps,
-        s.step_total / s.steps.max(1) as u64,
-        s.step_max,
-        s.decisions,
-        s.decision_total / s.decisions.max(1) as u64,
-        s.decision_max,
-        s.dqn_max,
-        s.stack_used
-    );
+    let json = serde_json::json!({
+        "steps": s.steps,
+        "step_mean": s.step_total / s.steps.max(1) as u64,
+        "step_max": s.step_max,
+        "decisions": s.decisions,
+        "decision_mean": s.decision_total / s.decisions.max(1) as u64,
+        "decision_max": s.decision_max,
+        "dqn_max": s.dqn_max,
+        "stack_used": s.stack_used,
+    })
+    .to_string();
     std::fs::write(root().join("target/hil-stats.json"), json).unwrap();
     assert_eq!(s.steps as usize, steps);
     assert_eq!(brain.resends, 0);
@@ -213,35 +225,8 @@ fn qemu_firmware_decides_like_native() {
 #[test]
 fn a_panic_is_logged_and_exits_qemu_with_status_1() {
     // Its own target directory: the parity test runs the default ELF.
-    let dir = root().join("target/panic-test");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let st = std::process::Command::new(cargo)
-        .current_dir(root())
-        .args(["build", "-p", "objsearch-firmware", "--release"])
-        .args([
-            "--target",
-            "thumbv7em-none-eabihf",
-            "--features",
-            "boot-panic-test",
-        ])
-        .arg("--target-dir")
-        .arg(&dir)
-        .status()
-        .expect("running cargo build for the firmware");
-    assert!(st.success());
-    let elf = dir.join("thumbv7em-none-eabihf/release/objsearch-firmware");
-    let mut child = std::process::Command::new("qemu-system-arm")
-        .args([
-            "-machine",
-            "netduinoplus2",
-            "-nographic",
-            "-monitor",
-            "none",
-        ])
-        .args(["-icount", "shift=0"])
-        .args(["-semihosting-config", "enable=on,target=native"])
-        .arg("-kernel")
-        .arg(&elf)
+    let elf = build_firmware(&root().join("target/panic-test"), &["boot-panic-test"]);
+    let mut child = objsearch_sim::brain::qemu_command(&elf)
         .args(["-serial", "null", "-serial", "null"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())

@@ -29,8 +29,10 @@ pub const DETECTION_BYTES: usize = 4 * (3 + NUM_COCO);
 pub const MAX_PAYLOAD: usize = 16 * DETECTION_BYTES + 64;
 /// Largest encoded frame body (COBS adds one byte per 254).
 pub const MAX_FRAME: usize = MAX_PAYLOAD + MAX_PAYLOAD / 254 + 2;
-/// Map bytes per `MapInit` chunk (2 bits per cell: 1024 cells).
-pub const MAP_CHUNK_BYTES: usize = 256;
+/// Map bytes per `MapInit` chunk (2 bits per cell: 256 cells). Short, like
+/// [`STAGE_CHUNK`], so that a chunk gets through a link that corrupts a
+/// percent of its bytes; the 46 × 46 apartment takes 9 chunks.
+pub const MAP_CHUNK_BYTES: usize = 64;
 
 /// Host → MCU.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

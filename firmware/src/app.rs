@@ -37,6 +37,8 @@ use objsearch_core::NUM_COCO;
 pub const MAP_BYTES: usize = N.div_ceil(4);
 /// Most `MapInit` chunks a map at capacity needs.
 pub const MAX_CHUNKS: usize = MAP_BYTES.div_ceil(MAP_CHUNK_BYTES);
+// The received chunks are the bits of a `u32`.
+const _: () = assert!(MAX_CHUNKS <= 32, "too many MapInit chunks for the u32 mask");
 /// Most embedded weight files.
 pub const MAX_NETS: usize = 4;
 

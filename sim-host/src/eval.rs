@@ -412,7 +412,8 @@ pub fn mcu_table(m: &McuReport) -> String {
     let s = &m.stats;
     let mean = |t: u64, n: u32| if n == 0 { 0 } else { t / n as u64 };
     format!(
-        "Firmware measurements (instructions, SysTick under QEMU -icount shift=0)\n\n\
+        "Firmware measurements (instructions from SysTick under QEMU -icount shift=0; \
+         zero for the in-process firmware, which has no clock)\n\n\
          | quantity | mean | max | count |\n|---|---|---|---|\n\
          | step (belief update with visibility) | {} | {} | {} |\n\
          | decision (goal selection, incl. DQN) | {} | {} | {} |\n\

@@ -112,7 +112,9 @@ fn one_percent_byte_faults_change_no_outcome() {
     };
     let mut brain = LinkBrain::new(InProcess::new(Some(faults)).unwrap());
     brain.chunked = true;
-    let steps = parity(&w, 2, &Method::ALL, &mut brain);
+    let mut steps = parity(&w, 2, &Method::ALL, &mut brain);
+    // The apartment's map takes 9 chunks (the office's 3).
+    steps += parity(&apartment(), 1, &Method::ALL, &mut brain);
     assert!(steps > 100, "{steps}");
     // Observations are 1-5 KiB, so most frames of any size see a fault.
     assert!(brain.link.faulted > 1000, "{}", brain.link.faulted);

@@ -380,6 +380,7 @@ fn random_messages_of_every_kind_never_panic() {
     };
     let mut buf = vec![0u8; 17 * DETECTION_BYTES];
     let mut answered = [0u32; 6];
+    let mut map_chunks = 0u32;
     for seq in 0..20_000u32 {
         for b in buf.iter_mut() {
             *b = rng.next_u32() as u8;
@@ -396,19 +397,20 @@ fn random_messages_of_every_kind_never_panic() {
                 w.copy_from_slice(&v.to_le_bytes());
             }
         }
-        let (w, h) = if rng.below(4) == 0 {
+        let (w, h) = if rng.below(10) == 0 {
             (rng.below(70) as u16, rng.below(70) as u16)
         } else {
             (46, 46)
         };
         let bytes = (w as usize * h as usize).div_ceil(4);
         let chunks = bytes.div_ceil(MAP_CHUNK_BYTES).max(1) as u16;
-        let chunk = rng.below(chunks as u32) as u16;
+        // In order, so that a map completes every `chunks` of them.
+        let chunk = (map_chunks % chunks as u32) as u16;
         let start = chunk as usize * MAP_CHUNK_BYTES;
         let len = bytes.saturating_sub(start).min(MAP_CHUNK_BYTES);
         // Cells: mostly free (0), some occupied (1), and in one chunk in
-        // 20 the invalid state 3.
-        let bad = rng.below(20) == 0;
+        // 100 the invalid state 3.
+        let bad = rng.below(100) == 0;
         let cells: Vec<u8> = (0..len)
             .map(|i| match rng.below(10) {
                 _ if bad && i == 7 => 0xFF,
@@ -425,24 +427,27 @@ fn random_messages_of_every_kind_never_panic() {
                     PROTOCOL_VERSION
                 },
             },
-            0..=2 => HostMsg::MapInit {
-                width: w,
-                height: h,
-                resolution: if rng.below(8) == 0 {
-                    f(&mut rng, 0.1, 0.5)
-                } else {
-                    0.3
-                },
-                origin_x: if rng.below(8) == 0 {
-                    f(&mut rng, -5.0, 5.0)
-                } else {
-                    0.0
-                },
-                origin_y: 0.0,
-                chunk,
-                chunks,
-                cells: &cells,
-            },
+            0..=2 => {
+                map_chunks += 1;
+                HostMsg::MapInit {
+                    width: w,
+                    height: h,
+                    resolution: if rng.below(8) == 0 {
+                        f(&mut rng, 0.1, 0.5)
+                    } else {
+                        0.3
+                    },
+                    origin_x: if rng.below(8) == 0 {
+                        f(&mut rng, -5.0, 5.0)
+                    } else {
+                        0.0
+                    },
+                    origin_y: 0.0,
+                    chunk,
+                    chunks,
+                    cells: &cells,
+                }
+            }
             3 => HostMsg::SetTarget {
                 class: [62, 63, 58, 0, rng.next_u32() as u8][rng.below(5) as usize],
             },

@@ -82,6 +82,28 @@ impl Variant {
     }
 }
 
+/// The file stem of a weights file: `<world>` for the paper's 4-channel net,
+/// `<world>-<variant>` for the others (`apartment`, `office-geodesic5`).
+/// The one naming rule shared by the host's weights store, the firmware's
+/// build script (which embeds the files) and the scripts; append `.bin`
+/// (int8) or `.float.json` (float reference).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub struct WeightsName<'a> {
+    /// World (or map) the network was trained for.
+    pub world: &'a str,
+    /// Input variant.
+    pub variant: Variant,
+}
+
+impl core::fmt::Display for WeightsName<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.variant {
+            Variant::Paper => f.write_str(self.world),
+            other => write!(f, "{}-{}", self.world, other.name()),
+        }
+    }
+}
+
 /// Shape of one weight layer.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -970,6 +992,22 @@ impl crate::policy::QNetwork for Int8Q<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn weights_names() {
+        extern crate std;
+        use std::string::ToString;
+        let paper = WeightsName {
+            world: "apartment",
+            variant: Variant::Paper,
+        };
+        let geo = WeightsName {
+            world: "office",
+            variant: Variant::Geodesic,
+        };
+        assert_eq!(paper.to_string(), "apartment");
+        assert_eq!(geo.to_string(), "office-geodesic5");
+    }
 
     #[test]
     fn budget_numbers() {

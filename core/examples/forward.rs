@@ -1,7 +1,7 @@
 //! Run the int8 engine's sparse forward pass on the apartment weights (for
 //! profiling: `valgrind --tool=callgrind target/release/examples/forward`).
-use objsearch_core::dqn::{scratch_len, Int8Net};
-use objsearch_core::rng::Rng;
+use objsearch_core::nn::{scratch_len, Int8Net};
+use objsearch_core::util::rng::Rng;
 
 fn main() {
     let bytes = std::fs::read("weights/apartment.bin").expect("run from the repository root");

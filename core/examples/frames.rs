@@ -1,6 +1,6 @@
 //! Print example frames of the wire protocol (used in docs/protocol.md):
 //! `cargo run -p objsearch-core --example frames`.
-use objsearch_core::protocol::*;
+use objsearch_core::wire::*;
 
 fn show<M: serde::Serialize + core::fmt::Debug>(m: &M) {
     let mut scratch = [0u8; 512];

@@ -3,32 +3,25 @@
 //! The onboard half of object search, after "Integrating Deep RL and Bayesian
 //! Inference for ObjectNav in Mobile Robotics" (`shared/paper/bbdps-paper.tex`).
 //!
-//! `#![no_std]`, no `alloc`, no `unsafe` (but one Arm `SMLAD` in [`dsp`],
+//! `#![no_std]`, no `alloc`, no `unsafe` (but one Arm `SMLAD` in [`nn::kernels`],
 //! behind the `arm-dsp` feature). Every buffer is either a const-generic
 //! array inside a struct or a slice the caller passes in, so the same code runs
 //! on a host and on a Cortex-M4F with its memory fixed at link time.
 //!
-//! One concept per module, named after the paper:
+//! The modules are the paper's layers, each a folder whose modules depend
+//! only on the layers listed before it (no cycles):
 //!
-//! | module | paper | what |
+//! | layer | paper | what |
 //! |---|---|---|
-//! | [`grid`] | Sec. III, IV-A | occupancy grid `M`, reachable free cells `F`, candidate cells |
-//! | [`calibration`] | Sec. III-A | temperature-scaled softmax |
-//! | [`classes`] | Sec. III-A | folding the detector's 80 COCO labels into `K` tracked classes |
-//! | [`camera`] | Sec. III-A | pinhole back-projection of a detection into the grid |
-//! | [`visibility`] | Sec. III-B a | the candidate cells visible from a pose |
-//! | [`evidence`] | Sec. III-B a, eq. (obs_from_det) | observation vectors `o` |
-//! | [`fusion`] | Sec. III-B b, eq. (kaplan_update) | Kaplan's conservative Dirichlet update |
-//! | [`belief`] | Sec. III-B | the Dirichlet belief map `B`, posterior mean, entropy |
-//! | [`observation`] | Sec. III-A/B | one camera frame: projection, visibility, evidence, fusion |
-//! | [`cluster`] | Sec. III-C b | free-space clusters, progressive refinement, admissible mask |
-//! | [`planner`], [`motion`] | Sec. III-C d | shortest paths and motion primitives |
-//! | [`policy`] | Sec. III-C c, IV-B | RWS, PCSS, BBUMS, BBDPS behind one trait |
-//! | [`tensor`] | Sec. III-C a | the DQN input `T_t` and the admissible mask |
-//! | [`dqn`], [`weights`] | Sec. III-C c | the Q-network, its int8 engine and weights file |
-//! | [`dsp`] | – | two-lane 16-bit multiply-accumulate (`SMLAD`) for the engine |
+//! | [`util`] | – | seeded RNG (PCG32), CRC-32 |
+//! | [`map`] | Sec. III, III-C b, III-C d | occupancy grid `M`, reachable `F`, candidate cells, pose, Dijkstra planner, free-space clusters |
+//! | [`belief`] | Sec. III-B, eqs. (obs_from_det), (kaplan_update) | Dirichlet per candidate cell, evidence, Kaplan fusion, the belief map `B` |
+//! | [`perception`] | Sec. III-A, III-B a | temperature softmax, COCO→K classes, camera, visibility, the per-frame update |
+//! | [`nn`] | Sec. III-C c | the Q-network: architecture, int8 weights file, int8 engine, `SMLAD` kernels |
+//! | [`motion`] | Sec. III-C d | motion primitives and steering |
+//! | [`policy`] | Sec. III-C a/c, IV-B | RWS, PCSS, BBUMS, BBDPS behind one trait, the tensor `T_t` |
 //! | [`searcher`] | Sec. III-C d, IV-A | the search state machine |
-//! | [`protocol`] | – | the serial wire protocol (COBS + CRC framed postcard) |
+//! | [`wire`] | – | the serial wire protocol (messages; COBS + CRC framing) |
 //!
 //! Determinism: all transcendental functions come from `libm`, no fused
 //! multiply-add is requested anywhere, and every loop runs in index order, so
@@ -44,33 +37,26 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod belief;
-pub mod bitset;
-pub mod calibration;
-pub mod camera;
-pub mod classes;
-pub mod cluster;
-pub mod dqn;
-pub mod dsp;
-pub mod evidence;
-pub mod fusion;
-pub mod grid;
+pub mod map;
 pub mod motion;
-pub mod observation;
-pub mod planner;
+pub mod nn;
+pub mod perception;
 pub mod policy;
-pub mod protocol;
-pub mod rng;
 pub mod searcher;
-pub mod tensor;
-pub mod visibility;
-pub mod weights;
+pub mod util;
+pub mod wire;
 
+pub use belief::evidence::{Evidence, EvidenceConfig};
 pub use belief::{Belief, BeliefError, Dirichlet};
-pub use camera::{Camera, CameraMount, Intrinsics, Pose};
-pub use classes::{ClassMap, COCO_CLASSES, NUM_COCO};
-pub use evidence::{Evidence, EvidenceConfig};
-pub use grid::{Cell, CellState, Grid, GridError};
-pub use observation::{Detection, DropReason, FrameReport, PerceptionConfig, UpdateError};
+pub use map::grid::{Cell, CellState, Grid, GridError};
+pub use map::pose::Pose;
+pub use nn::WeightsName;
+pub use perception::camera::{Camera, CameraMount, Intrinsics};
+pub use perception::classes::{ClassMap, COCO_CLASSES, NUM_COCO};
+pub use perception::observation::{
+    Detection, DropReason, FrameReport, PerceptionConfig, UpdateError,
+};
+pub use searcher::{SearchConfig, SearchError, Searcher, Step};
 
 /// Number of `u32` words a [`bitset::BitSet`] needs for `cells` cells.
 ///
@@ -92,7 +78,7 @@ pub mod presets {
     /// tv, couch, toilet. The simulator and the firmware share this order.
     pub const TRACKED: [u8; K] = [58, 63, 77, 62, 57, 61];
     /// Cluster capacity.
-    pub const M: usize = crate::cluster::MAX_CLUSTERS;
+    pub const M: usize = crate::map::cluster::MAX_CLUSTERS;
 
     /// Office grid: 33 × 20 cells at 0.30 m.
     pub const OFFICE_CELLS: usize = 33 * 20;

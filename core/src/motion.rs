@@ -4,7 +4,7 @@
 //! `turn_right` 30°. Path following turns toward the next waypoint until the
 //! heading error is at most half a turn step, then moves forward.
 
-use crate::camera::{wrap_angle, Pose};
+use crate::map::pose::{wrap_angle, Pose};
 
 /// A motion primitive.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]

@@ -6,7 +6,7 @@
 //! 1. checks the pose (a bad pose is an error and changes nothing);
 //! 2. accumulates travelled distance, and notes a blocked move (a
 //!    `move_forward` after which the robot moved less than 1 cm);
-//! 3. fuses the frame into the belief ([`crate::observation::update`]);
+//! 3. fuses the frame into the belief ([`crate::perception::observation::update`]);
 //! 4. returns [`Step::Found`] if a fused detection's calibrated target
 //!    confidence is ≥ τ (Sec. IV-A, default 0.8);
 //! 5. returns [`Step::GaveUp`] once the horizon `T = ⌊0.75 |F|⌋` primitives
@@ -23,17 +23,17 @@
 //! marked visited (unreachable) and a new one is chosen.
 
 use crate::belief::{Belief, BeliefError};
-use crate::camera::Pose;
-use crate::classes::ClassMap;
-use crate::cluster::{ClusterConfig, ClusterError, Clusters};
-use crate::grid::{Grid, GridError};
+use crate::map::cluster::{ClusterConfig, ClusterError, ClusterId, Clusters};
+use crate::map::grid::{CellId, Grid, GridError};
+use crate::map::planner::{DistanceField, Planner, PlannerConfig, UNREACHED};
+use crate::map::pose::Pose;
 use crate::motion::{steer, MotionConfig, Primitive};
-use crate::observation::{
+use crate::perception::classes::ClassMap;
+use crate::perception::observation::{
     check_pose, update, Detection, DropCounts, PerceptionConfig, UpdateError,
 };
-use crate::planner::{Planner, PlannerConfig, UNREACHED};
 use crate::policy::{Choice, Context, Policy};
-use crate::rng::Rng;
+use crate::util::rng::Rng;
 
 /// Search parameters; defaults are the paper's where it gives them.
 #[derive(Clone, Copy, PartialEq, Debug)]
@@ -91,7 +91,7 @@ pub enum Step {
     /// The target was detected with confidence ≥ τ at this cell.
     Found {
         /// Candidate cell of the detection.
-        cell: u16,
+        cell: CellId,
         /// Calibrated confidence of the target class.
         confidence: f32,
     },
@@ -154,6 +154,16 @@ impl Counters {
     };
 }
 
+/// The current goal: a cluster and its centroid cell.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Goal {
+    /// The cluster chosen by the policy.
+    pub cluster: ClusterId,
+    /// Its centroid, where the robot is going.
+    pub cell: CellId,
+}
+
 /// The search state machine for `K` tracked classes on an `N`-cell grid
 /// (`W = words_for(N)`), with `C` candidate cells and `M` clusters.
 pub struct Searcher<
@@ -168,14 +178,20 @@ pub struct Searcher<
     belief: Belief<K, N, C>,
     clusters: Clusters<N, M>,
     planner: Planner<N, W>,
-    scratch: [u32; N],
-    distances: [u32; M],
+    /// Distance field from the robot's cell, computed for each decision; it
+    /// doubles as the clusters' seeding scratch during a refinement (which
+    /// happens before the decision that recomputes it).
+    robot_field: DistanceField<N>,
+    /// Distance field from the current goal: the path the robot follows.
+    goal_field: DistanceField<N>,
+    /// Path distance from the robot to each cluster's centroid.
+    centroid_distance: [u32; M],
     policy: P,
     rng: Rng,
     cfg: SearchConfig,
     classes: ClassMap<K>,
     target_index: usize,
-    goal: Option<(u16, u16)>,
+    goal: Option<Goal>,
     goal_blocked: u8,
     recentre: bool,
     last_pose: Option<Pose>,
@@ -191,7 +207,7 @@ pub struct Searcher<
 impl<P, const K: usize, const N: usize, const W: usize, const C: usize, const M: usize>
     Searcher<P, K, N, W, C, M>
 where
-    P: Policy<K, N, W, C, M>,
+    P: Policy<K>,
 {
     /// A searcher for `grid`, tracking `classes`, deciding with `policy`.
     /// It is not ready until [`Searcher::reset`] succeeds.
@@ -201,8 +217,9 @@ where
             belief: Belief::new(),
             clusters: Clusters::new(),
             planner: Planner::new(),
-            scratch: [0; N],
-            distances: [UNREACHED; M],
+            robot_field: DistanceField::new(),
+            goal_field: DistanceField::new(),
+            centroid_distance: [UNREACHED; M],
             policy,
             rng: Rng::new(0),
             cfg: SearchConfig::DEFAULT,
@@ -243,16 +260,26 @@ where
             .tracked_index(cfg.target)
             .ok_or(SearchError::TargetNotTracked)?;
         let start_cell = match start {
-            Some(p) => Some(check_pose(&self.grid, &p).map_err(SearchError::Update)?),
+            Some(p) => Some(check_pose(self.grid.view(), &p).map_err(SearchError::Update)?),
             None => None,
         };
         self.grid.derive(start_cell).map_err(SearchError::Grid)?;
-        self.belief.reset(&self.grid).map_err(SearchError::Belief)?;
+        self.belief
+            .reset(self.grid.view())
+            .map_err(SearchError::Belief)?;
         self.clusters
-            .build(&self.grid, cfg.cluster, 0, &mut self.scratch)
+            .build(
+                self.grid.view(),
+                cfg.cluster,
+                0,
+                self.robot_field.as_scratch(),
+            )
             .map_err(SearchError::Cluster)?;
-        self.planner
-            .prepare(&self.grid, cfg.planner.inflation(self.grid.resolution()));
+        self.planner.prepare(
+            self.grid.view(),
+            cfg.planner.inflation(self.grid.resolution()),
+        );
+        self.goal_field.clear();
         self.cfg = cfg;
         self.target_index = target_index;
         self.rng = Rng::new(seed);
@@ -299,10 +326,10 @@ where
         if self.finished {
             return Err(SearchError::Finished);
         }
-        let cell = check_pose(&self.grid, &pose).map_err(SearchError::Update)?;
+        let cell = check_pose(self.grid.view(), &pose).map_err(SearchError::Update)?;
         let report = update(
-            &mut self.belief,
-            &self.grid,
+            self.belief.view_mut(),
+            self.grid.view(),
             &self.cfg.perception,
             &self.classes,
             &pose,
@@ -327,7 +354,7 @@ where
             if best.target_confidence >= self.cfg.tau {
                 self.finished = true;
                 return Ok(Some(Step::Found {
-                    cell: best.cell,
+                    cell: CellId(best.cell),
                     confidence: best.target_confidence,
                 }));
             }
@@ -361,16 +388,14 @@ where
 
     fn next_primitive(&mut self, pose: &Pose, cell: usize) -> Result<Primitive, SearchError> {
         if self.clusters.visit_cell(cell) {
-            if let Some((m, _)) = self.goal {
-                if !self.clusters.is_admissible(m as usize) {
+            if let Some(goal) = self.goal {
+                if !self.clusters.is_admissible(goal.cluster.index()) {
                     self.goal = None;
                 }
             }
         }
-        if let Some((_, g)) = self.goal {
-            if g as usize == cell {
-                self.goal = None;
-            }
+        if self.goal.is_some_and(|g| g.cell.index() == cell) {
+            self.goal = None;
         }
         if self.goal.is_some() && self.goal_blocked >= self.cfg.max_blocked {
             self.abandon_goal();
@@ -379,9 +404,11 @@ where
         // happens at most once per level and the last level resets once.
         for _ in 0..(2 * M + 4) {
             if self.goal.is_none() {
-                self.clusters
-                    .refine_if_exhausted(&self.grid, &mut self.scratch)
-                    .map_err(SearchError::Cluster)?;
+                if self.clusters.admissible_count() == 0 {
+                    self.clusters
+                        .refine_if_exhausted(self.grid.view(), self.robot_field.as_scratch())
+                        .map_err(SearchError::Cluster)?;
+                }
                 // A fresh level may put a centroid under the robot.
                 if self.clusters.visit_cell(cell) {
                     continue;
@@ -389,14 +416,18 @@ where
                 match self.decide(pose, cell) {
                     Choice::Primitive(p) => return Ok(p),
                     Choice::Goal(m) => {
-                        let Some(g) = self.clusters.centroid(m as usize) else {
-                            self.clusters.mark_visited(m as usize);
+                        let Some(g) = self.clusters.centroid(m.index()) else {
+                            self.clusters.mark_visited(m.index());
                             continue;
                         };
                         self.counters.decisions += 1;
-                        self.goal = Some((m, g as u16));
+                        self.goal = Some(Goal {
+                            cluster: m,
+                            cell: CellId(g as u16),
+                        });
                         self.goal_blocked = 0;
-                        self.planner.compute(&self.grid, g);
+                        self.planner
+                            .compute(self.grid.view(), g, self.goal_field.view_mut());
                     }
                     Choice::Nothing => {
                         // Nothing reachable is admissible: mark all visited so
@@ -408,7 +439,10 @@ where
                     }
                 }
             }
-            let Some((_, g)) = self.goal else { continue };
+            let Some(Goal { cell: g, .. }) = self.goal else {
+                continue;
+            };
+            let g = g.index();
             if self.recentre {
                 let c = self.grid.center(cell);
                 let (dx, dy) = (c.0 - pose.x, c.1 - pose.y);
@@ -417,10 +451,11 @@ where
                 }
                 self.recentre = false;
             }
-            if self.planner.source() != Some(g as usize) {
-                self.planner.compute(&self.grid, g as usize);
+            if self.goal_field.source() != Some(g) {
+                self.planner
+                    .compute(self.grid.view(), g, self.goal_field.view_mut());
             }
-            match self.planner.next_step(&self.grid, cell) {
+            match self.planner.next_step(self.goal_field.view(), cell) {
                 Some(next) => return Ok(steer(pose, self.grid.center(next), &self.cfg.motion)),
                 None => self.abandon_goal(),
             }
@@ -430,31 +465,33 @@ where
     }
 
     fn abandon_goal(&mut self) {
-        if let Some((m, _)) = self.goal.take() {
-            self.clusters.mark_visited(m as usize);
+        if let Some(goal) = self.goal.take() {
+            self.clusters.mark_visited(goal.cluster.index());
             self.counters.abandoned += 1;
         }
         self.goal_blocked = 0;
     }
 
     fn decide(&mut self, pose: &Pose, cell: usize) -> Choice {
-        self.distances = [UNREACHED; M];
+        self.centroid_distance = [UNREACHED; M];
+        self.robot_field.clear();
         if self.policy.uses_goals() {
-            self.planner.compute(&self.grid, cell);
+            self.planner
+                .compute(self.grid.view(), cell, self.robot_field.view_mut());
             for m in 0..self.clusters.len().min(M) {
                 if let Some(c) = self.clusters.centroid(m) {
-                    self.distances[m] = self.planner.distance(c);
+                    self.centroid_distance[m] = self.robot_field.distance(c);
                 }
             }
         }
         let ctx = Context {
-            grid: &self.grid,
-            belief: &self.belief,
-            clusters: &self.clusters,
-            distances: &self.distances,
-            planner: &self.planner,
+            grid: self.grid.view(),
+            belief: self.belief.view(),
+            clusters: self.clusters.view(),
+            centroid_distance: &self.centroid_distance,
+            robot_field: self.robot_field.view(),
             pose: *pose,
-            robot_cell: cell,
+            robot_cell: CellId(cell as u16),
             target: self.target_index,
             epsilon: self.cfg.epsilon,
         };
@@ -490,14 +527,22 @@ where
     pub fn clusters(&self) -> &Clusters<N, M> {
         &self.clusters
     }
-    /// The current goal `(cluster, cell)`.
-    pub fn goal(&self) -> Option<(u16, u16)> {
+    /// The current goal.
+    pub fn goal(&self) -> Option<Goal> {
         self.goal
     }
-    /// The planner (its field is from the robot after a decision, then from
-    /// the goal).
+    /// The planner (traversable set and allowed moves).
     pub fn planner(&self) -> &Planner<N, W> {
         &self.planner
+    }
+    /// The distance field from the robot's cell at the last decision (no
+    /// source after a refinement lent it as scratch).
+    pub fn robot_field(&self) -> &DistanceField<N> {
+        &self.robot_field
+    }
+    /// The distance field from the current goal: the path being followed.
+    pub fn goal_field(&self) -> &DistanceField<N> {
+        &self.goal_field
     }
     /// The policy.
     pub fn policy(&self) -> &P {

@@ -3,9 +3,9 @@
 
 use core::mem::size_of;
 use objsearch_core::belief::Belief;
-use objsearch_core::cluster::Clusters;
-use objsearch_core::grid::Grid;
-use objsearch_core::planner::Planner;
+use objsearch_core::map::cluster::Clusters;
+use objsearch_core::map::grid::Grid;
+use objsearch_core::map::planner::{DistanceField, Planner};
 use objsearch_core::policy::{AnyPolicy, NoNetwork, Pcss};
 use objsearch_core::presets::*;
 use objsearch_core::searcher::Searcher;
@@ -23,11 +23,15 @@ const fn belief_bytes(n: usize, c: usize, k: usize) -> usize {
 const fn cluster_bytes(n: usize, m: usize) -> usize {
     (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
 }
-/// Planner: traversable bits, distance (u32), allowed moves (u8), heap and
-/// heap position (u16) per cell, plus a 33-byte header (size, heap length,
-/// inflation, source).
+/// Planner: traversable bits, allowed moves (u8), heap and heap position
+/// (u16) per cell, plus a 17-byte header (size, heap length, inflation). The
+/// distance fields are the caller's ([`field_bytes`]).
 const fn planner_bytes(n: usize, w: usize) -> usize {
-    (4 * w + 4 * n + n + 2 * n + 2 * n + 33).next_multiple_of(8)
+    (4 * w + n + 2 * n + 2 * n + 17).next_multiple_of(8)
+}
+/// A distance field: one u32 per cell and its source (`Option<usize>`).
+const fn field_bytes(n: usize) -> usize {
+    4 * n + 16
 }
 
 fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
@@ -42,8 +46,10 @@ fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
     assert_eq!(b, belief_bytes(N, C, K), "belief");
     assert_eq!(cl, cluster_bytes(N, M), "clusters");
     assert_eq!(p, planner_bytes(N, W), "planner");
-    // Searcher = parts + scratch (4 N) + distances (4 M) + config and counters (< 512 B).
-    let parts = g + b + cl + p + 4 * N + 4 * M;
+    assert_eq!(size_of::<DistanceField<N>>(), field_bytes(N), "field");
+    // Searcher = parts + the robot and goal fields + centroid distances (4 M)
+    // + config and counters (< 512 B).
+    let parts = g + b + cl + p + 2 * field_bytes(N) + 4 * M;
     assert!(
         s >= parts && s < parts + 512,
         "searcher {s} vs parts {parts}"

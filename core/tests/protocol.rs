@@ -2,8 +2,8 @@
 //! more than a million random and mutated frames; clean frames after garbage
 //! are recovered (resynchronisation at the next delimiter).
 
-use objsearch_core::protocol::*;
-use objsearch_core::rng::Rng;
+use objsearch_core::util::rng::Rng;
+use objsearch_core::wire::*;
 
 fn random_msg<'a>(rng: &mut Rng, buf: &'a mut [u8]) -> HostMsg<'a> {
     for b in buf.iter_mut() {

@@ -2,13 +2,15 @@
 //! robot centre in free cells, and the target yields a strong detection when
 //! the core's visibility says its cell is seen.
 
-use objsearch_core::classes::NUM_COCO;
-use objsearch_core::cluster::ClusterConfig;
+use objsearch_core::map::cluster::ClusterConfig;
+use objsearch_core::map::cluster::ClusterId;
+use objsearch_core::map::grid::CellId;
 use objsearch_core::motion::{apply, Primitive};
+use objsearch_core::perception::classes::NUM_COCO;
+use objsearch_core::perception::visibility::for_each_visible;
 use objsearch_core::policy::{Bbums, Context, Pcss, Policy, Rws};
-use objsearch_core::rng::Rng;
 use objsearch_core::searcher::{SearchConfig, Searcher, Step};
-use objsearch_core::visibility::for_each_visible;
+use objsearch_core::util::rng::Rng;
 use objsearch_core::{words_for, CellState, ClassMap, Detection, Evidence, Grid, Pose};
 
 const N: usize = 400;
@@ -54,7 +56,9 @@ fn step_world(g: &G, pose: &Pose, p: Primitive) -> Pose {
 fn detect(g: &G, pose: &Pose, target: usize, class: u8) -> Vec<Detection> {
     let cfg = SearchConfig::default();
     let mut seen = false;
-    for_each_visible(g, &cfg.perception.camera, pose, |c, _| seen |= c == target);
+    for_each_visible(g.view(), &cfg.perception.camera, pose, |c, _| {
+        seen |= c == target
+    });
     if !seen {
         return vec![];
     }
@@ -84,7 +88,7 @@ fn start() -> Pose {
     }
 }
 
-fn run<P: Policy<2, N, W, C, M>>(
+fn run<P: Policy<2>>(
     policy: P,
     target_class: u8,
     seed: u64,
@@ -114,7 +118,7 @@ fn run<P: Policy<2, N, W, C, M>>(
 #[test]
 fn pcss_finds_the_target_on_the_right_cell() {
     let (out, prims, s) = run(Pcss, TV, 1);
-    let target = world().index(15, 8).unwrap() as u16;
+    let target = CellId(world().index(15, 8).unwrap() as u16);
     match out {
         Step::Found { cell, confidence } => {
             assert_eq!(cell, target);
@@ -251,12 +255,12 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
     }
     g.derive(None).unwrap();
     let mut belief = objsearch_core::Belief::<2, N, C>::new();
-    belief.reset(&g).unwrap();
-    let mut clusters = objsearch_core::cluster::Clusters::<N, M>::new();
+    belief.reset(g.view()).unwrap();
+    let mut clusters = objsearch_core::map::cluster::Clusters::<N, M>::new();
     let mut scratch = [0u32; N];
     clusters
         .build(
-            &g,
+            g.view(),
             ClusterConfig {
                 k0: 2,
                 max_iterations: 20,
@@ -279,15 +283,15 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
     distances[0] = 5000;
     distances[1] = 5000;
     let (x, y) = g.center(g.index(10, 2).unwrap());
-    let planner = objsearch_core::planner::Planner::<N, W>::new();
+    let field = objsearch_core::map::planner::DistanceField::<N>::new();
     let ctx = Context {
-        grid: &g,
-        belief: &belief,
-        clusters: &clusters,
-        distances: &distances,
-        planner: &planner,
+        grid: g.view(),
+        belief: belief.view(),
+        clusters: clusters.view(),
+        centroid_distance: &distances,
+        robot_field: field.view(),
         pose: Pose { x, y, yaw: 0.0 },
-        robot_cell: g.index(10, 2).unwrap(),
+        robot_cell: CellId(g.index(10, 2).unwrap() as u16),
         target: 0,
         epsilon: 0.0,
     };
@@ -296,6 +300,6 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
     let mut rng = Rng::new(0);
     assert_eq!(
         Bbums::default().choose(&ctx, &mut rng),
-        objsearch_core::policy::Choice::Goal(left as u16)
+        objsearch_core::policy::Choice::Goal(ClusterId(left as u16))
     );
 }

@@ -2,10 +2,11 @@
 //! every single-byte flip, truncation at every length, a wrong version, a
 //! wrong magic, wrong shapes, and bad requantisation parameters.
 
-use objsearch_core::dqn::{scratch_len, shapes, Int8Net, LAYERS};
-use objsearch_core::weights::{
-    crc32, encode, parse, LayerRecord, WeightsError, WeightsRecord, MAGIC, VERSION,
+use objsearch_core::nn::format::{
+    encode, parse, LayerRecord, WeightsError, WeightsRecord, MAGIC, VERSION,
 };
+use objsearch_core::nn::{scratch_len, shapes, Int8Net, LAYERS};
+use objsearch_core::util::crc::crc32;
 
 struct Bufs {
     w: Vec<Vec<u8>>,

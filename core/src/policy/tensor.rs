@@ -7,17 +7,17 @@
 //! - plane 1, `H`: normalised entropy at candidate cells, 0 elsewhere;
 //! - plane 2, `M`: 1 for occupied or unknown cells, 0 for free cells;
 //! - plane 3, `δ`: 1 at the robot's cell, 0 elsewhere;
-//! - plane 4 (the [`crate::dqn::Variant::Geodesic`] variant only): geodesic
+//! - plane 4 (the [`crate::nn::Variant::Geodesic`] variant only): geodesic
 //!   distance from the robot divided by its maximum over reachable cells, 1 for
 //!   unreachable cells.
 //!
 //! [`write_tensor_u8`] stores each value as `round(x · 255)`, the form the
-//! network consumes (see [`crate::dqn`]).
+//! network consumes (see [`crate::nn`]).
 
-use crate::belief::Belief;
-use crate::cluster::Clusters;
-use crate::grid::Grid;
-use crate::planner::{Planner, UNREACHED};
+use crate::belief::BeliefRef;
+use crate::map::cluster::ClustersRef;
+use crate::map::grid::{CellId, GridRef};
+use crate::map::planner::{FieldRef, UNREACHED};
 
 /// Channels of the paper's tensor.
 pub const CHANNELS: usize = 4;
@@ -42,15 +42,14 @@ pub enum TensorError {
 }
 
 /// Write `T_t` as bytes into `out`: `channels` planes (4, or 5 with the
-/// geodesic-distance plane from `planner`, whose field must be computed from
-/// the robot's cell) of `grid.len()` bytes each.
-#[allow(clippy::too_many_arguments)]
-pub fn write_tensor_u8<const K: usize, const N: usize, const W: usize, const C: usize>(
-    grid: &Grid<N, W>,
-    belief: &Belief<K, N, C>,
-    planner: &Planner<N, W>,
+/// geodesic-distance plane from `robot_field`, the distance field from the
+/// robot's cell) of `grid.len()` bytes each.
+pub fn write_tensor_u8<const K: usize>(
+    grid: GridRef<'_>,
+    belief: BeliefRef<'_, K>,
+    robot_field: FieldRef<'_>,
     target: usize,
-    robot_cell: usize,
+    robot_cell: CellId,
     channels: usize,
     out: &mut [u8],
 ) -> Result<(), TensorError> {
@@ -66,18 +65,18 @@ pub fn write_tensor_u8<const K: usize, const N: usize, const W: usize, const C: 
         out[i] = to_u8(p);
         out[n + i] = to_u8(h);
         out[2 * n + i] = if grid.is_free(i) { 0 } else { 255 };
-        out[3 * n + i] = if i == robot_cell { 255 } else { 0 };
+        out[3 * n + i] = if i == robot_cell.index() { 255 } else { 0 };
     }
     if channels == 5 {
         let mut max = 0u32;
         for i in 0..n {
-            let d = planner.distance(i);
+            let d = robot_field.distance(i);
             if d != UNREACHED && d > max {
                 max = d;
             }
         }
         for i in 0..n {
-            let d = planner.distance(i);
+            let d = robot_field.distance(i);
             out[4 * n + i] = if d == UNREACHED || max == 0 {
                 255
             } else {
@@ -91,10 +90,7 @@ pub fn write_tensor_u8<const K: usize, const N: usize, const W: usize, const C: 
 
 /// Write the admissible mask over the grid's cells: `true` at the centroid
 /// cell of every admissible cluster. Returns the number of admissible cells.
-pub fn admissible_mask<const N: usize, const M: usize>(
-    clusters: &Clusters<N, M>,
-    out: &mut [bool],
-) -> usize {
+pub fn admissible_mask(clusters: ClustersRef<'_>, out: &mut [bool]) -> usize {
     out.iter_mut().for_each(|o| *o = false);
     let mut n = 0;
     for m in clusters.admissible() {

@@ -53,12 +53,43 @@ impl<const W: usize> BitSet<W> {
 
     /// Number of set bits.
     pub fn count(&self) -> usize {
-        self.words.iter().map(|w| w.count_ones() as usize).sum()
+        self.bits().count()
     }
 
     /// Set bits in increasing order.
     pub fn iter(&self) -> impl Iterator<Item = usize> + '_ {
-        self.words.iter().enumerate().flat_map(|(wi, &w)| {
+        self.bits().iter()
+    }
+
+    /// A borrowed, capacity-free view of the words.
+    pub fn bits(&self) -> Bits<'_> {
+        Bits(&self.words)
+    }
+}
+
+/// A borrowed bit set: the words of a [`BitSet`] of any capacity, read-only.
+/// Algorithms take this instead of `&BitSet<W>`, so they carry no capacity.
+#[derive(Clone, Copy, Debug)]
+pub struct Bits<'a>(pub &'a [u32]);
+
+impl<'a> Bits<'a> {
+    /// Whether bit `i` is set; `false` for `i` out of range.
+    #[inline]
+    pub fn get(self, i: usize) -> bool {
+        match self.0.get(i / 32) {
+            Some(w) => (w >> (i % 32)) & 1 == 1,
+            None => false,
+        }
+    }
+
+    /// Number of set bits.
+    pub fn count(self) -> usize {
+        self.0.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    /// Set bits in increasing order.
+    pub fn iter(self) -> impl Iterator<Item = usize> + 'a {
+        self.0.iter().enumerate().flat_map(|(wi, &w)| {
             let mut rest = w;
             core::iter::from_fn(move || {
                 if rest == 0 {

@@ -11,8 +11,8 @@
 //! [`BETA_SUM_CAP`] is rescaled to `Σβ = BETA_SUM_RESCALED`, which keeps the
 //! posterior mean and lowers the concentration.
 
-use crate::belief::Dirichlet;
-use crate::evidence::Evidence;
+use crate::belief::dirichlet::Dirichlet;
+use crate::belief::evidence::Evidence;
 
 /// Above this concentration `Σβ` a cell is rescaled.
 pub const BETA_SUM_CAP: f32 = 1.0e6;

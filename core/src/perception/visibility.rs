@@ -12,8 +12,9 @@
 //! and calls back for each visible cell, so it needs no buffer;
 //! [`visible_candidates`] collects into a caller slice.
 
-use crate::camera::{wrap_angle, Camera, Pose};
-use crate::grid::Grid;
+use crate::map::grid::GridRef;
+use crate::map::pose::{wrap_angle, Pose};
+use crate::perception::camera::Camera;
 
 /// A visible candidate cell and its planar distance `ρ` (m) to the camera.
 #[derive(Clone, Copy, PartialEq, Debug)]
@@ -28,8 +29,8 @@ pub struct VisibleCell {
 /// Call `f(cell, ρ)` for every visible candidate cell, in row-major order.
 /// Returns how many were visited. Nothing is visible if the camera is off the
 /// map or not in a free cell, or the pose is not finite.
-pub fn for_each_visible<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
+pub fn for_each_visible(
+    grid: GridRef<'_>,
     camera: &Camera,
     pose: &Pose,
     mut f: impl FnMut(usize, f32),
@@ -81,8 +82,8 @@ pub fn for_each_visible<const N: usize, const W: usize>(
 
 /// Collect visible candidates into `out`. Returns `(written, total)`; if
 /// `total > out.len()` the rest were not stored.
-pub fn visible_candidates<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
+pub fn visible_candidates(
+    grid: GridRef<'_>,
     camera: &Camera,
     pose: &Pose,
     out: &mut [VisibleCell],
@@ -102,13 +103,7 @@ pub fn visible_candidates<const N: usize, const W: usize>(
 
 /// Whether the segment from grid point (`sx`, `sy`) (in cell units) to the
 /// centre of cell (`tc`, `tr`) reaches that cell through free cells only.
-pub fn line_of_sight<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
-    sx: f32,
-    sy: f32,
-    tc: i32,
-    tr: i32,
-) -> bool {
+pub fn line_of_sight(grid: GridRef<'_>, sx: f32, sy: f32, tc: i32, tr: i32) -> bool {
     let dx = tc as f32 + 0.5 - sx;
     let dy = tr as f32 + 0.5 - sy;
     let mut c = libm::floorf(sx) as i32;
@@ -152,7 +147,8 @@ pub fn line_of_sight<const N: usize, const W: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::CellState;
+    use crate::map::grid::CellState;
+    use crate::map::grid::Grid;
 
     /// 12 x 7 room; an internal wall at col 6, rows 1..=3 (door at rows 4..=5).
     fn grid() -> Grid<84, 3> {
@@ -180,7 +176,7 @@ mod tests {
         let (x, y) = g.center(g.index(2, 4).unwrap());
         let pose = Pose { x, y, yaw: 0.0 };
         let mut buf = [VisibleCell { cell: 0, rho: 0.0 }; 64];
-        let (n, total) = visible_candidates(&g, &cam, &pose, &mut buf);
+        let (n, total) = visible_candidates(g.view(), &cam, &pose, &mut buf);
         assert_eq!(n, total);
         let seen = |col, row| {
             buf[..n]
@@ -208,12 +204,12 @@ mod tests {
             ..Camera::default()
         };
         let (x, y) = g.center(g.index(2, 2).unwrap());
-        let n = for_each_visible(&g, &cam, &Pose { x, y, yaw: 0.0 }, |_, rho| {
+        let n = for_each_visible(g.view(), &cam, &Pose { x, y, yaw: 0.0 }, |_, rho| {
             assert!(rho <= 0.7)
         });
         assert_eq!(n, 0, "no candidate within 0.7 m ahead");
         let n = for_each_visible(
-            &g,
+            g.view(),
             &cam,
             &Pose {
                 x,
@@ -231,7 +227,7 @@ mod tests {
         let cam = Camera::default();
         assert_eq!(
             for_each_visible(
-                &g,
+                g.view(),
                 &cam,
                 &Pose {
                     x: 0.1,
@@ -244,7 +240,7 @@ mod tests {
         );
         assert_eq!(
             for_each_visible(
-                &g,
+                g.view(),
                 &cam,
                 &Pose {
                     x: -5.0,
@@ -257,7 +253,7 @@ mod tests {
         );
         assert_eq!(
             for_each_visible(
-                &g,
+                g.view(),
                 &cam,
                 &Pose {
                     x: f32::NAN,
@@ -280,7 +276,7 @@ mod tests {
             proptest::prop_assume!(g.is_free(i));
             let (x, y) = g.center(i);
             let cam = Camera::default();
-            for_each_visible(&g, &cam, &Pose { x, y, yaw }, |cell, _| {
+            for_each_visible(g.view(), &cam, &Pose { x, y, yaw }, |cell, _| {
                 assert!(g.is_candidate(cell));
                 // Dense-sample the segment: every sample before the last cell is free.
                 let (tx, ty) = g.center(cell);

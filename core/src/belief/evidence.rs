@@ -2,7 +2,7 @@
 //!
 //! - A detection with tracked-class probabilities `p` gives eq. (obs_from_det):
 //!   `o_k = p_k K/(K+1)`, `o_bg = 1/(K+1)`, plus the untracked mass folded
-//!   into background (see [`crate::classes`]).
+//!   into background (see the perception layer's `classes`).
 //! - A visible candidate cell without a detection gives background evidence
 //!   that decays with the distance `ρ`: `o_bg = (1-η)/(1+λρ)`,
 //!   `o_k = (1-o_bg)/K`.

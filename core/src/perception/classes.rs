@@ -9,7 +9,7 @@
 //! a box that is 90% "chair" must not become strong evidence for whichever
 //! tracked class holds the remaining 10%. Instead that mass is evidence that the
 //! cell holds none of the tracked classes, so it is added to background in
-//! [`crate::evidence::Evidence::from_detection`]:
+//! [`crate::belief::evidence::Evidence::from_detection`]:
 //! `o_k = p_k K/(K+1)`, `o_bg = 1/(K+1) + p_untracked K/(K+1)`.
 //! When every class is tracked this is exactly the paper's eq. (obs_from_det).
 

@@ -9,11 +9,12 @@
 //!
 //! [`parse`] checks, in order: length, CRC, postcard structure, magic,
 //! version, variant, then every layer's shape and slice lengths against the
-//! fixed architecture ([`crate::dqn::shapes`]) and every multiplier, shift
+//! fixed architecture ([`crate::nn::shapes`]) and every multiplier, shift
 //! and scale for range. Any failure is a typed [`WeightsError`]; a file that
 //! fails is never half-used, because nothing is returned but the error.
 
-use crate::dqn::{shapes, Variant, LAYERS};
+use crate::nn::arch::{shapes, Variant, LAYERS};
+use crate::util::crc::crc32;
 use serde::{Deserialize, Serialize};
 
 /// File magic.
@@ -112,19 +113,6 @@ impl core::fmt::Display for WeightsError {
             WeightsError::BadScale => write!(f, "a scale is not finite and positive"),
         }
     }
-}
-
-/// CRC-32/IEEE (reflected, polynomial 0xEDB88320), bitwise.
-pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            let mask = (crc & 1).wrapping_neg();
-            crc = (crc >> 1) ^ (0xEDB8_8320 & mask);
-        }
-    }
-    !crc
 }
 
 /// Read little-endian `i32` number `i` of a byte slice (0 if out of range).

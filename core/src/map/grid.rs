@@ -14,11 +14,29 @@
 //!   The paper puts objects in non-navigable cells (Sec. III); only those that
 //!   touch reachable space can ever be seen, so only they carry a belief.
 
-use crate::bitset::BitSet;
+use crate::map::bitset::{BitSet, Bits};
 use crate::words_for;
 
-/// A cell index into the grid (`row * width + col`).
+/// A cell index into the grid (`row * width + col`), as stored in compact
+/// per-cell tables.
 pub type Cell = u16;
+
+/// A grid cell, by index (`row * width + col`), where a cell is named in the
+/// searcher's and the policies' results (a goal, a found object). A newtype so
+/// that a cell cannot be confused with a cluster ([`crate::map::cluster::ClusterId`]).
+/// It serialises as its `u16`.
+#[derive(
+    Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, serde::Serialize, serde::Deserialize,
+)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct CellId(pub u16);
+
+impl CellId {
+    /// The index as `usize`.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
 
 /// Occupancy of one cell.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -129,6 +147,21 @@ impl<const N: usize, const W: usize> Grid<N, W> {
         })
     }
 
+    /// A borrowed, capacity-free view for the algorithms that read the grid.
+    pub fn view(&self) -> GridRef<'_> {
+        GridRef {
+            width: self.width,
+            height: self.height,
+            resolution: self.resolution,
+            origin_x: self.origin_x,
+            origin_y: self.origin_y,
+            occupied: self.occupied.bits(),
+            unknown: self.unknown.bits(),
+            reachable: self.reachable.bits(),
+            candidate: self.candidate.bits(),
+        }
+    }
+
     /// Width in cells.
     pub fn width(&self) -> u16 {
         self.width
@@ -139,7 +172,7 @@ impl<const N: usize, const W: usize> Grid<N, W> {
     }
     /// Number of cells, `width * height`.
     pub fn len(&self) -> usize {
-        self.width as usize * self.height as usize
+        self.view().len()
     }
     /// Always false: a grid has at least one cell.
     pub fn is_empty(&self) -> bool {
@@ -153,45 +186,53 @@ impl<const N: usize, const W: usize> Grid<N, W> {
     pub fn origin(&self) -> (f32, f32) {
         (self.origin_x, self.origin_y)
     }
-
-    /// Cell index of (`col`, `row`), or `None` outside the grid.
-    #[inline]
+    /// See [`GridRef::index`].
     pub fn index(&self, col: i32, row: i32) -> Option<usize> {
-        if col < 0 || row < 0 || col >= self.width as i32 || row >= self.height as i32 {
-            None
-        } else {
-            Some(row as usize * self.width as usize + col as usize)
-        }
+        self.view().index(col, row)
     }
-
-    /// (`col`, `row`) of a cell index.
-    #[inline]
+    /// See [`GridRef::coords`].
     pub fn coords(&self, cell: usize) -> (i32, i32) {
-        let w = self.width as usize;
-        ((cell % w) as i32, (cell / w) as i32)
+        self.view().coords(cell)
     }
-
-    /// The cell containing world point (`x`, `y`), or `None` off the map or for
-    /// a non-finite point.
+    /// See [`GridRef::cell_at`].
     pub fn cell_at(&self, x: f32, y: f32) -> Option<usize> {
-        if !(x.is_finite() && y.is_finite()) {
-            return None;
-        }
-        let c = libm::floorf((x - self.origin_x) / self.resolution);
-        let r = libm::floorf((y - self.origin_y) / self.resolution);
-        if !(c >= 0.0 && r >= 0.0 && c < self.width as f32 && r < self.height as f32) {
-            return None;
-        }
-        self.index(c as i32, r as i32)
+        self.view().cell_at(x, y)
     }
-
-    /// World position of a cell's centre.
+    /// See [`GridRef::center`].
     pub fn center(&self, cell: usize) -> (f32, f32) {
-        let (c, r) = self.coords(cell);
-        (
-            self.origin_x + (c as f32 + 0.5) * self.resolution,
-            self.origin_y + (r as f32 + 0.5) * self.resolution,
-        )
+        self.view().center(cell)
+    }
+    /// See [`GridRef::state`].
+    pub fn state(&self, i: usize) -> CellState {
+        self.view().state(i)
+    }
+    /// See [`GridRef::is_free`].
+    pub fn is_free(&self, i: usize) -> bool {
+        self.view().is_free(i)
+    }
+    /// See [`GridRef::is_free_at`].
+    pub fn is_free_at(&self, col: i32, row: i32) -> bool {
+        self.view().is_free_at(col, row)
+    }
+    /// See [`GridRef::is_reachable`].
+    pub fn is_reachable(&self, i: usize) -> bool {
+        self.reachable.get(i)
+    }
+    /// See [`GridRef::is_candidate`].
+    pub fn is_candidate(&self, i: usize) -> bool {
+        self.candidate.get(i)
+    }
+    /// The reachable free set `F`.
+    pub fn reachable(&self) -> Bits<'_> {
+        self.reachable.bits()
+    }
+    /// The candidate cells.
+    pub fn candidates(&self) -> Bits<'_> {
+        self.candidate.bits()
+    }
+    /// `|F|` (see [`GridRef::reachable_count`]).
+    pub fn reachable_count(&self) -> usize {
+        self.reachable.count()
     }
 
     /// Set a cell's occupancy. Call [`Grid::derive`] afterwards.
@@ -208,58 +249,6 @@ impl<const N: usize, const W: usize> Grid<N, W> {
         }
         self.occupied.set(i, state == CellState::Occupied);
         self.unknown.set(i, state == CellState::Unknown);
-    }
-
-    /// Occupancy of a cell; `Unknown` out of range.
-    #[inline]
-    pub fn state(&self, i: usize) -> CellState {
-        if i >= self.len() || self.unknown.get(i) {
-            CellState::Unknown
-        } else if self.occupied.get(i) {
-            CellState::Occupied
-        } else {
-            CellState::Free
-        }
-    }
-
-    /// Whether a cell is free.
-    #[inline]
-    pub fn is_free(&self, i: usize) -> bool {
-        i < self.len() && !self.occupied.get(i) && !self.unknown.get(i)
-    }
-
-    /// Whether (`col`, `row`) is inside the grid and free.
-    #[inline]
-    pub fn is_free_at(&self, col: i32, row: i32) -> bool {
-        self.index(col, row).is_some_and(|i| self.is_free(i))
-    }
-
-    /// Whether a cell is in the reachable free set `F`.
-    #[inline]
-    pub fn is_reachable(&self, i: usize) -> bool {
-        self.reachable.get(i)
-    }
-
-    /// Whether a cell is a candidate (may hold an object).
-    #[inline]
-    pub fn is_candidate(&self, i: usize) -> bool {
-        self.candidate.get(i)
-    }
-
-    /// The reachable free set `F`.
-    pub fn reachable(&self) -> &BitSet<W> {
-        &self.reachable
-    }
-
-    /// The candidate cells.
-    pub fn candidates(&self) -> &BitSet<W> {
-        &self.candidate
-    }
-
-    /// `|F|`, the number of reachable free cells (`N` in the paper's horizon
-    /// `T = 0.75 N`).
-    pub fn reachable_count(&self) -> usize {
-        self.reachable.count()
     }
 
     /// Recompute the reachable set and the candidates.
@@ -330,6 +319,141 @@ impl<const N: usize, const W: usize> Grid<N, W> {
             }
         }
         tail
+    }
+}
+
+/// A borrowed, capacity-free view of a [`Grid`]: what every algorithm that
+/// reads the map takes (as smoltcp's sockets take slices), so that only the
+/// storage carries the compiled capacity.
+#[derive(Clone, Copy, Debug)]
+pub struct GridRef<'a> {
+    width: u16,
+    height: u16,
+    resolution: f32,
+    origin_x: f32,
+    origin_y: f32,
+    occupied: Bits<'a>,
+    unknown: Bits<'a>,
+    reachable: Bits<'a>,
+    candidate: Bits<'a>,
+}
+
+impl<'a> GridRef<'a> {
+    /// Width in cells.
+    pub fn width(&self) -> u16 {
+        self.width
+    }
+    /// Height in cells.
+    pub fn height(&self) -> u16 {
+        self.height
+    }
+    /// Number of cells, `width * height`.
+    pub fn len(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+    /// Always false: a grid has at least one cell.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    /// Metres per cell.
+    pub fn resolution(&self) -> f32 {
+        self.resolution
+    }
+    /// World position of the outer corner of cell (0, 0).
+    pub fn origin(&self) -> (f32, f32) {
+        (self.origin_x, self.origin_y)
+    }
+
+    /// Cell index of (`col`, `row`), or `None` outside the grid.
+    #[inline]
+    pub fn index(&self, col: i32, row: i32) -> Option<usize> {
+        if col < 0 || row < 0 || col >= self.width as i32 || row >= self.height as i32 {
+            None
+        } else {
+            Some(row as usize * self.width as usize + col as usize)
+        }
+    }
+
+    /// (`col`, `row`) of a cell index.
+    #[inline]
+    pub fn coords(&self, cell: usize) -> (i32, i32) {
+        let w = self.width as usize;
+        ((cell % w) as i32, (cell / w) as i32)
+    }
+
+    /// The cell containing world point (`x`, `y`), or `None` off the map or for
+    /// a non-finite point.
+    pub fn cell_at(&self, x: f32, y: f32) -> Option<usize> {
+        if !(x.is_finite() && y.is_finite()) {
+            return None;
+        }
+        let c = libm::floorf((x - self.origin_x) / self.resolution);
+        let r = libm::floorf((y - self.origin_y) / self.resolution);
+        if !(c >= 0.0 && r >= 0.0 && c < self.width as f32 && r < self.height as f32) {
+            return None;
+        }
+        self.index(c as i32, r as i32)
+    }
+
+    /// World position of a cell's centre.
+    pub fn center(&self, cell: usize) -> (f32, f32) {
+        let (c, r) = self.coords(cell);
+        (
+            self.origin_x + (c as f32 + 0.5) * self.resolution,
+            self.origin_y + (r as f32 + 0.5) * self.resolution,
+        )
+    }
+
+    /// Occupancy of a cell; `Unknown` out of range.
+    #[inline]
+    pub fn state(&self, i: usize) -> CellState {
+        if i >= self.len() || self.unknown.get(i) {
+            CellState::Unknown
+        } else if self.occupied.get(i) {
+            CellState::Occupied
+        } else {
+            CellState::Free
+        }
+    }
+
+    /// Whether a cell is free.
+    #[inline]
+    pub fn is_free(&self, i: usize) -> bool {
+        i < self.len() && !self.occupied.get(i) && !self.unknown.get(i)
+    }
+
+    /// Whether (`col`, `row`) is inside the grid and free.
+    #[inline]
+    pub fn is_free_at(&self, col: i32, row: i32) -> bool {
+        self.index(col, row).is_some_and(|i| self.is_free(i))
+    }
+
+    /// Whether a cell is in the reachable free set `F`.
+    #[inline]
+    pub fn is_reachable(&self, i: usize) -> bool {
+        self.reachable.get(i)
+    }
+
+    /// Whether a cell is a candidate (may hold an object).
+    #[inline]
+    pub fn is_candidate(&self, i: usize) -> bool {
+        self.candidate.get(i)
+    }
+
+    /// The reachable free set `F`.
+    pub fn reachable(&self) -> Bits<'a> {
+        self.reachable
+    }
+
+    /// The candidate cells.
+    pub fn candidates(&self) -> Bits<'a> {
+        self.candidate
+    }
+
+    /// `|F|`, the number of reachable free cells (`N` in the paper's horizon
+    /// `T = 0.75 N`).
+    pub fn reachable_count(&self) -> usize {
+        self.reachable.count()
     }
 }
 

@@ -14,84 +14,13 @@
 //! Cortex-M4F `f32` is also the only hardware float. So `β` is `f32`, exact to
 //! the equation up to `f32` rounding.
 
-use crate::evidence::Evidence;
-use crate::fusion::{kaplan_update, FusionError};
-use crate::grid::Grid;
+use crate::belief::dirichlet::Dirichlet;
+use crate::belief::evidence::Evidence;
+use crate::belief::fusion::{kaplan_update, FusionError};
+use crate::map::grid::GridRef;
 
 /// Slot value for a cell without a belief.
 pub const NO_SLOT: u16 = u16::MAX;
-
-/// Dirichlet parameters of one cell: `β_1 … β_K` and `β_bg`.
-#[derive(Clone, Copy, PartialEq, Debug)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Dirichlet<const K: usize> {
-    /// `β_1 … β_K`.
-    pub classes: [f32; K],
-    /// `β_bg`.
-    pub background: f32,
-}
-
-impl<const K: usize> Dirichlet<K> {
-    /// The uniform prior `β = 1`.
-    pub const fn uniform() -> Self {
-        Self {
-            classes: [1.0; K],
-            background: 1.0,
-        }
-    }
-
-    /// `Σ_m β_m`.
-    pub fn sum(&self) -> f32 {
-        let mut s = self.background;
-        for &b in &self.classes {
-            s += b;
-        }
-        s
-    }
-
-    /// Whether every entry is finite and > 0.
-    pub fn is_valid(&self) -> bool {
-        self.background.is_finite()
-            && self.background > 0.0
-            && self.classes.iter().all(|b| b.is_finite() && *b > 0.0)
-    }
-
-    /// Posterior mean `π̂_k = β_k / Σ_m β_m`: `(classes, background)`.
-    pub fn mean(&self) -> ([f32; K], f32) {
-        let s = self.sum();
-        let mut out = self.classes;
-        for o in out.iter_mut() {
-            *o /= s;
-        }
-        (out, self.background / s)
-    }
-
-    /// `π̂_k` of one tracked class.
-    pub fn posterior(&self, k: usize) -> f32 {
-        match self.classes.get(k) {
-            Some(b) => b / self.sum(),
-            None => 0.0,
-        }
-    }
-
-    /// Normalised categorical entropy of `π̂`, `H = -Σ π̂ log π̂ / log(K+1)`,
-    /// in `[0, 1]`.
-    pub fn entropy(&self) -> f32 {
-        let (c, bg) = self.mean();
-        let mut h = 0.0f32;
-        for p in c.iter().copied().chain(core::iter::once(bg)) {
-            if p > 0.0 {
-                h -= p * libm::logf(p);
-            }
-        }
-        let norm = libm::logf(K as f32 + 1.0);
-        if norm > 0.0 {
-            (h / norm).clamp(0.0, 1.0)
-        } else {
-            0.0
-        }
-    }
-}
 
 /// Why a belief could not be built.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -138,7 +67,7 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
 
     /// Index the grid's candidate cells and set every belief to the prior.
     /// On error the belief is left empty.
-    pub fn reset<const W: usize>(&mut self, grid: &Grid<N, W>) -> Result<(), BeliefError> {
+    pub fn reset(&mut self, grid: GridRef<'_>) -> Result<(), BeliefError> {
         self.len = 0;
         self.slot_of = [NO_SLOT; N];
         if grid.len() > N {
@@ -160,14 +89,99 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
         Ok(())
     }
 
+    /// A borrowed, capacity-free view for the algorithms that read the belief.
+    pub fn view(&self) -> BeliefRef<'_, K> {
+        let n = self.len as usize;
+        BeliefRef {
+            slot_of: &self.slot_of,
+            cell_of: &self.cell_of[..n],
+            beta: &self.beta[..n],
+        }
+    }
+
+    /// A borrowed, capacity-free view for the algorithms that fuse evidence
+    /// (the frame update, [`crate::perception::observation::update`]).
+    pub fn view_mut(&mut self) -> BeliefMut<'_, K> {
+        let n = self.len as usize;
+        BeliefMut {
+            slot_of: &self.slot_of,
+            cell_of: &self.cell_of[..n],
+            beta: &mut self.beta[..n],
+        }
+    }
+
     /// Number of candidate cells with a belief.
     pub fn len(&self) -> usize {
         self.len as usize
     }
-
     /// Whether no cell has a belief.
     pub fn is_empty(&self) -> bool {
         self.len == 0
+    }
+    /// See [`BeliefRef::slot`].
+    pub fn slot(&self, cell: usize) -> Option<usize> {
+        self.view().slot(cell)
+    }
+    /// See [`BeliefRef::cell`].
+    pub fn cell(&self, slot: usize) -> Option<usize> {
+        self.view().cell(slot)
+    }
+    /// See [`BeliefRef::at`].
+    pub fn at(&self, cell: usize) -> Option<&Dirichlet<K>> {
+        self.view().at(cell)
+    }
+    /// See [`BeliefRef::iter`].
+    pub fn iter(&self) -> impl Iterator<Item = (usize, &Dirichlet<K>)> + '_ {
+        self.view().iter()
+    }
+    /// See [`BeliefMut::fuse`].
+    pub fn fuse(&mut self, cell: usize, o: &Evidence<K>) -> Result<bool, BeliefError> {
+        self.view_mut().fuse(cell, o)
+    }
+    /// See [`BeliefRef::posterior`].
+    pub fn posterior(&self, cell: usize, k: usize) -> f32 {
+        self.view().posterior(cell, k)
+    }
+    /// See [`BeliefRef::entropy`].
+    pub fn entropy(&self, cell: usize) -> f32 {
+        self.view().entropy(cell)
+    }
+    /// See [`BeliefRef::posterior_map`].
+    pub fn posterior_map(&self, k: usize, out: &mut [f32]) {
+        self.view().posterior_map(k, out)
+    }
+    /// See [`BeliefRef::entropy_map`].
+    pub fn entropy_map(&self, out: &mut [f32]) {
+        self.view().entropy_map(out)
+    }
+    /// See [`BeliefRef::max_posterior`].
+    pub fn max_posterior(
+        &self,
+        k: usize,
+        cells: impl IntoIterator<Item = usize>,
+    ) -> Option<(usize, f32)> {
+        self.view().max_posterior(k, cells)
+    }
+}
+
+/// A borrowed, capacity-free view of a [`Belief`]: what the policies and the
+/// tensor read. `K` is the model's class count, not a capacity.
+#[derive(Clone, Copy, Debug)]
+pub struct BeliefRef<'a, const K: usize> {
+    slot_of: &'a [u16],
+    cell_of: &'a [u16],
+    beta: &'a [Dirichlet<K>],
+}
+
+impl<'a, const K: usize> BeliefRef<'a, K> {
+    /// Number of candidate cells with a belief.
+    pub fn len(&self) -> usize {
+        self.cell_of.len()
+    }
+
+    /// Whether no cell has a belief.
+    pub fn is_empty(&self) -> bool {
+        self.cell_of.is_empty()
     }
 
     /// The slot of a grid cell, if it is a candidate.
@@ -181,35 +195,19 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
 
     /// The grid cell of a slot.
     pub fn cell(&self, slot: usize) -> Option<usize> {
-        if slot < self.len() {
-            Some(self.cell_of[slot] as usize)
-        } else {
-            None
-        }
+        self.cell_of.get(slot).map(|&c| c as usize)
     }
 
     /// `β` at a grid cell, if it is a candidate.
-    pub fn at(&self, cell: usize) -> Option<&Dirichlet<K>> {
-        self.slot(cell).map(|s| &self.beta[s])
+    pub fn at(&self, cell: usize) -> Option<&'a Dirichlet<K>> {
+        let beta = self.beta;
+        self.slot(cell).and_then(move |s| beta.get(s))
     }
 
     /// Every `(cell, β)` in slot order.
-    pub fn iter(&self) -> impl Iterator<Item = (usize, &Dirichlet<K>)> + '_ {
-        self.cell_of[..self.len()]
-            .iter()
-            .zip(&self.beta[..self.len()])
-            .map(|(&c, b)| (c as usize, b))
-    }
-
-    /// Fuse an observation into a cell with eq. (kaplan_update). Returns
-    /// `Ok(false)` if the cell carries no belief.
-    pub fn fuse(&mut self, cell: usize, o: &Evidence<K>) -> Result<bool, BeliefError> {
-        match self.slot(cell) {
-            Some(s) => kaplan_update(&mut self.beta[s], o)
-                .map(|_| true)
-                .map_err(BeliefError::Fusion),
-            None => Ok(false),
-        }
+    pub fn iter(&self) -> impl Iterator<Item = (usize, &'a Dirichlet<K>)> + 'a {
+        let (cells, beta) = (self.cell_of, self.beta);
+        cells.iter().zip(beta).map(|(&c, b)| (c as usize, b))
     }
 
     /// Posterior `π̂_k` of tracked class `k` at a cell; 0 for non-candidates.
@@ -264,10 +262,41 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
     }
 }
 
+/// A borrowed, capacity-free view of a [`Belief`] that can fuse evidence.
+#[derive(Debug)]
+pub struct BeliefMut<'a, const K: usize> {
+    slot_of: &'a [u16],
+    cell_of: &'a [u16],
+    beta: &'a mut [Dirichlet<K>],
+}
+
+impl<const K: usize> BeliefMut<'_, K> {
+    /// The read-only view.
+    pub fn view(&self) -> BeliefRef<'_, K> {
+        BeliefRef {
+            slot_of: self.slot_of,
+            cell_of: self.cell_of,
+            beta: self.beta,
+        }
+    }
+
+    /// Fuse an observation into a cell with eq. (kaplan_update). Returns
+    /// `Ok(false)` if the cell carries no belief.
+    pub fn fuse(&mut self, cell: usize, o: &Evidence<K>) -> Result<bool, BeliefError> {
+        match self.view().slot(cell) {
+            Some(s) => kaplan_update(&mut self.beta[s], o)
+                .map(|_| true)
+                .map_err(BeliefError::Fusion),
+            None => Ok(false),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::CellState;
+    use crate::map::grid::CellState;
+    use crate::map::grid::Grid;
 
     fn grid() -> Grid<36, 2> {
         let mut g = Grid::new(6, 6, 0.3, (0.0, 0.0)).unwrap();
@@ -285,14 +314,14 @@ mod tests {
     fn indexes_candidates_densely() {
         let g = grid();
         let mut b = Belief::<3, 36, 32>::new();
-        b.reset(&g).unwrap();
+        b.reset(g.view()).unwrap();
         assert_eq!(b.len(), 20); // ring minus 4 corners... all 8-adjacent: 6*6-16
         assert!(b.slot(g.index(2, 2).unwrap()).is_none());
         let c = g.index(0, 0).unwrap();
         assert_eq!(b.cell(b.slot(c).unwrap()), Some(c));
         let mut small = Belief::<3, 36, 8>::new();
         assert_eq!(
-            small.reset(&g),
+            small.reset(g.view()),
             Err(BeliefError::TooManyCandidates {
                 needed: 20,
                 capacity: 8
@@ -316,7 +345,7 @@ mod tests {
     fn maps_and_max() {
         let g = grid();
         let mut b = Belief::<2, 36, 32>::new();
-        b.reset(&g).unwrap();
+        b.reset(g.view()).unwrap();
         let c = g.index(0, 3).unwrap();
         for _ in 0..5 {
             b.fuse(c, &Evidence::from_detection(&[0.9, 0.1], 0.0))

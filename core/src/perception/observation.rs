@@ -7,13 +7,14 @@
 //! belief: on `Err` nothing has changed. A bad detection is not an error: it is
 //! dropped and counted by [`DropReason`], and the rest of the frame is used.
 
-use crate::belief::{Belief, BeliefError};
-use crate::calibration::softmax;
-use crate::camera::{Camera, Pose, ProjectionError};
-use crate::classes::{ClassMap, NUM_COCO};
-use crate::evidence::{Evidence, EvidenceConfig};
-use crate::grid::Grid;
-use crate::visibility::for_each_visible;
+use crate::belief::evidence::{Evidence, EvidenceConfig};
+use crate::belief::{BeliefError, BeliefMut};
+use crate::map::grid::GridRef;
+use crate::map::pose::Pose;
+use crate::perception::calibration::softmax;
+use crate::perception::camera::{Camera, ProjectionError};
+use crate::perception::classes::{ClassMap, NUM_COCO};
+use crate::perception::visibility::for_each_visible;
 
 /// Most detections fused per frame; further ones are dropped as
 /// [`DropReason::OverCapacity`].
@@ -198,10 +199,7 @@ pub enum UpdateError {
 }
 
 /// Check a pose against the grid: finite, on the map, in a free cell.
-pub fn check_pose<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
-    pose: &Pose,
-) -> Result<usize, UpdateError> {
+pub fn check_pose(grid: GridRef<'_>, pose: &Pose) -> Result<usize, UpdateError> {
     if !pose.is_finite() {
         return Err(UpdateError::BadPose);
     }
@@ -225,8 +223,8 @@ pub fn calibrate(det: &Detection, temperature: f32) -> Result<[f32; NUM_COCO], D
 /// back-projected point if that is a candidate, else the candidate whose
 /// centre is nearest the point within `cfg.snap_radius` cells (first in
 /// row-major order on ties).
-pub fn locate<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
+pub fn locate(
+    grid: GridRef<'_>,
     cfg: &PerceptionConfig,
     pose: &Pose,
     det: &Detection,
@@ -270,9 +268,9 @@ pub fn locate<const N: usize, const W: usize>(
 /// IV-A). Cells that received a detection this frame get no background
 /// evidence this frame.
 #[allow(clippy::too_many_arguments)]
-pub fn update<const K: usize, const N: usize, const W: usize, const C: usize>(
-    belief: &mut Belief<K, N, C>,
-    grid: &Grid<N, W>,
+pub fn update<const K: usize>(
+    mut belief: BeliefMut<'_, K>,
+    grid: GridRef<'_>,
     cfg: &PerceptionConfig,
     classes: &ClassMap<K>,
     pose: &Pose,
@@ -341,7 +339,9 @@ pub fn update<const K: usize, const N: usize, const W: usize, const C: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::CellState;
+    use crate::belief::Belief;
+    use crate::map::grid::CellState;
+    use crate::map::grid::Grid;
     use proptest::prelude::*;
 
     type G = Grid<120, 4>;
@@ -389,13 +389,22 @@ mod tests {
         let g = room();
         let cfg = PerceptionConfig::default();
         let mut b = B::new();
-        b.reset(&g).unwrap();
+        b.reset(g.view()).unwrap();
         let table = g.index(5, 5).unwrap();
         let (tx, ty) = g.center(table);
         let (x, y) = g.center(g.index(2, 5).unwrap());
         let pose = Pose { x, y, yaw: 0.0 };
         let d = det_at(&cfg, &pose, (tx, ty, 0.75), 62, 12.0);
-        let rep = update(&mut b, &g, &cfg, &classes(), &pose, &[d], Some(62)).unwrap();
+        let rep = update(
+            b.view_mut(),
+            g.view(),
+            &cfg,
+            &classes(),
+            &pose,
+            &[d],
+            Some(62),
+        )
+        .unwrap();
         assert_eq!(rep.fused().len(), 1);
         assert_eq!(rep.fused()[0].cell as usize, table);
         assert!(rep.fused()[0].target_confidence > 0.99);
@@ -415,7 +424,10 @@ mod tests {
         // A point in the free cell (4,5) just in front of the table snaps to it.
         let (fx, fy) = g.center(g.index(4, 5).unwrap());
         let d = det_at(&cfg, &pose, (fx + 0.1, fy, 0.75), 62, 5.0);
-        assert_eq!(locate(&g, &cfg, &pose, &d), Ok(g.index(5, 5).unwrap()));
+        assert_eq!(
+            locate(g.view(), &cfg, &pose, &d),
+            Ok(g.index(5, 5).unwrap())
+        );
         // Far from any candidate with radius 0: dropped.
         let cfg0 = PerceptionConfig {
             snap_radius: 0,
@@ -424,7 +436,7 @@ mod tests {
         let (mx, my) = g.center(g.index(3, 5).unwrap());
         let d = det_at(&cfg0, &pose, (mx, my, 0.8), 62, 5.0);
         assert_eq!(
-            locate(&g, &cfg0, &pose, &d),
+            locate(g.view(), &cfg0, &pose, &d),
             Err(DropReason::NoCandidateNearby)
         );
     }
@@ -434,7 +446,7 @@ mod tests {
         let g = room();
         let cfg = PerceptionConfig::default();
         let mut b = B::new();
-        b.reset(&g).unwrap();
+        b.reset(g.view()).unwrap();
         let before = b.clone();
         let c = classes();
         let wall = Pose {
@@ -443,7 +455,7 @@ mod tests {
             yaw: 0.0,
         };
         assert_eq!(
-            update(&mut b, &g, &cfg, &c, &wall, &[], None).unwrap_err(),
+            update(b.view_mut(), g.view(), &cfg, &c, &wall, &[], None).unwrap_err(),
             UpdateError::PoseNotFree
         );
         let off = Pose {
@@ -452,7 +464,7 @@ mod tests {
             yaw: 0.0,
         };
         assert_eq!(
-            update(&mut b, &g, &cfg, &c, &off, &[], None).unwrap_err(),
+            update(b.view_mut(), g.view(), &cfg, &c, &off, &[], None).unwrap_err(),
             UpdateError::PoseOffMap
         );
         let nan = Pose {
@@ -461,7 +473,7 @@ mod tests {
             yaw: 0.0,
         };
         assert_eq!(
-            update(&mut b, &g, &cfg, &c, &nan, &[], None).unwrap_err(),
+            update(b.view_mut(), g.view(), &cfg, &c, &nan, &[], None).unwrap_err(),
             UpdateError::BadPose
         );
         let badt = PerceptionConfig {
@@ -474,7 +486,7 @@ mod tests {
             yaw: 0.0,
         };
         assert_eq!(
-            update(&mut b, &g, &badt, &c, &ok, &[], None).unwrap_err(),
+            update(b.view_mut(), g.view(), &badt, &c, &ok, &[], None).unwrap_err(),
             UpdateError::BadConfig
         );
         assert!(b.iter().zip(before.iter()).all(|(x, y)| x == y));
@@ -485,7 +497,7 @@ mod tests {
         let g = room();
         let cfg = PerceptionConfig::default();
         let mut b = B::new();
-        b.reset(&g).unwrap();
+        b.reset(g.view()).unwrap();
         let (x, y) = g.center(g.index(2, 5).unwrap());
         let pose = Pose { x, y, yaw: 0.0 };
         let good = det_at(
@@ -508,7 +520,16 @@ mod tests {
         frame[1] = neg;
         frame[2] = outside;
         frame[3] = offmap;
-        let rep = update(&mut b, &g, &cfg, &classes(), &pose, &frame, Some(62)).unwrap();
+        let rep = update(
+            b.view_mut(),
+            g.view(),
+            &cfg,
+            &classes(),
+            &pose,
+            &frame,
+            Some(62),
+        )
+        .unwrap();
         assert_eq!(rep.dropped.get(DropReason::NonFiniteLogits), 1);
         assert_eq!(rep.dropped.get(DropReason::BadDepth), 1);
         assert_eq!(rep.dropped.get(DropReason::PixelOutsideImage), 1);
@@ -543,7 +564,7 @@ mod tests {
             let g = room();
             let cfg = PerceptionConfig { temperature, ..PerceptionConfig::default() };
             let mut b = B::new();
-            b.reset(&g).unwrap();
+            b.reset(g.view()).unwrap();
             for ((x, y, yaw), dets) in frames {
                 let pose = Pose { x, y, yaw };
                 let mut v: heapless::Vec<Detection, 20> = heapless::Vec::new();
@@ -552,7 +573,7 @@ mod tests {
                     logits[k] = l;
                     let _ = v.push(Detection { u, v: vv, depth, logits });
                 }
-                let _ = update(&mut b, &g, &cfg, &classes(), &pose, &v, Some(62));
+                let _ = update(b.view_mut(), g.view(), &cfg, &classes(), &pose, &v, Some(62));
                 for (_, beta) in b.iter() {
                     prop_assert!(beta.is_valid());
                 }
@@ -565,14 +586,14 @@ mod tests {
             let g = room();
             let cfg = PerceptionConfig::default();
             let mut b = B::new();
-            b.reset(&g).unwrap();
+            b.reset(g.view()).unwrap();
             let (tx, ty) = g.center(g.index(5, 5).unwrap());
             for (x, y, yaw, m) in poses {
                 let pose = Pose { x, y, yaw };
                 let dets: heapless::Vec<Detection, 1> = cfg.camera.world_to_pixel(&pose, (tx, ty, 0.7))
                     .map(|(u, v, depth)| { let mut l = [0.0; NUM_COCO]; l[62] = m; Detection { u, v, depth, logits: l } })
                     .into_iter().collect();
-                let _ = update(&mut b, &g, &cfg, &classes(), &pose, &dets, Some(62));
+                let _ = update(b.view_mut(), g.view(), &cfg, &classes(), &pose, &dets, Some(62));
                 for (_, beta) in b.iter() { prop_assert!(beta.is_valid()); }
             }
         }

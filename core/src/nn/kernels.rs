@@ -1,5 +1,5 @@
 //! Two 16-bit multiply-accumulates at once, for the int8 engine's inner
-//! loops ([`crate::dqn`]).
+//! loops ([`crate::nn`]).
 //!
 //! A `u32` holds two `i16` lanes (low half first). [`smlad`] returns
 //! `acc + lo(a)·lo(b) + hi(a)·hi(b)`. With the `arm-dsp` feature on a 32-bit

@@ -28,7 +28,7 @@
 //! apartment (5 rooms + hall) and split the office into its desk areas, and
 //! 8 · 2^4 = 128 = [`MAX_CLUSTERS`] is reached after four refinements.
 
-use crate::grid::Grid;
+use crate::map::grid::GridRef;
 
 /// Default compiled cluster capacity `M` (labels are `u8`, so `M ≤ 255`).
 pub const MAX_CLUSTERS: usize = 128;
@@ -70,6 +70,24 @@ pub enum ClusterError {
     NoFreeCells,
     /// `k0` is zero or `M` is 0 or above 255.
     BadConfig,
+    /// The scratch slice is shorter than the grid.
+    ScratchTooSmall,
+}
+
+/// A cluster of the current level, by index (`0..len`). A newtype so that a
+/// cluster cannot be confused with a cell ([`crate::map::grid::CellId`]). It
+/// serialises as its `u16`.
+#[derive(
+    Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Debug, serde::Serialize, serde::Deserialize,
+)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ClusterId(pub u16);
+
+impl ClusterId {
+    /// The index as `usize`.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
 }
 
 /// The partition of `F` at the current level, for an `N`-cell grid and at most
@@ -110,15 +128,18 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
 
     /// Partition `F` at level `level` (0 = coarsest). `scratch` holds one
     /// `u32` per cell for the seeding distances.
-    pub fn build<const W: usize>(
+    pub fn build(
         &mut self,
-        grid: &Grid<N, W>,
+        grid: GridRef<'_>,
         cfg: ClusterConfig,
         level: u8,
-        scratch: &mut [u32; N],
+        scratch: &mut [u32],
     ) -> Result<(), ClusterError> {
         if cfg.k0 == 0 || M == 0 || M > NO_CLUSTER as usize {
             return Err(ClusterError::BadConfig);
+        }
+        if scratch.len() < grid.len() || grid.len() > N {
+            return Err(ClusterError::ScratchTooSmall);
         }
         let f = grid.reachable_count();
         if f == 0 {
@@ -227,6 +248,19 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         Ok(())
     }
 
+    /// A borrowed, capacity-free view for the policies.
+    pub fn view(&self) -> ClustersRef<'_> {
+        let n = self.count as usize;
+        ClustersRef {
+            label: &self.label,
+            centroid: &self.centroid[..n],
+            visited: &self.visited[..n],
+            level: self.level,
+            last_level: self.last_level,
+            cfg: self.cfg,
+        }
+    }
+
     /// Number of clusters at this level.
     pub fn len(&self) -> usize {
         self.count as usize
@@ -234,6 +268,95 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// Whether there are no clusters.
     pub fn is_empty(&self) -> bool {
         self.count == 0
+    }
+    /// The refinement level `ℓ`.
+    pub fn level(&self) -> u8 {
+        self.level
+    }
+    /// Whether no finer level exists.
+    pub fn is_last_level(&self) -> bool {
+        self.last_level
+    }
+    /// See [`ClustersRef::label`].
+    pub fn label(&self, cell: usize) -> u8 {
+        self.view().label(cell)
+    }
+    /// See [`ClustersRef::centroid`].
+    pub fn centroid(&self, m: usize) -> Option<usize> {
+        self.view().centroid(m)
+    }
+    /// See [`ClustersRef::is_admissible`].
+    pub fn is_admissible(&self, m: usize) -> bool {
+        self.view().is_admissible(m)
+    }
+    /// See [`ClustersRef::admissible`].
+    pub fn admissible(&self) -> impl Iterator<Item = usize> + '_ {
+        self.view().admissible()
+    }
+    /// See [`ClustersRef::admissible_count`].
+    pub fn admissible_count(&self) -> usize {
+        self.view().admissible_count()
+    }
+
+    /// Mark cluster `m` visited (e.g. its centroid was reached or found
+    /// unreachable).
+    pub fn mark_visited(&mut self, m: usize) {
+        if m < self.len() {
+            self.visited[m] = true;
+        }
+    }
+    /// Mark every centroid located at `cell` visited. Returns whether any was.
+    pub fn visit_cell(&mut self, cell: usize) -> bool {
+        let mut any = false;
+        for m in 0..self.len() {
+            if self.centroid[m] as usize == cell && !self.visited[m] {
+                self.visited[m] = true;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// If every centroid is visited, refine to the next level (or, at the last
+    /// level, clear the visited marks). Returns whether anything changed.
+    pub fn refine_if_exhausted(
+        &mut self,
+        grid: GridRef<'_>,
+        scratch: &mut [u32],
+    ) -> Result<bool, ClusterError> {
+        if self.admissible_count() > 0 {
+            return Ok(false);
+        }
+        if self.last_level {
+            self.visited = [false; M];
+            return Ok(true);
+        }
+        let next = self.level.saturating_add(1);
+        self.build(grid, self.cfg, next, scratch)?;
+        Ok(true)
+    }
+}
+
+/// A borrowed, capacity-free view of [`Clusters`]: labels, centroids and the
+/// admissible mask of the current level.
+#[derive(Clone, Copy, Debug)]
+pub struct ClustersRef<'a> {
+    label: &'a [u8],
+    centroid: &'a [u16],
+    visited: &'a [bool],
+    level: u8,
+    last_level: bool,
+    cfg: ClusterConfig,
+}
+
+impl<'a> ClustersRef<'a> {
+    /// Number of clusters at this level.
+    pub fn len(&self) -> usize {
+        self.centroid.len()
+    }
+    /// Whether there are no clusters.
+    pub fn is_empty(&self) -> bool {
+        self.centroid.is_empty()
     }
     /// The refinement level `ℓ`.
     pub fn level(&self) -> u8 {
@@ -264,49 +387,13 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         m < self.len() && !self.visited[m]
     }
     /// Admissible cluster indices, ascending.
-    pub fn admissible(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.len()).filter(|&m| !self.visited[m])
+    pub fn admissible(&self) -> impl Iterator<Item = usize> + 'a {
+        let visited = self.visited;
+        (0..visited.len()).filter(move |&m| !visited[m])
     }
     /// Number of admissible clusters.
     pub fn admissible_count(&self) -> usize {
         self.admissible().count()
-    }
-    /// Mark cluster `m` visited (e.g. its centroid was reached or found
-    /// unreachable).
-    pub fn mark_visited(&mut self, m: usize) {
-        if m < self.len() {
-            self.visited[m] = true;
-        }
-    }
-    /// Mark every centroid located at `cell` visited. Returns whether any was.
-    pub fn visit_cell(&mut self, cell: usize) -> bool {
-        let mut any = false;
-        for m in 0..self.len() {
-            if self.centroid[m] as usize == cell && !self.visited[m] {
-                self.visited[m] = true;
-                any = true;
-            }
-        }
-        any
-    }
-
-    /// If every centroid is visited, refine to the next level (or, at the last
-    /// level, clear the visited marks). Returns whether anything changed.
-    pub fn refine_if_exhausted<const W: usize>(
-        &mut self,
-        grid: &Grid<N, W>,
-        scratch: &mut [u32; N],
-    ) -> Result<bool, ClusterError> {
-        if self.admissible_count() > 0 {
-            return Ok(false);
-        }
-        if self.last_level {
-            self.visited = [false; M];
-            return Ok(true);
-        }
-        let next = self.level.saturating_add(1);
-        self.build(grid, self.cfg, next, scratch)?;
-        Ok(true)
     }
 }
 
@@ -322,11 +409,11 @@ fn dist2(a: (i32, i32), b: (i32, i32)) -> u32 {
 
 /// The cell of `F` (restricted to cluster `only` if given) nearest fixed-point
 /// `p`; lowest index on ties. Returns `fallback` if there is none.
-fn nearest_member<const N: usize, const W: usize>(
-    grid: &Grid<N, W>,
+fn nearest_member(
+    grid: GridRef<'_>,
     only: Option<u8>,
     p: (i32, i32),
-    label: &[u8; N],
+    label: &[u8],
     fallback: usize,
 ) -> usize {
     let mut best = (fallback, u32::MAX);
@@ -345,7 +432,8 @@ fn nearest_member<const N: usize, const W: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::CellState;
+    use crate::map::grid::CellState;
+    use crate::map::grid::Grid;
     use proptest::prelude::*;
 
     type G = Grid<400, 13>;
@@ -369,8 +457,8 @@ mod tests {
             let mut a = Clusters::<400, 64>::new();
             let mut b = Clusters::<400, 64>::new();
             let mut s = [0u32; 400];
-            a.build(&g, ClusterConfig::default(), level, &mut s).unwrap();
-            b.build(&g, ClusterConfig::default(), level, &mut s).unwrap();
+            a.build(g.view(), ClusterConfig::default(), level, &mut s).unwrap();
+            b.build(g.view(), ClusterConfig::default(), level, &mut s).unwrap();
             prop_assert_eq!(&a.label[..], &b.label[..]);
             prop_assert_eq!(&a.centroid[..a.len()], &b.centroid[..b.len()]);
             let f = g.reachable_count();
@@ -394,7 +482,7 @@ mod tests {
         let mut cl = Clusters::<400, 32>::new();
         let mut s = [0u32; 400];
         cl.build(
-            &g,
+            g.view(),
             ClusterConfig {
                 k0: 4,
                 max_iterations: 20,
@@ -407,10 +495,10 @@ mod tests {
         let mut sizes = heapless::Vec::<usize, 8>::new();
         for _ in 0..6 {
             for m in 0..cl.len() {
-                assert!(!cl.refine_if_exhausted(&g, &mut s).unwrap());
+                assert!(!cl.refine_if_exhausted(g.view(), &mut s).unwrap());
                 cl.mark_visited(m);
             }
-            assert!(cl.refine_if_exhausted(&g, &mut s).unwrap());
+            assert!(cl.refine_if_exhausted(g.view(), &mut s).unwrap());
             sizes.push(cl.len()).unwrap();
         }
         assert_eq!(sizes.as_slice(), &[8, 16, 32, 32, 32, 32]);

@@ -12,13 +12,16 @@
 //! 0.30 m cells gives 0: the robot centred in a free cell touches no other
 //! cell, and the no-corner-cutting rule keeps diagonal moves clear.
 //!
-//! The planner keeps one distance field. A field computed *from the goal* is
-//! also the path: from any cell, the next waypoint is the neighbour that
+//! The planner keeps the traversable set, the allowed moves and the heap; the
+//! distance fields it computes are the caller's ([`DistanceField`]), so that
+//! two fields (from the robot, for the policies; from the goal, for steering)
+//! are two named things and no caller relies on the planner's last run. A
+//! field computed *from the goal* is also the path: from any cell, the next waypoint is the neighbour that
 //! minimises step cost + remaining distance, so a robot pushed off the path
 //! simply continues from where it is.
 
-use crate::bitset::BitSet;
-use crate::grid::{Grid, NEIGHBOURS8};
+use crate::map::bitset::BitSet;
+use crate::map::grid::{GridRef, NEIGHBOURS8};
 
 /// Cost of an orthogonal step.
 pub const ORTHO: u32 = 1000;
@@ -66,7 +69,6 @@ pub struct Planner<const N: usize, const W: usize> {
     trav: BitSet<W>,
     width: i32,
     height: i32,
-    dist: [u32; N],
     /// Per cell, bit `k` set if the step to neighbour `k` of
     /// [`NEIGHBOURS8`] is allowed (from [`Planner::step_allowed`], cached by
     /// `prepare` so that the searches test one bit).
@@ -75,7 +77,6 @@ pub struct Planner<const N: usize, const W: usize> {
     pos: [u16; N],
     len: usize,
     inflation: u8,
-    source: Option<usize>,
 }
 
 const NOT_IN_HEAP: u16 = u16::MAX;
@@ -93,20 +94,18 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             trav: BitSet::new(),
             width: 0,
             height: 0,
-            dist: [UNREACHED; N],
             moves: [0; N],
             heap: [0; N],
             pos: [NOT_IN_HEAP; N],
             len: 0,
             inflation: 0,
-            source: None,
         }
     }
 
     /// Compute the traversable set of `grid` for an obstacle inflation of
     /// `inflation` cells, and clear the field. Call again when the grid
     /// changes.
-    pub fn prepare(&mut self, grid: &Grid<N, W>, inflation: u8) {
+    pub fn prepare(&mut self, grid: GridRef<'_>, inflation: u8) {
         self.inflation = inflation;
         self.width = grid.width() as i32;
         self.height = grid.height() as i32;
@@ -133,8 +132,6 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             }
             self.moves[i] = m;
         }
-        self.dist = [UNREACHED; N];
-        self.source = None;
     }
 
     /// The obstacle inflation in cells.
@@ -152,33 +149,15 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             && self.trav.get((r * self.width + c) as usize)
     }
 
-    /// The cell the current field was computed from.
-    pub fn source(&self) -> Option<usize> {
-        self.source
-    }
-
-    /// Distance (millicells) from the field's source to `cell`, or
-    /// [`UNREACHED`].
-    pub fn distance(&self, cell: usize) -> u32 {
-        self.dist.get(cell).copied().unwrap_or(UNREACHED)
-    }
-
-    /// Distance in metres, or `None` if unreachable.
-    pub fn distance_m(&self, cell: usize, resolution: f32) -> Option<f32> {
-        match self.distance(cell) {
-            UNREACHED => None,
-            d => Some(d as f32 * 1e-3 * resolution),
-        }
-    }
-
-    /// Compute the distance field from `source` over traversable cells.
-    /// A non-traversable source leaves every cell unreached.
-    pub fn compute(&mut self, grid: &Grid<N, W>, source: usize) {
-        self.dist = [UNREACHED; N];
+    /// Compute the distance field from `source` over traversable cells into
+    /// `field`. A non-traversable source leaves every cell unreached.
+    pub fn compute(&mut self, grid: GridRef<'_>, source: usize, field: FieldMut<'_>) {
+        let dist = field.dist;
+        dist.iter_mut().for_each(|d| *d = UNREACHED);
+        *field.source = Some(source);
         self.pos = [NOT_IN_HEAP; N];
         self.len = 0;
-        self.source = Some(source);
-        let n = grid.len().min(N);
+        let n = grid.len().min(N).min(dist.len());
         if source >= n {
             return;
         }
@@ -186,12 +165,12 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         if !self.traversable(sc, sr) {
             return;
         }
-        self.dist[source] = 0;
-        self.push(source);
+        dist[source] = 0;
+        self.push(dist, source);
         let offsets = self.offsets();
         // Each cell is popped at most once: at most n iterations.
-        while let Some(cell) = self.pop() {
-            let d = self.dist[cell];
+        while let Some(cell) = self.pop(dist) {
+            let d = dist[cell];
             let moves = self.moves[cell];
             for (i, off) in offsets.iter().enumerate() {
                 if moves & (1 << i) == 0 {
@@ -203,12 +182,12 @@ impl<const N: usize, const W: usize> Planner<N, W> {
                     continue;
                 }
                 let nd = d.saturating_add(if i < 4 { ORTHO } else { DIAG });
-                if nd < self.dist[j] {
-                    self.dist[j] = nd;
+                if nd < dist[j] {
+                    dist[j] = nd;
                     if self.pos[j] == NOT_IN_HEAP {
-                        self.push(j);
+                        self.push(dist, j);
                     } else {
-                        self.sift_up(self.pos[j] as usize);
+                        self.sift_up(dist, self.pos[j] as usize);
                     }
                 }
             }
@@ -243,12 +222,14 @@ impl<const N: usize, const W: usize> Planner<N, W> {
     /// next (minimum step cost + remaining distance, first in
     /// [`NEIGHBOURS8`] order on ties), or `None` at the goal or when the goal
     /// is unreachable from `cell`.
-    pub fn next_step(&self, grid: &Grid<N, W>, cell: usize) -> Option<usize> {
-        let here = self.distance(cell);
+    pub fn next_step(&self, field: FieldRef<'_>, cell: usize) -> Option<usize> {
+        let here = field.distance(cell);
         if here == 0 || here == UNREACHED {
             return None;
         }
-        let n = grid.len().min(N);
+        let n = ((self.width * self.height) as usize)
+            .min(N)
+            .min(field.dist.len());
         let moves = self.moves[cell];
         let mut best: Option<(usize, u32)> = None;
         for (i, off) in self.offsets().iter().enumerate() {
@@ -259,7 +240,7 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             if j >= n {
                 continue;
             }
-            let dj = self.dist[j];
+            let dj = field.dist[j];
             if dj == UNREACHED || dj >= here {
                 continue;
             }
@@ -274,8 +255,8 @@ impl<const N: usize, const W: usize> Planner<N, W> {
     /// Write the path from `cell` to the field's source into `out` (starting
     /// with `cell`). Returns the number of cells written; stops when `out` is
     /// full.
-    pub fn path(&self, grid: &Grid<N, W>, cell: usize, out: &mut [u16]) -> usize {
-        if self.distance(cell) == UNREACHED {
+    pub fn path(&self, field: FieldRef<'_>, cell: usize, out: &mut [u16]) -> usize {
+        if field.distance(cell) == UNREACHED {
             return 0;
         }
         let mut n = 0;
@@ -283,22 +264,22 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         while let (Some(c), Some(slot)) = (cur, out.get_mut(n)) {
             *slot = c as u16;
             n += 1;
-            cur = self.next_step(grid, c);
+            cur = self.next_step(field, c);
         }
         n
     }
 
-    fn push(&mut self, cell: usize) {
+    fn push(&mut self, dist: &[u32], cell: usize) {
         if self.len >= N {
             return;
         }
         self.heap[self.len] = cell as u16;
         self.pos[cell] = self.len as u16;
         self.len += 1;
-        self.sift_up(self.len - 1);
+        self.sift_up(dist, self.len - 1);
     }
 
-    fn pop(&mut self) -> Option<usize> {
+    fn pop(&mut self, dist: &[u32]) -> Option<usize> {
         if self.len == 0 {
             return None;
         }
@@ -309,22 +290,22 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             let last = self.heap[self.len];
             self.heap[0] = last;
             self.pos[last as usize] = 0;
-            self.sift_down(0);
+            self.sift_down(dist, 0);
         }
         Some(top)
     }
 
     /// Heap order: distance, then cell index (a total order, so the pop
     /// sequence is deterministic).
-    fn less(&self, a: u16, b: u16) -> bool {
-        let (da, db) = (self.dist[a as usize], self.dist[b as usize]);
+    fn less(dist: &[u32], a: u16, b: u16) -> bool {
+        let (da, db) = (dist[a as usize], dist[b as usize]);
         da < db || (da == db && a < b)
     }
 
-    fn sift_up(&mut self, mut i: usize) {
+    fn sift_up(&mut self, dist: &[u32], mut i: usize) {
         while i > 0 {
             let parent = (i - 1) / 2;
-            if self.less(self.heap[i], self.heap[parent]) {
+            if Self::less(dist, self.heap[i], self.heap[parent]) {
                 self.swap(i, parent);
                 i = parent;
             } else {
@@ -333,14 +314,14 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         }
     }
 
-    fn sift_down(&mut self, mut i: usize) {
+    fn sift_down(&mut self, dist: &[u32], mut i: usize) {
         loop {
             let (l, r) = (2 * i + 1, 2 * i + 2);
             let mut m = i;
-            if l < self.len && self.less(self.heap[l], self.heap[m]) {
+            if l < self.len && Self::less(dist, self.heap[l], self.heap[m]) {
                 m = l;
             }
-            if r < self.len && self.less(self.heap[r], self.heap[m]) {
+            if r < self.len && Self::less(dist, self.heap[r], self.heap[m]) {
                 m = r;
             }
             if m == i {
@@ -358,10 +339,108 @@ impl<const N: usize, const W: usize> Planner<N, W> {
     }
 }
 
+/// A distance field over the grid's cells (millicells from its source, or
+/// [`UNREACHED`]), owned by the caller of [`Planner::compute`].
+#[derive(Clone, Debug)]
+pub struct DistanceField<const N: usize> {
+    dist: [u32; N],
+    source: Option<usize>,
+}
+
+impl<const N: usize> Default for DistanceField<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> DistanceField<N> {
+    /// A field with every cell unreached and no source.
+    pub const fn new() -> Self {
+        Self {
+            dist: [UNREACHED; N],
+            source: None,
+        }
+    }
+    /// Every cell unreached, no source (in place: no `[u32; N]` temporary).
+    pub fn clear(&mut self) {
+        self.dist.iter_mut().for_each(|d| *d = UNREACHED);
+        self.source = None;
+    }
+    /// The read-only view.
+    pub fn view(&self) -> FieldRef<'_> {
+        FieldRef {
+            dist: &self.dist,
+            source: self.source,
+        }
+    }
+    /// The view [`Planner::compute`] writes.
+    pub fn view_mut(&mut self) -> FieldMut<'_> {
+        FieldMut {
+            dist: &mut self.dist,
+            source: &mut self.source,
+        }
+    }
+    /// Lend the storage as scratch (cluster seeding); the field is then
+    /// invalid (no source) until computed again.
+    pub fn as_scratch(&mut self) -> &mut [u32] {
+        self.source = None;
+        &mut self.dist
+    }
+    /// See [`FieldRef::source`].
+    pub fn source(&self) -> Option<usize> {
+        self.source
+    }
+    /// See [`FieldRef::distance`].
+    pub fn distance(&self, cell: usize) -> u32 {
+        self.view().distance(cell)
+    }
+    /// See [`FieldRef::distance_m`].
+    pub fn distance_m(&self, cell: usize, resolution: f32) -> Option<f32> {
+        self.view().distance_m(cell, resolution)
+    }
+}
+
+/// A borrowed, capacity-free distance field.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldRef<'a> {
+    dist: &'a [u32],
+    source: Option<usize>,
+}
+
+impl<'a> FieldRef<'a> {
+    /// The cell the field was computed from (`None`: not computed).
+    pub fn source(&self) -> Option<usize> {
+        self.source
+    }
+    /// Distance (millicells) from the source to `cell`, or [`UNREACHED`].
+    pub fn distance(&self, cell: usize) -> u32 {
+        self.dist.get(cell).copied().unwrap_or(UNREACHED)
+    }
+    /// Distance in metres, or `None` if unreachable.
+    pub fn distance_m(&self, cell: usize, resolution: f32) -> Option<f32> {
+        match self.distance(cell) {
+            UNREACHED => None,
+            d => Some(d as f32 * 1e-3 * resolution),
+        }
+    }
+    /// The distances, one per cell.
+    pub fn as_slice(&self) -> &'a [u32] {
+        self.dist
+    }
+}
+
+/// A borrowed distance field for [`Planner::compute`] to write.
+#[derive(Debug)]
+pub struct FieldMut<'a> {
+    dist: &'a mut [u32],
+    source: &'a mut Option<usize>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::CellState;
+    use crate::map::grid::CellState;
+    use crate::map::grid::Grid;
     use proptest::prelude::*;
 
     type G = Grid<100, 4>;
@@ -404,12 +483,13 @@ mod tests {
         let mut g = G::new(3, 3, 0.3, (0.0, 0.0)).unwrap();
         g.set(1, 0, CellState::Occupied).unwrap();
         let mut p = Planner::<100, 4>::new();
-        p.prepare(&g, 0);
-        p.compute(&g, g.index(0, 0).unwrap());
+        p.prepare(g.view(), 0);
+        let mut f = DistanceField::<100>::new();
+        p.compute(g.view(), g.index(0, 0).unwrap(), f.view_mut());
         // The diagonal (0,0)->(1,1) would clip the wall at (1,0): go via (0,1).
-        assert_eq!(p.distance(g.index(1, 1).unwrap()), 2 * ORTHO);
+        assert_eq!(f.distance(g.index(1, 1).unwrap()), 2 * ORTHO);
         // (1,1)->(2,0) is blocked the same way: (0,0)->(0,1)->(1,1)->(2,1)->(2,0).
-        assert_eq!(p.distance(g.index(2, 0).unwrap()), 4 * ORTHO);
+        assert_eq!(f.distance(g.index(2, 0).unwrap()), 4 * ORTHO);
     }
 
     #[test]
@@ -428,13 +508,14 @@ mod tests {
                 if *w && i % 3 == 0 { g.set_index(i, CellState::Occupied); }
             }
             let mut p = Planner::<100, 4>::new();
-            p.prepare(&g, 0);
-            p.compute(&g, src);
+            p.prepare(g.view(), 0);
+        let mut f = DistanceField::<100>::new();
+            p.compute(g.view(), src, f.view_mut());
             let want = reference(&g, &p, src);
-            for c in 0..100 { prop_assert_eq!(p.distance(c), want[c]); }
+            for c in 0..100 { prop_assert_eq!(f.distance(c), want[c]); }
             // The path from dst back to src steps through traversable cells and sums to the distance.
             let mut path = [0u16; 100];
-            let n = p.path(&g, dst, &mut path);
+            let n = p.path(f.view(), dst, &mut path);
             if want[dst] == UNREACHED { prop_assert_eq!(n, 0); } else {
                 prop_assert_eq!(path[n - 1] as usize, src);
                 let mut len = 0;

@@ -69,6 +69,8 @@ pub const fn words_for(cells: usize) -> usize {
 
 /// Compiled capacities for the paper's two scenes (see `memory-budget.md`).
 pub mod presets {
+    use crate::map::grid::Grid;
+    use crate::searcher::Searcher;
     use crate::words_for;
 
     /// Tracked classes in the presets: the paper's six targets.
@@ -93,4 +95,19 @@ pub mod presets {
     pub const APARTMENT_WORDS: usize = words_for(APARTMENT_CELLS);
     /// Apartment candidate capacity (the built-in apartment has 468).
     pub const APARTMENT_CANDIDATES: usize = 512;
+
+    /// The office grid type: `N` and `W` filled in.
+    pub type OfficeGrid = Grid<OFFICE_CELLS, OFFICE_WORDS>;
+    /// The office searcher type for policy `P`.
+    pub type OfficeSearcher<P> = Searcher<P, K, OFFICE_CELLS, OFFICE_WORDS, OFFICE_CANDIDATES, M>;
+    /// The apartment grid type.
+    pub type ApartmentGrid = Grid<APARTMENT_CELLS, APARTMENT_WORDS>;
+    /// The apartment searcher type for policy `P`.
+    pub type ApartmentSearcher<P> =
+        Searcher<P, K, APARTMENT_CELLS, APARTMENT_WORDS, APARTMENT_CANDIDATES, M>;
 }
+
+/// The README's examples, compiled and run as doctests (`cargo test --doc`).
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+pub struct ReadmeDoctests;

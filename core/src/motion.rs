@@ -11,15 +11,16 @@ use crate::map::pose::{wrap_angle, Pose};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Primitive {
     /// Move `forward_step` along the heading.
-    MoveForward = 0,
+    MoveForward,
     /// Rotate `turn_step` counter-clockwise.
-    TurnLeft = 1,
+    TurnLeft,
     /// Rotate `turn_step` clockwise.
-    TurnRight = 2,
+    TurnRight,
 }
 
 impl Primitive {
-    /// All primitives, in RWS's sampling order.
+    /// All primitives, in RWS's sampling order (an iteration order only: the
+    /// wire has its own codes, [`crate::wire::primitive_code`]).
     pub const ALL: [Primitive; 3] = [
         Primitive::MoveForward,
         Primitive::TurnLeft,

@@ -121,6 +121,23 @@ pub enum SearchError {
     NotReady,
 }
 
+impl core::fmt::Display for SearchError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            SearchError::Grid(e) => write!(f, "grid: {e}"),
+            SearchError::Belief(e) => write!(f, "belief: {e}"),
+            SearchError::Cluster(e) => write!(f, "clusters: {e}"),
+            SearchError::Update(e) => write!(f, "frame refused: {e}"),
+            SearchError::TargetNotTracked => f.write_str("the target class is not tracked"),
+            SearchError::BadConfig => f.write_str("a search setting is out of range"),
+            SearchError::Finished => f.write_str("the episode has ended; reset first"),
+            SearchError::NotReady => f.write_str("not ready: reset (or observe) first"),
+        }
+    }
+}
+
+impl core::error::Error for SearchError {}
+
 /// Counters for one episode.
 #[derive(Clone, Copy, PartialEq, Debug, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

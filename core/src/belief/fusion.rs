@@ -29,6 +29,19 @@ pub enum FusionError {
     InvalidPrior,
 }
 
+impl core::fmt::Display for FusionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            FusionError::InvalidEvidence => {
+                "the observation vector is not a finite positive distribution"
+            }
+            FusionError::InvalidPrior => "the Dirichlet parameters are not finite and positive",
+        })
+    }
+}
+
+impl core::error::Error for FusionError {}
+
 /// Apply eq. (kaplan_update) to `beta` in place.
 pub fn kaplan_update<const K: usize>(
     beta: &mut Dirichlet<K>,

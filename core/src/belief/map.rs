@@ -39,6 +39,23 @@ pub enum BeliefError {
     Fusion(FusionError),
 }
 
+impl core::fmt::Display for BeliefError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            BeliefError::TooManyCandidates { needed, capacity } => write!(
+                f,
+                "the map has {needed} candidate cells; the compiled capacity is {capacity}"
+            ),
+            BeliefError::GridTooLarge => {
+                f.write_str("the grid is larger than the belief's capacity")
+            }
+            BeliefError::Fusion(e) => write!(f, "fusion: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for BeliefError {}
+
 /// Beliefs over `K` classes for up to `C` candidate cells of an `N`-cell grid.
 #[derive(Clone, Debug)]
 pub struct Belief<const K: usize, const N: usize, const C: usize> {

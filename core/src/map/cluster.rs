@@ -74,6 +74,18 @@ pub enum ClusterError {
     ScratchTooSmall,
 }
 
+impl core::fmt::Display for ClusterError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ClusterError::NoFreeCells => "the reachable free set F is empty",
+            ClusterError::BadConfig => "k0 is zero or the cluster capacity is 0 or above 255",
+            ClusterError::ScratchTooSmall => "the scratch slice is shorter than the grid",
+        })
+    }
+}
+
+impl core::error::Error for ClusterError {}
+
 /// A cluster of the current level, by index (`0..len`). A newtype so that a
 /// cluster cannot be confused with a cell ([`crate::map::grid::CellId`]). It
 /// serialises as its `u16`.

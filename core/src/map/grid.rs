@@ -77,10 +77,47 @@ pub enum GridError {
     NoFreeCell,
 }
 
+impl core::fmt::Display for GridError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            GridError::TooLarge { cells, capacity } => write!(
+                f,
+                "the map has {cells} cells; the compiled capacity is {capacity}"
+            ),
+            GridError::Empty => f.write_str("width or height is zero"),
+            GridError::BadResolution => f.write_str("resolution is not a finite positive number"),
+            GridError::BadOrigin => f.write_str("origin is not finite"),
+            GridError::CapacityMismatch => {
+                f.write_str("the bit-set word count W is not words_for(N)")
+            }
+            GridError::OutOfBounds => f.write_str("cell coordinates outside the grid"),
+            GridError::StartNotFree => f.write_str("the start cell is not free"),
+            GridError::NoFreeCell => f.write_str("the map has no free cell"),
+        }
+    }
+}
+
+impl core::error::Error for GridError {}
+
 /// Default grid resolution, metres per cell (Sec. IV-A: 0.30 m).
 pub const DEFAULT_RESOLUTION: f32 = 0.30;
 
-/// An occupancy grid with room for `N` cells; `W` must be [`words_for`]`(N)`.
+/// An occupancy grid with room for `N` cells; `W` must be [`words_for`]`(N)`
+/// (or use a preset type such as [`crate::presets::OfficeGrid`]).
+///
+/// ```
+/// use objsearch_core::{words_for, CellState, Grid};
+/// let mut g = Grid::<64, { words_for(64) }>::new(8, 6, 0.30, (0.0, 0.0))?;
+/// for c in 0..8 {
+///     g.set(c, 0, CellState::Occupied)?; // a wall along the bottom
+/// }
+/// g.derive(None)?; // reachable free cells F and the candidate cells
+/// assert_eq!(g.reachable_count(), 8 * 5);
+/// assert!(g.is_candidate(g.index(3, 0).unwrap()));
+/// // Algorithms take the capacity-free view.
+/// assert_eq!(g.view().cell_at(0.45, 0.45), g.index(1, 1));
+/// # Ok::<(), objsearch_core::GridError>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct Grid<const N: usize, const W: usize> {
     width: u16,

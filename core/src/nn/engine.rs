@@ -17,6 +17,20 @@ pub enum EngineError {
     EmptyGrid,
 }
 
+impl core::fmt::Display for EngineError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            EngineError::ScratchTooSmall => {
+                "the int8 scratch buffer is smaller than the grid needs"
+            }
+            EngineError::BadBuffer => "an input or output buffer does not match the grid size",
+            EngineError::EmptyGrid => "the grid has no cells",
+        })
+    }
+}
+
+impl core::error::Error for EngineError {}
+
 /// A validated int8 network over borrowed weight bytes.
 #[derive(Clone, Copy, Debug)]
 pub struct Int8Net<'a> {

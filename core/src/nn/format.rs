@@ -115,6 +115,8 @@ impl core::fmt::Display for WeightsError {
     }
 }
 
+impl core::error::Error for WeightsError {}
+
 /// Read little-endian `i32` number `i` of a byte slice (0 if out of range).
 #[inline]
 pub fn le_i32(bytes: &[u8], i: usize) -> i32 {

@@ -18,6 +18,18 @@ pub enum CalibrationError {
     LengthMismatch,
 }
 
+impl core::fmt::Display for CalibrationError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            CalibrationError::NonFiniteLogit => "a logit is NaN or infinite",
+            CalibrationError::BadTemperature => "the temperature is not a finite positive number",
+            CalibrationError::LengthMismatch => "the logits and the output have different lengths",
+        })
+    }
+}
+
+impl core::error::Error for CalibrationError {}
+
 /// Write `softmax(logits / temperature)` into `out`.
 ///
 /// Also fails on a temperature so small that `z / T` overflows.

@@ -105,6 +105,18 @@ pub enum ProjectionError {
     BadPose,
 }
 
+impl core::fmt::Display for ProjectionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ProjectionError::BadDepth => "depth is not a finite positive number",
+            ProjectionError::PixelOutsideImage => "the pixel is outside the image",
+            ProjectionError::BadPose => "the pose is not finite",
+        })
+    }
+}
+
+impl core::error::Error for ProjectionError {}
+
 /// A camera: intrinsics, mount, and the range beyond which it reports nothing.
 #[derive(Clone, Copy, PartialEq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

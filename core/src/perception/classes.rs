@@ -118,6 +118,17 @@ pub enum ClassMapError {
     Duplicate(u8),
 }
 
+impl core::fmt::Display for ClassMapError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ClassMapError::BadId(id) => write!(f, "COCO id {id} is not one of the 80 classes"),
+            ClassMapError::Duplicate(id) => write!(f, "COCO id {id} is tracked twice"),
+        }
+    }
+}
+
+impl core::error::Error for ClassMapError {}
+
 /// The `K` tracked classes, as COCO ids. Tracked index `k` is `tracked()[k]`.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

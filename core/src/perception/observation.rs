@@ -88,6 +88,21 @@ pub enum DropReason {
     OverCapacity = 5,
 }
 
+impl core::fmt::Display for DropReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            DropReason::NonFiniteLogits => "a logit is NaN or infinite",
+            DropReason::BadDepth => "depth is not a finite positive number",
+            DropReason::PixelOutsideImage => "the box centre is outside the image",
+            DropReason::OffMap => "the detection projects off the map",
+            DropReason::NoCandidateNearby => "no candidate cell within the snapping radius",
+            DropReason::OverCapacity => "more detections in the frame than the per-frame capacity",
+        })
+    }
+}
+
+impl core::error::Error for DropReason {}
+
 /// Number of [`DropReason`] variants.
 pub const DROP_REASONS: usize = 6;
 
@@ -197,6 +212,20 @@ pub enum UpdateError {
     /// The belief rejected an observation (cannot happen with valid config).
     Belief(BeliefError),
 }
+
+impl core::fmt::Display for UpdateError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            UpdateError::BadPose => f.write_str("the pose is not finite"),
+            UpdateError::PoseOffMap => f.write_str("the pose is off the map"),
+            UpdateError::PoseNotFree => f.write_str("the pose is not in a free cell"),
+            UpdateError::BadConfig => f.write_str("a perception setting is out of range"),
+            UpdateError::Belief(e) => write!(f, "belief: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for UpdateError {}
 
 /// Check a pose against the grid: finite, on the map, in a free cell.
 pub fn check_pose(grid: GridRef<'_>, pose: &Pose) -> Result<usize, UpdateError> {

@@ -152,17 +152,18 @@ pub fn random_selectable<const K: usize>(ctx: &Context<'_, K>, rng: &mut Rng) ->
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Method {
     /// Random Walk Search.
-    Rws = 0,
+    Rws,
     /// Progressive Cluster Sweep Search.
-    Pcss = 1,
+    Pcss,
     /// Bayesian Belief-Utility Maximisation Search.
-    Bbums = 2,
+    Bbums,
     /// Bayesian Belief-Driven Policy Search.
-    Bbdps = 3,
+    Bbdps,
 }
 
 impl Method {
-    /// All methods, in the paper's table order.
+    /// All methods, in the paper's table order (an iteration order only: the
+    /// wire has its own codes, [`crate::wire::method_code`]).
     pub const ALL: [Method; 4] = [Method::Rws, Method::Pcss, Method::Bbums, Method::Bbdps];
 
     /// Lower-case name as in the CLI (`rws`, `pcss`, `bbums`, `bbdps`).
@@ -178,11 +179,6 @@ impl Method {
     /// Parse a lower-case name.
     pub fn from_name(s: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.name() == s)
-    }
-
-    /// From the wire code.
-    pub fn from_code(c: u8) -> Option<Method> {
-        Method::ALL.get(c as usize).copied()
     }
 }
 

@@ -41,6 +41,16 @@ pub enum TensorError {
     BufferTooSmall,
 }
 
+impl core::fmt::Display for TensorError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            TensorError::BufferTooSmall => "the tensor buffer is shorter than channels x cells, or the channel count is not 4 or 5",
+        })
+    }
+}
+
+impl core::error::Error for TensorError {}
+
 /// Write `T_t` as bytes into `out`: `channels` planes (4, or 5 with the
 /// geodesic-distance plane from `robot_field`, the distance field from the
 /// robot's cell) of `grid.len()` bytes each.

@@ -20,6 +20,20 @@ pub enum FrameError {
     Serialize,
 }
 
+impl core::fmt::Display for FrameError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            FrameError::Oversize => "more bytes than the decoder holds before a delimiter",
+            FrameError::BadCobs => "bad COBS encoding",
+            FrameError::BadCrc => "CRC mismatch",
+            FrameError::BufferTooSmall => "the output buffer is too small",
+            FrameError::Serialize => "the message could not be serialised",
+        })
+    }
+}
+
+impl core::error::Error for FrameError {}
+
 /// COBS-encode `src` into `dst` (no delimiter). Returns the encoded length.
 pub fn cobs_encode(src: &[u8], dst: &mut [u8]) -> Result<usize, FrameError> {
     let mut code_at = 0usize;
@@ -82,6 +96,22 @@ pub fn cobs_decode_in_place(buf: &mut [u8]) -> Result<usize, FrameError> {
 
 /// Encode a message as a complete frame (body and delimiter) into `out`,
 /// using `scratch` for the payload. Returns the frame length.
+///
+/// ```
+/// use objsearch_core::wire::{decode_mcu, encode_frame, FrameDecoder, McuMsg, MAX_FRAME};
+/// let (mut scratch, mut frame) = ([0u8; 64], [0u8; 64]);
+/// let n = encode_frame(&McuMsg::GaveUp, &mut scratch, &mut frame).unwrap();
+/// assert_eq!(frame[n - 1], 0); // the delimiter
+/// let mut rx = FrameDecoder::<MAX_FRAME>::new();
+/// let mut got = None;
+/// for &b in &frame[..n] {
+///     if let Some(done) = rx.push(b) {
+///         done.unwrap();
+///         got = Some(decode_mcu(rx.payload()).unwrap());
+///     }
+/// }
+/// assert_eq!(got, Some(McuMsg::GaveUp));
+/// ```
 pub fn encode_frame<M: Serialize>(
     msg: &M,
     scratch: &mut [u8],

@@ -14,8 +14,10 @@
 //! dropped at the next delimiter. No input byte sequence can make it panic
 //! or grow.
 
+use crate::motion::Primitive;
 use crate::perception::classes::NUM_COCO;
 use crate::perception::observation::Detection;
+use crate::policy::Method;
 pub mod framing;
 
 pub use framing::{cobs_decode_in_place, cobs_encode, encode_frame, FrameDecoder, FrameError};
@@ -80,7 +82,7 @@ pub enum HostMsg<'a> {
         eta: f32,
         /// Distance decay λ.
         lambda: f32,
-        /// Method code (`policy::Method as u8`).
+        /// Method code ([`method_code`]).
         method: u8,
         /// Episode seed.
         seed: u64,
@@ -136,7 +138,7 @@ pub const STAGE_CHUNK: usize = 64;
 pub enum McuMsg {
     /// Ready for the next message.
     Ready,
-    /// Execute this primitive (`motion::Primitive as u8`).
+    /// Execute this primitive ([`primitive_code`]).
     Primitive(u8),
     /// Target found.
     Found {
@@ -226,6 +228,26 @@ pub enum ErrorCode {
     Finished = 11,
 }
 
+impl core::fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            ErrorCode::BadCrc => "frame CRC mismatch",
+            ErrorCode::BadCobs => "bad COBS encoding",
+            ErrorCode::Oversize => "frame too large",
+            ErrorCode::Malformed => "malformed message",
+            ErrorCode::BadVersion => "protocol version mismatch",
+            ErrorCode::NotReady => "not ready (no map or configuration yet)",
+            ErrorCode::BadMap => "the map was refused (too large for this board, or invalid)",
+            ErrorCode::BadConfig => "the configuration was refused",
+            ErrorCode::BadObservation => "the observation was refused",
+            ErrorCode::NoWeights => "no valid weights with that CRC on the MCU",
+            ErrorCode::Finished => "the episode has ended",
+        })
+    }
+}
+
+impl core::error::Error for ErrorCode {}
+
 impl FrameError {
     /// The wire error code for a dropped frame.
     pub fn code(self) -> ErrorCode {
@@ -235,6 +257,47 @@ impl FrameError {
             FrameError::BadCrc => ErrorCode::BadCrc,
             FrameError::Serialize => ErrorCode::Malformed,
         }
+    }
+}
+
+/// The wire code of a primitive. Fixed here, apart from any list order, so
+/// that reordering [`Primitive::ALL`] cannot change the protocol.
+pub const fn primitive_code(p: Primitive) -> u8 {
+    match p {
+        Primitive::MoveForward => 0,
+        Primitive::TurnLeft => 1,
+        Primitive::TurnRight => 2,
+    }
+}
+
+/// The primitive of a wire code, or `None` for an unknown code.
+pub const fn primitive_from_code(c: u8) -> Option<Primitive> {
+    match c {
+        0 => Some(Primitive::MoveForward),
+        1 => Some(Primitive::TurnLeft),
+        2 => Some(Primitive::TurnRight),
+        _ => None,
+    }
+}
+
+/// The wire code of a method. Fixed here, apart from [`Method::ALL`]'s order.
+pub const fn method_code(m: Method) -> u8 {
+    match m {
+        Method::Rws => 0,
+        Method::Pcss => 1,
+        Method::Bbums => 2,
+        Method::Bbdps => 3,
+    }
+}
+
+/// The method of a wire code, or `None` for an unknown code.
+pub const fn method_from_code(c: u8) -> Option<Method> {
+    match c {
+        0 => Some(Method::Rws),
+        1 => Some(Method::Pcss),
+        2 => Some(Method::Bbums),
+        3 => Some(Method::Bbdps),
+        _ => None,
     }
 }
 
@@ -279,6 +342,24 @@ pub fn unpack_detection(bytes: &[u8], i: usize) -> Option<Detection> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wire_codes_are_fixed_and_round_trip() {
+        // The codes of docs/protocol.md, whatever the order of the lists.
+        assert_eq!(primitive_code(Primitive::MoveForward), 0);
+        assert_eq!(primitive_code(Primitive::TurnLeft), 1);
+        assert_eq!(primitive_code(Primitive::TurnRight), 2);
+        assert_eq!(method_code(Method::Rws), 0);
+        assert_eq!(method_code(Method::Bbdps), 3);
+        for p in Primitive::ALL {
+            assert_eq!(primitive_from_code(primitive_code(p)), Some(p));
+        }
+        for m in Method::ALL {
+            assert_eq!(method_from_code(method_code(m)), Some(m));
+        }
+        assert_eq!(primitive_from_code(3), None);
+        assert_eq!(method_from_code(4), None);
+    }
 
     #[test]
     fn cobs_known_vectors() {

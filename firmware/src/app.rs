@@ -18,19 +18,19 @@
 
 use crate::capacity::{FwSearcher, K, N, W};
 use crate::policies::{FwNet, Policies};
-use objsearch_core::camera::Pose;
-use objsearch_core::classes::ClassMap;
-use objsearch_core::dqn::Int8Net;
-use objsearch_core::grid::{CellState, Grid};
-use objsearch_core::observation::{Detection, UpdateError, MAX_DETECTIONS};
+use objsearch_core::map::grid::{CellState, Grid};
+use objsearch_core::map::pose::Pose;
+use objsearch_core::nn::format::WeightsError;
+use objsearch_core::nn::Int8Net;
+use objsearch_core::perception::classes::ClassMap;
+use objsearch_core::perception::observation::{Detection, UpdateError, MAX_DETECTIONS};
 use objsearch_core::policy::Method;
 use objsearch_core::presets::TRACKED;
-use objsearch_core::protocol::{
-    unpack_detection, ErrorCode, HostMsg, McuMsg, Stats, DETECTION_BYTES, MAP_CHUNK_BYTES,
-    PROTOCOL_VERSION, STAGE_CHUNK,
-};
 use objsearch_core::searcher::{SearchConfig, SearchError, Searcher, Step};
-use objsearch_core::weights::WeightsError;
+use objsearch_core::wire::{
+    method_from_code, primitive_code, unpack_detection, ErrorCode, HostMsg, McuMsg, Stats,
+    DETECTION_BYTES, MAP_CHUNK_BYTES, PROTOCOL_VERSION, STAGE_CHUNK,
+};
 use objsearch_core::NUM_COCO;
 
 /// Bytes of the 2-bit occupancy map at capacity.
@@ -350,7 +350,7 @@ impl App {
         seed: u64,
         weights_crc: u32,
     ) -> Result<McuMsg, ErrorCode> {
-        let method = Method::from_code(method).ok_or(ErrorCode::BadConfig)?;
+        let method = method_from_code(method).ok_or(ErrorCode::BadConfig)?;
         let ok = temperature.is_finite()
             && temperature > 0.0
             && tau.is_finite()
@@ -500,8 +500,11 @@ impl App {
         s.step_total = s.step_total.saturating_add(ins);
         s.step_max = s.step_max.max(ins.min(u32::MAX as u64) as u32);
         let reply = match step {
-            Step::Act(p) => McuMsg::Primitive(p as u8),
-            Step::Found { cell, confidence } => McuMsg::Found { cell, confidence },
+            Step::Act(p) => McuMsg::Primitive(primitive_code(p)),
+            Step::Found { cell, confidence } => McuMsg::Found {
+                cell: cell.0,
+                confidence,
+            },
             Step::GaveUp => McuMsg::GaveUp,
         };
         self.last = Some((seq, reply));

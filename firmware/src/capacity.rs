@@ -25,7 +25,7 @@ pub const M: usize = presets::M;
 /// grid of this side; smaller maps use less).
 pub const DQN_SIDE: usize = 46;
 /// int8 activation scratch for the larger (5-channel) variant.
-pub const SCRATCH: usize = objsearch_core::dqn::scratch_len(5, DQN_SIDE, DQN_SIDE);
+pub const SCRATCH: usize = objsearch_core::nn::scratch_len(5, DQN_SIDE, DQN_SIDE);
 
 /// The firmware's searcher type.
 pub type FwSearcher = Searcher<Policies, K, N, W, C, M>;
@@ -63,11 +63,11 @@ pub const COMPONENTS: [(&str, usize); 11] = [
     ),
     (
         "Planner",
-        core::mem::size_of::<objsearch_core::planner::Planner<N, W>>(),
+        core::mem::size_of::<objsearch_core::map::planner::Planner<N, W>>(),
     ),
     (
         "Clusters",
-        core::mem::size_of::<objsearch_core::cluster::Clusters<N, M>>(),
+        core::mem::size_of::<objsearch_core::map::cluster::Clusters<N, M>>(),
     ),
     ("Grid", core::mem::size_of::<objsearch_core::Grid<N, W>>()),
     ("Policies (4 methods)", core::mem::size_of::<Policies>()),
@@ -79,13 +79,12 @@ pub const COMPONENTS: [(&str, usize); 11] = [
     (
         "detection buffer",
         core::mem::size_of::<
-            [objsearch_core::Detection; objsearch_core::observation::MAX_DETECTIONS],
+            [objsearch_core::Detection; objsearch_core::perception::observation::MAX_DETECTIONS],
         >(),
     ),
     (
         "frame decoder",
-        core::mem::size_of::<
-            objsearch_core::protocol::FrameDecoder<{ objsearch_core::protocol::MAX_FRAME }>,
-        >(),
+        core::mem::size_of::<objsearch_core::wire::FrameDecoder<{ objsearch_core::wire::MAX_FRAME }>>(
+        ),
     ),
 ];

@@ -7,10 +7,10 @@
 //! method switch is a byte write. The decisions are the same as `AnyPolicy`'s
 //! (the HIL parity test in `tests/tests/hil.rs` checks it).
 
-use crate::capacity::{C, K, M, N, SCRATCH, W};
-use objsearch_core::dqn::{EngineError, Int8Net};
+use crate::capacity::{K, M, N, SCRATCH};
+use objsearch_core::nn::{EngineError, Int8Net};
 use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
-use objsearch_core::rng::Rng;
+use objsearch_core::util::rng::Rng;
 
 /// Why the firmware's network could not run.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -112,8 +112,8 @@ impl Policies {
     }
 }
 
-impl Policy<K, N, W, C, M> for Policies {
-    fn choose(&mut self, ctx: &Context<'_, K, N, W, C, M>, rng: &mut Rng) -> Choice {
+impl Policy<K> for Policies {
+    fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         match self.method {
             Method::Rws => Rws.choose(ctx, rng),
             Method::Pcss => Pcss.choose(ctx, rng),

@@ -1,10 +1,10 @@
-//! Boot self-test of the `SMLAD` kernels (`objsearch_core::dsp`): on the
+//! Boot self-test of the `SMLAD` kernels (`objsearch_core::nn::kernels`): on the
 //! target they are inline assembly, and this compares them with their
 //! plain-Rust definition on pseudo-random lane words before BBDPS may use
 //! them. (On the host both sides are the definition.)
 
-use objsearch_core::dsp::{dot3s, rows6, smlad, smlad_portable};
-use objsearch_core::rng::Rng;
+use objsearch_core::nn::kernels::{dot3s, rows6, smlad, smlad_portable};
+use objsearch_core::util::rng::Rng;
 
 /// Whether `smlad`, `dot3s` and `rows6` agree with `smlad_portable` on
 /// 64 random cases each (words of any bits: signs and extremes included).

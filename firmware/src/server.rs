@@ -1,5 +1,5 @@
 //! Framing around [`App`]: bytes in, reply frames out (COBS + CRC, see
-//! `objsearch_core::protocol`), and the serve loop over embedded-io.
+//! `objsearch_core::wire`), and the serve loop over embedded-io.
 //!
 //! A frame the decoder drops (bad CRC, bad COBS, oversize) or a payload that
 //! is not a message is answered with `Error(code)`; the decoder has already
@@ -10,9 +10,7 @@ use crate::app::App;
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, Write};
-use objsearch_core::protocol::{
-    decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME,
-};
+use objsearch_core::wire::{decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME};
 
 /// Largest reply payload (`Stats` is the longest, about 45 bytes).
 pub const REPLY_PAYLOAD: usize = 64;

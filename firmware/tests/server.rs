@@ -4,8 +4,8 @@
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::{ErrorType as PinErrorType, OutputPin};
 use embedded_io::{ErrorKind, ErrorType, Read, Write};
-use objsearch_core::protocol::*;
-use objsearch_core::rng::Rng;
+use objsearch_core::util::rng::Rng;
+use objsearch_core::wire::*;
 use objsearch_firmware::{blobs::WEIGHTS, App, BlobStatus, Platform, Server};
 use std::collections::VecDeque;
 

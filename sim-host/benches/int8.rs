@@ -3,7 +3,7 @@
 //! variants.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use objsearch_core::dqn::{scratch_len, Int8Net, Variant};
+use objsearch_core::nn::{scratch_len, Int8Net, Variant};
 use objsearch_sim::qnet::FloatNet;
 use objsearch_sim::quant::{activation_ranges, quantize};
 

@@ -10,15 +10,15 @@
 //! on the MCU (observations by their `seq`), so resending is safe.
 
 use crate::world::World;
-use objsearch_core::grid::CellState;
-use objsearch_core::motion::Primitive;
+use objsearch_core::map::grid::{CellId, CellState};
 use objsearch_core::policy::Method;
-use objsearch_core::protocol::{
-    decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, HostMsg, McuMsg, Stats,
-    DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION, STAGE_CHUNK,
-};
-use objsearch_core::rng::Rng;
 use objsearch_core::searcher::{SearchConfig, Step};
+use objsearch_core::util::rng::Rng;
+use objsearch_core::wire::{
+    decode_mcu, encode_frame, pack_detection, primitive_from_code, ErrorCode, FrameDecoder,
+    HostMsg, McuMsg, Stats, DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD,
+    PROTOCOL_VERSION, STAGE_CHUNK,
+};
 use objsearch_core::{Detection, Pose};
 use std::collections::VecDeque;
 use std::io::{Read, Write};
@@ -279,11 +279,13 @@ impl<L: Wire> Remote for LinkBrain<L> {
             staged,
         })?;
         match reply {
-            McuMsg::Primitive(p) => Primitive::ALL
-                .get(p as usize)
-                .map(|&p| Step::Act(p))
+            McuMsg::Primitive(p) => primitive_from_code(p)
+                .map(Step::Act)
                 .ok_or(BrainError::Unexpected(reply)),
-            McuMsg::Found { cell, confidence } => Ok(Step::Found { cell, confidence }),
+            McuMsg::Found { cell, confidence } => Ok(Step::Found {
+                cell: CellId(cell),
+                confidence,
+            }),
             McuMsg::GaveUp => Ok(Step::GaveUp),
             McuMsg::Error(c) => Err(BrainError::Mcu(c)),
             other => Err(BrainError::Unexpected(other)),

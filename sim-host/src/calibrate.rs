@@ -10,9 +10,9 @@
 
 use crate::sensor::{observe, partners, SensorConfig};
 use crate::world::World;
-use objsearch_core::calibration::softmax;
-use objsearch_core::classes::NUM_COCO;
-use objsearch_core::rng::Rng;
+use objsearch_core::perception::calibration::softmax;
+use objsearch_core::perception::classes::NUM_COCO;
+use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
 use serde::{Deserialize, Serialize};
 

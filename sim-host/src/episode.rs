@@ -3,7 +3,7 @@
 //!
 //! **Collisions.** The robot centre must stay in a free cell (the planner's
 //! configuration space for the paper's 0.15 m radius on 0.30 m cells, see
-//! `objsearch_core::planner`), and a move that crosses a cell corner needs
+//! `objsearch_core::map::planner`), and a move that crosses a cell corner needs
 //! both side cells free. A blocked `move_forward` leaves the pose unchanged.
 //!
 //! **Success.** The searcher returns `Found` and the declared cell is within
@@ -15,11 +15,11 @@ use crate::qnet::HostNet;
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
 use crate::{class_map, HostPolicy, HostSearcher};
+use objsearch_core::map::planner::{DistanceField, Planner};
 use objsearch_core::motion::{apply, Primitive};
-use objsearch_core::planner::Planner;
 use objsearch_core::policy::{Bbums, Method, Pcss, Rws};
-use objsearch_core::rng::Rng;
 use objsearch_core::searcher::{Counters, SearchConfig, Searcher, Step};
+use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
 
 /// Everything an episode needs besides the world.
@@ -148,14 +148,18 @@ pub fn move_robot(world: &World, pose: &Pose, p: Primitive, cfg: &SearchConfig) 
 /// Geodesic distance (m) from `start` to the nearest viewpoint of `target`.
 pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &SearchConfig) -> f32 {
     let mut planner = Box::new(Planner::<{ crate::HOST_CELLS }, { crate::HOST_WORDS }>::new());
-    planner.prepare(&world.grid, cfg.planner.inflation(world.grid.resolution()));
+    planner.prepare(
+        world.grid.view(),
+        cfg.planner.inflation(world.grid.resolution()),
+    );
     let Some(s) = world.grid.cell_at(start.x, start.y) else {
         return f32::INFINITY;
     };
-    planner.compute(&world.grid, s);
+    let mut field = Box::new(DistanceField::<{ crate::HOST_CELLS }>::new());
+    planner.compute(world.grid.view(), s, field.view_mut());
     viewpoints(world, target, &cfg.perception.camera)
         .into_iter()
-        .filter_map(|c| planner.distance_m(c, world.grid.resolution()))
+        .filter_map(|c| field.distance_m(c, world.grid.resolution()))
         .fold(f32::INFINITY, f32::min)
 }
 
@@ -318,10 +322,10 @@ impl<'w> Episode<'w> {
                 self.trajectory.push(self.pose);
             }
             Step::Found { cell, .. } => {
-                self.found_cell = Some(cell as usize);
+                self.found_cell = Some(cell.index());
                 let g = &self.world.grid;
                 let ok = self.target_cell.is_some_and(|t| {
-                    let (a, b) = (g.center(t), g.center(cell as usize));
+                    let (a, b) = (g.center(t), g.center(cell.index()));
                     ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() <= self.success_radius + 1e-4
                 });
                 self.outcome = Some(if ok {
@@ -409,7 +413,7 @@ pub fn run_episode_on<'w>(
                 pose,
                 detections: ep.last_frame.clone(),
                 step,
-                goal: ep.searcher.goal(),
+                goal: ep.searcher.goal().map(|g| (g.cluster.0, g.cell.0)),
             });
         }
     }

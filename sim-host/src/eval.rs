@@ -19,8 +19,8 @@ use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, 
 use crate::sensor::viewpoints;
 use crate::world::World;
 use objsearch_core::policy::Method;
-use objsearch_core::protocol::Stats;
-use objsearch_core::rng::Rng;
+use objsearch_core::util::rng::Rng;
+use objsearch_core::wire::Stats;
 use objsearch_core::Pose;
 use rayon::prelude::*;
 use serde::Serialize;

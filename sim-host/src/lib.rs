@@ -39,7 +39,7 @@ pub const HOST_CANDIDATES: usize = 2048;
 /// Tracked classes `K`.
 pub const K: usize = 6;
 /// Cluster capacity `M`.
-pub const CLUSTERS: usize = objsearch_core::cluster::MAX_CLUSTERS;
+pub const CLUSTERS: usize = objsearch_core::map::cluster::MAX_CLUSTERS;
 
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;

@@ -270,7 +270,7 @@ fn target_of(w: &World, name: &Option<String>) -> Result<u8, String> {
     let Some(n) = name else {
         return Ok(w.eval_target);
     };
-    let id = objsearch_core::classes::coco_id(n)
+    let id = objsearch_core::perception::classes::coco_id(n)
         .ok_or_else(|| format!("--target: unknown COCO class {n:?}"))?;
     if !TRACKED.contains(&id) {
         return Err(format!("--target: {n:?} is not a tracked class"));
@@ -330,10 +330,10 @@ fn brain_spec(name: &str, elf: PathBuf, faults: f32, out: &Path) -> Result<Brain
     }
 }
 
-fn variant_of(name: &str) -> Result<objsearch_core::dqn::Variant, String> {
+fn variant_of(name: &str) -> Result<objsearch_core::nn::Variant, String> {
     match name {
-        "paper4" => Ok(objsearch_core::dqn::Variant::Paper),
-        "geodesic5" => Ok(objsearch_core::dqn::Variant::Geodesic),
+        "paper4" => Ok(objsearch_core::nn::Variant::Paper),
+        "geodesic5" => Ok(objsearch_core::nn::Variant::Geodesic),
         other => Err(format!(
             "unknown variant {other:?}: use paper4 or geodesic5"
         )),
@@ -341,10 +341,10 @@ fn variant_of(name: &str) -> Result<objsearch_core::dqn::Variant, String> {
 }
 
 /// Weights file name stem for a world and variant.
-fn stem(world: &str, v: objsearch_core::dqn::Variant) -> String {
+fn stem(world: &str, v: objsearch_core::nn::Variant) -> String {
     match v {
-        objsearch_core::dqn::Variant::Paper => world.to_string(),
-        objsearch_core::dqn::Variant::Geodesic => format!("{world}-geodesic5"),
+        objsearch_core::nn::Variant::Paper => world.to_string(),
+        objsearch_core::nn::Variant::Geodesic => format!("{world}-geodesic5"),
     }
 }
 
@@ -370,10 +370,10 @@ fn method_spec(name: &str, worlds: &[(World, u8)], dir: &Path) -> Result<MethodS
         return Ok(MethodSpec::plain(m));
     }
     let (variant, float) = match name {
-        "bbdps" => (objsearch_core::dqn::Variant::Paper, false),
-        "bbdps-float" => (objsearch_core::dqn::Variant::Paper, true),
-        "bbdps-geodesic5" => (objsearch_core::dqn::Variant::Geodesic, false),
-        "bbdps-geodesic5-float" => (objsearch_core::dqn::Variant::Geodesic, true),
+        "bbdps" => (objsearch_core::nn::Variant::Paper, false),
+        "bbdps-float" => (objsearch_core::nn::Variant::Paper, true),
+        "bbdps-geodesic5" => (objsearch_core::nn::Variant::Geodesic, false),
+        "bbdps-geodesic5-float" => (objsearch_core::nn::Variant::Geodesic, true),
         other => {
             return Err(format!(
             "unknown method {other:?}: use rws, pcss, bbums, bbdps, bbdps-geodesic5 (or -float)"

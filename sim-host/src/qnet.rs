@@ -3,16 +3,16 @@
 //! same network in burn for training, and the network holders the host
 //! policies use.
 //!
-//! The architecture is `objsearch_core::dqn`'s; this module mirrors it op for
+//! The architecture is `objsearch_core::nn`'s; this module mirrors it op for
 //! op: zero-padded 3×3 convolutions with dilation, ReLU, 2×2 max-pool on the
 //! even canvas, nearest 2× upsample, concat, two 1×1 layers.
 
 use burn::tensor::module::{conv2d, max_pool2d};
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
-use objsearch_core::dqn::{canvas, shapes, Int8Net, Variant, C0, CM, DILATIONS, LAYERS};
-use objsearch_core::policy::QNetwork;
-use objsearch_core::rng::Rng;
+use objsearch_core::nn::QNetwork;
+use objsearch_core::nn::{canvas, shapes, Int8Net, Variant, C0, CM, DILATIONS, LAYERS};
+use objsearch_core::util::rng::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Float weights: per layer, `w[cout][cin][k][k]` and `b[cout]`.
@@ -138,7 +138,7 @@ impl FloatNet {
                     f[C0 + ch] = h[ch * half + (r / 2) * hw + c / 2];
                 }
                 let mut out = self.b[7][0];
-                for o in 0..objsearch_core::dqn::CH {
+                for o in 0..objsearch_core::nn::CH {
                     let w = &self.w[6][o * (C0 + CM)..(o + 1) * (C0 + CM)];
                     let mut acc = self.b[6][o];
                     for (wi, xi) in w.iter().zip(f.iter()) {
@@ -298,7 +298,7 @@ pub fn burn_input(
 /// loaded once per process and shared by every episode).
 pub fn int8_from_bytes(
     bytes: Vec<u8>,
-) -> Result<Int8Net<'static>, objsearch_core::weights::WeightsError> {
+) -> Result<Int8Net<'static>, objsearch_core::nn::format::WeightsError> {
     let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
     Int8Net::from_bytes(leaked)
 }
@@ -344,11 +344,11 @@ impl QNetwork for HostNet {
             }
             HostNet::Int8(i) => SCRATCH.with(|s| {
                 let (scratch, acc) = &mut *s.borrow_mut();
-                let need = objsearch_core::dqn::scratch_len(i.variant().channels(), w, h);
+                let need = objsearch_core::nn::scratch_len(i.variant().channels(), w, h);
                 scratch.resize(need, 0);
                 acc.resize(w * h, 0);
                 // The core's adapter, exactly as the firmware uses it.
-                objsearch_core::dqn::Int8Q::new(**i, scratch, acc)
+                objsearch_core::nn::Int8Q::new(**i, scratch, acc)
                     .q_map(input, width, height, q)
                     .map_err(|e| format!("{e:?}"))
             }),

@@ -9,8 +9,8 @@
 //! in int32. Requantisation multiplier `s_x s_w / s_y` as `(m, shift)`.
 
 use crate::qnet::{ActivationMax, FloatNet};
-use objsearch_core::dqn::{shapes, LAYERS};
-use objsearch_core::weights::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
+use objsearch_core::nn::format::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
+use objsearch_core::nn::{shapes, LAYERS};
 
 /// Largest activations over a calibration set of tensors.
 pub fn activation_ranges(
@@ -65,7 +65,7 @@ pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, Strin
                 .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
             bq.extend_from_slice(&b.to_le_bytes());
             if l + 1 < LAYERS {
-                let (m, shift) = objsearch_core::dqn::quantize_multiplier(acc_scale / out_scale[l])
+                let (m, shift) = objsearch_core::nn::quantize_multiplier(acc_scale / out_scale[l])
                     .ok_or_else(|| format!("layer {l} channel {o}: multiplier out of range"))?;
                 mq.extend_from_slice(&m.to_le_bytes());
                 sq.push(shift);
@@ -105,7 +105,7 @@ use crate::episode::{Episode, EpisodeConfig};
 use crate::eval::{episode_seed, start_poses};
 use crate::qnet::HostNet;
 use crate::world::World;
-use objsearch_core::dqn::Int8Net;
+use objsearch_core::nn::Int8Net;
 use objsearch_core::policy::{AnyPolicy, Method};
 use serde::Serialize;
 use std::sync::Arc;
@@ -186,7 +186,7 @@ pub fn compare(
 ) -> Agreement {
     let mut agree = 0usize;
     let mut rel = Vec::new();
-    let mut scratch = vec![0i8; objsearch_core::dqn::scratch_len(float.channels, width, height)];
+    let mut scratch = vec![0i8; objsearch_core::nn::scratch_len(float.channels, width, height)];
     let mut acc = vec![0i32; width * height];
     for s in samples {
         if s.admissible.is_empty() {
@@ -295,7 +295,7 @@ impl QuantReport {
 /// world, sample states, compare, and evaluate both.
 pub fn quant_check(
     worlds: &[(World, u8)],
-    variant: objsearch_core::dqn::Variant,
+    variant: objsearch_core::nn::Variant,
     dir: &std::path::Path,
     sample_episodes: usize,
     episodes: usize,
@@ -306,8 +306,8 @@ pub fn quant_check(
     let mut int8s = Vec::new();
     for (w, _) in worlds {
         let stem = match variant {
-            objsearch_core::dqn::Variant::Paper => w.name.clone(),
-            objsearch_core::dqn::Variant::Geodesic => format!("{}-geodesic5", w.name),
+            objsearch_core::nn::Variant::Paper => w.name.clone(),
+            objsearch_core::nn::Variant::Geodesic => format!("{}-geodesic5", w.name),
         };
         let fp = dir.join(format!("{stem}.float.json"));
         let text = std::fs::read_to_string(&fp).map_err(|e| format!("{}: {e}", fp.display()))?;

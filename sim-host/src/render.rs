@@ -10,7 +10,7 @@
 //! Right: the normalised entropy `H` of candidate cells (black 0 → white 1).
 
 use crate::episode::Episode;
-use objsearch_core::observation::locate;
+use objsearch_core::perception::observation::locate;
 use std::path::Path;
 
 /// Pixels per cell.
@@ -141,7 +141,7 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
             match g.state(cell) {
                 objsearch_core::CellState::Free => {
                     let l = clusters.label(cell);
-                    if l == objsearch_core::cluster::NO_CLUSTER {
+                    if l == objsearch_core::map::cluster::NO_CLUSTER {
                         [255, 255, 255]
                     } else {
                         tint(l)
@@ -190,13 +190,13 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
         let (a, b) = (to_px(w[0].x, w[0].y, 0), to_px(w[1].x, w[1].y, 0));
         cv.line(a, b, [30, 80, 230]);
     }
-    if let Some((_, gc)) = ep.searcher.goal() {
-        let (x, y) = cell_box(gc as usize, 0);
+    if let Some(goal) = ep.searcher.goal() {
+        let (x, y) = cell_box(goal.cell.index(), 0);
         cv.ring(x as f64 + 6.0, y as f64 + 6.0, 9.0, [0, 200, 0]);
     }
     let pose = ep.trajectory.last().copied().unwrap_or(ep.pose);
     for d in &ep.last_frame {
-        if let Ok(cell) = locate(g, &ep.search.perception, &pose, &d.detection) {
+        if let Ok(cell) = locate(g.view(), &ep.search.perception, &pose, &d.detection) {
             let (x, y) = cell_box(cell, 0);
             cv.ring(x as f64 + 6.0, y as f64 + 6.0, 7.0, [255, 220, 0]);
         }

@@ -33,9 +33,9 @@
 
 use crate::world::{Object, World};
 use crate::{HostGrid, HOST_CELLS};
-use objsearch_core::classes::coco_id;
-use objsearch_core::grid::DEFAULT_RESOLUTION;
-use objsearch_core::rng::Rng;
+use objsearch_core::map::grid::DEFAULT_RESOLUTION;
+use objsearch_core::perception::classes::coco_id;
+use objsearch_core::util::rng::Rng;
 use objsearch_core::{CellState, Grid};
 use std::fmt;
 use std::path::{Path, PathBuf};

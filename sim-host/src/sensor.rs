@@ -29,10 +29,10 @@
 //! random class with low quality `U(fp_quality)`.
 
 use crate::world::World;
-use objsearch_core::camera::wrap_angle;
-use objsearch_core::classes::NUM_COCO;
-use objsearch_core::rng::Rng;
-use objsearch_core::visibility::for_each_visible;
+use objsearch_core::map::pose::wrap_angle;
+use objsearch_core::perception::classes::NUM_COCO;
+use objsearch_core::perception::visibility::for_each_visible;
+use objsearch_core::util::rng::Rng;
 use objsearch_core::{Camera, Detection, Pose};
 
 /// Simulator sensor parameters.
@@ -287,7 +287,7 @@ pub fn observe(
     }
     if cfg.fp_rate > 0.0 && rng.unit() < cfg.fp_rate {
         let mut clutter = Vec::new();
-        for_each_visible(&world.grid, cam, pose, |c, _| {
+        for_each_visible(world.grid.view(), cam, pose, |c, _| {
             if !world.objects.iter().any(|o| o.cell == c) {
                 clutter.push(c);
             }
@@ -339,7 +339,7 @@ pub fn viewpoints(world: &World, target: usize, camera: &Camera) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use objsearch_core::calibration::softmax;
+    use objsearch_core::perception::calibration::softmax;
 
     #[test]
     fn partners_are_an_involution_without_fixed_points() {

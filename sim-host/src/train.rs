@@ -1,6 +1,6 @@
 //! DQN training of BBDPS on the host (Sec. III-C c-d, IV-C).
 //!
-//! - **Network**: `objsearch_core::dqn`'s architecture, float weights in
+//! - **Network**: `objsearch_core::nn`'s architecture, float weights in
 //!   [`FloatNet`]; burn (`=0.22.1`, `flex` + `autodiff`) computes forward and
 //!   backward passes of the batch; Adam runs on the plain weight vectors.
 //! - **Targets**: per episode, one of the world's three training targets
@@ -27,9 +27,9 @@
 use crate::episode::{EpisodeConfig, Outcome};
 use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet, HostNet};
 use crate::world::World;
-use objsearch_core::dqn::{canvas, Variant};
+use objsearch_core::nn::{canvas, Variant};
 use objsearch_core::policy::{AnyPolicy, Method};
-use objsearch_core::rng::Rng;
+use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -208,7 +208,7 @@ pub fn training_episode(
                 prev.next = Some((state.clone(), admissible));
             }
             last_prims = prims;
-            let action = ep.searcher.goal().map_or(0, |(_, g)| g);
+            let action = ep.searcher.goal().map_or(0, |g| g.cell.0);
             out.push(Transition {
                 state,
                 action,

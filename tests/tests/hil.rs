@@ -132,7 +132,7 @@ fn firmware_refuses_bbdps_without_its_weights() {
     let mut bytes = std::fs::read(root().join("weights/office.bin")).unwrap();
     let body = bytes.len() - 4;
     bytes[10] ^= 0x01;
-    let crc = objsearch_core::weights::crc32(&bytes[..body]);
+    let crc = objsearch_core::util::crc::crc32(&bytes[..body]);
     bytes[body..].copy_from_slice(&crc.to_le_bytes());
     if let Ok(n) = int8_from_bytes(bytes) {
         cfg.net = HostNet::Int8(Arc::new(n));

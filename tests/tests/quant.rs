@@ -2,7 +2,7 @@
 //! exporter's file round trip, and training's refusal of impossible
 //! configurations.
 
-use objsearch_core::dqn::{Int8Net, Variant};
+use objsearch_core::nn::{Int8Net, Variant};
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::qnet::FloatNet;
 use objsearch_sim::quant::{activation_ranges, compare, quant_check, quantize, sample_states};
@@ -151,8 +151,8 @@ fn committed_weights_agree_with_their_float_reference() {
 
 #[test]
 fn fast_int8_engine_equals_the_reference_loops() {
-    use objsearch_core::dqn::scratch_len;
-    use objsearch_core::rng::Rng;
+    use objsearch_core::nn::scratch_len;
+    use objsearch_core::util::rng::Rng;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights");
     let mut rng = Rng::new(11);
     for name in [

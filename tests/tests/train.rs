@@ -40,7 +40,7 @@ fn same_seed_same_weights_for_any_thread_count() {
     // The weights moved away from the initialisation.
     assert_ne!(
         a.online,
-        objsearch_sim::qnet::FloatNet::new(objsearch_core::dqn::Variant::Paper, 1)
+        objsearch_sim::qnet::FloatNet::new(objsearch_core::nn::Variant::Paper, 1)
     );
 }
 

@@ -1,7 +1,9 @@
-//! Who decides: the core in-process (`native`), or the firmware behind the
-//! wire protocol (`docs/protocol.md`), either linked in-process over a
-//! simulated serial link ([`InProcess`], optionally with faults) or running
-//! in QEMU's netduinoplus2 over a loopback TCP serial port ([`Qemu`]).
+//! Who decides: one [`Brain`] trait for the core in-process ([`Native`]),
+//! and the firmware behind the wire protocol (`docs/protocol.md`), either
+//! linked in-process over a simulated serial link ([`InProcess`], optionally
+//! with faults) or running in QEMU's netduinoplus2 over a loopback TCP serial
+//! port ([`Qemu`]). An episode (`crate::episode`) runs any of them the same
+//! way: start, then one frame in and one decision out per step.
 //!
 //! The host side of the protocol is [`LinkBrain`]: one request, one reply.
 //! A reply that is a link error (`BadCrc`, `BadCobs`, `Oversize`,
@@ -9,16 +11,19 @@
 //! timeout makes it resend the same frame. Every host message is idempotent
 //! on the MCU (observations by their `seq`), so resending is safe.
 
+use crate::qnet::HostNet;
 use crate::world::World;
+use crate::{class_map, CLUSTERS, HOST_CANDIDATES, HOST_CELLS, HOST_WORDS, K};
 use objsearch_core::grid::CellState;
 use objsearch_core::motion::Primitive;
-use objsearch_core::policy::Method;
+use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, Method, Pcss, QNetwork, Rws};
 use objsearch_core::protocol::{
-    decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, HostMsg, McuMsg, Stats,
-    DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION, STAGE_CHUNK,
+    decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, FrameError, HostMsg, McuMsg,
+    Stats, DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION, STAGE_CHUNK,
 };
 use objsearch_core::rng::Rng;
-use objsearch_core::searcher::{SearchConfig, Step};
+use objsearch_core::searcher::{Counters, SearchConfig, SearchError, Searcher, Step};
+use objsearch_core::weights::WeightsError;
 use objsearch_core::{Detection, Pose};
 use std::collections::VecDeque;
 use std::io::{Read, Write};
@@ -27,31 +32,184 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Why a remote brain failed.
-#[derive(Debug)]
+/// Why a brain failed.
+#[derive(Debug, thiserror::Error)]
 pub enum BrainError {
     /// The link failed (I/O), with what was being done.
-    Io(String),
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A host message or a detection did not fit its frame.
+    #[error("encoding {what}: {reason:?}")]
+    Encode {
+        /// The message or detection.
+        what: String,
+        /// The framing error.
+        reason: FrameError,
+    },
+    /// No firmware ELF at this path.
+    #[error("{}: no firmware ELF; build it with `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`", .0.display())]
+    NoElf(PathBuf),
+    /// The firmware sent no `Ready` after boot (QEMU's log is at the path).
+    #[error("the firmware did not announce itself within 30 s (see {})", .0.display())]
+    Silent(PathBuf),
+    /// QEMU closed the serial port (its log is at the path).
+    #[error("QEMU closed the serial port (see {})", .0.display())]
+    Closed(PathBuf),
     /// No valid reply after this many attempts.
+    #[error("no valid reply after {0} attempts")]
     NoReply(u32),
     /// The MCU answered with a non-link error.
+    #[error("MCU error code {0}")]
     Mcu(u8),
     /// The MCU answered with a message that does not fit the request.
+    #[error("unexpected reply {0:?}")]
     Unexpected(McuMsg),
+    /// The in-process firmware refused one of its embedded weight blobs.
+    #[error("embedded weights refused: {0}")]
+    Weights(WeightsError),
+    /// The in-process searcher refused to start or step.
+    #[error("searcher: {0:?}")]
+    Search(SearchError),
 }
 
-impl std::fmt::Display for BrainError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            BrainError::Io(e) => write!(f, "link: {e}"),
-            BrainError::NoReply(n) => write!(f, "no valid reply after {n} attempts"),
-            BrainError::Mcu(c) => write!(f, "MCU error code {c}"),
-            BrainError::Unexpected(m) => write!(f, "unexpected reply {m:?}"),
+/// What a brain needs to start an episode.
+#[derive(Clone, Copy)]
+pub struct Setup<'a> {
+    /// The world (its map goes to a remote brain).
+    pub world: &'a World,
+    /// The method deciding.
+    pub method: Method,
+    /// The searcher's configuration, with the episode's target.
+    pub search: SearchConfig,
+    /// The searcher's seed.
+    pub seed: u64,
+    /// The start pose (a remote brain gets it with the first frame).
+    pub start: Pose,
+    /// CRC-32 of the int8 network BBDPS must use on a remote brain (0: none).
+    pub weights_crc: u32,
+}
+
+/// Who decides, as an episode sees it: started once per episode, then one
+/// frame in and one [`Step`] out.
+pub trait Brain {
+    /// Start an episode.
+    fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError>;
+    /// One frame in, the decision out.
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError>;
+    /// This episode's counters, if the brain shares them (the in-process
+    /// searcher does; the firmware keeps its own).
+    fn counters(&self) -> Option<Counters> {
+        None
+    }
+    /// The current goal `(cluster, cell)`, if the brain shares it.
+    fn goal(&self) -> Option<(u16, u16)> {
+        None
+    }
+}
+
+/// The former name of [`Brain`] (when only the firmware was one), kept so
+/// that callers written against it still build.
+pub use self::Brain as Remote;
+
+impl<T: Brain + ?Sized> Brain for &mut T {
+    fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
+        (**self).start(setup)
+    }
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
+        (**self).step(pose, detections)
+    }
+    fn counters(&self) -> Option<Counters> {
+        (**self).counters()
+    }
+    fn goal(&self) -> Option<(u16, u16)> {
+        (**self).goal()
+    }
+}
+
+impl<T: Brain + ?Sized> Brain for Box<T> {
+    fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
+        (**self).start(setup)
+    }
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
+        (**self).step(pose, detections)
+    }
+    fn counters(&self) -> Option<Counters> {
+        (**self).counters()
+    }
+    fn goal(&self) -> Option<(u16, u16)> {
+        (**self).goal()
+    }
+}
+
+/// The host searcher with BBDPS's network `Q`.
+pub type NativeSearcher<Q> =
+    Searcher<AnyPolicy<Q, HOST_CELLS>, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
+
+/// The policy for a method. BBDPS uses `net`; without one it falls back to
+/// PCSS's nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
+pub fn policy<Q: Clone>(method: Method, net: &Q) -> AnyPolicy<Q, HOST_CELLS> {
+    match method {
+        Method::Rws => AnyPolicy::Rws(Rws),
+        Method::Pcss => AnyPolicy::Pcss(Pcss),
+        Method::Bbums => AnyPolicy::Bbums(Bbums::default()),
+        Method::Bbdps => AnyPolicy::Bbdps(Bbdps::new(net.clone())),
+    }
+}
+
+/// The core's searcher in this process, deciding with BBDPS's network `Q`
+/// ([`HostNet`] by default).
+pub struct Native<Q = HostNet> {
+    /// The searcher (on the heap: it is a few hundred KiB). Read it for
+    /// pictures and inspection; [`Brain::start`] resets it.
+    pub searcher: Box<NativeSearcher<Q>>,
+    net: Q,
+}
+
+impl<Q: QNetwork + Clone> Native<Q> {
+    /// An unstarted searcher on `world`'s grid, deciding with `method`.
+    pub fn new(world: &World, method: Method, net: Q) -> Self {
+        Self {
+            searcher: Box::new(Searcher::new(
+                world.grid.clone(),
+                class_map(),
+                policy(method, &net),
+            )),
+            net,
         }
     }
 }
 
-impl std::error::Error for BrainError {}
+impl<Q: QNetwork + Clone> Brain for Native<Q> {
+    /// Resets the searcher on the setup's grid with a fresh policy for its
+    /// method (what a new searcher would be).
+    fn start(&mut self, s: &Setup<'_>) -> Result<(), BrainError> {
+        self.searcher.set_grid(s.world.grid.clone());
+        *self.searcher.policy_mut() = policy(s.method, &self.net);
+        self.searcher
+            .reset(s.search, s.seed, Some(s.start))
+            .map_err(BrainError::Search)
+    }
+
+    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
+        self.searcher
+            .step(pose, detections)
+            .map_err(BrainError::Search)
+    }
+
+    fn counters(&self) -> Option<Counters> {
+        Some(*self.searcher.counters())
+    }
+
+    fn goal(&self) -> Option<(u16, u16)> {
+        self.searcher.goal()
+    }
+}
 
 /// A byte link to an MCU.
 pub trait Wire {
@@ -64,38 +222,6 @@ pub trait Wire {
     /// duplicates of it). Only a link that knows it has no reply in flight
     /// can do this; the default does nothing.
     fn discard(&mut self) {}
-}
-
-/// A brain behind a link: the host half of the protocol.
-pub trait Remote {
-    /// Start an episode: map, target, configuration and seed. The first
-    /// `step` gives the start pose.
-    fn start(
-        &mut self,
-        world: &World,
-        method: Method,
-        search: &SearchConfig,
-        seed: u64,
-        weights_crc: u32,
-    ) -> Result<(), BrainError>;
-    /// One frame in, the decision out.
-    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError>;
-}
-
-impl<T: Remote + ?Sized> Remote for &mut T {
-    fn start(
-        &mut self,
-        world: &World,
-        method: Method,
-        search: &SearchConfig,
-        seed: u64,
-        weights_crc: u32,
-    ) -> Result<(), BrainError> {
-        (**self).start(world, method, search, seed, weights_crc)
-    }
-    fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
-        (**self).step(pose, detections)
-    }
 }
 
 /// The protocol client over any [`Wire`].
@@ -131,8 +257,11 @@ impl<L: Wire> LinkBrain<L> {
     pub fn request(&mut self, msg: &HostMsg<'_>) -> Result<McuMsg, BrainError> {
         let mut scratch = vec![0u8; MAX_PAYLOAD];
         let mut frame = vec![0u8; MAX_FRAME + 1];
-        let n = encode_frame(msg, &mut scratch, &mut frame)
-            .map_err(|e| BrainError::Io(format!("encoding {msg:?}: {e:?}")))?;
+        let n =
+            encode_frame(msg, &mut scratch, &mut frame).map_err(|reason| BrainError::Encode {
+                what: format!("{msg:?}"),
+                reason,
+            })?;
         let mut buf = [0u8; 512];
         for attempt in 0..self.max_attempts {
             if attempt > 0 {
@@ -205,15 +334,17 @@ pub fn map_bytes(world: &World) -> Vec<u8> {
     out
 }
 
-impl<L: Wire> Remote for LinkBrain<L> {
-    fn start(
-        &mut self,
-        world: &World,
-        method: Method,
-        search: &SearchConfig,
-        seed: u64,
-        weights_crc: u32,
-    ) -> Result<(), BrainError> {
+impl<L: Wire> Brain for LinkBrain<L> {
+    /// Hello, the map in chunks, the target, the configuration, and reset.
+    fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
+        let Setup {
+            world,
+            method,
+            search,
+            seed,
+            weights_crc,
+            ..
+        } = *setup;
         self.expect_ready(&HostMsg::Hello {
             version: PROTOCOL_VERSION,
         })?;
@@ -254,7 +385,10 @@ impl<L: Wire> Remote for LinkBrain<L> {
             .iter()
             .zip(packed.chunks_exact_mut(DETECTION_BYTES))
         {
-            pack_detection(d, out).map_err(|e| BrainError::Io(format!("{e:?}")))?;
+            pack_detection(d, out).map_err(|reason| BrainError::Encode {
+                what: format!("{d:?}"),
+                reason,
+            })?;
         }
         let staged = if self.chunked && !packed.is_empty() {
             for (i, c) in packed.chunks(STAGE_CHUNK).enumerate() {
@@ -344,7 +478,7 @@ impl InProcess {
             .flatten()
         {
             if let objsearch_firmware::BlobStatus::Invalid(e) = s {
-                return Err(format!("embedded weights refused: {e}"));
+                return Err(BrainError::Weights(*e).to_string());
             }
         }
         Ok(Self {
@@ -436,12 +570,12 @@ impl Qemu {
     /// Start QEMU on `elf`, listening on a free loopback port, and connect.
     /// `timeout` bounds every read (it must exceed the slowest decision).
     pub fn start(elf: &Path, log: &Path, timeout: Duration) -> Result<Self, BrainError> {
-        let io = |what: &str, e: std::io::Error| BrainError::Io(format!("{what}: {e}"));
+        let io = |what: &str, source: std::io::Error| BrainError::Io {
+            what: what.to_string(),
+            source,
+        };
         if !elf.exists() {
-            return Err(BrainError::Io(format!(
-                "{}: no firmware ELF; build it with `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`",
-                elf.display()
-            )));
+            return Err(BrainError::NoElf(elf.to_path_buf()));
         }
         let port = TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
@@ -486,10 +620,7 @@ impl Qemu {
         let mut b = [0u8; 1];
         loop {
             if q.recv(&mut b)? == 0 {
-                return Err(BrainError::Io(format!(
-                    "the firmware did not announce itself within 30 s (see {})",
-                    q.log.display()
-                )));
+                return Err(BrainError::Silent(q.log.clone()));
             }
             if let Some(Ok(())) = dec.push(b[0]) {
                 if decode_mcu(dec.payload()) == Ok(McuMsg::Ready) {
@@ -523,15 +654,15 @@ impl Wire for Qemu {
     fn send(&mut self, bytes: &[u8]) -> Result<(), BrainError> {
         self.stream
             .write_all(bytes)
-            .map_err(|e| BrainError::Io(format!("writing to QEMU: {e}")))
+            .map_err(|source| BrainError::Io {
+                what: "writing to QEMU".into(),
+                source,
+            })
     }
 
     fn recv(&mut self, buf: &mut [u8]) -> Result<usize, BrainError> {
         match self.stream.read(buf) {
-            Ok(0) => Err(BrainError::Io(format!(
-                "QEMU closed the serial port (see {})",
-                self.log.display()
-            ))),
+            Ok(0) => Err(BrainError::Closed(self.log.clone())),
             Ok(n) => Ok(n),
             Err(e)
                 if e.kind() == std::io::ErrorKind::WouldBlock
@@ -539,7 +670,10 @@ impl Wire for Qemu {
             {
                 Ok(0)
             }
-            Err(e) => Err(BrainError::Io(format!("reading from QEMU: {e}"))),
+            Err(source) => Err(BrainError::Io {
+                what: "reading from QEMU".into(),
+                source,
+            }),
         }
     }
 }

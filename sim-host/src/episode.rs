@@ -9,17 +9,23 @@
 //! **Success.** The searcher returns `Found` and the declared cell is within
 //! 1.0 m (centre to centre) of the target's cell. A `Found` anywhere else is a
 //! failure and counts as a false declaration.
+//!
+//! **Who decides** is a [`Brain`]: the in-process core ([`Native`], the
+//! default) or the firmware behind a link. Every brain runs through the same
+//! code: started once, then one frame in and one decision out per step. The
+//! episode measures the motion itself (primitives executed, distance from
+//! successive poses); decisions and dropped detections come from the brain
+//! when it shares its counters (the native one does), else they are 0.
 
-use crate::brain::Remote;
+use crate::brain::{Brain, BrainError, Native, Setup};
 use crate::qnet::HostNet;
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
-use crate::{class_map, HostPolicy, HostSearcher};
 use objsearch_core::motion::{apply, Primitive};
 use objsearch_core::planner::Planner;
-use objsearch_core::policy::{Bbums, Method, Pcss, Rws};
+use objsearch_core::policy::Method;
 use objsearch_core::rng::Rng;
-use objsearch_core::searcher::{Counters, SearchConfig, Searcher, Step};
+use objsearch_core::searcher::{SearchConfig, Step};
 use objsearch_core::Pose;
 
 /// Everything an episode needs besides the world.
@@ -105,26 +111,6 @@ pub struct TraceStep {
     pub goal: Option<(u16, u16)>,
 }
 
-/// The policy for a method. BBDPS uses `net`; without one it falls back to
-/// PCSS's nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
-pub fn policy(method: Method, net: &HostNet) -> HostPolicy {
-    match method {
-        Method::Rws => HostPolicy::Rws(Rws),
-        Method::Pcss => HostPolicy::Pcss(Pcss),
-        Method::Bbums => HostPolicy::Bbums(Bbums::default()),
-        Method::Bbdps => HostPolicy::Bbdps(objsearch_core::policy::Bbdps::new(net.clone())),
-    }
-}
-
-/// A fresh searcher on the heap (it is a few hundred KiB).
-pub fn searcher(world: &World, method: Method, net: &HostNet) -> Box<HostSearcher> {
-    Box::new(Searcher::new(
-        world.grid.clone(),
-        class_map(),
-        policy(method, net),
-    ))
-}
-
 /// Apply a primitive in the world, with collisions.
 pub fn move_robot(world: &World, pose: &Pose, p: Primitive, cfg: &SearchConfig) -> Pose {
     let next = apply(pose, p, &cfg.motion);
@@ -159,14 +145,13 @@ pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &Search
         .fold(f32::INFINITY, f32::min)
 }
 
-/// A running episode: the world, the searcher, and the simulated robot.
-/// With a remote brain ([`Episode::with_remote`]) the remote decides and the
-/// in-process searcher is not used.
-pub struct Episode<'w> {
+/// A running episode: the world, the brain deciding, and the simulated
+/// robot.
+pub struct Episode<'w, B = Native> {
     /// The world.
     pub world: &'w World,
-    /// The searcher (the "brain").
-    pub searcher: Box<HostSearcher>,
+    /// Who decides.
+    pub brain: B,
     /// The searcher configuration in use.
     pub search: SearchConfig,
     /// The sensor configuration.
@@ -187,13 +172,13 @@ pub struct Episode<'w> {
     found_cell: Option<usize>,
     shortest: f32,
     t0: std::time::Instant,
-    remote: Option<Box<dyn Remote + 'w>>,
     /// Why the episode ended in `Outcome::Error`, if it did.
-    pub error: Option<String>,
+    pub error: Option<BrainError>,
 }
 
-impl<'w> Episode<'w> {
-    /// Set up an episode. `seed` fixes the searcher's RNG and the sensor noise.
+impl<'w> Episode<'w, Native> {
+    /// Set up an episode decided by the core in this process. `seed` fixes
+    /// the searcher's RNG and the sensor noise.
     pub fn new(
         world: &'w World,
         method: Method,
@@ -202,19 +187,33 @@ impl<'w> Episode<'w> {
         seed: u64,
         cfg: &EpisodeConfig,
     ) -> Self {
-        Self::build(world, method, target, start, seed, cfg, None)
+        let brain = Native::new(world, method, cfg.net.clone());
+        Self::with_brain(world, method, target, start, seed, cfg, brain)
     }
+}
 
-    /// [`Episode::new`], or with `remote` deciding: then the in-process
-    /// searcher is left unstarted and the remote is started instead.
-    fn build(
+/// So that `ep.searcher` reads a native episode's searcher
+/// (`ep.brain.searcher`), as it did when the searcher was a field of the
+/// episode.
+impl<'w> std::ops::Deref for Episode<'w, Native> {
+    type Target = Native;
+    fn deref(&self) -> &Native {
+        &self.brain
+    }
+}
+
+impl<'w, B: Brain> Episode<'w, B> {
+    /// Set up an episode decided by `brain`, and start the brain. BBDPS on a
+    /// remote brain uses the int8 network of `cfg.net` (by its CRC). A brain
+    /// that refuses to start ends the episode at once in `Outcome::Error`.
+    pub fn with_brain(
         world: &'w World,
         method: Method,
         target: u8,
         start: Pose,
         seed: u64,
         cfg: &EpisodeConfig,
-        mut remote: Option<Box<dyn Remote + 'w>>,
+        mut brain: B,
     ) -> Self {
         let t0 = std::time::Instant::now();
         let mut search = cfg.search;
@@ -224,25 +223,22 @@ impl<'w> Episode<'w> {
         let shortest = target_cell.map_or(f32::INFINITY, |t| {
             shortest_to_view(world, &start, t, &search)
         });
-        let mut searcher = searcher(world, method, &cfg.net);
-        let mut error = None;
-        let started = match &mut remote {
-            Some(r) => {
-                let crc = match &cfg.net {
-                    HostNet::Int8(n) => n.crc(),
-                    _ => 0,
-                };
-                r.start(world, method, &search, seed, crc)
-                    .map_err(|e| error = Some(e.to_string()))
-            }
-            None => searcher
-                .reset(search, seed, Some(start))
-                .map_err(|e| error = Some(format!("{e:?}"))),
+        let weights_crc = match &cfg.net {
+            HostNet::Int8(n) => n.crc(),
+            _ => 0,
         };
-        let outcome = started.err().map(|_| Outcome::Error);
+        let setup = Setup {
+            world,
+            method,
+            search,
+            seed,
+            start,
+            weights_crc,
+        };
+        let error = brain.start(&setup).err();
         Self {
             world,
-            searcher,
+            brain,
             search,
             sensor: cfg.sensor,
             pose: start,
@@ -253,27 +249,12 @@ impl<'w> Episode<'w> {
             success_radius: cfg.success_radius,
             partner: partners(),
             rng: Rng::with_stream(seed, 0x5e50),
-            outcome,
+            outcome: error.as_ref().map(|_| Outcome::Error),
             found_cell: None,
             shortest,
             t0,
-            remote,
             error,
         }
-    }
-
-    /// Set up an episode decided by `remote` (the firmware behind a link).
-    /// BBDPS uses the int8 network whose CRC is `weights_crc`.
-    pub fn with_remote(
-        world: &'w World,
-        method: Method,
-        target: u8,
-        start: Pose,
-        seed: u64,
-        cfg: &EpisodeConfig,
-        remote: Box<dyn Remote + 'w>,
-    ) -> Self {
-        Self::build(world, method, target, start, seed, cfg, Some(remote))
     }
 
     /// Whether the episode has ended.
@@ -281,8 +262,8 @@ impl<'w> Episode<'w> {
         self.outcome.is_some()
     }
 
-    /// One frame: observe, ask the searcher, move. Returns the searcher's
-    /// answer, or `None` once the episode has ended.
+    /// One frame: observe, ask the brain, move. Returns the brain's answer,
+    /// or `None` once the episode has ended.
     pub fn advance(&mut self) -> Option<Step> {
         if self.outcome.is_some() {
             return None;
@@ -296,14 +277,7 @@ impl<'w> Episode<'w> {
         );
         let dets: Vec<_> = frame.iter().map(|d| d.detection).collect();
         self.last_frame = frame;
-        let step = match &mut self.remote {
-            Some(r) => r.step(self.pose, &dets).map_err(|e| e.to_string()),
-            None => self
-                .searcher
-                .step(self.pose, &dets)
-                .map_err(|e| format!("{e:?}")),
-        };
-        let step = match step {
+        let step = match self.brain.step(self.pose, &dets) {
             Ok(step) => step,
             Err(e) => {
                 self.outcome = Some(Outcome::Error);
@@ -319,12 +293,7 @@ impl<'w> Episode<'w> {
             }
             Step::Found { cell, .. } => {
                 self.found_cell = Some(cell as usize);
-                let g = &self.world.grid;
-                let ok = self.target_cell.is_some_and(|t| {
-                    let (a, b) = (g.center(t), g.center(cell as usize));
-                    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() <= self.success_radius + 1e-4
-                });
-                self.outcome = Some(if ok {
+                self.outcome = Some(if self.near_target(cell as usize) {
                     Outcome::Success
                 } else {
                     Outcome::FalseDeclaration
@@ -335,43 +304,76 @@ impl<'w> Episode<'w> {
         Some(step)
     }
 
+    /// Whether `cell` is within the success radius of the target's cell.
+    fn near_target(&self, cell: usize) -> bool {
+        let g = &self.world.grid;
+        self.target_cell.is_some_and(|t| {
+            let (a, b) = (g.center(t), g.center(cell));
+            ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt() <= self.success_radius + 1e-4
+        })
+    }
+
+    /// Primitives executed so far.
+    pub fn primitives(&self) -> u32 {
+        self.trajectory.len() as u32 - 1
+    }
+
+    /// Distance travelled, metres: the sum over successive poses, in order
+    /// (the same sum the searcher keeps from the poses it observes).
+    pub fn distance(&self) -> f32 {
+        let mut d = 0.0f32;
+        for w in self.trajectory.windows(2) {
+            let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
+            d += (dx * dx + dy * dy).sqrt();
+        }
+        d
+    }
+
     /// The result so far (final once [`Episode::is_done`]).
     pub fn result(&self) -> EpisodeResult {
-        let mut c: Counters = *self.searcher.counters();
-        if self.remote.is_some() {
-            // The remote keeps its own counters; count what the host saw, the
-            // same way the searcher does (successive observed poses).
-            c = Counters::default();
-            c.primitives = self.trajectory.len() as u32 - 1;
-            for w in self.trajectory.windows(2) {
-                let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
-                c.distance += (dx * dx + dy * dy).sqrt();
-            }
-        }
+        let counters = self.brain.counters();
+        let distance = self.distance();
         let outcome = self.outcome.unwrap_or(Outcome::Error);
         let mut spl = 0.0;
         if outcome == Outcome::Success && self.shortest.is_finite() {
             spl = if self.shortest <= 0.0 {
                 1.0
             } else {
-                self.shortest / c.distance.max(self.shortest)
+                self.shortest / distance.max(self.shortest)
             };
         }
         EpisodeResult {
             outcome,
-            primitives: c.primitives,
-            distance: c.distance,
-            decisions: c.decisions,
+            primitives: self.primitives(),
+            distance,
+            decisions: counters.map_or(0, |c| c.decisions),
             found_cell: self.found_cell,
             shortest: self.shortest,
             spl,
-            dropped: c.dropped.total(),
+            dropped: counters.map_or(0, |c| c.dropped.total()),
             wall: self.t0.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Advance to the end. With `trace`, record every step.
+    pub fn run(&mut self, mut trace: Option<&mut Vec<TraceStep>>) {
+        while !self.is_done() {
+            let pose = self.pose;
+            let Some(step) = self.advance() else { break };
+            if let Some(t) = trace.as_deref_mut() {
+                t.push(TraceStep {
+                    pose,
+                    detections: self.last_frame.clone(),
+                    step,
+                    goal: self.brain.goal(),
+                });
+            }
         }
     }
 }
 
-/// Run one episode to its end. With `trace`, record every step.
+/// Run one episode of the in-process core to its end. With `trace`, record
+/// every step.
 pub fn run_episode(
     world: &World,
     method: Method,
@@ -381,11 +383,13 @@ pub fn run_episode(
     cfg: &EpisodeConfig,
     trace: Option<&mut Vec<TraceStep>>,
 ) -> EpisodeResult {
-    run_episode_on(world, method, target, start, seed, cfg, None, trace).0
+    let mut ep = Episode::new(world, method, target, start, seed, cfg);
+    ep.run(trace);
+    ep.result()
 }
 
-/// [`run_episode`] with an optional remote brain; also returns why the
-/// episode ended in an error, if it did.
+/// [`run_episode`] on `brain` (the in-process core if `None`); also returns
+/// why the episode ended in an error, if it did.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode_on<'w>(
     world: &'w World,
@@ -394,24 +398,11 @@ pub fn run_episode_on<'w>(
     start: Pose,
     seed: u64,
     cfg: &EpisodeConfig,
-    remote: Option<Box<dyn Remote + 'w>>,
-    mut trace: Option<&mut Vec<TraceStep>>,
+    brain: Option<Box<dyn Brain + 'w>>,
+    trace: Option<&mut Vec<TraceStep>>,
 ) -> (EpisodeResult, Option<String>) {
-    let mut ep = match remote {
-        Some(r) => Episode::with_remote(world, method, target, start, seed, cfg, r),
-        None => Episode::new(world, method, target, start, seed, cfg),
-    };
-    while !ep.is_done() {
-        let pose = ep.pose;
-        let Some(step) = ep.advance() else { break };
-        if let Some(t) = trace.as_deref_mut() {
-            t.push(TraceStep {
-                pose,
-                detections: ep.last_frame.clone(),
-                step,
-                goal: ep.searcher.goal(),
-            });
-        }
-    }
-    (ep.result(), ep.error.take())
+    let brain = brain.unwrap_or_else(|| Box::new(Native::new(world, method, cfg.net.clone())));
+    let mut ep = Episode::with_brain(world, method, target, start, seed, cfg, brain);
+    ep.run(trace);
+    (ep.result(), ep.error.take().map(|e| e.to_string()))
 }

@@ -8,6 +8,7 @@
 //! stream ([`CALIBRATION_STREAM`]), apart from the evaluation's start poses
 //! and episode seeds. False positives are excluded: they have no true label.
 
+use crate::files::{self, FileError};
 use crate::sensor::{observe, partners, SensorConfig};
 use crate::world::World;
 use objsearch_core::calibration::softmax;
@@ -15,6 +16,7 @@ use objsearch_core::classes::NUM_COCO;
 use objsearch_core::rng::Rng;
 use objsearch_core::Pose;
 use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
 
 /// Seed stream of the calibration set.
 pub const CALIBRATION_STREAM: u64 = 0xca1b;
@@ -159,19 +161,69 @@ pub struct Calibration {
     pub nll_after: f64,
 }
 
+/// Fewest labelled detections a temperature is fitted on.
+pub const MIN_SAMPLES: usize = 50;
+
+/// Why no temperature was fitted, or a calibration file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrateError {
+    /// The worlds gave too few labelled detections (too few samples asked,
+    /// or worlds where the camera sees no object).
+    #[error("only {collected} labelled detections collected; need at least {MIN_SAMPLES}")]
+    TooFew {
+        /// Detections collected.
+        collected: usize,
+    },
+    /// The file could not be read, parsed or written.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The file's temperature is not a finite positive number.
+    #[error("{}: field `temperature`: must be > 0, found {found}", path.display())]
+    BadTemperature {
+        /// The file.
+        path: PathBuf,
+        /// The value in it.
+        found: f32,
+    },
+}
+
+impl Calibration {
+    /// Read a calibration file; `Ok(None)` if there is none.
+    pub fn load(path: &Path) -> Result<Option<Calibration>, CalibrateError> {
+        let c: Calibration = match files::read_json(path) {
+            Ok(c) => c,
+            Err(e) if e.is_not_found() => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        if !(c.temperature.is_finite() && c.temperature > 0.0) {
+            return Err(CalibrateError::BadTemperature {
+                path: path.to_path_buf(),
+                found: c.temperature,
+            });
+        }
+        Ok(Some(c))
+    }
+
+    /// Write as indented JSON with a final newline, creating the directory.
+    pub fn save(&self, path: &Path) -> Result<(), CalibrateError> {
+        files::create_parent(path)?;
+        files::write(path, files::to_json_pretty(path, self)? + "\n")?;
+        Ok(())
+    }
+}
+
 /// Collect, fit and report.
 pub fn calibrate(
     worlds: &[World],
     sensor: &SensorConfig,
     n: usize,
     seed: u64,
-) -> Result<Calibration, String> {
+) -> Result<Calibration, CalibrateError> {
     let set = collect(worlds, sensor, n, seed);
-    if set.labels.len() < 50 {
-        return Err(format!(
-            "only {} labelled detections collected; need at least 50",
-            set.labels.len()
-        ));
+    if set.labels.len() < MIN_SAMPLES {
+        return Err(CalibrateError::TooFew {
+            collected: set.labels.len(),
+        });
     }
     let t = fit_temperature(&set);
     Ok(Calibration {

@@ -14,7 +14,7 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
-use crate::brain::{Faults, InProcess, LinkBrain, Qemu, Remote};
+use crate::brain::{BrainError, Faults, InProcess, LinkBrain, Qemu, Remote};
 use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
 use crate::sensor::viewpoints;
 use crate::world::World;
@@ -29,6 +29,45 @@ use std::path::PathBuf;
 /// Seed stream for start poses.
 const START_STREAM: u64 = 0x57a7;
 
+/// Why an evaluation could not run or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The target class has zero or several objects in the world.
+    #[error("{world}: no unique object of the target class")]
+    NoTarget {
+        /// World name.
+        world: String,
+    },
+    /// Fewer start cells than episodes.
+    #[error("{world}: only {cells} start cells out of the target's view, {asked} episodes asked")]
+    TooFewStarts {
+        /// World name.
+        world: String,
+        /// Reachable cells out of the target's view.
+        cells: usize,
+        /// Episodes asked for.
+        asked: usize,
+    },
+    /// The in-process firmware could not start (its embedded weights refused).
+    #[error("{0}")]
+    Firmware(String),
+    /// The remote brain (QEMU) failed outside an episode.
+    #[error(transparent)]
+    Brain(#[from] BrainError),
+    /// A remote brain failed during an episode.
+    #[error("{world} {method} episode {episode}: {reason}")]
+    Remote {
+        /// World name.
+        world: String,
+        /// Method name.
+        method: String,
+        /// Episode index.
+        episode: usize,
+        /// What failed.
+        reason: String,
+    },
+}
+
 /// `n` distinct start poses for `world` and `target`, from `seed`.
 pub fn start_poses(
     world: &World,
@@ -36,21 +75,20 @@ pub fn start_poses(
     n: usize,
     seed: u64,
     cfg: &EpisodeConfig,
-) -> Result<Vec<Pose>, String> {
-    let t = world
-        .target(target)
-        .ok_or_else(|| format!("{}: no unique object of the target class", world.name))?;
+) -> Result<Vec<Pose>, EvalError> {
+    let t = world.target(target).ok_or_else(|| EvalError::NoTarget {
+        world: world.name.clone(),
+    })?;
     let views = viewpoints(world, t.cell, &cfg.sensor.camera);
     let mut cells: Vec<usize> = (0..world.grid.len())
         .filter(|&c| world.grid.is_reachable(c) && !views.contains(&c))
         .collect();
     if cells.len() < n {
-        return Err(format!(
-            "{}: only {} start cells out of the target's view, {} episodes asked",
-            world.name,
-            cells.len(),
-            n
-        ));
+        return Err(EvalError::TooFewStarts {
+            world: world.name.clone(),
+            cells: cells.len(),
+            asked: n,
+        });
     }
     let mut rng = Rng::with_stream(seed, START_STREAM);
     let mut out = Vec::with_capacity(n);
@@ -231,7 +269,7 @@ pub struct EvalSpec<'a> {
 }
 
 /// Run the protocol. `progress` is called once per finished episode.
-pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalResult, String> {
+pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalResult, EvalError> {
     let mut starts = Vec::new();
     for (w, t) in spec.worlds {
         starts.push(start_poses(w, *t, spec.episodes, spec.seed, &spec.cfg)?);
@@ -244,6 +282,32 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
             }
         }
     }
+    let (results, mcu) = run_tasks(spec, &tasks, &starts, progress)?;
+    let episodes: Vec<_> = tasks
+        .iter()
+        .zip(results)
+        .map(|(&(w, m, e), r)| (w, m, e, r))
+        .collect();
+    let worlds = (0..spec.worlds.len())
+        .map(|wi| world_result(spec, wi, &episodes))
+        .collect();
+    Ok(EvalResult {
+        seed: spec.seed,
+        temperature: spec.cfg.search.perception.temperature,
+        worlds,
+        episodes,
+        mcu,
+    })
+}
+
+/// Every task's episode, on the spec's brain (in parallel for the native
+/// one), and the firmware's measurements for a remote brain.
+fn run_tasks(
+    spec: &EvalSpec,
+    tasks: &[Task],
+    starts: &[Vec<Pose>],
+    progress: &(dyn Fn() + Sync),
+) -> Result<(Vec<EpisodeResult>, Option<McuReport>), EvalError> {
     let cfg_of = |wi: usize, mi: usize| {
         let mut cfg = spec.cfg.clone();
         cfg.net = spec.methods[mi]
@@ -253,119 +317,115 @@ pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalRes
             .unwrap_or(crate::qnet::HostNet::None);
         cfg
     };
-    let mut mcu = None;
-    let results: Vec<EpisodeResult> = match &spec.brain {
-        BrainSpec::Native => tasks
-            .par_iter()
-            .map(|&(wi, mi, e)| {
-                let (w, t) = &spec.worlds[wi];
-                let r = run_episode(
-                    w,
-                    spec.methods[mi].method,
-                    *t,
-                    starts[wi][e],
-                    episode_seed(spec.seed, wi, e),
-                    &cfg_of(wi, mi),
-                    None,
-                );
-                progress();
-                r
-            })
-            .collect(),
+    match &spec.brain {
+        BrainSpec::Native => {
+            let rs = tasks
+                .par_iter()
+                .map(|&(wi, mi, e)| {
+                    let (w, t) = &spec.worlds[wi];
+                    let r = run_episode(
+                        w,
+                        spec.methods[mi].method,
+                        *t,
+                        starts[wi][e],
+                        episode_seed(spec.seed, wi, e),
+                        &cfg_of(wi, mi),
+                        None,
+                    );
+                    progress();
+                    r
+                })
+                .collect();
+            Ok((rs, None))
+        }
         BrainSpec::Firmware(faults) => {
-            let mut b = LinkBrain::new(InProcess::new(*faults)?);
+            let mut b = LinkBrain::new(InProcess::new(*faults).map_err(EvalError::Firmware)?);
             b.chunked = faults.is_some();
-            let rs = remote_episodes(spec, &tasks, &starts, &cfg_of, &mut b, progress)?;
-            mcu = Some(McuReport {
+            let rs = remote_episodes(spec, tasks, starts, &cfg_of, &mut b, progress)?;
+            let mcu = McuReport {
                 stats: b.link.stats(),
                 resends: b.resends,
-            });
-            rs
+            };
+            Ok((rs, Some(mcu)))
         }
         BrainSpec::Qemu { elf, log } => {
-            let q = Qemu::start(elf, log, QEMU_TIMEOUT).map_err(|e| e.to_string())?;
-            let mut b = LinkBrain::new(q);
-            let rs = remote_episodes(spec, &tasks, &starts, &cfg_of, &mut b, progress)?;
-            mcu = Some(McuReport {
-                stats: b.stats().map_err(|e| e.to_string())?,
+            let mut b = LinkBrain::new(Qemu::start(elf, log, QEMU_TIMEOUT)?);
+            let rs = remote_episodes(spec, tasks, starts, &cfg_of, &mut b, progress)?;
+            let mcu = McuReport {
+                stats: b.stats()?,
                 resends: b.resends,
-            });
-            rs
+            };
+            Ok((rs, Some(mcu)))
         }
-    };
-    let episodes: Vec<_> = tasks
-        .iter()
-        .zip(results)
-        .map(|(&(w, m, e), r)| (w, m, e, r))
-        .collect();
-    let mut worlds = Vec::new();
-    for (wi, (w, t)) in spec.worlds.iter().enumerate() {
-        let of = |mi: usize| -> Vec<&EpisodeResult> {
-            episodes
-                .iter()
-                .filter(|(w2, m2, _, _)| *w2 == wi && *m2 == mi)
-                .map(|x| &x.3)
-                .collect()
-        };
-        let joint: Vec<usize> = (0..spec.episodes)
-            .filter(|&e| (0..spec.methods.len()).all(|mi| of(mi)[e].success()))
-            .collect();
-        let mut methods = Vec::new();
-        for (mi, m) in spec.methods.iter().enumerate() {
-            let rs = of(mi);
-            let own: Vec<&&EpisodeResult> = rs.iter().filter(|r| r.success()).collect();
-            let n = rs.len().max(1) as f64;
-            let ja: Vec<f64> = joint.iter().map(|&e| rs[e].primitives as f64).collect();
-            let jd: Vec<f64> = joint.iter().map(|&e| rs[e].distance as f64).collect();
-            let (am, ase) = mean_se(&ja);
-            let (dm, dse) = mean_se(&jd);
-            methods.push(MethodResult {
-                method: m.name.clone(),
-                episodes: rs.len(),
-                successes: own.len(),
-                sr: own.len() as f64 / n,
-                false_declarations: rs
-                    .iter()
-                    .filter(|r| r.outcome == Outcome::FalseDeclaration)
-                    .count(),
-                spl: rs.iter().map(|r| r.spl as f64).sum::<f64>() / n,
-                decisions_mean: rs.iter().map(|r| r.decisions as f64).sum::<f64>() / n,
-                own: OwnStats {
-                    actions_mean: mean_se(
-                        &own.iter().map(|r| r.primitives as f64).collect::<Vec<_>>(),
-                    )
-                    .0,
-                    distance_mean: mean_se(
-                        &own.iter().map(|r| r.distance as f64).collect::<Vec<_>>(),
-                    )
-                    .0,
-                },
-                joint: JointStats {
-                    episodes: joint.len(),
-                    actions_mean: am,
-                    actions_se: ase,
-                    distance_mean: dm,
-                    distance_se: dse,
-                },
-                wall_time_s: rs.iter().map(|r| r.wall).sum(),
-            });
-        }
-        let free = w.grid.reachable_count();
-        worlds.push(WorldResult {
-            name: w.name.clone(),
-            free_cells: free,
-            horizon: (spec.cfg.search.horizon_factor * free as f32) as u32,
-            target: objsearch_core::COCO_CLASSES[*t as usize].to_string(),
-            methods,
-        });
     }
-    Ok(EvalResult {
-        seed: spec.seed,
-        temperature: spec.cfg.search.perception.temperature,
-        worlds,
-        episodes,
-        mcu,
-    })
+}
+
+/// One world's metrics from the finished episodes.
+fn world_result(
+    spec: &EvalSpec,
+    wi: usize,
+    episodes: &[(usize, usize, usize, EpisodeResult)],
+) -> WorldResult {
+    let (w, t) = &spec.worlds[wi];
+    let of = |mi: usize| -> Vec<&EpisodeResult> {
+        episodes
+            .iter()
+            .filter(|(w2, m2, _, _)| *w2 == wi && *m2 == mi)
+            .map(|x| &x.3)
+            .collect()
+    };
+    let joint: Vec<usize> = (0..spec.episodes)
+        .filter(|&e| (0..spec.methods.len()).all(|mi| of(mi)[e].success()))
+        .collect();
+    let methods = spec
+        .methods
+        .iter()
+        .enumerate()
+        .map(|(mi, m)| method_result(&m.name, &of(mi), &joint))
+        .collect();
+    let free = w.grid.reachable_count();
+    WorldResult {
+        name: w.name.clone(),
+        free_cells: free,
+        horizon: (spec.cfg.search.horizon_factor * free as f32) as u32,
+        target: objsearch_core::COCO_CLASSES[*t as usize].to_string(),
+        methods,
+    }
+}
+
+/// One method's metrics on one world: `rs` its episodes in order, `joint`
+/// the indices of the episodes every method solved.
+fn method_result(name: &str, rs: &[&EpisodeResult], joint: &[usize]) -> MethodResult {
+    let own: Vec<&&EpisodeResult> = rs.iter().filter(|r| r.success()).collect();
+    let n = rs.len().max(1) as f64;
+    let ja: Vec<f64> = joint.iter().map(|&e| rs[e].primitives as f64).collect();
+    let jd: Vec<f64> = joint.iter().map(|&e| rs[e].distance as f64).collect();
+    let (am, ase) = mean_se(&ja);
+    let (dm, dse) = mean_se(&jd);
+    MethodResult {
+        method: name.to_string(),
+        episodes: rs.len(),
+        successes: own.len(),
+        sr: own.len() as f64 / n,
+        false_declarations: rs
+            .iter()
+            .filter(|r| r.outcome == Outcome::FalseDeclaration)
+            .count(),
+        spl: rs.iter().map(|r| r.spl as f64).sum::<f64>() / n,
+        decisions_mean: rs.iter().map(|r| r.decisions as f64).sum::<f64>() / n,
+        own: OwnStats {
+            actions_mean: mean_se(&own.iter().map(|r| r.primitives as f64).collect::<Vec<_>>()).0,
+            distance_mean: mean_se(&own.iter().map(|r| r.distance as f64).collect::<Vec<_>>()).0,
+        },
+        joint: JointStats {
+            episodes: joint.len(),
+            actions_mean: am,
+            actions_se: ase,
+            distance_mean: dm,
+            distance_se: dse,
+        },
+        wall_time_s: rs.iter().map(|r| r.wall).sum(),
+    }
 }
 
 /// The longest the host waits for one reply from QEMU (a decision is a few
@@ -383,7 +443,7 @@ fn remote_episodes(
     cfg_of: &dyn Fn(usize, usize) -> EpisodeConfig,
     brain: &mut dyn Remote,
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<EpisodeResult>, String> {
+) -> Result<Vec<EpisodeResult>, EvalError> {
     let mut out = Vec::with_capacity(tasks.len());
     for &(wi, mi, e) in tasks {
         let (w, t) = &spec.worlds[wi];
@@ -398,8 +458,13 @@ fn remote_episodes(
             Some(Box::new(&mut *brain)),
             None,
         );
-        if let Some(err) = err {
-            return Err(format!("{} {} episode {e}: {err}", w.name, m.name));
+        if let Some(reason) = err {
+            return Err(EvalError::Remote {
+                world: w.name.clone(),
+                method: m.name.clone(),
+                episode: e,
+                reason,
+            });
         }
         out.push(r);
         progress();

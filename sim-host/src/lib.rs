@@ -12,17 +12,21 @@
 //! - [`episode`]: one episode of one method;
 //! - [`brain`]: the firmware as the decider, in-process or in QEMU;
 //! - [`eval`]: the protocol, metrics and tables;
+//! - [`store`]: the weights directory (naming, loading, export);
+//! - [`files`]: file I/O with errors that name the file;
 //! - [`render`]: PNG pictures of a step.
 
 pub mod brain;
 pub mod calibrate;
 pub mod episode;
 pub mod eval;
+pub mod files;
 pub mod qnet;
 pub mod quant;
 pub mod render;
 pub mod rosmap;
 pub mod sensor;
+pub mod store;
 pub mod train;
 pub mod world;
 

@@ -8,9 +8,47 @@
 //! `s_w = max|w| / 127`, `w_q = round(w / s_w)`. Biases: `round(b / (s_x s_w))`
 //! in int32. Requantisation multiplier `s_x s_w / s_y` as `(m, shift)`.
 
-use crate::qnet::{ActivationMax, FloatNet};
-use objsearch_core::dqn::{shapes, LAYERS};
+use crate::episode::{Episode, EpisodeConfig};
+use crate::eval::{
+    episode_seed, evaluate, start_poses, BrainSpec, EvalError, EvalSpec, MethodSpec,
+};
+use crate::qnet::{ActivationMax, FloatNet, HostNet};
+use crate::store::{StoreError, WeightsStore};
+use crate::world::World;
+use objsearch_core::dqn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
+use objsearch_core::policy::{AnyPolicy, Method};
 use objsearch_core::weights::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Why a network could not be quantised, exported or checked.
+#[derive(Debug, thiserror::Error)]
+pub enum QuantError {
+    /// The float network does not have the architecture's shapes.
+    #[error("{0}")]
+    Network(String),
+    /// A requantisation multiplier does not fit `[2^30, 2^31)` with a valid shift.
+    #[error("layer {layer} channel {channel}: multiplier out of range")]
+    Multiplier {
+        /// Layer index.
+        layer: usize,
+        /// Output channel.
+        channel: usize,
+    },
+    /// The weights record does not fit the encoding buffer.
+    #[error("encoding failed: the weights record does not fit {ENCODE_BUFFER} bytes")]
+    Encode,
+    /// A weights file could not be read or written.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Sampling states or the eval comparison failed.
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+}
+
+/// Largest encoded weights file.
+const ENCODE_BUFFER: usize = 64 * 1024;
 
 /// Largest activations over a calibration set of tensors.
 pub fn activation_ranges(
@@ -27,8 +65,8 @@ pub fn activation_ranges(
 }
 
 /// Quantise a float network into weights-file bytes.
-pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, String> {
-    net.validate()?;
+pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, QuantError> {
+    net.validate().map_err(QuantError::Network)?;
     let sh = shapes(net.channels);
     let s_in = 1.0f64 / 255.0;
     let floor = 1e-6f64;
@@ -65,8 +103,12 @@ pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, Strin
                 .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
             bq.extend_from_slice(&b.to_le_bytes());
             if l + 1 < LAYERS {
-                let (m, shift) = objsearch_core::dqn::quantize_multiplier(acc_scale / out_scale[l])
-                    .ok_or_else(|| format!("layer {l} channel {o}: multiplier out of range"))?;
+                let (m, shift) = quantize_multiplier(acc_scale / out_scale[l]).ok_or(
+                    QuantError::Multiplier {
+                        layer: l,
+                        channel: o,
+                    },
+                )?;
                 mq.extend_from_slice(&m.to_le_bytes());
                 sq.push(shift);
             } else {
@@ -96,19 +138,10 @@ pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, Strin
         scales: out_scale.map(|x| x as f32),
         layers,
     };
-    let mut buf = vec![0u8; 64 * 1024];
-    let bytes = encode(&rec, &mut buf).ok_or("encoding failed")?;
+    let mut buf = vec![0u8; ENCODE_BUFFER];
+    let bytes = encode(&rec, &mut buf).ok_or(QuantError::Encode)?;
     Ok(bytes.to_vec())
 }
-
-use crate::episode::{Episode, EpisodeConfig};
-use crate::eval::{episode_seed, start_poses};
-use crate::qnet::HostNet;
-use crate::world::World;
-use objsearch_core::dqn::Int8Net;
-use objsearch_core::policy::{AnyPolicy, Method};
-use serde::Serialize;
-use std::sync::Arc;
 
 /// A decision state sampled from an episode.
 #[derive(Clone, Debug)]
@@ -129,7 +162,7 @@ pub fn sample_states(
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
-) -> Result<Vec<Sample>, String> {
+) -> Result<Vec<Sample>, EvalError> {
     let mut out = Vec::new();
     for (wi, (w, t)) in worlds.iter().enumerate() {
         let starts = start_poses(w, *t, episodes, seed, base)?;
@@ -186,7 +219,7 @@ pub fn compare(
 ) -> Agreement {
     let mut agree = 0usize;
     let mut rel = Vec::new();
-    let mut scratch = vec![0i8; objsearch_core::dqn::scratch_len(float.channels, width, height)];
+    let mut scratch = vec![0i8; scratch_len(float.channels, width, height)];
     let mut acc = vec![0i32; width * height];
     for s in samples {
         if s.admissible.is_empty() {
@@ -291,36 +324,24 @@ impl QuantReport {
     }
 }
 
-/// Run the check: load `<dir>/<stem>.float.json` and `<dir>/<stem>.bin` per
-/// world, sample states, compare, and evaluate both.
+/// Run the check: load `<dir>/<name>.float.json` and `<dir>/<name>.bin` per
+/// world (named as in [`crate::store`]), sample states, compare, and evaluate
+/// both.
 pub fn quant_check(
     worlds: &[(World, u8)],
-    variant: objsearch_core::dqn::Variant,
-    dir: &std::path::Path,
+    variant: Variant,
+    dir: &Path,
     sample_episodes: usize,
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
-) -> Result<QuantReport, String> {
+) -> Result<QuantReport, QuantError> {
+    let store = WeightsStore::new(dir);
     let mut floats = Vec::new();
     let mut int8s = Vec::new();
     for (w, _) in worlds {
-        let stem = match variant {
-            objsearch_core::dqn::Variant::Paper => w.name.clone(),
-            objsearch_core::dqn::Variant::Geodesic => format!("{}-geodesic5", w.name),
-        };
-        let fp = dir.join(format!("{stem}.float.json"));
-        let text = std::fs::read_to_string(&fp).map_err(|e| format!("{}: {e}", fp.display()))?;
-        let f: FloatNet = serde_json::from_str(&text)
-            .map_err(|e| format!("{}:{}: {e}", fp.display(), e.line()))?;
-        f.validate().map_err(|e| format!("{}: {e}", fp.display()))?;
-        floats.push(Arc::new(f));
-        let bp = dir.join(format!("{stem}.bin"));
-        let bytes = std::fs::read(&bp).map_err(|e| format!("{}: {e}", bp.display()))?;
-        int8s.push(
-            crate::qnet::int8_from_bytes(bytes)
-                .map_err(|e| format!("{}: refused: {e}", bp.display()))?,
-        );
+        floats.push(Arc::new(store.load_float(&w.name, variant)?));
+        int8s.push(store.load_int8(&w.name, variant)?);
     }
     // Sample on a seed stream apart from the eval's.
     let samples = sample_states(worlds, &floats, sample_episodes, seed ^ 0x9a11, base)?;
@@ -338,8 +359,24 @@ pub fn quant_check(
             ),
         ));
     }
+    let overall = overall_agreement(&agreement);
+    let eval = float_vs_int8_eval(worlds, &floats, &int8s, episodes, seed, base)?;
+    Ok(QuantReport {
+        variant: variant.name().to_string(),
+        top1_goal_met: overall.top1 >= 0.995,
+        sr_goal_met: eval
+            .iter()
+            .all(|e| (e.float_sr - e.int8_sr).abs() <= 0.01 + 1e-9),
+        agreement,
+        overall,
+        eval,
+    })
+}
+
+/// The worlds' agreements pooled, weighted by their state counts.
+fn overall_agreement(agreement: &[(String, Agreement)]) -> Agreement {
     let total: usize = agreement.iter().map(|a| a.1.states).sum();
-    let overall = Agreement {
+    Agreement {
         states: total,
         top1: agreement
             .iter()
@@ -355,33 +392,40 @@ pub fn quant_check(
             .iter()
             .map(|a| a.1.rel_err_max)
             .fold(0.0, f64::max),
-    };
+    }
+}
+
+/// The eval protocol with the float and the int8 networks (same seeds).
+fn float_vs_int8_eval(
+    worlds: &[(World, u8)],
+    floats: &[Arc<FloatNet>],
+    int8s: &[Int8Net<'static>],
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<Vec<QuantEval>, EvalError> {
     let methods = vec![
-        crate::eval::MethodSpec {
+        MethodSpec {
             name: "float".into(),
             method: Method::Bbdps,
             nets: floats.iter().map(|f| HostNet::Float(f.clone())).collect(),
         },
-        crate::eval::MethodSpec {
+        MethodSpec {
             name: "int8".into(),
             method: Method::Bbdps,
-            nets: int8s
-                .iter()
-                .map(|n| HostNet::Int8(std::sync::Arc::new(*n)))
-                .collect(),
+            nets: int8s.iter().map(|n| HostNet::Int8(Arc::new(*n))).collect(),
         },
     ];
-    let spec = crate::eval::EvalSpec {
+    let spec = EvalSpec {
         worlds,
         methods: &methods,
         episodes,
         seed,
         cfg: base.clone(),
-        brain: crate::eval::BrainSpec::Native,
+        brain: BrainSpec::Native,
     };
-    let r = crate::eval::evaluate(&spec, &|| {})?;
-    let eval: Vec<QuantEval> = r
-        .worlds
+    let r = evaluate(&spec, &|| {})?;
+    Ok(r.worlds
         .iter()
         .map(|w| QuantEval {
             world: w.name.clone(),
@@ -391,28 +435,19 @@ pub fn quant_check(
             int8_actions: w.methods[1].own.actions_mean,
             episodes,
         })
-        .collect();
-    Ok(QuantReport {
-        variant: variant.name().to_string(),
-        top1_goal_met: overall.top1 >= 0.995,
-        sr_goal_met: eval
-            .iter()
-            .all(|e| (e.float_sr - e.int8_sr).abs() <= 0.01 + 1e-9),
-        agreement,
-        overall,
-        eval,
-    })
+        .collect())
 }
 
-/// Calibrate on `episodes` greedy training-target episodes and quantise:
-/// the bytes of `weights/<world>.bin`, and the number of calibration states.
-pub fn export(
+/// Calibrate on `episodes` greedy training-target episodes (seed stream
+/// `seed`) and quantise: the weights-file bytes, and the number of
+/// calibration states.
+pub fn calibrate_and_quantize(
     world: &World,
     net: &FloatNet,
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
-) -> Result<(Vec<u8>, usize), String> {
+) -> Result<(Vec<u8>, usize), QuantError> {
     let shared = Arc::new(net.clone());
     let states = crate::train::calibration_states(world, &shared, episodes, seed, base);
     let ranges = activation_ranges(
@@ -422,4 +457,51 @@ pub fn export(
         world.grid.height() as usize,
     );
     Ok((quantize(net, &ranges)?, states.len()))
+}
+
+/// What [`WeightsStore::export`] wrote.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Exported {
+    /// The int8 file.
+    pub path: PathBuf,
+    /// Its size in bytes.
+    pub bytes: usize,
+    /// Decision states the activation scales were calibrated on.
+    pub calibration_states: usize,
+}
+
+/// Seeds of export calibration episodes: the training seed, on a stream of
+/// their own.
+const EXPORT_SEED: u64 = 0xca11;
+
+impl WeightsStore {
+    /// Quantise-and-write: calibrate `net` on `episodes` greedy episodes of
+    /// `world`'s training targets (seeds derived from `training_seed`),
+    /// quantise, and write `<dir>/<name>.bin`.
+    pub fn export(
+        &self,
+        world: &World,
+        variant: Variant,
+        net: &FloatNet,
+        episodes: usize,
+        training_seed: u64,
+        base: &EpisodeConfig,
+    ) -> Result<Exported, QuantError> {
+        if net.channels != variant.channels() {
+            return Err(StoreError::Variant {
+                path: self.float_path(&world.name, variant),
+                found: net.channels,
+                variant,
+            }
+            .into());
+        }
+        let (bytes, calibration_states) =
+            calibrate_and_quantize(world, net, episodes, training_seed ^ EXPORT_SEED, base)?;
+        let path = self.write_int8(&world.name, variant, &bytes)?;
+        Ok(Exported {
+            path,
+            bytes: bytes.len(),
+            calibration_states,
+        })
+    }
 }

@@ -10,8 +10,9 @@
 //! Right: the normalised entropy `H` of candidate cells (black 0 → white 1).
 
 use crate::episode::Episode;
+use crate::files::FileError;
 use objsearch_core::observation::locate;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Pixels per cell.
 pub const CELL_PX: usize = 12;
@@ -110,17 +111,30 @@ fn tint(label: u8) -> [u8; 3] {
 }
 
 /// Render the episode's current state to `path`.
-pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
+pub fn render(ep: &Episode, path: &Path) -> Result<(), RenderError> {
     let g = ep.searcher.grid();
     let (gw, gh) = (g.width() as usize, g.height() as usize);
-    let panel = gw * CELL_PX;
-    let mut cv = Canvas::new(2 * panel + CELL_PX, gh * CELL_PX);
-    let to_px = |x: f32, y: f32, x_off: usize| -> (f64, f64) {
-        let (ox, oy) = g.origin();
-        let fx = (x - ox) / g.resolution() * CELL_PX as f32;
-        let fy = (y - oy) / g.resolution() * CELL_PX as f32;
-        (fx as f64 + x_off as f64, (gh * CELL_PX) as f64 - fy as f64)
-    };
+    let mut cv = Canvas::new(2 * gw * CELL_PX + CELL_PX, gh * CELL_PX);
+    paint_cells(&mut cv, ep);
+    paint_marks(&mut cv, ep);
+    write_png(path, cv.w, cv.h, &cv.px)
+}
+
+/// Top-left pixel of `cell` in the panel starting at `x_off`.
+fn cell_box(g: &crate::HostGrid, cell: usize, x_off: usize) -> (i64, i64) {
+    let (c, r) = g.coords(cell);
+    let gh = g.height() as usize;
+    (
+        (c as usize * CELL_PX + x_off) as i64,
+        ((gh - 1 - r as usize) * CELL_PX) as i64,
+    )
+}
+
+/// Both panels' cell colours: map, clusters and posterior on the left,
+/// entropy on the right.
+fn paint_cells(cv: &mut Canvas, ep: &Episode) {
+    let g = ep.searcher.grid();
+    let panel = g.width() as usize * CELL_PX;
     let belief = ep.searcher.belief();
     let k = ep.searcher.target_index();
     let prior = 1.0 / (crate::K as f32 + 1.0);
@@ -130,11 +144,7 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
         .fold(prior, f32::max);
     let clusters = ep.searcher.clusters();
     for cell in 0..g.len() {
-        let (c, r) = g.coords(cell);
-        let (x0, y0) = (
-            (c as usize * CELL_PX) as i64,
-            ((gh - 1 - r as usize) * CELL_PX) as i64,
-        );
+        let (x0, y0) = cell_box(g, cell, 0);
         let left = if let Some(b) = belief.at(cell) {
             posterior_colour(b.posterior(k), prior, pmax)
         } else {
@@ -168,18 +178,25 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
             right,
         );
     }
-    let cell_box = |cell: usize, off: usize| -> (i64, i64) {
-        let (c, r) = g.coords(cell);
-        (
-            (c as usize * CELL_PX + off) as i64,
-            ((gh - 1 - r as usize) * CELL_PX) as i64,
-        )
+}
+
+/// Centroids, trajectory, goal, detections, target and robot.
+fn paint_marks(cv: &mut Canvas, ep: &Episode) {
+    let g = ep.searcher.grid();
+    let gh = g.height() as usize;
+    let panel = g.width() as usize * CELL_PX;
+    let to_px = |x: f32, y: f32| -> (f64, f64) {
+        let (ox, oy) = g.origin();
+        let fx = (x - ox) / g.resolution() * CELL_PX as f32;
+        let fy = (y - oy) / g.resolution() * CELL_PX as f32;
+        (fx as f64, (gh * CELL_PX) as f64 - fy as f64)
     };
+    let clusters = ep.searcher.clusters();
     for m in 0..clusters.len() {
         let Some(c) = clusters.centroid(m) else {
             continue;
         };
-        let (x, y) = cell_box(c, 0);
+        let (x, y) = cell_box(g, c, 0);
         if clusters.is_admissible(m) {
             cv.rect(x + 3, y + 3, 6, 6, [0, 160, 0]);
         } else {
@@ -187,27 +204,27 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
         }
     }
     for w in ep.trajectory.windows(2) {
-        let (a, b) = (to_px(w[0].x, w[0].y, 0), to_px(w[1].x, w[1].y, 0));
+        let (a, b) = (to_px(w[0].x, w[0].y), to_px(w[1].x, w[1].y));
         cv.line(a, b, [30, 80, 230]);
     }
     if let Some((_, gc)) = ep.searcher.goal() {
-        let (x, y) = cell_box(gc as usize, 0);
+        let (x, y) = cell_box(g, gc as usize, 0);
         cv.ring(x as f64 + 6.0, y as f64 + 6.0, 9.0, [0, 200, 0]);
     }
     let pose = ep.trajectory.last().copied().unwrap_or(ep.pose);
     for d in &ep.last_frame {
         if let Ok(cell) = locate(g, &ep.search.perception, &pose, &d.detection) {
-            let (x, y) = cell_box(cell, 0);
+            let (x, y) = cell_box(g, cell, 0);
             cv.ring(x as f64 + 6.0, y as f64 + 6.0, 7.0, [255, 220, 0]);
         }
     }
     if let Some(t) = ep.world.target(ep.search.target) {
-        let (x, y) = cell_box(t.cell, 0);
-        cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
-        let (x, y) = cell_box(t.cell, panel + CELL_PX);
-        cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
+        for off in [0, panel + CELL_PX] {
+            let (x, y) = cell_box(g, t.cell, off);
+            cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
+        }
     }
-    let (rx, ry) = to_px(pose.x, pose.y, 0);
+    let (rx, ry) = to_px(pose.x, pose.y);
     cv.rect(rx as i64 - 3, ry as i64 - 3, 7, 7, [220, 0, 0]);
     cv.line(
         (rx, ry),
@@ -217,17 +234,36 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), String> {
         ),
         [220, 0, 0],
     );
-    write_png(path, cv.w, cv.h, &cv.px)
 }
 
-fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), String> {
-    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+/// Why a picture was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The file could not be created.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The PNG encoder failed (while writing the file).
+    #[error("{}: PNG: {error}", path.display())]
+    Png {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's reason.
+        error: png::EncodingError,
+    },
+}
+
+fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), RenderError> {
+    let file = std::fs::File::create(path).map_err(|e| FileError::io(path, e))?;
+    let png_err = |error| RenderError::Png {
+        path: path.to_path_buf(),
+        error,
+    };
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
-    let mut wr = enc.write_header().map_err(|e| e.to_string())?;
+    let mut wr = enc.write_header().map_err(png_err)?;
     let data: Vec<u8> = px.iter().flatten().copied().collect();
-    wr.write_image_data(&data).map_err(|e| e.to_string())
+    wr.write_image_data(&data).map_err(png_err)
 }
 
 /// Write a simple line plot (for training curves): `series` of y values over
@@ -237,7 +273,7 @@ pub fn plot_png(
     series: &[(&[f64], [u8; 3])],
     w: usize,
     h: usize,
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     let mut cv = Canvas::new(w, h);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut n = 1;

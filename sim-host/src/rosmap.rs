@@ -37,11 +37,12 @@ use objsearch_core::classes::coco_id;
 use objsearch_core::grid::DEFAULT_RESOLUTION;
 use objsearch_core::rng::Rng;
 use objsearch_core::{CellState, Grid};
-use std::fmt;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// A map loading error: which file, which line, which field, and what.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}{}: {message}", file.display(), at_line(line), in_field(field))]
 pub struct MapError {
     /// The file at fault.
     pub file: PathBuf,
@@ -53,20 +54,17 @@ pub struct MapError {
     pub message: String,
 }
 
-impl fmt::Display for MapError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
-        if let Some(l) = self.line {
-            write!(f, ":{l}")?;
-        }
-        if let Some(field) = &self.field {
-            write!(f, ": field `{field}`")?;
-        }
-        write!(f, ": {}", self.message)
-    }
+/// `:<line>` when the line is known.
+fn at_line(line: &Option<usize>) -> String {
+    line.map_or(String::new(), |l| format!(":{l}"))
 }
 
-impl std::error::Error for MapError {}
+/// `: field `<name>`` when a field is at fault.
+fn in_field(field: &Option<String>) -> String {
+    field
+        .as_ref()
+        .map_or(String::new(), |f| format!(": field `{f}`"))
+}
 
 fn err(file: &Path, line: Option<usize>, field: Option<&str>, msg: impl Into<String>) -> MapError {
     MapError {
@@ -118,27 +116,170 @@ fn unquote(v: &str) -> &str {
     }
 }
 
+/// The YAML fields as read so far, with their defaults.
+struct Fields {
+    image: Option<String>,
+    resolution: Option<f64>,
+    origin: Option<[f64; 3]>,
+    negate: bool,
+    occupied_thresh: f64,
+    free_thresh: f64,
+    mode: Mode,
+    /// The line each key was last seen on.
+    lines: HashMap<String, usize>,
+}
+
+impl Default for Fields {
+    fn default() -> Self {
+        Self {
+            image: None,
+            resolution: None,
+            origin: None,
+            negate: false,
+            occupied_thresh: 0.65,
+            free_thresh: 0.196,
+            mode: Mode::Trinary,
+            lines: HashMap::new(),
+        }
+    }
+}
+
+/// One `key: value` line of a YAML file, for error messages.
+struct Entry<'a> {
+    path: &'a Path,
+    line: usize,
+    key: &'a str,
+    value: &'a str,
+}
+
+impl Entry<'_> {
+    fn err(&self, msg: impl Into<String>) -> MapError {
+        err(self.path, Some(self.line), Some(self.key), msg)
+    }
+
+    fn number(&self, v: &str) -> Result<f64, MapError> {
+        unquote(v)
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| self.err(format!("expected a number, found {v:?}")))
+    }
+
+    fn origin(&self) -> Result<[f64; 3], MapError> {
+        let v = self.value.trim();
+        let inner = v
+            .strip_prefix('[')
+            .and_then(|s| s.strip_suffix(']'))
+            .ok_or_else(|| self.err(format!("expected [x, y, yaw], found {v:?}")))?;
+        let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
+        if parts.len() != 3 {
+            return Err(self.err(format!("expected 3 numbers, found {}", parts.len())));
+        }
+        let mut o = [0.0; 3];
+        for (k, p) in parts.iter().enumerate() {
+            o[k] = self.number(p)?;
+        }
+        Ok(o)
+    }
+}
+
+impl Fields {
+    /// Read one entry; unknown keys are ignored.
+    fn read(&mut self, e: &Entry<'_>) -> Result<(), MapError> {
+        self.lines.insert(e.key.to_string(), e.line);
+        match e.key {
+            "image" => {
+                let v = unquote(e.value);
+                if v.is_empty() {
+                    return Err(e.err("empty image path"));
+                }
+                self.image = Some(v.to_string());
+            }
+            "resolution" => {
+                let r = e.number(e.value)?;
+                if r <= 0.0 {
+                    return Err(e.err(format!("must be > 0, found {r}")));
+                }
+                self.resolution = Some(r);
+            }
+            "origin" => self.origin = Some(e.origin()?),
+            "negate" => {
+                self.negate = match unquote(e.value) {
+                    "0" | "false" => false,
+                    "1" | "true" => true,
+                    other => return Err(e.err(format!("expected 0 or 1, found {other:?}"))),
+                }
+            }
+            "occupied_thresh" => self.occupied_thresh = e.number(e.value)?,
+            "free_thresh" => self.free_thresh = e.number(e.value)?,
+            "mode" => {
+                self.mode = match unquote(e.value) {
+                    "trinary" => Mode::Trinary,
+                    "scale" => Mode::Scale,
+                    "raw" => Mode::Raw,
+                    other => {
+                        return Err(
+                            e.err(format!("unsupported mode {other:?} (trinary, scale, raw)"))
+                        )
+                    }
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Check required fields and thresholds; resolve the image path.
+    fn finish(self, path: &Path) -> Result<MapMeta, MapError> {
+        let image = self
+            .image
+            .ok_or_else(|| err(path, None, Some("image"), "missing"))?;
+        let resolution = self
+            .resolution
+            .ok_or_else(|| err(path, None, Some("resolution"), "missing"))?;
+        let origin = self
+            .origin
+            .ok_or_else(|| err(path, None, Some("origin"), "missing"))?;
+        let (occ, free) = (self.occupied_thresh, self.free_thresh);
+        if !(0.0..=1.0).contains(&occ) {
+            return Err(err(
+                path,
+                self.lines.get("occupied_thresh").copied(),
+                Some("occupied_thresh"),
+                "must be in [0, 1]",
+            ));
+        }
+        if !(0.0..=1.0).contains(&free) || free > occ {
+            return Err(err(
+                path,
+                self.lines.get("free_thresh").copied(),
+                Some("free_thresh"),
+                "must be in [0, occupied_thresh]",
+            ));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Ok(MapMeta {
+            image: dir.join(image),
+            resolution,
+            origin,
+            negate: self.negate,
+            occupied_thresh: occ,
+            free_thresh: free,
+            mode: self.mode,
+        })
+    }
+}
+
 /// Parse a `map_server` YAML text. `path` is used for errors and to resolve
 /// the image.
 pub fn parse_yaml(path: &Path, text: &str) -> Result<MapMeta, MapError> {
-    let mut image = None;
-    let mut resolution = None;
-    let mut origin = None;
-    let mut negate = false;
-    let mut occ = 0.65;
-    let mut free = 0.196;
-    let mut mode = Mode::Trinary;
-    let mut lines_of = std::collections::HashMap::new();
+    let mut fields = Fields::default();
     for (i, raw) in text.lines().enumerate() {
         let ln = i + 1;
-        let line = match raw.find(" #").or(if raw.trim_start().starts_with('#') {
-            Some(0)
-        } else {
-            None
-        }) {
-            Some(p) => &raw[..p],
-            None => raw,
-        };
+        let comment = raw
+            .find(" #")
+            .or(raw.trim_start().starts_with('#').then_some(0));
+        let line = comment.map_or(raw, |p| &raw[..p]);
         if line.trim().is_empty() || line.trim() == "---" {
             continue;
         }
@@ -150,134 +291,14 @@ pub fn parse_yaml(path: &Path, text: &str) -> Result<MapMeta, MapError> {
                 format!("expected `key: value`, found {:?}", raw.trim()),
             ));
         };
-        let key = key.trim();
-        let value = value.trim();
-        lines_of.insert(key.to_string(), ln);
-        let num = |v: &str| -> Result<f64, MapError> {
-            unquote(v)
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        path,
-                        Some(ln),
-                        Some(key),
-                        format!("expected a number, found {v:?}"),
-                    )
-                })
-        };
-        match key {
-            "image" => {
-                let v = unquote(value);
-                if v.is_empty() {
-                    return Err(err(path, Some(ln), Some(key), "empty image path"));
-                }
-                image = Some(v.to_string());
-            }
-            "resolution" => {
-                let r = num(value)?;
-                if r <= 0.0 {
-                    return Err(err(
-                        path,
-                        Some(ln),
-                        Some(key),
-                        format!("must be > 0, found {r}"),
-                    ));
-                }
-                resolution = Some(r);
-            }
-            "origin" => {
-                let v = value.trim();
-                let inner = v
-                    .strip_prefix('[')
-                    .and_then(|s| s.strip_suffix(']'))
-                    .ok_or_else(|| {
-                        err(
-                            path,
-                            Some(ln),
-                            Some(key),
-                            format!("expected [x, y, yaw], found {v:?}"),
-                        )
-                    })?;
-                let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
-                if parts.len() != 3 {
-                    return Err(err(
-                        path,
-                        Some(ln),
-                        Some(key),
-                        format!("expected 3 numbers, found {}", parts.len()),
-                    ));
-                }
-                let mut o = [0.0; 3];
-                for (k, p) in parts.iter().enumerate() {
-                    o[k] = num(p)?;
-                }
-                origin = Some(o);
-            }
-            "negate" => {
-                negate = match unquote(value) {
-                    "0" | "false" => false,
-                    "1" | "true" => true,
-                    other => {
-                        return Err(err(
-                            path,
-                            Some(ln),
-                            Some(key),
-                            format!("expected 0 or 1, found {other:?}"),
-                        ))
-                    }
-                }
-            }
-            "occupied_thresh" => occ = num(value)?,
-            "free_thresh" => free = num(value)?,
-            "mode" => {
-                mode = match unquote(value) {
-                    "trinary" => Mode::Trinary,
-                    "scale" => Mode::Scale,
-                    "raw" => Mode::Raw,
-                    other => {
-                        return Err(err(
-                            path,
-                            Some(ln),
-                            Some(key),
-                            format!("unsupported mode {other:?} (trinary, scale, raw)"),
-                        ))
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    let image = image.ok_or_else(|| err(path, None, Some("image"), "missing"))?;
-    let resolution = resolution.ok_or_else(|| err(path, None, Some("resolution"), "missing"))?;
-    let origin = origin.ok_or_else(|| err(path, None, Some("origin"), "missing"))?;
-    if !(0.0..=1.0).contains(&occ) {
-        return Err(err(
+        fields.read(&Entry {
             path,
-            lines_of.get("occupied_thresh").copied(),
-            Some("occupied_thresh"),
-            "must be in [0, 1]",
-        ));
+            line: ln,
+            key: key.trim(),
+            value: value.trim(),
+        })?;
     }
-    if !(0.0..=1.0).contains(&free) || free > occ {
-        return Err(err(
-            path,
-            lines_of.get("free_thresh").copied(),
-            Some("free_thresh"),
-            "must be in [0, occupied_thresh]",
-        ));
-    }
-    let dir = path.parent().unwrap_or(Path::new("."));
-    Ok(MapMeta {
-        image: dir.join(image),
-        resolution,
-        origin,
-        negate,
-        occupied_thresh: occ,
-        free_thresh: free,
-        mode,
-    })
+    fields.finish(path)
 }
 
 /// A decoded image: `channels` bytes per pixel, row 0 at the top.
@@ -575,15 +596,15 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapE
     Ok(grid)
 }
 
+/// Fewest viewpoint cells a generated target's cell must have.
+pub const MIN_VIEWPOINTS: usize = 12;
+
 /// Load a ROS map as a world, with objects placed by a seeded generator: one
 /// instance of each of the office's targets (potted plant, laptop, teddy bear,
 /// tv; tv is the evaluation target) and eight distractors of untracked
 /// classes, on distinct occupied candidate cells (unknown ones if too few).
 /// Targets go only on cells seen from at least [`MIN_VIEWPOINTS`] free cells,
 /// so that no target hides in a pocket no path ever faces.
-/// Fewest viewpoint cells a generated target's cell must have.
-pub const MIN_VIEWPOINTS: usize = 12;
-
 pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     let fine = load_fine(yaml)?;
     let grid = resample(&fine, DEFAULT_RESOLUTION as f64, yaml)?;

@@ -17,6 +17,7 @@
 
 use crate::{HostGrid, TRACKED};
 use objsearch_core::classes::coco_id;
+use objsearch_core::grid::GridError;
 use objsearch_core::{CellState, Grid};
 
 /// An object: a COCO class at a candidate cell, at a height.
@@ -45,17 +46,87 @@ pub struct World {
     pub eval_target: u8,
 }
 
-/// Why a world could not be built.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WorldError(pub String);
-
-impl std::fmt::Display for WorldError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
+/// Why a world could not be built: the world, and where in its drawing or
+/// object list the fault is.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WorldError {
+    /// A drawing line is not as wide as the first.
+    #[error("{world}: line {line} has a different width")]
+    Width {
+        /// World name.
+        world: String,
+        /// 1-based drawing line.
+        line: usize,
+    },
+    /// A character outside the legend.
+    #[error("{world}: line {line}, column {column}: unknown map character {ch:?}")]
+    Character {
+        /// World name.
+        world: String,
+        /// 1-based drawing line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The character.
+        ch: char,
+    },
+    /// The core refused the grid (size, or no navigable space).
+    #[error("{world}: grid: {error:?}")]
+    Grid {
+        /// World name.
+        world: String,
+        /// The core's reason.
+        error: GridError,
+    },
+    /// A class name that is not a COCO class.
+    #[error("{world}: unknown class {class:?}")]
+    UnknownClass {
+        /// World name.
+        world: String,
+        /// The name given.
+        class: String,
+    },
+    /// An object placed outside the drawing.
+    #[error("{world}: object {class} at line {line}, column {column} is off the map")]
+    OffMap {
+        /// World name.
+        world: String,
+        /// Object class name.
+        class: String,
+        /// 0-based drawing line.
+        line: usize,
+        /// 0-based column.
+        column: usize,
+    },
+    /// An object not on a candidate cell (occupied or unknown next to free space).
+    #[error("{world}: object {class} at line {line}, column {column} is not on a candidate cell")]
+    NotCandidate {
+        /// World name.
+        world: String,
+        /// Object class name.
+        class: String,
+        /// 0-based drawing line.
+        line: usize,
+        /// 0-based column.
+        column: usize,
+    },
+    /// A training or evaluation target that the searcher does not track.
+    #[error("{world}: target class {class} is not tracked")]
+    NotTracked {
+        /// World name.
+        world: String,
+        /// COCO id.
+        class: u8,
+    },
+    /// A target class with zero or several instances.
+    #[error("{world}: target class {class} needs exactly one instance")]
+    NotUnique {
+        /// World name.
+        world: String,
+        /// COCO id.
+        class: u8,
+    },
 }
-
-impl std::error::Error for WorldError {}
 
 impl World {
     /// The object of class `class`, if there is exactly one.
@@ -87,86 +158,114 @@ impl World {
         training: &[&str],
         eval: &str,
     ) -> Result<World, WorldError> {
-        let lines: Vec<&str> = text.lines().filter(|l| !l.is_empty()).collect();
-        let height = lines.len();
-        let width = lines.first().map_or(0, |l| l.chars().count());
-        if let Some((i, _)) = lines
-            .iter()
-            .enumerate()
-            .find(|(_, l)| l.chars().count() != width)
-        {
-            return Err(WorldError(format!(
-                "{name}: line {} has a different width",
-                i + 1
-            )));
-        }
-        let mut grid: HostGrid = Grid::new(width as u16, height as u16, 0.30, (0.0, 0.0))
-            .map_err(|e| WorldError(format!("{name}: {e:?}")))?;
-        for (line, l) in lines.iter().enumerate() {
-            let row = (height - 1 - line) as i32;
-            for (col, ch) in l.chars().enumerate() {
-                let s = match ch {
-                    '.' => CellState::Free,
-                    ' ' => CellState::Unknown,
-                    '#' | 'T' | 'B' | 'S' | 'K' | 'C' | 'P' => CellState::Occupied,
-                    other => {
-                        return Err(WorldError(format!(
-                            "{name}: line {}, column {}: unknown map character {other:?}",
-                            line + 1,
-                            col + 1
-                        )))
-                    }
-                };
-                grid.set(col as i32, row, s)
-                    .map_err(|e| WorldError(format!("{e:?}")))?;
-            }
-        }
-        grid.derive(None)
-            .map_err(|e| WorldError(format!("{name}: {e:?}")))?;
-        let mut objs = Vec::new();
-        for &(class, line, col, z) in objects {
-            let id = coco_id(class)
-                .ok_or_else(|| WorldError(format!("{name}: unknown class {class:?}")))?;
-            let row = height.checked_sub(1 + line).ok_or_else(|| {
-                WorldError(format!("{name}: object {class} line {line} out of range"))
-            })?;
-            let cell = grid
-                .index(col as i32, row as i32)
-                .ok_or_else(|| WorldError(format!("{name}: object {class} off the map")))?;
-            if !grid.is_candidate(cell) {
-                return Err(WorldError(format!(
-                    "{name}: object {class} at line {line}, column {col} is not on a candidate cell"
-                )));
-            }
-            objs.push(Object { class: id, cell, z });
-        }
+        let grid = parse_drawing(name, text)?;
+        let objects = place_objects(name, &grid, objects)?;
         let training_targets = training
             .iter()
-            .map(|t| coco_id(t).ok_or_else(|| WorldError(format!("unknown class {t}"))))
+            .map(|t| class_id(name, t))
             .collect::<Result<Vec<_>, _>>()?;
-        let eval_target =
-            coco_id(eval).ok_or_else(|| WorldError(format!("unknown class {eval}")))?;
         let w = World {
             name: name.to_string(),
             grid,
-            objects: objs,
+            objects,
             training_targets,
-            eval_target,
+            eval_target: class_id(name, eval)?,
         };
-        for &t in w.training_targets.iter().chain([&w.eval_target]) {
-            if !TRACKED.contains(&t) {
-                return Err(WorldError(format!(
-                    "{name}: target class {t} is not tracked"
-                )));
+        for &class in w.training_targets.iter().chain([&w.eval_target]) {
+            let world = name.to_string();
+            if !TRACKED.contains(&class) {
+                return Err(WorldError::NotTracked { world, class });
             }
-            if w.target(t).is_none() {
-                return Err(WorldError(format!(
-                    "{name}: target class {t} needs exactly one instance"
-                )));
+            if w.target(class).is_none() {
+                return Err(WorldError::NotUnique { world, class });
             }
         }
         Ok(w)
     }
+}
+
+/// The COCO id of `class`, or an error naming the world.
+fn class_id(world: &str, class: &str) -> Result<u8, WorldError> {
+    coco_id(class).ok_or_else(|| WorldError::UnknownClass {
+        world: world.to_string(),
+        class: class.to_string(),
+    })
+}
+
+/// The grid of a text drawing (see the module docs' legend), derived.
+fn parse_drawing(name: &str, text: &str) -> Result<HostGrid, WorldError> {
+    let grid_err = |error| WorldError::Grid {
+        world: name.to_string(),
+        error,
+    };
+    let lines: Vec<&str> = text.lines().filter(|l| !l.is_empty()).collect();
+    let height = lines.len();
+    let width = lines.first().map_or(0, |l| l.chars().count());
+    if let Some((i, _)) = lines
+        .iter()
+        .enumerate()
+        .find(|(_, l)| l.chars().count() != width)
+    {
+        return Err(WorldError::Width {
+            world: name.to_string(),
+            line: i + 1,
+        });
+    }
+    let mut grid: HostGrid =
+        Grid::new(width as u16, height as u16, 0.30, (0.0, 0.0)).map_err(grid_err)?;
+    for (line, l) in lines.iter().enumerate() {
+        let row = (height - 1 - line) as i32;
+        for (col, ch) in l.chars().enumerate() {
+            let s = match ch {
+                '.' => CellState::Free,
+                ' ' => CellState::Unknown,
+                '#' | 'T' | 'B' | 'S' | 'K' | 'C' | 'P' => CellState::Occupied,
+                ch => {
+                    return Err(WorldError::Character {
+                        world: name.to_string(),
+                        line: line + 1,
+                        column: col + 1,
+                        ch,
+                    })
+                }
+            };
+            grid.set(col as i32, row, s).map_err(grid_err)?;
+        }
+    }
+    grid.derive(None).map_err(grid_err)?;
+    Ok(grid)
+}
+
+/// Objects given as `(class, line, column, height)` (line 0 at the top), each
+/// checked to be on a candidate cell.
+fn place_objects(
+    name: &str,
+    grid: &HostGrid,
+    objects: &[(&str, usize, usize, f32)],
+) -> Result<Vec<Object>, WorldError> {
+    let height = grid.height() as usize;
+    let mut out = Vec::new();
+    for &(class, line, column, z) in objects {
+        let id = class_id(name, class)?;
+        let off_map = || WorldError::OffMap {
+            world: name.to_string(),
+            class: class.to_string(),
+            line,
+            column,
+        };
+        let row = height.checked_sub(1 + line).ok_or_else(off_map)?;
+        let cell = grid.index(column as i32, row as i32).ok_or_else(off_map)?;
+        if !grid.is_candidate(cell) {
+            return Err(WorldError::NotCandidate {
+                world: name.to_string(),
+                class: class.to_string(),
+                line,
+                column,
+            });
+        }
+        out.push(Object { class: id, cell, z });
+    }
+    Ok(out)
 }
 
 const OFFICE: &str = include_str!("worlds/office.txt");
@@ -270,6 +369,20 @@ mod tests {
     #[test]
     fn bad_text_is_an_error() {
         let e = World::from_text("x", "###\n#x#\n###\n", &[], &[], "tv").unwrap_err();
-        assert!(e.0.contains("line 2, column 2"), "{e}");
+        assert_eq!(
+            e,
+            WorldError::Character {
+                world: "x".into(),
+                line: 2,
+                column: 2,
+                ch: 'x'
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "x: line 2, column 2: unknown map character 'x'"
+        );
+        let e = World::from_text("x", "###\n##\n", &[], &[], "tv").unwrap_err();
+        assert_eq!(e.to_string(), "x: line 2 has a different width");
     }
 }

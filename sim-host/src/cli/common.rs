@@ -1,0 +1,296 @@
+//! Argument groups and value types shared by the subcommands, and the steps
+//! they share: loading worlds and the calibration, choosing a method's
+//! networks from the weights store.
+
+use anyhow::bail;
+use objsearch_core::classes::coco_id;
+use objsearch_core::dqn::Variant;
+use objsearch_core::policy::Method;
+use objsearch_core::Pose;
+use objsearch_sim::calibrate::Calibration;
+use objsearch_sim::episode::EpisodeConfig;
+use objsearch_sim::eval::{episode_seed, start_poses, MethodSpec};
+use objsearch_sim::qnet::HostNet;
+use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
+use objsearch_sim::world::World;
+use objsearch_sim::{rosmap, TRACKED};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Default calibration file, written by `objsearch calibrate`.
+pub const CALIBRATION: &str = "config/calibration.json";
+
+/// Greedy episodes whose decisions calibrate int8 activation scales.
+pub const CALIBRATION_EPISODES: usize = 200;
+
+/// Options every simulating subcommand takes.
+#[derive(clap::Args, Clone)]
+pub struct Common {
+    /// Calibration file with the softmax temperature.
+    #[arg(long, default_value = CALIBRATION)]
+    pub calibration: PathBuf,
+    /// Target class (COCO name); default: the world's held-out eval target.
+    #[arg(long)]
+    pub target: Option<String>,
+    /// Seed for objects on ROS maps.
+    #[arg(long, default_value_t = 0)]
+    pub object_seed: u64,
+}
+
+/// Which episode of the eval protocol to run.
+#[derive(clap::Args, Clone)]
+pub struct EpisodeArgs {
+    #[arg(long, default_value = "office")]
+    pub world: String,
+    /// The method (BBDPS variants read their network from --weights).
+    #[arg(long, value_enum, default_value_t = MethodArg::Bbums)]
+    pub method: MethodArg,
+    /// Episode index in the eval protocol (start pose and seed).
+    #[arg(long, default_value_t = 0)]
+    pub index: usize,
+    #[arg(long, default_value_t = 2024)]
+    pub seed: u64,
+    #[arg(long, default_value = DEFAULT_DIR)]
+    pub weights: PathBuf,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// A method as the CLI spells it: a baseline, or BBDPS with the int8 or the
+/// float network of a variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Random Walk Search.
+    #[value(name = "rws")]
+    Rws,
+    /// Progressive Cluster Sweep Search.
+    #[value(name = "pcss")]
+    Pcss,
+    /// Bayesian Belief-Utility Maximisation Search.
+    #[value(name = "bbums")]
+    Bbums,
+    /// BBDPS with `<weights>/<world>.bin` (int8).
+    #[value(name = "bbdps")]
+    Bbdps,
+    /// BBDPS with `<weights>/<world>.float.json`.
+    #[value(name = "bbdps-float")]
+    BbdpsFloat,
+    /// BBDPS with `<weights>/<world>-geodesic5.bin` (int8).
+    #[value(name = "bbdps-geodesic5")]
+    BbdpsGeodesic5,
+    /// BBDPS with `<weights>/<world>-geodesic5.float.json`.
+    #[value(name = "bbdps-geodesic5-float")]
+    BbdpsGeodesic5Float,
+}
+
+impl MethodArg {
+    /// The baselines eval runs by default (BBDPS joins when weights exist).
+    pub const BASELINES: [MethodArg; 3] = [MethodArg::Rws, MethodArg::Pcss, MethodArg::Bbums];
+
+    /// The name in tables and CSV (the CLI spelling).
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodArg::Rws => "rws",
+            MethodArg::Pcss => "pcss",
+            MethodArg::Bbums => "bbums",
+            MethodArg::Bbdps => "bbdps",
+            MethodArg::BbdpsFloat => "bbdps-float",
+            MethodArg::BbdpsGeodesic5 => "bbdps-geodesic5",
+            MethodArg::BbdpsGeodesic5Float => "bbdps-geodesic5-float",
+        }
+    }
+
+    /// For BBDPS: the network variant and whether it is the float one.
+    pub fn network(self) -> Option<(Variant, bool)> {
+        match self {
+            MethodArg::Rws | MethodArg::Pcss | MethodArg::Bbums => None,
+            MethodArg::Bbdps => Some((Variant::Paper, false)),
+            MethodArg::BbdpsFloat => Some((Variant::Paper, true)),
+            MethodArg::BbdpsGeodesic5 => Some((Variant::Geodesic, false)),
+            MethodArg::BbdpsGeodesic5Float => Some((Variant::Geodesic, true)),
+        }
+    }
+
+    /// The core's policy.
+    pub fn method(self) -> Method {
+        match self {
+            MethodArg::Rws => Method::Rws,
+            MethodArg::Pcss => Method::Pcss,
+            MethodArg::Bbums => Method::Bbums,
+            _ => Method::Bbdps,
+        }
+    }
+
+    /// The method with, for BBDPS, each world's network from `store`.
+    pub fn spec(self, worlds: &[(World, u8)], store: &WeightsStore) -> anyhow::Result<MethodSpec> {
+        let Some((variant, float)) = self.network() else {
+            return Ok(MethodSpec::plain(self.method()));
+        };
+        let mut nets = Vec::new();
+        for (w, _) in worlds {
+            nets.push(if float {
+                HostNet::Float(Arc::new(store.load_float(&w.name, variant)?))
+            } else {
+                HostNet::Int8(Arc::new(store.load_int8(&w.name, variant)?))
+            });
+        }
+        Ok(MethodSpec {
+            name: self.name().to_string(),
+            method: Method::Bbdps,
+            nets,
+        })
+    }
+}
+
+/// The network variant: the paper's four input channels, or five with the
+/// geodesic distance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VariantArg {
+    /// The paper's 4-channel input.
+    #[value(name = "paper4")]
+    Paper4,
+    /// Four channels plus the geodesic distance to the robot.
+    #[value(name = "geodesic5")]
+    Geodesic5,
+}
+
+impl VariantArg {
+    /// The core's variant.
+    pub fn core(self) -> Variant {
+        match self {
+            VariantArg::Paper4 => Variant::Paper,
+            VariantArg::Geodesic5 => Variant::Geodesic,
+        }
+    }
+}
+
+/// A built-in world by name, or a ROS map YAML.
+pub fn load_world(spec: &str, object_seed: u64) -> anyhow::Result<World> {
+    if let Some(w) = World::builtin(spec) {
+        return Ok(w);
+    }
+    if spec.ends_with(".yaml") || spec.ends_with(".yml") {
+        return Ok(rosmap::load_world(Path::new(spec), object_seed)?);
+    }
+    bail!("unknown world {spec:?}: use office, apartment or a ROS map .yaml")
+}
+
+/// The named worlds (default: office and apartment), each with its target.
+pub fn load_worlds(names: &[String], common: &Common) -> anyhow::Result<Vec<(World, u8)>> {
+    let defaults = ["office".to_string(), "apartment".to_string()];
+    let names = if names.is_empty() {
+        &defaults[..]
+    } else {
+        names
+    };
+    let mut ws = Vec::new();
+    for n in names {
+        let w = load_world(n, common.object_seed)?;
+        let t = target_of(&w, &common.target)?;
+        ws.push((w, t));
+    }
+    Ok(ws)
+}
+
+/// The `--target` class (default: the world's eval target), checked.
+pub fn target_of(w: &World, name: &Option<String>) -> anyhow::Result<u8> {
+    let Some(n) = name else {
+        return Ok(w.eval_target);
+    };
+    let Some(id) = coco_id(n) else {
+        bail!("--target: unknown COCO class {n:?}");
+    };
+    if !TRACKED.contains(&id) {
+        bail!("--target: {n:?} is not a tracked class");
+    }
+    if w.target(id).is_none() {
+        bail!("--target: {} has no single {n:?}", w.name);
+    }
+    Ok(id)
+}
+
+/// The default episode configuration with the calibrated temperature (T = 1
+/// with a warning when there is no calibration file).
+pub fn episode_config(calibration: &Path) -> anyhow::Result<EpisodeConfig> {
+    let mut cfg = EpisodeConfig::default();
+    match Calibration::load(calibration)? {
+        Some(c) => cfg.search.perception.temperature = c.temperature,
+        None => eprintln!(
+            "warning: {} not found; using T = 1 (run `objsearch calibrate`)",
+            calibration.display()
+        ),
+    }
+    Ok(cfg)
+}
+
+/// Everything to start one protocol episode.
+pub struct EpisodeSetup {
+    pub world: World,
+    pub target: u8,
+    pub method: Method,
+    pub start: Pose,
+    pub seed: u64,
+    pub cfg: EpisodeConfig,
+}
+
+impl EpisodeSetup {
+    /// Episode `index` of the eval protocol for one world and method.
+    pub fn new(a: &EpisodeArgs) -> anyhow::Result<Self> {
+        let mut cfg = episode_config(&a.common.calibration)?;
+        let world = load_world(&a.world, a.common.object_seed)?;
+        let target = target_of(&world, &a.common.target)?;
+        let worlds = [(world, target)];
+        let spec = a.method.spec(&worlds, &WeightsStore::new(&a.weights))?;
+        cfg.net = spec.nets.first().cloned().unwrap_or(HostNet::None);
+        let [(world, target)] = worlds;
+        let starts = start_poses(&world, target, a.index + 1, a.seed, &cfg)?;
+        Ok(Self {
+            start: starts[a.index],
+            seed: episode_seed(a.seed, 0, a.index),
+            world,
+            target,
+            method: spec.method,
+            cfg,
+        })
+    }
+}
+
+/// A progress bar over `len` items with `template` (indicatif syntax).
+pub fn progress_bar(len: u64, template: &str) -> anyhow::Result<indicatif::ProgressBar> {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(indicatif::ProgressStyle::with_template(template)?);
+    Ok(bar)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    #[test]
+    fn method_names_are_the_cli_spellings() {
+        for m in MethodArg::value_variants() {
+            let value = m.to_possible_value().expect("every method is listed");
+            assert_eq!(value.get_name(), m.name());
+            assert_eq!(m.network().is_some(), m.method() == Method::Bbdps, "{m:?}");
+        }
+        for m in MethodArg::BASELINES.into_iter().chain([MethodArg::Bbdps]) {
+            assert_eq!(m.name(), m.method().name());
+        }
+        for v in VariantArg::value_variants() {
+            let value = v.to_possible_value().expect("every variant is listed");
+            assert_eq!(value.get_name(), v.core().name());
+        }
+    }
+
+    #[test]
+    fn target_must_be_a_tracked_class_with_one_instance() {
+        let w = objsearch_sim::world::office();
+        assert_eq!(target_of(&w, &None).unwrap(), w.eval_target);
+        assert_eq!(target_of(&w, &Some("laptop".into())).unwrap(), 63);
+        let e = target_of(&w, &Some("zebra".into())).unwrap_err();
+        assert!(e.to_string().contains("not a tracked class"), "{e}");
+        let e = target_of(&w, &Some("unicorn".into())).unwrap_err();
+        assert!(e.to_string().contains("unknown COCO class"), "{e}");
+    }
+}

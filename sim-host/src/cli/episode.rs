@@ -1,0 +1,48 @@
+//! `objsearch episode`: one protocol episode, its trace on stdout.
+
+use super::common::{EpisodeArgs, EpisodeSetup};
+use objsearch_core::COCO_CLASSES;
+use objsearch_sim::episode::{run_episode, TraceStep};
+
+#[derive(clap::Args)]
+pub struct EpisodeCmdArgs {
+    #[command(flatten)]
+    ep: EpisodeArgs,
+}
+
+pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
+    let EpisodeSetup {
+        world: w,
+        target: t,
+        method: m,
+        start,
+        seed,
+        cfg,
+    } = EpisodeSetup::new(&a.ep)?;
+    let mut trace: Vec<TraceStep> = Vec::new();
+    let r = run_episode(&w, m, t, start, seed, &cfg, Some(&mut trace));
+    for (i, s) in trace.iter().enumerate() {
+        let dets: Vec<String> = s
+            .detections
+            .iter()
+            .map(|d| match d.truth {
+                Some(c) => COCO_CLASSES[c as usize].to_string(),
+                None => "false-positive".into(),
+            })
+            .collect();
+        println!(
+            "{i:4} x={:6.2} y={:6.2} yaw={:6.1}° goal={:?} dets=[{}] -> {:?}",
+            s.pose.x,
+            s.pose.y,
+            s.pose.yaw.to_degrees(),
+            s.goal.map(|(m, c)| (m, w.grid.coords(c as usize))),
+            dets.join(", "),
+            s.step
+        );
+    }
+    println!(
+        "{:?}: {} primitives, {:.2} m, {} decisions, SPL {:.3}",
+        r.outcome, r.primitives, r.distance, r.decisions, r.spl
+    );
+    Ok(())
+}

@@ -1,0 +1,159 @@
+//! `objsearch eval`: the paper's evaluation protocol, its tables on stdout,
+//! and `results.json` + `episodes.csv` in the output directory.
+
+use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
+use anyhow::bail;
+use objsearch_core::dqn::Variant;
+use objsearch_sim::brain::{Faults, DEFAULT_ELF};
+use objsearch_sim::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec};
+use objsearch_sim::files;
+use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
+use objsearch_sim::world::World;
+use std::path::{Path, PathBuf};
+
+/// Who decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BrainArg {
+    /// The core in-process.
+    #[value(name = "native")]
+    Native,
+    /// The firmware app in-process over a simulated serial link.
+    #[value(name = "firmware")]
+    Firmware,
+    /// The firmware ELF in qemu-system-arm's netduinoplus2.
+    #[value(name = "qemu")]
+    Qemu,
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// World: office, apartment, or a ROS map YAML (repeatable).
+    #[arg(long = "world")]
+    worlds: Vec<String>,
+    /// Method (repeatable); default rws, pcss, bbums, and bbdps when every
+    /// world has `<weights>/<world>.bin`.
+    #[arg(long = "method", value_enum)]
+    methods: Vec<MethodArg>,
+    /// Episodes per world.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 2024)]
+    seed: u64,
+    /// Output directory for results.json and episodes.csv.
+    #[arg(long, default_value = "out/eval")]
+    out: PathBuf,
+    /// Where BBDPS weights live: `<dir>/<world>.bin` (int8) for `bbdps`,
+    /// `<dir>/<world>-geodesic5.bin` for `bbdps-geodesic5`, and
+    /// `<dir>/<world>.float.json` for `bbdps-float`.
+    #[arg(long, default_value = DEFAULT_DIR)]
+    weights: PathBuf,
+    /// Who decides: `native` (the core in-process), `firmware` (the
+    /// firmware app in-process over a simulated serial link) or `qemu`
+    /// (the firmware ELF in qemu-system-arm's netduinoplus2).
+    #[arg(long, value_enum, default_value_t = BrainArg::Native)]
+    brain: BrainArg,
+    /// Firmware ELF for `--brain qemu`.
+    #[arg(long, default_value = DEFAULT_ELF)]
+    elf: PathBuf,
+    /// Byte fault rate on the simulated link of `--brain firmware`: each
+    /// byte is flipped with this probability and dropped with it.
+    #[arg(long, default_value_t = 0.0)]
+    link_faults: f32,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// The brain to run, checking the fault rate (and making the QEMU log's
+/// directory).
+fn brain_spec(brain: BrainArg, elf: PathBuf, faults: f32, out: &Path) -> anyhow::Result<BrainSpec> {
+    if !(0.0..0.5).contains(&faults) {
+        bail!("--link-faults {faults}: must be in [0, 0.5)");
+    }
+    Ok(match brain {
+        BrainArg::Native => BrainSpec::Native,
+        BrainArg::Firmware => BrainSpec::Firmware((faults > 0.0).then_some(Faults {
+            flip: faults,
+            drop: faults,
+            seed: 1,
+        })),
+        BrainArg::Qemu => {
+            files::create_dir_all(out)?;
+            BrainSpec::Qemu {
+                elf,
+                log: out.join("qemu.log"),
+            }
+        }
+    })
+}
+
+/// The methods asked for, or the baselines plus `bbdps` when every world
+/// has its int8 network.
+fn methods_or_default(
+    asked: Vec<MethodArg>,
+    ws: &[(World, u8)],
+    store: &WeightsStore,
+) -> Vec<MethodArg> {
+    if !asked.is_empty() {
+        return asked;
+    }
+    let mut v = MethodArg::BASELINES.to_vec();
+    if ws
+        .iter()
+        .all(|(w, _)| store.has_int8(&w.name, Variant::Paper))
+    {
+        v.push(MethodArg::Bbdps);
+    } else {
+        eprintln!(
+            "note: no {}/<world>.bin for every world; bbdps left out (run `objsearch train`)",
+            store.dir.display()
+        );
+    }
+    v
+}
+
+pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    let cfg = episode_config(&a.common.calibration)?;
+    let brain = brain_spec(a.brain, a.elf, a.link_faults, &a.out)?;
+    let ws = load_worlds(&a.worlds, &a.common)?;
+    let store = WeightsStore::new(a.weights);
+    let methods = methods_or_default(a.methods, &ws, &store)
+        .into_iter()
+        .map(|m| m.spec(&ws, &store))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let total = (ws.len() * methods.len() * a.episodes) as u64;
+    let bar = progress_bar(total, "{elapsed_precise} [{bar:40}] {pos}/{len} episodes")?;
+    let t0 = std::time::Instant::now();
+    let spec = EvalSpec {
+        worlds: &ws,
+        methods: &methods,
+        episodes: a.episodes,
+        seed: a.seed,
+        cfg,
+        brain,
+    };
+    let r = evaluate(&spec, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    println!("{}", tables(&r));
+    println!(
+        "{} episodes in {wall:.2} s on {} threads (seed {}, T = {:.3})",
+        total,
+        rayon::current_num_threads(),
+        a.seed,
+        r.temperature
+    );
+    if let Some(m) = &r.mcu {
+        println!("\n{}", mcu_table(m));
+    }
+    let out = &a.out;
+    files::create_dir_all(out)?;
+    let results = out.join("results.json");
+    files::write(&results, files::to_json_pretty(&results, &r)?)?;
+    files::write(&out.join("episodes.csv"), episodes_csv(&r, &ws, &methods))?;
+    eprintln!("wrote {}/results.json and episodes.csv", out.display());
+    Ok(())
+}

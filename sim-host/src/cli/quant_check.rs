@@ -1,0 +1,53 @@
+//! `objsearch quant-check`: the float and int8 networks compared on sampled
+//! decision states and in the eval protocol; a table on stdout and a JSON
+//! report.
+
+use super::common::{episode_config, load_worlds, Common, VariantArg};
+use objsearch_sim::files;
+use objsearch_sim::quant::quant_check;
+use objsearch_sim::store::DEFAULT_DIR;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct QuantCheckArgs {
+    /// Worlds (default: office and apartment).
+    #[arg(long = "world")]
+    worlds: Vec<String>,
+    /// Network variant.
+    #[arg(long, value_enum, default_value_t = VariantArg::Paper4)]
+    variant: VariantArg,
+    /// Episodes per world for sampling states (120 gives > 1000 states).
+    #[arg(long, default_value_t = 120)]
+    sample_episodes: usize,
+    /// Eval episodes per world for the SR comparison.
+    #[arg(long, default_value_t = 100)]
+    episodes: usize,
+    #[arg(long, default_value_t = 2024)]
+    seed: u64,
+    #[arg(long, default_value = DEFAULT_DIR)]
+    weights: PathBuf,
+    #[arg(long, default_value = "out/quant-check.json")]
+    out: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
+    let base = episode_config(&a.common.calibration)?;
+    let v = a.variant.core();
+    let ws = load_worlds(&a.worlds, &a.common)?;
+    let report = quant_check(
+        &ws,
+        v,
+        &a.weights,
+        a.sample_episodes,
+        a.episodes,
+        a.seed,
+        &base,
+    )?;
+    println!("{}", report.table());
+    files::create_parent(&a.out)?;
+    files::write(&a.out, files::to_json_pretty(&a.out, &report)?)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,39 @@
+//! `objsearch render`: a step of a protocol episode as a PNG.
+
+use super::common::{EpisodeArgs, EpisodeSetup};
+use objsearch_sim::episode::Episode;
+use objsearch_sim::files;
+use objsearch_sim::render::render;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    ep: EpisodeArgs,
+    /// Step to render (default: the last).
+    #[arg(long)]
+    step: Option<usize>,
+    #[arg(long, default_value = "out/render.png")]
+    out: PathBuf,
+}
+
+pub fn run(a: RenderArgs) -> anyhow::Result<()> {
+    let EpisodeSetup {
+        world: w,
+        target: t,
+        method: m,
+        start,
+        seed,
+        cfg,
+    } = EpisodeSetup::new(&a.ep)?;
+    let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
+    let mut n = 0;
+    while !ep.is_done() && a.step.is_none_or(|s| n < s) {
+        ep.advance();
+        n += 1;
+    }
+    files::create_parent(&a.out)?;
+    render(&ep, &a.out)?;
+    println!("wrote {} (step {n}, {:?})", a.out.display(), ep.last_step);
+    Ok(())
+}

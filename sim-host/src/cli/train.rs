@@ -1,0 +1,146 @@
+//! `objsearch train`: train the BBDPS DQN on a world's training targets,
+//! checkpointing, then export the int8 and float weights to the store.
+//!
+//! The one call into the training loop is [`train_loop`]; everything around
+//! it (configuration, checkpoint files, progress, export) is the CLI's.
+
+use super::common::{
+    episode_config, load_world, progress_bar, Common, VariantArg, CALIBRATION_EPISODES,
+};
+use objsearch_sim::episode::EpisodeConfig;
+use objsearch_sim::files;
+use objsearch_sim::render::plot_png;
+use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
+use objsearch_sim::train::{self, Checkpoint, Progress, TrainConfig};
+use objsearch_sim::world::World;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    #[arg(long, default_value = "office")]
+    world: String,
+    /// Network variant.
+    #[arg(long, value_enum, default_value_t = VariantArg::Paper4)]
+    variant: VariantArg,
+    /// Episodes (paper: 5000).
+    #[arg(long, default_value_t = 5000)]
+    episodes: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// New transitions per training step.
+    #[arg(long, default_value_t = 8)]
+    train_every: usize,
+    /// Episodes collected in parallel between training phases.
+    #[arg(long, default_value_t = 4)]
+    collect: usize,
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    #[arg(long, default_value_t = 50_000)]
+    buffer: usize,
+    #[arg(long, default_value_t = 1000)]
+    warmup: usize,
+    /// Output directory (checkpoint, curve); default out/train/<world>-<variant>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Resume from this checkpoint.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Weights directory to export into.
+    #[arg(long, default_value = DEFAULT_DIR)]
+    weights: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+impl TrainArgs {
+    fn config(&self) -> TrainConfig {
+        TrainConfig {
+            channels: self.variant.core().channels(),
+            episodes: self.episodes,
+            seed: self.seed,
+            train_every: self.train_every,
+            collect: self.collect,
+            batch: self.batch,
+            buffer: self.buffer,
+            warmup: self.warmup,
+            ..Default::default()
+        }
+    }
+}
+
+/// The training loop, with a checkpoint written to `ck_path` whenever it
+/// asks and a progress bar. The only call site of `train::train`.
+fn train_loop(
+    w: &World,
+    cfg: &TrainConfig,
+    base: &EpisodeConfig,
+    resume: Option<Checkpoint>,
+    ck_path: &Path,
+) -> anyhow::Result<Checkpoint> {
+    let bar = progress_bar(
+        cfg.episodes as u64,
+        "{elapsed_precise} [{bar:30}] {pos}/{len} ep {msg}",
+    )?;
+    let mut save = |ck: &Checkpoint| -> Result<(), String> {
+        let json = files::to_json(ck_path, ck).map_err(|e| e.to_string())?;
+        files::write_atomic(ck_path, json).map_err(|e| e.to_string())
+    };
+    let mut progress = |p: &Progress| {
+        bar.set_position(p.episode as u64);
+        bar.set_message(format!(
+            "eps {:.2} return {:+.3} train SR {:.2} steps {}",
+            p.epsilon, p.mean_return, p.success_rate, p.steps
+        ));
+        if bar.is_hidden() && p.episode % 100 < cfg.collect {
+            eprintln!(
+                "episode {} eps {:.2} return {:+.3} train SR {:.2} steps {}",
+                p.episode, p.epsilon, p.mean_return, p.success_rate, p.steps
+            );
+        }
+    };
+    let ck =
+        train::train(w, cfg, base, resume, &mut save, &mut progress).map_err(anyhow::Error::msg)?;
+    bar.finish();
+    Ok(ck)
+}
+
+pub fn run(a: TrainArgs) -> anyhow::Result<()> {
+    let base = episode_config(&a.common.calibration)?;
+    let w = load_world(&a.world, a.common.object_seed)?;
+    let v = a.variant.core();
+    let cfg = a.config();
+    cfg.validate().map_err(anyhow::Error::msg)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", w.name, v.name())));
+    files::create_dir_all(&out)?;
+    let resume: Option<Checkpoint> = a.resume.as_deref().map(files::read_json).transpose()?;
+    let ck = train_loop(&w, &cfg, &base, resume, &out.join("checkpoint.json"))?;
+    let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
+    let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
+    plot_png(
+        &out.join("curve.png"),
+        &[(&curve_ret, [30, 80, 230]), (&curve_sr, [220, 40, 40])],
+        640,
+        320,
+    )?;
+    // int8 calibration on decisions of greedy episodes on the training targets.
+    let store = WeightsStore::new(&a.weights);
+    let bin = store.export(&w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
+    let fl = store.write_float(&w.name, v, &ck.online)?;
+    println!(
+        "trained {} ({}) for {} episodes, {} steps in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
+        w.name,
+        v.name(),
+        ck.episode,
+        ck.steps,
+        ck.wall_s,
+        curve_sr.last().copied().unwrap_or(0.0),
+        bin.path.display(),
+        bin.bytes,
+        bin.calibration_states,
+        fl.display()
+    );
+    Ok(())
+}

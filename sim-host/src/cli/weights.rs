@@ -1,0 +1,61 @@
+//! `objsearch weights`: list the weights store, the files for each world and
+//! variant as the store names them, and whether each loads. Exits 1 if one
+//! is missing or refused, so that scripts can check what training wrote
+//! without knowing the naming rule.
+
+use super::common::VariantArg;
+use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct WeightsArgs {
+    /// World names (default: office and apartment); a ROS map's world is
+    /// named after its directory.
+    #[arg(long = "world")]
+    worlds: Vec<String>,
+    /// Variants (repeatable; default: paper4 and geodesic5).
+    #[arg(long = "variant", value_enum)]
+    variants: Vec<VariantArg>,
+    #[arg(long, default_value = DEFAULT_DIR)]
+    weights: PathBuf,
+}
+
+pub fn run(a: WeightsArgs) -> anyhow::Result<()> {
+    let store = WeightsStore::new(a.weights);
+    let worlds = if a.worlds.is_empty() {
+        vec!["office".to_string(), "apartment".to_string()]
+    } else {
+        a.worlds
+    };
+    let variants = if a.variants.is_empty() {
+        vec![VariantArg::Paper4, VariantArg::Geodesic5]
+    } else {
+        a.variants
+    };
+    let mut bad = 0;
+    for w in &worlds {
+        for v in variants.iter().map(|v| v.core()) {
+            let int8 = store.load_int8(w, v).map(|n| n.variant());
+            let float = store.load_float(w, v).map(|n| n.variant());
+            for (path, r) in [
+                (store.int8_path(w, v), int8),
+                (store.float_path(w, v), float),
+            ] {
+                match r {
+                    Ok(v) => println!("{}: ok ({})", path.display(), v.name()),
+                    Err(e) => {
+                        bad += 1;
+                        println!("{e}");
+                    }
+                }
+            }
+        }
+    }
+    if bad > 0 {
+        anyhow::bail!(
+            "{bad} weights file(s) missing or refused in {}",
+            store.dir.display()
+        );
+    }
+    Ok(())
+}

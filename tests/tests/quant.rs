@@ -72,7 +72,9 @@ fn small_quant_check_runs_end_to_end() {
     let mut bytes = std::fs::read(dir.join("office.bin")).unwrap();
     bytes[40] ^= 0x10;
     std::fs::write(dir.join("office.bin"), &bytes).unwrap();
-    let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base()).unwrap_err();
+    let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base())
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("office.bin") && e.contains("CRC mismatch"),
         "{e}"

@@ -9,8 +9,9 @@
 //! - [`rosmap`]: ROS `map_server` YAML + PGM/PNG maps, resampled to 0.30 m;
 //! - [`sensor`]: the camera and detector simulation;
 //! - [`calibrate`]: temperature fitting and ECE;
-//! - [`episode`]: one episode of one method;
-//! - [`brain`]: the firmware as the decider, in-process or in QEMU;
+//! - [`episode`]: one episode of one method, decided by any brain;
+//! - [`brain`]: who decides: the core in-process, or the firmware in-process or in QEMU;
+//! - [`env`], [`replay`], [`train`]: BBDPS's DQN training (environment, replay buffer, loop);
 //! - [`eval`]: the protocol, metrics and tables;
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
@@ -18,12 +19,14 @@
 
 pub mod brain;
 pub mod calibrate;
+pub mod env;
 pub mod episode;
 pub mod eval;
 pub mod files;
 pub mod qnet;
 pub mod quant;
 pub mod render;
+pub mod replay;
 pub mod rosmap;
 pub mod sensor;
 pub mod store;

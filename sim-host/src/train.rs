@@ -1,15 +1,20 @@
-//! DQN training of BBDPS on the host (Sec. III-C c-d, IV-C).
+//! DQN training of BBDPS on the host (Sec. III-C c-d, IV-C), in the shape of
+//! CleanRL's `dqn.py`: [`train`] is one loop that collects episodes in the
+//! decision-level environment ([`crate::env::SearchEnv`]), stores their
+//! transitions in the replay buffer ([`crate::replay::ReplayBuffer`]),
+//! samples batches, takes gradient steps and syncs the target network.
 //!
 //! - **Network**: `objsearch_core::dqn`'s architecture, float weights in
 //!   [`FloatNet`]; burn (`=0.22.1`, `flex` + `autodiff`) computes forward and
 //!   backward passes of the batch; Adam runs on the plain weight vectors.
-//! - **Targets**: per episode, one of the world's three training targets
-//!   (uniformly), never the held-out eval target (Sec. IV-C).
-//! - **Episodes**: random reachable start cell and heading on the training
-//!   seed's own stream; horizon `0.75 |F|`.
+//! - **Episodes** ([`crate::env::Start::draw`]): one of the world's three
+//!   training targets (uniformly), never the held-out eval target (Sec.
+//!   IV-C); a random reachable start cell and heading; horizon `0.75 |F|`.
 //! - **Transitions** are decisions: `(T_t, g_t, r_t, T_{t+1})` with
 //!   `r_t = n_prim · (−0.01) + 1_succ` (Sec. III-C d); the last decision of an
 //!   episode is terminal.
+//! - **Acting** ([`act`]): ε-greedy over the admissible centroids, the
+//!   greedy choice exactly as BBDPS makes it (largest Q, first on ties).
 //! - **Loss**: Huber (δ = 1) on Double-DQN targets
 //!   `y = r + γ Q_target(s', argmax_{a' ∈ U(s')} Q(s', a'))`, where `U(s')`
 //!   are the admissible centroids of the next decision.
@@ -17,23 +22,117 @@
 //!   50 000, target update every 2 000 training steps, 5 000 episodes, ε
 //!   annealed linearly from 1.0 to 0.05. Ours: ε reaches 0.05 at 60% of the
 //!   episodes; one training step per `train_every` new transitions; episodes
-//!   are collected `collect` at a time in parallel with frozen weights, so a
-//!   run is deterministic for its seed whatever the thread count.
+//!   are collected `collect` at a time in parallel with frozen weights, each
+//!   on its own seed, so a run is deterministic for its seed whatever the
+//!   thread count.
 //! - **Checkpoints** (JSON, host only: weights, target weights, Adam state,
 //!   counters, curve) every `checkpoint_every` episodes; `--resume` continues
 //!   from one with an empty replay buffer (it is not saved: 50 000 states are
 //!   hundreds of MiB).
 
-use crate::episode::{EpisodeConfig, Outcome};
-use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet, HostNet};
+use crate::env::{EnvConfig, EnvError, SearchEnv, Start, State};
+use crate::episode::{EpisodeConfig, EpisodeResult, Outcome};
+use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet};
+use crate::replay::{ReplayBuffer, Transition};
 use crate::world::World;
+use burn::tensor::{Device, Tensor, TensorData};
 use objsearch_core::dqn::{canvas, Variant};
-use objsearch_core::policy::{AnyPolicy, Method};
 use objsearch_core::rng::Rng;
-use objsearch_core::Pose;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use std::ops::Range;
 use std::sync::Arc;
+
+/// Seed streams: per-episode seeds, exploration, batch sampling, and the
+/// starts of calibration episodes.
+const EPISODE_STREAM: u64 = 0x5eed_0000;
+const EXPLORE_STREAM: u64 = 0xe9_5100;
+const SAMPLE_STREAM: u64 = 0x7a1e;
+const CALIBRATION_STREAM: u64 = 0xca1_0000;
+
+/// A training configuration that cannot run, naming the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// `channels` is not a network variant.
+    #[error("channels must be 4 or 5, not {0}")]
+    Channels(usize),
+    /// `episodes` is 0.
+    #[error("episodes must be at least 1")]
+    Episodes,
+    /// `batch` is 0 or larger than `buffer`.
+    #[error("batch ({batch}) must be between 1 and the buffer size ({buffer})")]
+    Batch {
+        /// Batch size.
+        batch: usize,
+        /// Replay capacity.
+        buffer: usize,
+    },
+    /// `warmup` is below `batch`.
+    #[error("warmup ({warmup}) must be at least the batch ({batch})")]
+    WarmupBelowBatch {
+        /// Warm-up transitions.
+        warmup: usize,
+        /// Batch size.
+        batch: usize,
+    },
+    /// `warmup` exceeds `buffer`.
+    #[error("warmup ({warmup}) cannot exceed the buffer ({buffer})")]
+    WarmupAboveBuffer {
+        /// Warm-up transitions.
+        warmup: usize,
+        /// Replay capacity.
+        buffer: usize,
+    },
+    /// `gamma` is outside (0, 1].
+    #[error("gamma must be in (0, 1], not {0}")]
+    Gamma(f32),
+    /// `lr` is not a positive number.
+    #[error("lr must be positive, not {0}")]
+    Lr(f32),
+    /// `eps_start` or `eps_end` is outside [0, 1].
+    #[error("eps_start ({start}) and eps_end ({end}) must be in [0, 1]")]
+    Epsilon {
+        /// Initial ε.
+        start: f32,
+        /// Final ε.
+        end: f32,
+    },
+    /// A count that must be positive is 0 (the field's name).
+    #[error("{0} must be at least 1")]
+    Zero(&'static str),
+}
+
+/// Why training stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The configuration cannot run.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The checkpoint to resume is for another world or network variant.
+    #[error("checkpoint is for world {world} with {channels} channels, not {expected} with {expected_channels}")]
+    Mismatch {
+        /// The checkpoint's world.
+        world: String,
+        /// The checkpoint's channels.
+        channels: usize,
+        /// The world being trained.
+        expected: String,
+        /// The configured channels.
+        expected_channels: usize,
+    },
+    /// The environment failed.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The caller's `save` failed.
+    #[error("saving the checkpoint after episode {episode}: {source}")]
+    Save {
+        /// Episodes done.
+        episode: usize,
+        /// Why.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
 
 /// Training parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -94,49 +193,44 @@ impl Default for TrainConfig {
 
 impl TrainConfig {
     /// Refuse impossible configurations.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if Variant::from_channels(self.channels).is_none() {
-            return Err(format!("channels must be 4 or 5, not {}", self.channels));
+            return Err(ConfigError::Channels(self.channels));
         }
         if self.episodes == 0 {
-            return Err("episodes must be at least 1".into());
+            return Err(ConfigError::Episodes);
         }
-        if self.batch == 0 || self.batch > self.buffer {
-            return Err(format!(
-                "batch ({}) must be between 1 and the buffer size ({})",
-                self.batch, self.buffer
-            ));
+        let (batch, buffer, warmup) = (self.batch, self.buffer, self.warmup);
+        if batch == 0 || batch > buffer {
+            return Err(ConfigError::Batch { batch, buffer });
         }
-        if self.warmup < self.batch {
-            return Err(format!(
-                "warmup ({}) must be at least the batch ({})",
-                self.warmup, self.batch
-            ));
+        if warmup < batch {
+            return Err(ConfigError::WarmupBelowBatch { warmup, batch });
         }
-        if self.warmup > self.buffer {
-            return Err(format!(
-                "warmup ({}) cannot exceed the buffer ({})",
-                self.warmup, self.buffer
-            ));
+        if warmup > buffer {
+            return Err(ConfigError::WarmupAboveBuffer { warmup, buffer });
         }
         if !(self.gamma > 0.0 && self.gamma <= 1.0) {
-            return Err(format!("gamma must be in (0, 1], not {}", self.gamma));
+            return Err(ConfigError::Gamma(self.gamma));
         }
         if !(self.lr > 0.0 && self.lr.is_finite()) {
-            return Err(format!("lr must be positive, not {}", self.lr));
+            return Err(ConfigError::Lr(self.lr));
         }
         if !(0.0..=1.0).contains(&self.eps_start) || !(0.0..=1.0).contains(&self.eps_end) {
-            return Err("eps_start and eps_end must be in [0, 1]".into());
+            return Err(ConfigError::Epsilon {
+                start: self.eps_start,
+                end: self.eps_end,
+            });
         }
-        if self.train_every == 0
-            || self.collect == 0
-            || self.target_update == 0
-            || self.checkpoint_every == 0
-        {
-            return Err(
-                "train_every, collect, target_update and checkpoint_every must be at least 1"
-                    .into(),
-            );
+        for (name, v) in [
+            ("train_every", self.train_every),
+            ("collect", self.collect),
+            ("target_update", self.target_update),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(ConfigError::Zero(name));
+            }
         }
         Ok(())
     }
@@ -148,94 +242,80 @@ impl TrainConfig {
     }
 }
 
-/// A next state and its admissible centroid cells.
-pub type NextState = (Vec<u8>, Vec<u16>);
-
-/// One decision-level transition.
-#[derive(Clone, Debug)]
-pub struct Transition {
-    /// `T_t` bytes.
-    pub state: Vec<u8>,
-    /// Chosen goal cell.
-    pub action: u16,
-    /// `r_t`.
-    pub reward: f32,
-    /// `T_{t+1}` and its admissible centroid cells; `None` if terminal.
-    pub next: Option<NextState>,
+/// The seed of training episode `e` of a run seeded `seed`.
+pub fn episode_seed(seed: u64, e: usize) -> u64 {
+    let mut r = Rng::with_stream(seed, EPISODE_STREAM + e as u64);
+    ((r.next_u32() as u64) << 32) | r.next_u32() as u64
 }
 
-/// Run one training episode with the float network and ε; returns its
-/// transitions, outcome and return.
-pub fn training_episode(
-    world: &World,
-    net: &Arc<FloatNet>,
-    target: u8,
-    start: Pose,
-    seed: u64,
+/// The goal for `state` under `net`, ε-greedily: with probability ε a
+/// uniform admissible centroid (drawn from `rng`), else the one with the
+/// largest Q, the first on ties, NaN never winning (BBDPS's greedy choice).
+pub fn act(
+    net: &FloatNet,
+    state: &State,
+    width: usize,
+    height: usize,
     epsilon: f32,
-    base: &EpisodeConfig,
-) -> (Vec<Transition>, Outcome, f32) {
-    let mut cfg = base.clone();
-    cfg.search.epsilon = epsilon;
-    cfg.net = HostNet::Float(net.clone());
-    let mut ep = crate::episode::Episode::new(world, Method::Bbdps, target, start, seed, &cfg);
-    let n = world.grid.len();
-    let ch = net.channels;
-    let mut out: Vec<Transition> = Vec::new();
-    let mut last_prims = 0u32;
-    let mut decisions = 0u32;
-    while !ep.is_done() {
-        if ep.advance().is_none() {
-            break;
-        }
-        let c = *ep.searcher.counters();
-        if c.decisions > decisions {
-            decisions = c.decisions;
-            let AnyPolicy::Bbdps(b) = ep.searcher.policy() else {
-                break;
-            };
-            let state = b.tensor().as_flattened()[..ch * n].to_vec();
-            let admissible: Vec<u16> = ep
-                .searcher
-                .clusters()
-                .admissible()
-                .filter_map(|m| ep.searcher.clusters().centroid(m).map(|c| c as u16))
-                .collect();
-            // Primitives since the previous decision, excluding this step's.
-            let prims = c.primitives.saturating_sub(1);
-            if let Some(prev) = out.last_mut() {
-                prev.reward = -0.01 * (prims - last_prims) as f32;
-                prev.next = Some((state.clone(), admissible));
-            }
-            last_prims = prims;
-            let action = ep.searcher.goal().map_or(0, |(_, g)| g);
-            out.push(Transition {
-                state,
-                action,
-                reward: 0.0,
-                next: None,
-            });
+    rng: &mut Rng,
+) -> u16 {
+    let u = &state.admissible;
+    if epsilon > 0.0 && rng.unit() < epsilon {
+        return u[rng.below(u.len() as u32) as usize];
+    }
+    let q = net.forward(&state.tensor, width, height, None);
+    let mut best = (u[0], q[u[0] as usize]);
+    for &c in &u[1..] {
+        let s = q[c as usize];
+        if s > best.1 || (best.1.is_nan() && !s.is_nan()) {
+            best = (c, s);
         }
     }
-    let r = ep.result();
-    if let Some(last) = out.last_mut() {
-        last.reward =
-            -0.01 * (r.primitives - last_prims) as f32 + if r.success() { 1.0 } else { 0.0 };
-        last.next = None;
-    }
-    let ret = out.iter().map(|t| t.reward).sum();
-    (out, r.outcome, ret)
+    best.0
 }
 
-/// A random start (a reachable cell's centre, uniform heading) and an
-/// episode seed, drawn from `r` in that order.
-fn random_start(world: &World, cells: &[usize], r: &mut Rng) -> (Pose, u64) {
-    let (x, y) = world
-        .grid
-        .center(cells[r.below(cells.len() as u32) as usize]);
-    let yaw = (r.unit() * 2.0 - 1.0) * std::f32::consts::PI;
-    let seed = ((r.next_u32() as u64) << 32) | r.next_u32() as u64;
-    (Pose { x, y, yaw }, seed)
+/// One played episode.
+#[derive(Clone, Debug)]
+pub struct Rollout {
+    /// Its transitions, in order; the last is terminal.
+    pub transitions: Vec<Transition>,
+    /// How it ended.
+    pub result: EpisodeResult,
+    /// The sum of its rewards.
+    pub ret: f32,
+}
+
+/// Play the episode `env` was reset to (its first state `first`) to the
+/// end with `net` at ε, exploring from `rng`.
+pub fn rollout(
+    env: &mut SearchEnv,
+    first: Option<State>,
+    net: &FloatNet,
+    epsilon: f32,
+    rng: &mut Rng,
+) -> Result<Rollout, EnvError> {
+    let (w, h) = (env.world().grid.width(), env.world().grid.height());
+    let mut transitions: Vec<Transition> = Vec::new();
+    let mut state = first.map(Arc::new);
+    while let Some(s) = state {
+        let goal = act(net, &s, w as usize, h as usize, epsilon, rng);
+        let step = env.step(goal)?;
+        let next = step.state.map(Arc::new);
+        transitions.push(Transition {
+            state: s,
+            action: goal,
+            reward: step.reward,
+            next: next.clone(),
+        });
+        state = next;
+    }
+    let result = env.result().cloned().ok_or(EnvError::Stopped)?;
+    let ret = transitions.iter().map(|t| t.reward).sum();
+    Ok(Rollout {
+        transitions,
+        result,
+        ret,
+    })
 }
 
 /// Adam state over the flat parameter list.
@@ -299,13 +379,74 @@ pub struct Checkpoint {
     pub target: FloatNet,
     /// Optimiser.
     pub adam: Adam,
-    /// Per collected batch: (episode, ε, mean return, success rate, mean loss).
-    pub curve: Vec<(usize, f32, f32, f32, f32)>,
+    /// Per collected batch: (episode, ε, mean return, success rate, mean
+    /// loss; `None` before training starts, `null` in JSON).
+    pub curve: Vec<(usize, f32, f32, f32, Option<f32>)>,
     /// Wall time so far, seconds.
     pub wall_s: f64,
 }
 
-/// One gradient step on a batch; returns the mean loss.
+/// Double-DQN targets `y = r + γ Q_target(s', argmax_{a' ∈ U(s')} Q(s', a'))`
+/// of a batch (`y = r` for terminal transitions), without gradients.
+fn targets(
+    online: &FloatNet,
+    target: &FloatNet,
+    batch: &[&Transition],
+    width: usize,
+    height: usize,
+    gamma: f32,
+) -> Vec<f32> {
+    let device = Device::default();
+    let (we, he) = canvas(width, height);
+    let mut y: Vec<f32> = batch.iter().map(|t| t.reward).collect();
+    let nexts: Vec<(usize, &State)> = batch
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| t.next.as_deref().map(|n| (i, n)))
+        .collect();
+    if nexts.is_empty() {
+        return y;
+    }
+    let states: Vec<&[u8]> = nexts.iter().map(|(_, n)| n.tensor.as_slice()).collect();
+    let x = burn_input(&states, online.channels, width, height, &device);
+    let q_of = |net: &FloatNet, x: Tensor<4>| -> Vec<f32> {
+        burn_forward(&burn_params(net, &device, false), x)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap_or_default()
+    };
+    let (qo, qt) = (q_of(online, x.clone()), q_of(target, x));
+    for (k, (i, n)) in nexts.iter().enumerate() {
+        let at = |c: u16| k * we * he + (c as usize / width) * we + c as usize % width;
+        let best = n
+            .admissible
+            .iter()
+            .copied()
+            .max_by(|&a, &b| qo[at(a)].total_cmp(&qo[at(b)]));
+        // A short result (a failed forward pass) bootstraps from 0.
+        let boot = best.and_then(|a| qt.get(at(a)).copied()).unwrap_or(0.0);
+        y[*i] += gamma * boot;
+    }
+    y
+}
+
+/// A gradient's values (empty if there is none).
+fn flat<const D: usize>(g: Option<Tensor<D>>) -> Vec<f32> {
+    g.and_then(|t| t.into_data().try_to_vec::<f32>().ok())
+        .unwrap_or_default()
+}
+
+/// Gradients of `loss` for `params`, per layer: weights first, then biases.
+fn gradients(params: &[(Tensor<4>, Tensor<1>)], loss: Tensor<1>) -> Vec<Vec<f32>> {
+    let grads = loss.backward();
+    let mut g: Vec<Vec<f32>> = params.iter().map(|(w, _)| flat(w.grad(&grads))).collect();
+    g.extend(params.iter().map(|(_, b)| flat(b.grad(&grads))));
+    g
+}
+
+/// One gradient step on a batch: Huber loss (δ = 1) of `Q(s, a)` against the
+/// Double-DQN targets, the global gradient norm clipped at 10, Adam. Returns
+/// the mean loss.
 pub fn train_step(
     online: &mut FloatNet,
     target: &FloatNet,
@@ -315,61 +456,23 @@ pub fn train_step(
     height: usize,
     cfg: &TrainConfig,
 ) -> f32 {
-    let device = burn::tensor::Device::default();
-    let ch = online.channels;
+    let device = Device::default();
     let (we, he) = canvas(width, height);
     let bsz = batch.len();
-    // Targets from the next states, without gradients.
-    let mut y = vec![0.0f32; bsz];
-    let nexts: Vec<(usize, &NextState)> = batch
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| t.next.as_ref().map(|n| (i, n)))
-        .collect();
-    if !nexts.is_empty() {
-        let states: Vec<&[u8]> = nexts.iter().map(|(_, n)| n.0.as_slice()).collect();
-        let x = burn_input(&states, ch, width, height, &device);
-        let qo: Vec<f32> = burn_forward(&burn_params(online, &device, false), x.clone())
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap_or_default();
-        let qt: Vec<f32> = burn_forward(&burn_params(target, &device, false), x)
-            .into_data()
-            .try_to_vec::<f32>()
-            .unwrap_or_default();
-        for (k, (i, n)) in nexts.iter().enumerate() {
-            let base = k * we * he;
-            let cell = |c: u16| {
-                let (r, cc) = (c as usize / width, c as usize % width);
-                base + r * we + cc
-            };
-            let best =
-                n.1.iter()
-                    .copied()
-                    .max_by(|&a, &b| qo[cell(a)].total_cmp(&qo[cell(b)]));
-            let boot = best.map_or(0.0, |a| qt[cell(a)]);
-            y[*i] = boot * cfg.gamma;
-        }
-    }
-    for (i, t) in batch.iter().enumerate() {
-        y[i] += t.reward;
-    }
+    let y = targets(online, target, batch, width, height, cfg.gamma);
     // Online forward with gradients; pick Q(s, a) with a one-hot mask.
     let params = burn_params(online, &device, true);
-    let states: Vec<&[u8]> = batch.iter().map(|t| t.state.as_slice()).collect();
-    let x = burn_input(&states, ch, width, height, &device);
+    let states: Vec<&[u8]> = batch.iter().map(|t| t.state.tensor.as_slice()).collect();
+    let x = burn_input(&states, online.channels, width, height, &device);
     let q = burn_forward(&params, x).reshape([bsz, we * he]);
     let mut mask = vec![0.0f32; bsz * we * he];
     for (i, t) in batch.iter().enumerate() {
         let (r, c) = (t.action as usize / width, t.action as usize % width);
         mask[i * we * he + r * we + c] = 1.0;
     }
-    let mask = burn::tensor::Tensor::<2>::from_data(
-        burn::tensor::TensorData::new(mask, [bsz, we * he]),
-        &device,
-    );
+    let mask = Tensor::<2>::from_data(TensorData::new(mask, [bsz, we * he]), &device);
     let qa = (q * mask).sum_dim(1).reshape([bsz]);
-    let yt = burn::tensor::Tensor::<1>::from_data(burn::tensor::TensorData::new(y, [bsz]), &device);
+    let yt = Tensor::<1>::from_data(TensorData::new(y, [bsz]), &device);
     let d = (qa - yt).abs();
     let small = d.clone().clamp_max(1.0);
     let loss = (small.clone() * small.clone() * 0.5 + (d - small)).mean();
@@ -380,33 +483,17 @@ pub fn train_step(
         .ok()
         .and_then(|v| v.first().copied())
         .unwrap_or(f32::NAN);
-    let grads = loss.backward();
-    let mut g: Vec<Vec<f32>> = Vec::new();
-    for (w, _) in &params {
-        g.push(
-            w.grad(&grads)
-                .map(|t| t.into_data().try_to_vec::<f32>().unwrap_or_default())
-                .unwrap_or_default(),
-        );
-    }
-    for (_, b) in &params {
-        g.push(
-            b.grad(&grads)
-                .map(|t| t.into_data().try_to_vec::<f32>().unwrap_or_default())
-                .unwrap_or_default(),
-        );
-    }
-    // Clip the global gradient norm at 10 for stability.
+    let mut g = gradients(&params, loss);
     let norm: f32 = g.iter().flatten().map(|x| x * x).sum::<f32>().sqrt();
     if norm.is_finite() && norm > 10.0 {
         let s = 10.0 / norm;
         g.iter_mut().flatten().for_each(|x| *x *= s);
     }
-    if norm.is_finite()
-        && g.iter()
-            .zip(online.w.iter().chain(online.b.iter()))
-            .all(|(a, b)| a.len() == b.len())
-    {
+    let shapes_match = g
+        .iter()
+        .zip(online.w.iter().chain(online.b.iter()))
+        .all(|(a, b)| a.len() == b.len());
+    if norm.is_finite() && shapes_match {
         adam.step(online, &g, cfg.lr);
     }
     loss_v
@@ -426,137 +513,214 @@ pub struct Progress {
     pub steps: u64,
 }
 
+/// Returns and successes of the last 100 episodes.
+#[derive(Default)]
+struct Recent(VecDeque<(f32, bool)>);
+
+impl Recent {
+    fn push(&mut self, r: &Rollout) {
+        self.0
+            .push_back((r.ret, r.result.outcome == Outcome::Success));
+        if self.0.len() > 100 {
+            self.0.pop_front();
+        }
+    }
+
+    /// Mean return and success rate.
+    fn means(&self) -> (f32, f32) {
+        let n = self.0.len().max(1) as f32;
+        let ret = self.0.iter().map(|x| x.0).sum::<f32>() / n;
+        let sr = self.0.iter().filter(|x| x.1).count() as f32 / n;
+        (ret, sr)
+    }
+}
+
+/// The checkpoint to continue: `resume` if it fits `world` and `cfg`, else
+/// a fresh network (seeded by `cfg.seed`) and optimiser.
+fn initial(
+    world: &World,
+    cfg: &TrainConfig,
+    resume: Option<Checkpoint>,
+) -> Result<Checkpoint, TrainError> {
+    if let Some(c) = resume {
+        if c.world != world.name || c.config.channels != cfg.channels {
+            return Err(TrainError::Mismatch {
+                world: c.world,
+                channels: c.config.channels,
+                expected: world.name.clone(),
+                expected_channels: cfg.channels,
+            });
+        }
+        return Ok(c);
+    }
+    let variant =
+        Variant::from_channels(cfg.channels).ok_or(ConfigError::Channels(cfg.channels))?;
+    let online = FloatNet::new(variant, cfg.seed);
+    Ok(Checkpoint {
+        world: world.name.clone(),
+        config: cfg.clone(),
+        episode: 0,
+        steps: 0,
+        target: online.clone(),
+        adam: Adam::new(&online),
+        online,
+        curve: Vec::new(),
+        wall_s: 0.0,
+    })
+}
+
+/// Play training episodes `episodes` in parallel, each in its own
+/// environment on its own seed, with the frozen `net` at ε; in order.
+fn collect(
+    world: &Arc<World>,
+    env: &EnvConfig,
+    net: &FloatNet,
+    seed: u64,
+    episodes: Range<usize>,
+    epsilon: f32,
+) -> Result<Vec<Rollout>, EnvError> {
+    episodes
+        .into_par_iter()
+        .map(|e| {
+            let seed = episode_seed(seed, e);
+            let mut env = SearchEnv::new(world.clone(), env.clone());
+            let first = env.reset(seed)?;
+            rollout(
+                &mut env,
+                first,
+                net,
+                epsilon,
+                &mut Rng::with_stream(seed, EXPLORE_STREAM),
+            )
+        })
+        .collect()
+}
+
 /// Train on `world`. `resume` continues a checkpoint; `save` is called with a
 /// checkpoint every `checkpoint_every` episodes and at the end; `progress`
 /// after each collected batch.
-pub fn train(
+pub fn train<E>(
     world: &World,
     cfg: &TrainConfig,
     base: &EpisodeConfig,
     resume: Option<Checkpoint>,
-    save: &mut dyn FnMut(&Checkpoint) -> Result<(), String>,
+    save: &mut dyn FnMut(&Checkpoint) -> Result<(), E>,
     progress: &mut dyn FnMut(&Progress),
-) -> Result<Checkpoint, String> {
+) -> Result<Checkpoint, TrainError>
+where
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
     cfg.validate()?;
-    let variant = Variant::from_channels(cfg.channels).ok_or("bad channels")?;
-    let t0 = std::time::Instant::now();
-    let mut ck = match resume {
-        Some(c) => {
-            if c.world != world.name || c.config.channels != cfg.channels {
-                return Err(format!(
-                    "checkpoint is for world {} with {} channels",
-                    c.world, c.config.channels
-                ));
-            }
-            c
-        }
-        None => {
-            let online = FloatNet::new(variant, cfg.seed);
-            Checkpoint {
-                world: world.name.clone(),
-                config: cfg.clone(),
-                episode: 0,
-                steps: 0,
-                target: online.clone(),
-                adam: Adam::new(&online),
-                online,
-                curve: Vec::new(),
-                wall_s: 0.0,
-            }
-        }
-    };
-    let wall0 = ck.wall_s;
-    let cells: Vec<usize> = (0..world.grid.len())
-        .filter(|&c| world.grid.is_reachable(c))
-        .collect();
+    let mut ck = initial(world, cfg, resume)?;
+    let (t0, wall0) = (std::time::Instant::now(), ck.wall_s);
     let (w, h) = (world.grid.width() as usize, world.grid.height() as usize);
-    let mut replay: Vec<Transition> = Vec::new();
-    let mut head = 0usize;
-    let mut recent: std::collections::VecDeque<(f32, bool)> = std::collections::VecDeque::new();
+    let env = EnvConfig {
+        episode: base.clone(),
+        channels: cfg.channels,
+        ..EnvConfig::default()
+    };
+    let world = Arc::new(world.clone());
+    let mut replay = ReplayBuffer::new(cfg.buffer);
+    let mut sampler = Rng::with_stream(cfg.seed, SAMPLE_STREAM ^ ck.episode as u64);
+    let mut recent = Recent::default();
+    // New transitions not yet paid for with a training step.
     let mut credit = 0usize;
-    let mut rng = Rng::with_stream(cfg.seed, 0x7a1e ^ ck.episode as u64);
     while ck.episode < cfg.episodes {
-        let e0 = ck.episode;
-        let e1 = (e0 + cfg.collect).min(cfg.episodes);
-        let eps = cfg.epsilon(e0);
-        let net = Arc::new(ck.online.clone());
-        let runs: Vec<_> = (e0..e1)
-            .into_par_iter()
-            .map(|e| {
-                let mut r = Rng::with_stream(cfg.seed, 0x5eed_0000 + e as u64);
-                let target =
-                    world.training_targets[r.below(world.training_targets.len() as u32) as usize];
-                let (start, seed) = random_start(world, &cells, &mut r);
-                training_episode(world, &net, target, start, seed, eps, base)
-            })
-            .collect();
-        let mut new = 0;
-        for (ts, outcome, ret) in runs {
-            recent.push_back((ret, outcome == Outcome::Success));
-            if recent.len() > 100 {
-                recent.pop_front();
-            }
-            for t in ts {
-                new += 1;
-                if replay.len() < cfg.buffer {
-                    replay.push(t);
-                } else {
-                    replay[head] = t;
-                    head = (head + 1) % cfg.buffer;
-                }
-            }
+        // Collect a few episodes with the online network, frozen.
+        let episodes = ck.episode..(ck.episode + cfg.collect).min(cfg.episodes);
+        let eps = cfg.epsilon(ck.episode);
+        let rollouts = collect(&world, &env, &ck.online, cfg.seed, episodes.clone(), eps)?;
+        ck.episode = episodes.end;
+        // Store their transitions.
+        for r in rollouts {
+            recent.push(&r);
+            credit += r.transitions.len();
+            r.transitions.into_iter().for_each(|t| replay.push(t));
         }
-        ck.episode = e1;
-        credit += new;
-        let mut losses = Vec::new();
-        if replay.len() >= cfg.warmup {
-            while credit >= cfg.train_every {
-                credit -= cfg.train_every;
-                let batch: Vec<&Transition> = (0..cfg.batch)
-                    .map(|_| &replay[rng.below(replay.len() as u32) as usize])
-                    .collect();
-                losses.push(train_step(
-                    &mut ck.online,
-                    &ck.target,
-                    &mut ck.adam,
-                    &batch,
-                    w,
-                    h,
-                    cfg,
-                ));
-                ck.steps += 1;
-                if ck.steps % cfg.target_update as u64 == 0 {
-                    ck.target = ck.online.clone();
-                }
-            }
-        } else {
+        if replay.len() < cfg.warmup {
             credit = 0;
         }
-        let mr = recent.iter().map(|x| x.0).sum::<f32>() / recent.len().max(1) as f32;
-        let sr = recent.iter().filter(|x| x.1).count() as f32 / recent.len().max(1) as f32;
-        let ml = if losses.is_empty() {
-            f32::NAN
-        } else {
-            losses.iter().sum::<f32>() / losses.len() as f32
+        // Sample and update: one step per `train_every` new transitions.
+        let mut losses = Vec::new();
+        while credit >= cfg.train_every {
+            credit -= cfg.train_every;
+            let batch = replay.sample(cfg.batch, &mut sampler);
+            let (online, adam) = (&mut ck.online, &mut ck.adam);
+            losses.push(train_step(online, &ck.target, adam, &batch, w, h, cfg));
+            ck.steps += 1;
+            // Sync the target network.
+            if ck.steps % cfg.target_update as u64 == 0 {
+                ck.target = ck.online.clone();
+            }
+        }
+        // Report, and checkpoint now and then.
+        let (mean_return, success_rate) = recent.means();
+        let loss = match losses.len() {
+            0 => None,
+            n => Some(losses.iter().sum::<f32>() / n as f32),
         };
-        ck.curve.push((e1, eps, mr, sr, ml));
+        ck.curve
+            .push((ck.episode, eps, mean_return, success_rate, loss));
         ck.wall_s = wall0 + t0.elapsed().as_secs_f64();
         progress(&Progress {
-            episode: e1,
+            episode: ck.episode,
             epsilon: eps,
-            mean_return: mr,
-            success_rate: sr,
+            mean_return,
+            success_rate,
             steps: ck.steps,
         });
-        if e1 % cfg.checkpoint_every < cfg.collect || e1 == cfg.episodes {
-            save(&ck)?;
+        if ck.episode % cfg.checkpoint_every < cfg.collect || ck.episode == cfg.episodes {
+            save(&ck).map_err(|e| TrainError::Save {
+                episode: ck.episode,
+                source: e.into(),
+            })?;
         }
     }
     Ok(ck)
 }
 
 /// Decision states for int8 calibration: greedy (ε = 0) episodes on the
-/// training targets from random starts (their own seed stream).
+/// training targets in turn, from random starts on their own seed stream.
+pub fn decision_states(
+    world: &World,
+    net: &FloatNet,
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<Vec<Vec<u8>>, EnvError> {
+    let env = EnvConfig {
+        episode: base.clone(),
+        channels: net.channels,
+        ..EnvConfig::default()
+    };
+    let world = Arc::new(world.clone());
+    let targets = &world.training_targets;
+    if targets.is_empty() {
+        return Err(EnvError::NoTargets {
+            world: world.name.clone(),
+        });
+    }
+    let runs: Vec<Rollout> = (0..episodes)
+        .into_par_iter()
+        .map(|e| {
+            let mut r = Rng::with_stream(seed, CALIBRATION_STREAM + e as u64);
+            let start = Start::random(&world, targets[e % targets.len()], &mut r)?;
+            let mut env = SearchEnv::new(world.clone(), env.clone());
+            let first = env.reset_to(start)?;
+            rollout(&mut env, first, net, 0.0, &mut r)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(runs
+        .into_iter()
+        .flat_map(|r| r.transitions)
+        .map(|t| t.state.tensor.clone())
+        .collect())
+}
+
+/// [`decision_states`] for callers that cannot take its error yet
+/// (`quant::export`); it panics where that fails: a world without training
+/// targets or reachable cells, or no thread for an episode. Transitional:
+/// remove once `quant::export` calls [`decision_states`].
 pub fn calibration_states(
     world: &World,
     net: &Arc<FloatNet>,
@@ -564,19 +728,6 @@ pub fn calibration_states(
     seed: u64,
     base: &EpisodeConfig,
 ) -> Vec<Vec<u8>> {
-    let cells: Vec<usize> = (0..world.grid.len())
-        .filter(|&c| world.grid.is_reachable(c))
-        .collect();
-    (0..episodes)
-        .into_par_iter()
-        .flat_map_iter(|e| {
-            let mut r = Rng::with_stream(seed, 0xca1_0000 + e as u64);
-            let target = world.training_targets[e % world.training_targets.len()];
-            let (start, seed) = random_start(world, &cells, &mut r);
-            training_episode(world, net, target, start, seed, 0.0, base)
-                .0
-                .into_iter()
-                .map(|t| t.state)
-        })
-        .collect()
+    decision_states(world, net, episodes, seed, base)
+        .unwrap_or_else(|e| panic!("calibration states of {}: {e}", world.name))
 }

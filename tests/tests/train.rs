@@ -1,9 +1,16 @@
 //! Training is deterministic for a seed, whatever the thread count, and its
-//! checkpoints resume.
+//! checkpoints resume; the decision-level environment plays BBDPS's episodes
+//! exactly and pays the paper's reward.
 
-use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::train::{train, Checkpoint, TrainConfig};
-use objsearch_sim::world::office;
+use objsearch_core::dqn::Variant;
+use objsearch_core::policy::Method;
+use objsearch_core::rng::Rng;
+use objsearch_sim::env::{EnvConfig, EnvError, SearchEnv, Start};
+use objsearch_sim::episode::{run_episode, EpisodeConfig, Outcome};
+use objsearch_sim::qnet::{FloatNet, HostNet};
+use objsearch_sim::train::{act, rollout, train, Checkpoint, TrainConfig, TrainError};
+use objsearch_sim::world::{office, World};
+use std::sync::Arc;
 
 fn cfg() -> TrainConfig {
     TrainConfig {
@@ -18,16 +25,24 @@ fn cfg() -> TrainConfig {
     }
 }
 
+fn base() -> EpisodeConfig {
+    let mut base = EpisodeConfig::default();
+    base.search.perception.temperature = 1.6;
+    base
+}
+
+fn no_save(_: &Checkpoint) -> Result<(), String> {
+    Ok(())
+}
+
 fn run(threads: usize, resume: Option<Checkpoint>, episodes: usize) -> Checkpoint {
     let w = office();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
-    let mut base = EpisodeConfig::default();
-    base.search.perception.temperature = 1.6;
     let c = TrainConfig { episodes, ..cfg() };
-    pool.install(|| train(&w, &c, &base, resume, &mut |_| Ok(()), &mut |_| {}).unwrap())
+    pool.install(|| train(&w, &c, &base(), resume, &mut no_save, &mut |_| {}).unwrap())
 }
 
 #[test]
@@ -36,32 +51,160 @@ fn same_seed_same_weights_for_any_thread_count() {
     let b = run(2, None, 8);
     assert!(a.steps > 0, "no training step was taken");
     assert_eq!(a.online, b.online);
+    assert_eq!(a.target, b.target);
     assert_eq!(a.curve, b.curve);
     // The weights moved away from the initialisation.
-    assert_ne!(
-        a.online,
-        objsearch_sim::qnet::FloatNet::new(objsearch_core::dqn::Variant::Paper, 1)
-    );
+    assert_ne!(a.online, FloatNet::new(Variant::Paper, 1));
 }
 
 #[test]
 fn a_checkpoint_resumes_and_refuses_another_world() {
-    let half = run(2, None, 4);
+    let mut saved = Vec::new();
+    let half = {
+        let w = office();
+        let c = TrainConfig {
+            episodes: 4,
+            ..cfg()
+        };
+        let mut save = |ck: &Checkpoint| -> Result<(), String> {
+            saved.push(ck.episode);
+            Ok(())
+        };
+        train(&w, &c, &base(), None, &mut save, &mut |_| {}).unwrap()
+    };
+    assert_eq!(saved, vec![4]);
     assert_eq!(half.episode, 4);
-    let full = run(2, Some(half.clone()), 8);
+    // Through its JSON file, as `objsearch train --resume` reads it, also
+    // with a batch before warm-up (no loss: `null`).
+    let json = |c: &Checkpoint| serde_json::to_string(c).unwrap();
+    let mut early = half.clone();
+    early.curve[0].4 = None;
+    assert_eq!(
+        serde_json::from_str::<Checkpoint>(&json(&early)).unwrap(),
+        early
+    );
+    let parsed: Checkpoint = serde_json::from_str(&json(&half)).unwrap();
+    assert_eq!(parsed, half);
+    let full = run(2, Some(parsed), 8);
     assert_eq!(full.episode, 8);
     assert!(full.steps >= half.steps);
+    assert_eq!(full.curve[..half.curve.len()], half.curve[..]);
     let mut wrong = half;
     wrong.world = "apartment".into();
-    let w = office();
     let e = train(
-        &w,
+        &office(),
         &cfg(),
         &EpisodeConfig::default(),
         Some(wrong),
-        &mut |_| Ok(()),
+        &mut no_save,
         &mut |_| {},
     )
     .unwrap_err();
-    assert!(e.contains("apartment"), "{e}");
+    assert!(matches!(e, TrainError::Mismatch { .. }), "{e:?}");
+    assert!(e.to_string().contains("apartment"), "{e}");
+}
+
+#[test]
+fn a_failing_save_stops_training_with_its_reason() {
+    let mut save = |_: &Checkpoint| -> Result<(), String> { Err("disk full".into()) };
+    let c = TrainConfig {
+        episodes: 4,
+        ..cfg()
+    };
+    let e = train(&office(), &c, &base(), None, &mut save, &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("disk full"), "{e}");
+}
+
+fn env(w: &World) -> SearchEnv {
+    let cfg = EnvConfig {
+        episode: base(),
+        ..EnvConfig::default()
+    };
+    SearchEnv::new(Arc::new(w.clone()), cfg)
+}
+
+/// The environment played greedily with a network is BBDPS with that
+/// network: the same primitives, outcome and declared cell.
+#[test]
+fn a_greedy_rollout_is_the_bbdps_episode() {
+    let w = office();
+    let net = FloatNet::new(Variant::Paper, 5);
+    let mut cfg = base();
+    cfg.net = HostNet::Float(Arc::new(net.clone()));
+    let mut env = env(&w);
+    for seed in 0..3 {
+        let start = Start::draw(&w, seed).unwrap();
+        let first = env.reset_to(start).unwrap();
+        let r = rollout(&mut env, first, &net, 0.0, &mut Rng::new(1)).unwrap();
+        let native = run_episode(
+            &w,
+            Method::Bbdps,
+            start.target,
+            start.pose,
+            start.seed,
+            &cfg,
+            None,
+        );
+        assert_eq!(r.result.outcome, native.outcome, "seed {seed}");
+        assert_eq!(r.result.primitives, native.primitives, "seed {seed}");
+        assert_eq!(r.result.found_cell, native.found_cell, "seed {seed}");
+        assert_eq!(r.transitions.len() as u32, native.decisions, "seed {seed}");
+    }
+}
+
+/// `r_t = −0.01 · n_prim + 1_succ` summed over an episode, with an ε-greedy
+/// agent; only the last transition is terminal.
+#[test]
+fn rewards_pay_for_primitives_and_success() {
+    let w = office();
+    let net = FloatNet::new(Variant::Paper, 2);
+    let mut env = env(&w);
+    let first = env.reset(11).unwrap();
+    let r = rollout(&mut env, first, &net, 0.5, &mut Rng::new(3)).unwrap();
+    assert!(r.transitions.len() > 1, "{}", r.transitions.len());
+    let bonus = if r.result.outcome == Outcome::Success {
+        1.0
+    } else {
+        0.0
+    };
+    let expected = -0.01 * r.result.primitives as f32 + bonus;
+    assert!((r.ret - expected).abs() < 1e-3, "{} vs {expected}", r.ret);
+    let (last, rest) = r.transitions.split_last().unwrap();
+    assert!(last.next.is_none());
+    for (t, u) in rest.iter().zip(&r.transitions[1..]) {
+        assert!(t.reward <= 0.0);
+        assert_eq!(t.next.as_deref(), Some(&*u.state));
+    }
+    for t in &r.transitions {
+        assert_eq!(t.state.tensor.len(), 4 * w.grid.len());
+        assert!(t.state.admissible.contains(&t.action));
+    }
+}
+
+#[test]
+fn steps_need_a_decision_and_an_admissible_goal() {
+    let w = office();
+    let mut env = env(&w);
+    assert_eq!(env.step(0), Err(EnvError::NoDecision));
+    let s = env.reset(4).unwrap().expect("a first decision");
+    let bad = (0..w.grid.len() as u16)
+        .find(|c| !s.admissible.contains(c))
+        .unwrap();
+    assert!(matches!(
+        env.step(bad),
+        Err(EnvError::Inadmissible { goal, .. }) if goal == bad
+    ));
+    // The decision is still pending; a reset abandons it.
+    let net = FloatNet::new(Variant::Paper, 2);
+    let goal = act(
+        &net,
+        &s,
+        w.grid.width() as usize,
+        w.grid.height() as usize,
+        0.0,
+        &mut Rng::new(1),
+    );
+    assert!(env.step(goal).is_ok());
+    let again = env.reset(4).unwrap().expect("a first decision");
+    assert_eq!(again, s, "a reset to the same seed starts the same episode");
 }

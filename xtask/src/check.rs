@@ -1,0 +1,145 @@
+//! `cargo xtask check`: formatting, lints, the no_std core builds, the core's
+//! dependency allowlist and the firmware builds (CI's steps before the tests).
+
+use crate::cmd::{cargo, output, run, section, TaskError};
+use crate::setup::Setup;
+
+/// The project's build rules.
+#[derive(Clone, Debug)]
+pub struct Check {
+    /// Target, component and tools.
+    pub setup: Setup,
+    /// The only crates `objsearch-core` may depend on directly (besides itself).
+    pub core_allowed: &'static [&'static str],
+    /// The core features built for the MCU besides the default build.
+    pub core_mcu_features: &'static str,
+}
+
+impl Default for Check {
+    fn default() -> Self {
+        Self {
+            setup: Setup::default(),
+            core_allowed: &[
+                "objsearch-core",
+                "heapless",
+                "libm",
+                "micromath",
+                "postcard",
+                "serde",
+                "defmt",
+            ],
+            core_mcu_features: "defmt,arm-dsp",
+        }
+    }
+}
+
+impl Check {
+    /// Every step, in CI's order; stops at the first failure.
+    pub fn run(&self) -> Result<(), TaskError> {
+        self.setup.toolchain()?;
+        let t = self.setup.target;
+        section("format and lints");
+        run(cargo().args(["fmt", "--all", "--check"]))?;
+        run(cargo().args([
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ]))?;
+        run(cargo()
+            .args([
+                "clippy",
+                "-p",
+                "objsearch-firmware",
+                "--target",
+                t,
+                "--release",
+            ])
+            .args(["--", "-D", "warnings"]))?;
+
+        section("no_std core for Cortex-M4F");
+        run(cargo().args(["build", "-p", "objsearch-core", "--target", t, "--release"]))?;
+        run(cargo()
+            .args(["build", "-p", "objsearch-core", "--target", t, "--release"])
+            .args(["--features", self.core_mcu_features]))?;
+
+        section("core's direct dependencies are only the allowed crates");
+        self.core_dependencies()?;
+
+        section("firmware (STM32F405, release ELF; RTT variant too)");
+        let fw = [
+            "build",
+            "-p",
+            "objsearch-firmware",
+            "--target",
+            t,
+            "--release",
+        ];
+        run(cargo().args(fw))?;
+        run(cargo()
+            .args(fw)
+            .args(["--no-default-features", "--features", "rtt"]))?;
+        // The default (semihosting) ELF is the one QEMU runs: build it last.
+        run(cargo().args(fw))
+    }
+
+    /// Fail if `objsearch-core` depends directly on a crate not allowed.
+    fn core_dependencies(&self) -> Result<(), TaskError> {
+        let t = self.setup.target;
+        let tree = [
+            "tree",
+            "-p",
+            "objsearch-core",
+            "-e",
+            "normal",
+            "--target",
+            t,
+        ];
+        run(cargo().args(tree))?;
+        let listing = output(
+            cargo()
+                .args(tree)
+                .args(["--depth", "1", "--prefix", "none", "--format", "{p}"]),
+        )?;
+        let bad = disallowed(&listing, self.core_allowed);
+        if bad.is_empty() {
+            Ok(())
+        } else {
+            Err(TaskError::Rule(format!(
+                "objsearch-core depends on {}, which is not allowed (allowed: {})",
+                bad.join(", "),
+                self.core_allowed.join(", ")
+            )))
+        }
+    }
+}
+
+/// The crate names in a `cargo tree --prefix none --format {p}` listing that
+/// are not in `allowed`, sorted and without repeats.
+fn disallowed(listing: &str, allowed: &[&str]) -> Vec<String> {
+    let mut bad: Vec<String> = listing
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|name| !allowed.contains(name))
+        .map(str::to_string)
+        .collect();
+    bad.sort();
+    bad.dedup();
+    bad
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn allowlist_flags_only_unlisted_crates() {
+        let listing = "objsearch-core v0.1.0 (/x/core)\nheapless v0.8.0\nlibm v0.2.15\n\
+                       rand v0.9.0\nlibm v0.2.15\nrand v0.9.0 (*)\n";
+        let allowed = Check::default().core_allowed;
+        assert_eq!(disallowed(listing, allowed), vec!["rand".to_string()]);
+        assert!(disallowed("objsearch-core v0.1.0\nserde v1.0.0\n", allowed).is_empty());
+    }
+}

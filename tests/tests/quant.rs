@@ -72,7 +72,9 @@ fn small_quant_check_runs_end_to_end() {
     let mut bytes = std::fs::read(dir.join("office.bin")).unwrap();
     bytes[40] ^= 0x10;
     std::fs::write(dir.join("office.bin"), &bytes).unwrap();
-    let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base()).unwrap_err();
+    let e = quant_check(&worlds, Variant::Paper, &dir, 2, 2, 2, &base())
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("office.bin") && e.contains("CRC mismatch"),
         "{e}"
@@ -92,21 +94,21 @@ fn impossible_training_configurations_are_refused() {
     }
     .validate()
     .unwrap_err();
-    assert!(e.contains("batch"), "{e}");
+    assert!(e.to_string().contains("batch"), "{e}");
     let e = TrainConfig {
         episodes: 0,
         ..ok.clone()
     }
     .validate()
     .unwrap_err();
-    assert!(e.contains("episodes"), "{e}");
+    assert!(e.to_string().contains("episodes"), "{e}");
     let e = TrainConfig {
         channels: 3,
         ..ok.clone()
     }
     .validate()
     .unwrap_err();
-    assert!(e.contains("channels"), "{e}");
+    assert!(e.to_string().contains("channels"), "{e}");
     assert!(TrainConfig {
         warmup: 10,
         ..ok.clone()

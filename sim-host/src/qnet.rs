@@ -10,10 +10,54 @@
 use burn::tensor::module::{conv2d, max_pool2d};
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
-use objsearch_core::dqn::{canvas, shapes, Int8Net, Variant, C0, CM, DILATIONS, LAYERS};
+use objsearch_core::dqn::{
+    canvas, shapes, EngineError, Int8Net, Variant, C0, CM, DILATIONS, LAYERS,
+};
 use objsearch_core::policy::QNetwork;
 use objsearch_core::rng::Rng;
 use serde::{Deserialize, Serialize};
+
+/// Why float weights do not fit the architecture.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NetError {
+    /// `channels` is not a variant's.
+    #[error("channels {0} is not 4 or 5")]
+    Channels(usize),
+    /// Not one weight and one bias array per layer.
+    #[error("expected {LAYERS} layers, found {weights} weight and {biases} bias arrays")]
+    Layers {
+        /// Weight arrays.
+        weights: usize,
+        /// Bias arrays.
+        biases: usize,
+    },
+    /// A layer's array has the wrong length.
+    #[error("layer {layer}: {array} has {found} values, not {expected}")]
+    Size {
+        /// Layer index.
+        layer: usize,
+        /// `w` or `b`.
+        array: &'static str,
+        /// Its length.
+        found: usize,
+        /// The architecture's.
+        expected: usize,
+    },
+    /// A layer holds NaN or an infinity.
+    #[error("layer {0}: non-finite weight")]
+    NonFinite(usize),
+}
+
+/// Why the host network could not compute a Q-map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ForwardError {
+    /// [`HostNet::None`]: there is no network.
+    #[error("no network")]
+    NoNetwork,
+    /// The int8 engine refused its buffers.
+    #[error("int8 engine: {0:?}")]
+    Int8(EngineError),
+}
 
 /// Float weights: per layer, `w[cout][cin][k][k]` and `b[cout]`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -62,23 +106,39 @@ impl FloatNet {
         Variant::from_channels(self.channels).unwrap_or(Variant::Paper)
     }
 
-    /// Check shapes against the architecture.
-    pub fn validate(&self) -> Result<(), String> {
-        let v = Variant::from_channels(self.channels)
-            .ok_or_else(|| format!("channels {} is not 4 or 5", self.channels))?;
-        let sh = shapes(v.channels());
+    /// Check shapes against the architecture, naming the layer and array.
+    pub fn check(&self) -> Result<(), NetError> {
+        let v = Variant::from_channels(self.channels).ok_or(NetError::Channels(self.channels))?;
         if self.w.len() != LAYERS || self.b.len() != LAYERS {
-            return Err(format!("expected {LAYERS} layers"));
+            return Err(NetError::Layers {
+                weights: self.w.len(),
+                biases: self.b.len(),
+            });
         }
-        for (i, s) in sh.iter().enumerate() {
-            if self.w[i].len() != s.weights() || self.b[i].len() != s.cout {
-                return Err(format!("layer {i}: wrong size"));
+        for (layer, s) in shapes(v.channels()).iter().enumerate() {
+            let (w, b) = (&self.w[layer], &self.b[layer]);
+            for (array, found, expected) in [("w", w.len(), s.weights()), ("b", b.len(), s.cout)] {
+                if found != expected {
+                    return Err(NetError::Size {
+                        layer,
+                        array,
+                        found,
+                        expected,
+                    });
+                }
             }
-            if self.w[i].iter().chain(&self.b[i]).any(|x| !x.is_finite()) {
-                return Err(format!("layer {i}: non-finite weight"));
+            if w.iter().chain(b).any(|x| !x.is_finite()) {
+                return Err(NetError::NonFinite(layer));
             }
         }
         Ok(())
+    }
+
+    /// [`FloatNet::check`] with the reason as text, for callers that keep
+    /// it as a string (`store`, `quant`). Transitional: remove once they
+    /// take [`NetError`].
+    pub fn validate(&self) -> Result<(), String> {
+        self.check().map_err(|e| e.to_string())
     }
 
     /// Dense forward pass: `input` holds `channels` planes of `width ×
@@ -319,7 +379,7 @@ thread_local! {
 }
 
 impl QNetwork for HostNet {
-    type Error = String;
+    type Error = ForwardError;
     fn channels(&self) -> usize {
         match self {
             HostNet::None => 4,
@@ -333,10 +393,10 @@ impl QNetwork for HostNet {
         width: u16,
         height: u16,
         q: &mut [f32],
-    ) -> Result<(), String> {
+    ) -> Result<(), ForwardError> {
         let (w, h) = (width as usize, height as usize);
         match self {
-            HostNet::None => Err("no network".into()),
+            HostNet::None => Err(ForwardError::NoNetwork),
             HostNet::Float(f) => {
                 let out = f.forward(input, w, h, None);
                 q[..out.len()].copy_from_slice(&out);
@@ -350,8 +410,51 @@ impl QNetwork for HostNet {
                 // The core's adapter, exactly as the firmware uses it.
                 objsearch_core::dqn::Int8Q::new(**i, scratch, acc)
                     .q_map(input, width, height, q)
-                    .map_err(|e| format!("{e:?}"))
+                    .map_err(ForwardError::Int8)
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shape_errors_name_the_layer_and_array() {
+        let net = FloatNet::new(Variant::Paper, 1);
+        assert_eq!(net.check(), Ok(()));
+        let mut short = net.clone();
+        short.b[3].pop();
+        let e = short.check().unwrap_err();
+        assert!(
+            matches!(
+                e,
+                NetError::Size {
+                    layer: 3,
+                    array: "b",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().starts_with("layer 3: b has"), "{e}");
+        let mut nan = net.clone();
+        nan.w[5][0] = f32::NAN;
+        assert_eq!(nan.check(), Err(NetError::NonFinite(5)));
+        let mut five = net;
+        five.channels = 5;
+        assert!(matches!(
+            five.check(),
+            Err(NetError::Size {
+                layer: 0,
+                array: "w",
+                ..
+            })
+        ));
+        assert_eq!(
+            HostNet::None.q_map(&[], 1, 1, &mut [0.0]),
+            Err(ForwardError::NoNetwork)
+        );
     }
 }

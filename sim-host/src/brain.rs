@@ -15,15 +15,15 @@ use crate::qnet::HostNet;
 use crate::world::World;
 use crate::{class_map, CLUSTERS, HOST_CANDIDATES, HOST_CELLS, HOST_WORDS, K};
 use objsearch_core::map::grid::{CellId, CellState};
-use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, Method, Pcss, QNetwork, Rws};
-use objsearch_core::wire::{
-    primitive_from_code,
-    decode_mcu, encode_frame, pack_detection, ErrorCode, FrameDecoder, FrameError, HostMsg, McuMsg,
-    Stats, DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD, PROTOCOL_VERSION, STAGE_CHUNK,
-};
-use objsearch_core::util::rng::Rng;
-use objsearch_core::searcher::{Counters, Goal, SearchConfig, SearchError, Searcher, Step};
 use objsearch_core::nn::format::WeightsError;
+use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, Method, Pcss, QNetwork, Rws};
+use objsearch_core::searcher::{Counters, Goal, SearchConfig, SearchError, Searcher, Step};
+use objsearch_core::util::rng::Rng;
+use objsearch_core::wire::{
+    decode_mcu, encode_frame, pack_detection, primitive_from_code, ErrorCode, FrameDecoder,
+    FrameError, HostMsg, McuMsg, Stats, DETECTION_BYTES, MAP_CHUNK_BYTES, MAX_FRAME, MAX_PAYLOAD,
+    PROTOCOL_VERSION, STAGE_CHUNK,
+};
 use objsearch_core::{Detection, Pose};
 use std::collections::VecDeque;
 use std::io::{Read, Write};

@@ -21,11 +21,11 @@ use crate::brain::{Brain, BrainError, Native, Setup};
 use crate::qnet::HostNet;
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
-use objsearch_core::motion::{apply, Primitive};
 use objsearch_core::map::planner::{DistanceField, Planner};
+use objsearch_core::motion::{apply, Primitive};
 use objsearch_core::policy::Method;
-use objsearch_core::util::rng::Rng;
 use objsearch_core::searcher::{Goal, SearchConfig, Step};
+use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
 
 /// Everything an episode needs besides the world.
@@ -134,7 +134,10 @@ pub fn move_robot(world: &World, pose: &Pose, p: Primitive, cfg: &SearchConfig) 
 /// Geodesic distance (m) from `start` to the nearest viewpoint of `target`.
 pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &SearchConfig) -> f32 {
     let mut planner = Box::new(Planner::<{ crate::HOST_CELLS }, { crate::HOST_WORDS }>::new());
-    planner.prepare(world.grid.view(), cfg.planner.inflation(world.grid.resolution()));
+    planner.prepare(
+        world.grid.view(),
+        cfg.planner.inflation(world.grid.resolution()),
+    );
     let Some(s) = world.grid.cell_at(start.x, start.y) else {
         return f32::INFINITY;
     };

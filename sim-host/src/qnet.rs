@@ -10,10 +10,10 @@
 use burn::tensor::module::{conv2d, max_pool2d};
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
+use objsearch_core::nn::QNetwork;
 use objsearch_core::nn::{
     canvas, shapes, EngineError, Int8Net, Variant, C0, CM, DILATIONS, LAYERS,
 };
-use objsearch_core::nn::QNetwork;
 use objsearch_core::util::rng::Rng;
 use serde::{Deserialize, Serialize};
 

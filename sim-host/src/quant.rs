@@ -15,9 +15,9 @@ use crate::eval::{
 use crate::qnet::{ActivationMax, FloatNet, HostNet};
 use crate::store::{StoreError, WeightsStore};
 use crate::world::World;
+use objsearch_core::nn::format::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
 use objsearch_core::nn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
 use objsearch_core::policy::{AnyPolicy, Method};
-use objsearch_core::nn::format::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -15,8 +15,8 @@
 
 use crate::files::{self, FileError};
 use crate::qnet::{int8_from_bytes, FloatNet};
-use objsearch_core::nn::{Int8Net, Variant, WeightsName};
 use objsearch_core::nn::format::WeightsError;
+use objsearch_core::nn::{Int8Net, Variant, WeightsName};
 use std::path::{Path, PathBuf};
 
 /// Extension of int8 files.

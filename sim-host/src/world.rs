@@ -16,8 +16,8 @@
 //! Targets follow the paper (Sec. IV-C): one instance of each, at fixed places.
 
 use crate::{HostGrid, TRACKED};
-use objsearch_core::perception::classes::coco_id;
 use objsearch_core::map::grid::GridError;
+use objsearch_core::perception::classes::coco_id;
 use objsearch_core::{CellState, Grid};
 
 /// An object: a COCO class at a candidate cell, at a height.

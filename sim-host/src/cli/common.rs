@@ -3,8 +3,8 @@
 //! networks from the weights store.
 
 use anyhow::bail;
-use objsearch_core::perception::classes::coco_id;
 use objsearch_core::nn::Variant;
+use objsearch_core::perception::classes::coco_id;
 use objsearch_core::policy::Method;
 use objsearch_core::Pose;
 use objsearch_sim::calibrate::Calibration;

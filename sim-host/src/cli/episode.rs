@@ -35,8 +35,7 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
             s.pose.x,
             s.pose.y,
             s.pose.yaw.to_degrees(),
-            s.goal
-                .map(|g| (g.cluster.0, w.grid.coords(g.cell.index()))),
+            s.goal.map(|g| (g.cluster.0, w.grid.coords(g.cell.index()))),
             dets.join(", "),
             s.step
         );

@@ -6,8 +6,17 @@
 //! (m/pixel, > 0), `origin` (`[x, y, yaw]` of the lower-left pixel; yaw is
 //! ignored, as most consumers of `map_server` do), `negate` (0/1, default 0),
 //! `occupied_thresh` (default 0.65), `free_thresh` (default 0.196), `mode`
-//! (`trinary` default, `scale`, `raw`). Only flat `key: value` lines are
-//! read; unknown keys are ignored.
+//! (`trinary` default, `scale`, `raw`). The YAML is a flat mapping, in
+//! block style (`key: value` lines) or flow style (`{key: value, ...}`), as
+//! `map_server`'s YAML parser reads it; a UTF-8 byte-order mark is skipped,
+//! `#` starts a comment only outside quotes, a key given twice is refused
+//! (naming both lines), and unknown keys are ignored. `resolution` must be in
+//! [[`MIN_RESOLUTION`], [`MAX_RESOLUTION`]] m/pixel and each origin
+//! coordinate within ±[`MAX_ORIGIN`] m. The YAML may be at most
+//! [`MAX_YAML_BYTES`] and the image [`MAX_IMAGE_BYTES`] bytes and
+//! [`MAX_PIXELS`] pixels (PGM and PNG sizes are checked in their headers
+//! before any pixel is decoded); only regular files are read. The image's
+//! format is told by its first bytes, not its name.
 //!
 //! **Per pixel** (0-255, the mean of the colour channels; in `trinary` mode,
 //! or without alpha, the mean includes every channel, as `map_server` does):
@@ -31,6 +40,7 @@
 //! **Cropping.** The grid is the bounding box of all known (free or occupied)
 //! pixels, plus one unknown cell of margin, aligned to the pixel grid.
 
+use crate::files::{self, FileError};
 use crate::world::{Object, World};
 use crate::{HostGrid, HOST_CELLS};
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
@@ -75,6 +85,19 @@ fn err(file: &Path, line: Option<usize>, field: Option<&str>, msg: impl Into<Str
     }
 }
 
+/// Largest map YAML read, in bytes.
+pub const MAX_YAML_BYTES: u64 = 1 << 20;
+/// Largest map image read, in bytes (a 16-bit PGM of [`MAX_PIXELS`]).
+pub const MAX_IMAGE_BYTES: u64 = 2 * MAX_PIXELS as u64 + 4096;
+/// Most pixels a map image may have.
+pub const MAX_PIXELS: usize = 100_000_000;
+/// Finest `resolution` accepted, m/pixel.
+pub const MIN_RESOLUTION: f64 = 1e-3;
+/// Coarsest `resolution` accepted, m/pixel.
+pub const MAX_RESOLUTION: f64 = 10.0;
+/// Largest |x| or |y| of `origin`, metres.
+pub const MAX_ORIGIN: f64 = 1e6;
+
 /// `map_server`'s interpretation mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -91,6 +114,8 @@ pub enum Mode {
 pub struct MapMeta {
     /// Image path, resolved against the YAML's directory.
     pub image: PathBuf,
+    /// The YAML line of `image`, for errors about the image.
+    pub image_line: Option<usize>,
     /// Metres per pixel.
     pub resolution: f64,
     /// Lower-left pixel pose `[x, y, yaw]`.
@@ -125,7 +150,7 @@ struct Fields {
     occupied_thresh: f64,
     free_thresh: f64,
     mode: Mode,
-    /// The line each key was last seen on.
+    /// The line each key was seen on.
     lines: HashMap<String, usize>,
 }
 
@@ -179,6 +204,12 @@ impl Entry<'_> {
         for (k, p) in parts.iter().enumerate() {
             o[k] = self.number(p)?;
         }
+        if o[0].abs() > MAX_ORIGIN || o[1].abs() > MAX_ORIGIN {
+            return Err(self.err(format!(
+                "x and y must be within ±{MAX_ORIGIN} m, found [{}, {}]",
+                o[0], o[1]
+            )));
+        }
         Ok(o)
     }
 }
@@ -186,7 +217,12 @@ impl Entry<'_> {
 impl Fields {
     /// Read one entry; unknown keys are ignored.
     fn read(&mut self, e: &Entry<'_>) -> Result<(), MapError> {
-        self.lines.insert(e.key.to_string(), e.line);
+        if let Some(first) = self.lines.insert(e.key.to_string(), e.line) {
+            return Err(e.err(format!(
+                "key `{}` given twice, on lines {first} and {}",
+                e.key, e.line
+            )));
+        }
         match e.key {
             "image" => {
                 let v = unquote(e.value);
@@ -197,8 +233,10 @@ impl Fields {
             }
             "resolution" => {
                 let r = e.number(e.value)?;
-                if r <= 0.0 {
-                    return Err(e.err(format!("must be > 0, found {r}")));
+                if !(MIN_RESOLUTION..=MAX_RESOLUTION).contains(&r) {
+                    return Err(e.err(format!(
+                        "must be in [{MIN_RESOLUTION}, {MAX_RESOLUTION}] m/pixel, found {r}"
+                    )));
                 }
                 self.resolution = Some(r);
             }
@@ -260,6 +298,7 @@ impl Fields {
         let dir = path.parent().unwrap_or(Path::new("."));
         Ok(MapMeta {
             image: dir.join(image),
+            image_line: self.lines.get("image").copied(),
             resolution,
             origin,
             negate: self.negate,
@@ -270,31 +309,97 @@ impl Fields {
     }
 }
 
+/// `line` without its comment: `#` at the start or after a blank, outside
+/// quotes.
+fn strip_comment(line: &str) -> &str {
+    let mut quote: Option<char> = None;
+    let mut prev_blank = true;
+    for (i, c) in line.char_indices() {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None if c == '"' || c == '\'' => quote = Some(c),
+            None if c == '#' && prev_blank => return &line[..i],
+            None => {}
+        }
+        prev_blank = c.is_whitespace();
+    }
+    line
+}
+
+/// The entries of a flow mapping `{k: v, ...}` (its text `body` between the
+/// braces, starting at byte `start` of `text`), split at top-level commas
+/// (not inside `[...]` or quotes), each with its 1-based line.
+fn flow_items<'t>(text: &'t str, start: usize, body: &'t str) -> Vec<(usize, &'t str)> {
+    let line_at = |off: usize| text[..off].matches('\n').count() + 1;
+    let mut items = Vec::new();
+    let (mut depth, mut quote, mut from) = (0i32, None::<char>, 0usize);
+    for (i, c) in body.char_indices().chain([(body.len(), ',')]) {
+        match quote {
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None if c == '"' || c == '\'' => quote = Some(c),
+            None if c == '[' => depth += 1,
+            None if c == ']' => depth -= 1,
+            None if c == ',' && depth == 0 => {
+                let piece = &body[from..i];
+                let lead = piece.len() - piece.trim_start().len();
+                if !piece.trim().is_empty() {
+                    items.push((line_at(start + from + lead), piece.trim()));
+                }
+                from = i + 1;
+            }
+            None => {}
+        }
+    }
+    items
+}
+
+/// The `(line, text)` entries of a YAML text: the lines of a block mapping,
+/// or the items of a flow mapping.
+fn yaml_items(path: &Path, text: &str) -> Result<Vec<(usize, String)>, MapError> {
+    let stripped: Vec<&str> = text.lines().map(strip_comment).collect();
+    let joined = stripped.join("\n");
+    let body = joined.trim();
+    if let Some(inner) = body.strip_prefix('{') {
+        let start = joined.len() - joined.trim_start().len() + 1;
+        let Some(inner) = inner.strip_suffix('}') else {
+            return Err(err(
+                path,
+                Some(stripped.len()),
+                None,
+                "flow mapping `{...}` has no closing `}`",
+            ));
+        };
+        let items = flow_items(&joined, start, inner);
+        return Ok(items.into_iter().map(|(l, t)| (l, t.to_string())).collect());
+    }
+    Ok(stripped
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim().to_string()))
+        .filter(|(_, l)| !l.is_empty() && l != "---" && l != "...")
+        .collect())
+}
+
 /// Parse a `map_server` YAML text. `path` is used for errors and to resolve
 /// the image.
 pub fn parse_yaml(path: &Path, text: &str) -> Result<MapMeta, MapError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut fields = Fields::default();
-    for (i, raw) in text.lines().enumerate() {
-        let ln = i + 1;
-        let comment = raw
-            .find(" #")
-            .or(raw.trim_start().starts_with('#').then_some(0));
-        let line = comment.map_or(raw, |p| &raw[..p]);
-        if line.trim().is_empty() || line.trim() == "---" {
-            continue;
-        }
+    for (ln, line) in yaml_items(path, text)? {
         let Some((key, value)) = line.split_once(':') else {
             return Err(err(
                 path,
                 Some(ln),
                 None,
-                format!("expected `key: value`, found {:?}", raw.trim()),
+                format!("expected `key: value`, found {line:?}"),
             ));
         };
         fields.read(&Entry {
             path,
             line: ln,
-            key: key.trim(),
+            key: unquote(key),
             value: value.trim(),
         })?;
     }
@@ -335,7 +440,7 @@ pub fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
         while *pos < bytes.len() && !bytes[*pos].is_ascii_whitespace() {
             *pos += 1;
         }
-        (start < *pos).then(|| String::from_utf8_lossy(&bytes[start..*pos]).into_owned())
+        (start < *pos).then(|| bytes[start..*pos].escape_ascii().to_string())
     };
     let magic = token(&mut pos).ok_or_else(|| bad("empty file"))?;
     if magic != "P5" && magic != "P2" {
@@ -352,8 +457,10 @@ pub fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
     if width == 0 || height == 0 || maxval == 0 || maxval > 65535 {
         return Err(bad("zero size or maxval out of range"));
     }
-    if width.saturating_mul(height) > 100_000_000 {
-        return Err(bad("image too large"));
+    if width.saturating_mul(height) > MAX_PIXELS {
+        return Err(bad(&format!(
+            "{width} x {height} pixels is more than the {MAX_PIXELS}-pixel limit"
+        )));
     }
     let scale = |v: usize| ((v.min(maxval) * 255 + maxval / 2) / maxval) as u8;
     let mut data = Vec::with_capacity(width * height);
@@ -395,6 +502,12 @@ pub fn decode_png(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
     let mut dec = png::Decoder::new(std::io::Cursor::new(bytes));
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = dec.read_info().map_err(|e| bad(e.to_string()))?;
+    let (w, h) = (reader.info().width, reader.info().height);
+    if (w as usize).saturating_mul(h as usize) > MAX_PIXELS {
+        return Err(bad(format!(
+            "{w} x {h} pixels is more than the {MAX_PIXELS}-pixel limit"
+        )));
+    }
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| bad("image too large".into()))?;
@@ -467,28 +580,68 @@ pub struct FineMap {
     pub cells: Vec<CellState>,
 }
 
+/// The reason of a file error, without the path it starts with.
+fn reason(path: &Path, e: &FileError) -> String {
+    let text = e.to_string();
+    let prefix = format!("{}: ", path.display());
+    text.strip_prefix(&prefix).unwrap_or(&text).to_string()
+}
+
+/// Decode an image by its first bytes: PNG or PGM; other formats are named
+/// and refused.
+pub fn decode_image(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
+    let refuse = |what: &str| {
+        err(
+            path,
+            None,
+            Some("image"),
+            format!("{what} is not supported; use PGM or PNG"),
+        )
+    };
+    match bytes {
+        [0x89, b'P', b'N', b'G', ..] => decode_png(path, bytes),
+        [b'P', b'2' | b'5', ..] => decode_pgm(path, bytes),
+        [0xff, 0xd8, 0xff, ..] => Err(refuse("JPEG")),
+        [b'G', b'I', b'F', b'8', ..] => Err(refuse("GIF")),
+        [b'B', b'M', ..] => Err(refuse("BMP")),
+        [b'I', b'I', 42, 0, ..] | [b'M', b'M', 0, 42, ..] => Err(refuse("TIFF")),
+        [b'P', b'1' | b'3' | b'4' | b'6', ..] => Err(refuse("a PBM/PPM (not greyscale PGM) file")),
+        _ => Err(err(
+            path,
+            None,
+            Some("image"),
+            format!(
+                "unknown image format (first bytes \"{}\"); use PGM (P2/P5) or PNG",
+                bytes[..bytes.len().min(8)].escape_ascii()
+            ),
+        )),
+    }
+}
+
 /// Load the YAML and its image.
 pub fn load_fine(yaml: &Path) -> Result<FineMap, MapError> {
-    let text = std::fs::read_to_string(yaml)
-        .map_err(|e| err(yaml, None, None, format!("cannot read: {e}")))?;
-    let meta = parse_yaml(yaml, &text)?;
-    let line_of_image = text
-        .lines()
-        .position(|l| l.trim_start().starts_with("image"))
-        .map(|i| i + 1);
-    let bytes = std::fs::read(&meta.image).map_err(|e| {
+    let text = files::read_text_capped(yaml, MAX_YAML_BYTES).map_err(|e| {
         err(
             yaml,
-            line_of_image,
-            Some("image"),
-            format!("cannot read {}: {e}", meta.image.display()),
+            None,
+            None,
+            format!("cannot read: {}", reason(yaml, &e)),
         )
     })?;
-    let img = if bytes.starts_with(b"\x89PNG") {
-        decode_png(&meta.image, &bytes)?
-    } else {
-        decode_pgm(&meta.image, &bytes)?
-    };
+    let meta = parse_yaml(yaml, &text)?;
+    let bytes = files::read_capped(&meta.image, MAX_IMAGE_BYTES).map_err(|e| {
+        err(
+            yaml,
+            meta.image_line,
+            Some("image"),
+            format!(
+                "cannot read {}: {}",
+                meta.image.display(),
+                reason(&meta.image, &e)
+            ),
+        )
+    })?;
+    let img = decode_image(&meta.image, &bytes)?;
     let mut cells = vec![CellState::Unknown; img.width * img.height];
     for j in 0..img.height {
         for i in 0..img.width {
@@ -531,7 +684,7 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapE
     let ext_y = (y1 + 1 - y0) as f64 * res;
     let w = (ext_x / cell).ceil() as usize + 2;
     let h = (ext_y / cell).ceil() as usize + 2;
-    if w * h > HOST_CELLS || w > u16::MAX as usize || h > u16::MAX as usize {
+    if w > u16::MAX as usize || h > u16::MAX as usize || w * h > HOST_CELLS {
         return Err(err(
             yaml,
             None,
@@ -676,11 +829,9 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
             }
         }
     }
-    let name = yaml
-        .parent()
-        .and_then(|p| p.file_name())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| yaml.display().to_string());
+    // Named by its path, so that a map in a folder called `office` is never
+    // taken for (nor given the weights of) the built-in office.
+    let name = yaml.display().to_string();
     Ok(World {
         name,
         grid,
@@ -697,6 +848,7 @@ mod tests {
     fn meta(mode: Mode, negate: bool) -> MapMeta {
         MapMeta {
             image: PathBuf::from("x.pgm"),
+            image_line: Some(1),
             resolution: 0.05,
             origin: [0.0; 3],
             negate,
@@ -786,6 +938,77 @@ mod tests {
         let e = decode_pgm(p, b"P5\n4 4\n255\n\x01\x02").unwrap_err();
         assert!(e.message.contains("truncated"), "{e}");
         assert!(decode_pgm(p, b"P6\n1 1\n255\n\x00").is_err());
+    }
+
+    #[test]
+    fn yaml_forms_and_hostile_values() {
+        let p = Path::new("/maps/m.yaml");
+        let want = parse_yaml(p, "image: a.pgm\nresolution: 0.05\norigin: [1, 2, 0]\n").unwrap();
+        // A byte-order mark, and the flow style map_server also reads.
+        let bom = parse_yaml(
+            p,
+            "\u{feff}image: a.pgm\nresolution: 0.05\norigin: [1, 2, 0]\n",
+        );
+        assert_eq!(bom.unwrap(), want);
+        let flow = parse_yaml(
+            p,
+            "# c\n{image: a.pgm, resolution: 0.05,\n origin: [1, 2, 0]} # end\n",
+        );
+        let with_line = |l| MapMeta {
+            image_line: Some(l),
+            ..want.clone()
+        };
+        assert_eq!(flow.unwrap(), with_line(2));
+        let e = parse_yaml(p, "{image: a.pgm,\n resolution: x, origin: [1, 2, 0]}").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("resolution")));
+        // `#` inside quotes is part of the path.
+        let q = parse_yaml(
+            p,
+            "image: 'a #1.pgm' # c\nresolution: 0.05\norigin: [1, 2, 0]\n",
+        );
+        assert_eq!(q.unwrap().image, PathBuf::from("/maps/a #1.pgm"));
+        // A key given twice names both lines.
+        let e = parse_yaml(p, "image: a.pgm\nresolution: 0.05\nimage: b.pgm\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("image")));
+        assert!(e.message.contains("given twice, on lines 1 and 3"), "{e}");
+        // A huge origin is the origin's fault; a huge resolution is refused.
+        let e =
+            parse_yaml(p, "image: a.pgm\nresolution: 0.05\norigin: [1e300, 0, 0]\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("origin")));
+        assert!(e.message.contains("within"), "{e}");
+        let e = parse_yaml(p, "image: a.pgm\nresolution: 1e300\norigin: [0, 0, 0]\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("resolution")));
+        assert!(e.message.contains("m/pixel"), "{e}");
+    }
+
+    #[test]
+    fn image_format_is_told_by_its_bytes() {
+        let p = Path::new("m.png");
+        let e = decode_image(p, &[0xff, 0xd8, 0xff, 0xe0, 0, 0x10, b'J', b'F']).unwrap_err();
+        assert!(
+            e.message.contains("JPEG is not supported; use PGM or PNG"),
+            "{e}"
+        );
+        let e = decode_image(p, b"\x01\x02garbage").unwrap_err();
+        assert!(e.message.contains("unknown image format"), "{e}");
+        assert!(e.message.is_ascii(), "{e}");
+        // A PNG whose header declares 100000 x 100000 is refused before decoding:
+        // a 1 x 1 PNG with its IHDR size patched (and the chunk's CRC redone).
+        let mut png = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut png, 1, 1);
+            enc.set_color(png::ColorType::Grayscale);
+            enc.write_header().unwrap().write_image_data(&[0]).unwrap();
+        }
+        png[16..20].copy_from_slice(&100_000u32.to_be_bytes());
+        png[20..24].copy_from_slice(&100_000u32.to_be_bytes());
+        let crc = objsearch_core::util::crc::crc32(&png[12..29]);
+        png[29..33].copy_from_slice(&crc.to_be_bytes());
+        let e = decode_image(p, &png).unwrap_err();
+        assert!(
+            e.message.contains("100000 x 100000 pixels is more than"),
+            "{e}"
+        );
     }
 
     fn write_map(dir: &Path, img: &[u8], w: usize, h: usize, yaml_extra: &str) -> PathBuf {

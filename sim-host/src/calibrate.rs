@@ -142,27 +142,43 @@ pub fn ece(set: &CalibrationSet, t: f32, bins: usize) -> f64 {
         .sum()
 }
 
-/// What `objsearch calibrate` writes (`config/calibration.json`).
+/// What `objsearch calibrate` writes (`config/calibration.json`). Only
+/// `temperature` is needed to read one; the other fields report the fit and
+/// default to 0 when absent (a hand-written file with just a temperature).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Calibration {
-    /// Fitted temperature `T`.
+    /// Fitted temperature `T`, in [[`MIN_TEMPERATURE`], [`MAX_TEMPERATURE`]].
     pub temperature: f32,
     /// Validation detections.
+    #[serde(default)]
     pub samples: usize,
     /// Seed of the validation set.
+    #[serde(default)]
     pub seed: u64,
     /// ECE at `T = 1`.
+    #[serde(default)]
     pub ece_before: f64,
     /// ECE at the fitted `T`.
+    #[serde(default)]
     pub ece_after: f64,
     /// NLL at `T = 1`.
+    #[serde(default)]
     pub nll_before: f64,
     /// NLL at the fitted `T`.
+    #[serde(default)]
     pub nll_after: f64,
 }
 
 /// Fewest labelled detections a temperature is fitted on.
 pub const MIN_SAMPLES: usize = 50;
+/// Most labelled detections collected (a bound on the collection's work).
+pub const MAX_SAMPLES: usize = 1_000_000;
+/// Smallest temperature a calibration file may hold: below it the softmax is
+/// a hard argmax (every detection fully confident).
+pub const MIN_TEMPERATURE: f32 = 0.05;
+/// Largest temperature a calibration file may hold: above it every class
+/// posterior is near uniform and no search succeeds.
+pub const MAX_TEMPERATURE: f32 = 100.0;
 
 /// Why no temperature was fitted, or a calibration file was refused.
 #[derive(Debug, thiserror::Error)]
@@ -177,8 +193,17 @@ pub enum CalibrateError {
     /// The file could not be read, parsed or written.
     #[error(transparent)]
     File(#[from] FileError),
-    /// The file's temperature is not a finite positive number.
-    #[error("{}: field `temperature`: must be > 0, found {found}", path.display())]
+    /// The `--samples` asked for is out of range.
+    #[error("--samples {asked}: must be in [{MIN_SAMPLES}, {MAX_SAMPLES}]")]
+    Samples {
+        /// Samples asked for.
+        asked: usize,
+    },
+    /// The file's temperature is outside [MIN_TEMPERATURE, MAX_TEMPERATURE].
+    #[error(
+        "{}: field `temperature`: must be in [{MIN_TEMPERATURE}, {MAX_TEMPERATURE}], found {found:e}",
+        path.display()
+    )]
     BadTemperature {
         /// The file.
         path: PathBuf,
@@ -195,7 +220,7 @@ impl Calibration {
             Err(e) if e.is_not_found() => return Ok(None),
             Err(e) => return Err(e.into()),
         };
-        if !(c.temperature.is_finite() && c.temperature > 0.0) {
+        if !(MIN_TEMPERATURE..=MAX_TEMPERATURE).contains(&c.temperature) {
             return Err(CalibrateError::BadTemperature {
                 path: path.to_path_buf(),
                 found: c.temperature,
@@ -207,7 +232,7 @@ impl Calibration {
     /// Write as indented JSON with a final newline, creating the directory.
     pub fn save(&self, path: &Path) -> Result<(), CalibrateError> {
         files::create_parent(path)?;
-        files::write(path, files::to_json_pretty(path, self)? + "\n")?;
+        files::write_atomic(path, files::to_json_pretty(path, self)? + "\n")?;
         Ok(())
     }
 }
@@ -219,6 +244,9 @@ pub fn calibrate(
     n: usize,
     seed: u64,
 ) -> Result<Calibration, CalibrateError> {
+    if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&n) {
+        return Err(CalibrateError::Samples { asked: n });
+    }
     let set = collect(worlds, sensor, n, seed);
     if set.labels.len() < MIN_SAMPLES {
         return Err(CalibrateError::TooFew {

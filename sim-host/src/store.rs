@@ -130,6 +130,7 @@ impl WeightsStore {
             reason,
         })?;
         check_variant(&path, net.channels, variant)?;
+        check_magnitude(&path, &net)?;
         Ok(net)
     }
 
@@ -143,7 +144,7 @@ impl WeightsStore {
     ) -> Result<PathBuf, StoreError> {
         files::create_dir_all(&self.dir)?;
         let path = self.int8_path(world, variant);
-        files::write(&path, bytes)?;
+        files::write_atomic(&path, bytes)?;
         Ok(path)
     }
 
@@ -158,9 +159,34 @@ impl WeightsStore {
         check_variant(&self.float_path(world, variant), net.channels, variant)?;
         files::create_dir_all(&self.dir)?;
         let path = self.float_path(world, variant);
-        files::write(&path, files::to_json(&path, net)?)?;
+        files::write_atomic(&path, files::to_json(&path, net)?)?;
         Ok(path)
     }
+}
+
+/// Largest |weight| or |bias| a float network may hold: trained networks stay
+/// within a few units; values far beyond (weights scaled by 1e30, say) would
+/// saturate every int8 scale and are refused as corrupt.
+pub const MAX_FLOAT_WEIGHT: f32 = 1000.0;
+
+fn check_magnitude(path: &Path, net: &FloatNet) -> Result<(), StoreError> {
+    for (layer, (w, b)) in net.w.iter().zip(&net.b).enumerate() {
+        for (array, xs) in [("w", w), ("b", b)] {
+            if let Some((i, x)) = xs
+                .iter()
+                .enumerate()
+                .find(|(_, x)| x.abs() > MAX_FLOAT_WEIGHT)
+            {
+                return Err(StoreError::Invalid {
+                    path: path.to_path_buf(),
+                    reason: format!(
+                        "layer {layer} field `{array}` [{i}]: {x:e} is beyond ±{MAX_FLOAT_WEIGHT}"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_variant(path: &Path, found: usize, variant: Variant) -> Result<(), StoreError> {

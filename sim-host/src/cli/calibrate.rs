@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct CalibrateArgs {
-    /// Labelled detections to collect.
+    /// Labelled detections to collect (50 to 1000000).
     #[arg(long, default_value_t = 4000)]
     samples: usize,
     /// Seed of the validation set.
@@ -21,6 +21,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
+    objsearch_sim::files::check_writable_file(&a.out)?;
     let worlds = vec![office(), apartment()];
     let c = calibrate(&worlds, &SensorConfig::default(), a.samples, a.seed)?;
     println!(

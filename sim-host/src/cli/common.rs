@@ -23,6 +23,29 @@ pub const CALIBRATION: &str = "config/calibration.json";
 /// Greedy episodes whose decisions calibrate int8 activation scales.
 pub const CALIBRATION_EPISODES: usize = 200;
 
+/// Where `train` and `export` write weights by default: outside the committed
+/// `weights/`, so that no run overwrites the shipped networks unless asked
+/// (`--out weights --force`).
+pub const OUT_WEIGHTS: &str = "out/weights";
+
+/// Refuse to overwrite existing weights files unless `force`, before any work.
+pub fn check_overwrite(paths: &[PathBuf], force: bool) -> anyhow::Result<()> {
+    for p in paths {
+        objsearch_sim::files::check_writable_file(p)?;
+        if !force && p.exists() {
+            bail!(
+                "{} exists; pass --force to overwrite it (or choose another --out)",
+                p.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Largest `--index` accepted: the start poses of the episodes before it are
+/// drawn too, so the index is bounded like an episode count.
+pub const MAX_INDEX: usize = 100_000;
+
 /// Options every simulating subcommand takes.
 #[derive(clap::Args, Clone)]
 pub struct Common {
@@ -45,7 +68,7 @@ pub struct EpisodeArgs {
     /// The method (BBDPS variants read their network from --weights).
     #[arg(long, value_enum, default_value_t = MethodArg::Bbums)]
     pub method: MethodArg,
-    /// Episode index in the eval protocol (start pose and seed).
+    /// Episode index in the eval protocol (start pose and seed), below 100000.
     #[arg(long, default_value_t = 0)]
     pub index: usize,
     #[arg(long, default_value_t = 2024)]
@@ -236,6 +259,12 @@ pub struct EpisodeSetup {
 impl EpisodeSetup {
     /// Episode `index` of the eval protocol for one world and method.
     pub fn new(a: &EpisodeArgs) -> anyhow::Result<Self> {
+        if a.index >= MAX_INDEX {
+            bail!(
+                "--index {}: must be below {MAX_INDEX} (episodes of the eval protocol)",
+                a.index
+            );
+        }
         let mut cfg = episode_config(&a.common.calibration)?;
         let world = load_world(&a.world, a.common.object_seed)?;
         let target = target_of(&world, &a.common.target)?;

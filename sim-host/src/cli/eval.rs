@@ -113,6 +113,11 @@ fn methods_or_default(
 }
 
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    // Refuse an unusable output directory before the episodes, not after.
+    files::check_writable_dir(&a.out)?;
+    for f in ["results.json", "episodes.csv"] {
+        files::check_writable_file(&a.out.join(f))?;
+    }
     let cfg = episode_config(&a.common.calibration)?;
     let brain = brain_spec(a.brain, a.elf, a.link_faults, &a.out)?;
     let ws = load_worlds(&a.worlds, &a.common)?;
@@ -152,8 +157,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let out = &a.out;
     files::create_dir_all(out)?;
     let results = out.join("results.json");
-    files::write(&results, files::to_json_pretty(&results, &r)?)?;
-    files::write(&out.join("episodes.csv"), episodes_csv(&r, &ws, &methods))?;
+    let json = files::to_json_pretty(&results, &r)?;
+    let csv = episodes_csv(&r, &ws, &methods);
+    // Both files or neither: never a new results.json beside an old CSV.
+    files::write_all_atomic(&[
+        (&results, json.as_bytes()),
+        (&out.join("episodes.csv"), csv.as_bytes()),
+    ])?;
     eprintln!("wrote {}/results.json and episodes.csv", out.display());
     Ok(())
 }

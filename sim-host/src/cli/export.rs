@@ -1,7 +1,11 @@
 //! `objsearch export`: re-quantise a float network of the weights store into
 //! the int8 file next to it, with the calibration `train` ends with.
 
-use super::common::{episode_config, load_world, Common, VariantArg, CALIBRATION_EPISODES};
+use super::common::{
+    check_overwrite, episode_config, load_world, Common, VariantArg, CALIBRATION_EPISODES,
+    OUT_WEIGHTS,
+};
+use anyhow::bail;
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
@@ -14,22 +18,35 @@ pub struct ExportArgs {
     /// The training seed (the calibration episodes derive from it).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Greedy episodes whose decision states calibrate the activation scales.
+    /// Greedy episodes whose decision states calibrate the activation scales
+    /// (at least 1).
     #[arg(long, default_value_t = CALIBRATION_EPISODES)]
     calibration_episodes: usize,
+    /// Where the float network is read from.
     #[arg(long, default_value = DEFAULT_DIR)]
     weights: PathBuf,
+    /// Where the int8 `.bin` is written: by default out/weights, never the
+    /// committed weights/ unless named here (with --force if it exists).
+    #[arg(long, default_value = OUT_WEIGHTS)]
+    out: PathBuf,
+    /// Overwrite an existing `.bin`.
+    #[arg(long)]
+    force: bool,
     #[command(flatten)]
     common: Common,
 }
 
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
+    if a.calibration_episodes == 0 {
+        bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
+    }
     let base = episode_config(&a.common.calibration)?;
     let w = load_world(&a.world, a.common.object_seed)?;
     let v = a.variant.core();
-    let store = WeightsStore::new(a.weights);
-    let net = store.load_float(&w.name, v)?;
-    let bin = store.export(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
+    let out = WeightsStore::new(a.out);
+    check_overwrite(&[out.int8_path(&w.name, v)], a.force)?;
+    let net = WeightsStore::new(a.weights).load_float(&w.name, v)?;
+    let bin = out.export(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
     println!(
         "wrote {} ({} bytes, {} calibration states)",
         bin.path.display(),

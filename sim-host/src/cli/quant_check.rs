@@ -3,6 +3,7 @@
 //! report.
 
 use super::common::{episode_config, load_worlds, Common, VariantArg};
+use anyhow::bail;
 use objsearch_sim::files;
 use objsearch_sim::quant::quant_check;
 use objsearch_sim::store::DEFAULT_DIR;
@@ -33,6 +34,13 @@ pub struct QuantCheckArgs {
 }
 
 pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
+    if a.sample_episodes == 0 {
+        bail!("--sample-episodes 0: must be at least 1 (no states, nothing to compare)");
+    }
+    if a.episodes == 0 {
+        bail!("--episodes 0: must be at least 1 (no eval episodes, no SR to compare)");
+    }
+    files::check_writable_file(&a.out)?;
     let base = episode_config(&a.common.calibration)?;
     let v = a.variant.core();
     let ws = load_worlds(&a.worlds, &a.common)?;
@@ -47,7 +55,7 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
     )?;
     println!("{}", report.table());
     files::create_parent(&a.out)?;
-    files::write(&a.out, files::to_json_pretty(&a.out, &report)?)?;
+    files::write_atomic(&a.out, files::to_json_pretty(&a.out, &report)?)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

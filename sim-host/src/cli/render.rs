@@ -1,6 +1,7 @@
 //! `objsearch render`: a step of a protocol episode as a PNG.
 
 use super::common::{EpisodeArgs, EpisodeSetup};
+use anyhow::bail;
 use objsearch_sim::episode::Episode;
 use objsearch_sim::files;
 use objsearch_sim::render::render;
@@ -10,7 +11,8 @@ use std::path::PathBuf;
 pub struct RenderArgs {
     #[command(flatten)]
     ep: EpisodeArgs,
-    /// Step to render (default: the last).
+    /// Step to render, 0 to the episode's length (default: the last); a step
+    /// after the episode's end is refused.
     #[arg(long)]
     step: Option<usize>,
     #[arg(long, default_value = "out/render.png")]
@@ -26,11 +28,15 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         seed,
         cfg,
     } = EpisodeSetup::new(&a.ep)?;
+    files::check_writable_file(&a.out)?;
     let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
     let mut n = 0;
     while !ep.is_done() && a.step.is_none_or(|s| n < s) {
         ep.advance();
         n += 1;
+    }
+    if let Some(s) = a.step.filter(|&s| s > n) {
+        bail!("--step {s}: the episode ends after {n} steps (use 0 to {n})");
     }
     files::create_parent(&a.out)?;
     render(&ep, &a.out)?;

@@ -5,12 +5,13 @@
 //! it (configuration, checkpoint files, progress, export) is the CLI's.
 
 use super::common::{
-    episode_config, load_world, progress_bar, Common, VariantArg, CALIBRATION_EPISODES,
+    check_overwrite, episode_config, load_world, progress_bar, Common, VariantArg,
+    CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::files;
 use objsearch_sim::render::plot_png;
-use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
+use objsearch_sim::store::WeightsStore;
 use objsearch_sim::train::{self, Checkpoint, Progress, TrainConfig};
 use objsearch_sim::world::World;
 use std::path::{Path, PathBuf};
@@ -45,9 +46,13 @@ pub struct TrainArgs {
     /// Resume from this checkpoint.
     #[arg(long)]
     resume: Option<PathBuf>,
-    /// Weights directory to export into.
-    #[arg(long, default_value = DEFAULT_DIR)]
+    /// Weights directory to export into: by default out/weights, never the
+    /// committed weights/ unless named here (with --force if the files exist).
+    #[arg(long, default_value = OUT_WEIGHTS)]
     weights: PathBuf,
+    /// Overwrite existing weights files in --weights.
+    #[arg(long)]
+    force: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -114,8 +119,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", w.name, v.name())));
+    let store = WeightsStore::new(&a.weights);
+    check_overwrite(
+        &[store.int8_path(&w.name, v), store.float_path(&w.name, v)],
+        a.force,
+    )?;
     files::create_dir_all(&out)?;
-    let resume: Option<Checkpoint> = a.resume.as_deref().map(files::read_json).transpose()?;
+    let resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
     let ck = train_loop(&w, &cfg, &base, resume, &out.join("checkpoint.json"))?;
     let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
     let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
@@ -126,7 +136,6 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         320,
     )?;
     // int8 calibration on decisions of greedy episodes on the training targets.
-    let store = WeightsStore::new(&a.weights);
     let bin = store.export(&w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
     let fl = store.write_float(&w.name, v, &ck.online)?;
     println!(

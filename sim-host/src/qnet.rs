@@ -134,13 +134,6 @@ impl FloatNet {
         Ok(())
     }
 
-    /// [`FloatNet::check`] with the reason as text, for callers that keep
-    /// it as a string (`store`, `quant`). Transitional: remove once they
-    /// take [`NetError`].
-    pub fn validate(&self) -> Result<(), String> {
-        self.check().map_err(|e| e.to_string())
-    }
-
     /// Dense forward pass: `input` holds `channels` planes of `width ×
     /// height` bytes (`x · 255`); returns Q for every cell. With `stats`,
     /// records each layer's largest output.

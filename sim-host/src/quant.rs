@@ -42,6 +42,9 @@ pub enum QuantError {
     /// A weights file could not be read or written.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The calibration episodes could not be played.
+    #[error("calibration states: {0}")]
+    Calibration(#[from] crate::env::EnvError),
     /// Sampling states or the eval comparison failed.
     #[error(transparent)]
     Eval(#[from] EvalError),
@@ -66,7 +69,8 @@ pub fn activation_ranges(
 
 /// Quantise a float network into weights-file bytes.
 pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, QuantError> {
-    net.validate().map_err(QuantError::Network)?;
+    net.check()
+        .map_err(|e| QuantError::Network(e.to_string()))?;
     let sh = shapes(net.channels);
     let s_in = 1.0f64 / 255.0;
     let floor = 1e-6f64;
@@ -173,15 +177,18 @@ pub fn sample_states(
             let mut ep = Episode::new(w, Method::Bbdps, *t, *s, episode_seed(seed, wi, e), &cfg);
             let mut decisions = 0;
             while ep.advance().is_some() {
-                let c = ep.searcher.counters().decisions;
+                let c = ep.brain.searcher.counters().decisions;
                 if c > decisions {
                     decisions = c;
-                    if let AnyPolicy::Bbdps(b) = ep.searcher.policy() {
+                    if let AnyPolicy::Bbdps(b) = ep.brain.searcher.policy() {
                         let admissible = ep
+                            .brain
                             .searcher
                             .clusters()
                             .admissible()
-                            .filter_map(|m| ep.searcher.clusters().centroid(m).map(|c| c as u16))
+                            .filter_map(|m| {
+                                ep.brain.searcher.clusters().centroid(m).map(|c| c as u16)
+                            })
                             .collect();
                         out.push(Sample {
                             world: wi,
@@ -448,8 +455,7 @@ pub fn calibrate_and_quantize(
     seed: u64,
     base: &EpisodeConfig,
 ) -> Result<(Vec<u8>, usize), QuantError> {
-    let shared = Arc::new(net.clone());
-    let states = crate::train::calibration_states(world, &shared, episodes, seed, base);
+    let states = crate::train::decision_states(world, net, episodes, seed, base)?;
     let ranges = activation_ranges(
         net,
         &states,

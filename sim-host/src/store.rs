@@ -125,9 +125,9 @@ impl WeightsStore {
     pub fn load_float(&self, world: &str, variant: Variant) -> Result<FloatNet, StoreError> {
         let path = self.float_path(world, variant);
         let net: FloatNet = files::read_json(&path)?;
-        net.validate().map_err(|reason| StoreError::Invalid {
+        net.check().map_err(|e| StoreError::Invalid {
             path: path.clone(),
-            reason,
+            reason: e.to_string(),
         })?;
         check_variant(&path, net.channels, variant)?;
         check_magnitude(&path, &net)?;

@@ -32,7 +32,8 @@
 
 use crate::env::{EnvConfig, EnvError, SearchEnv, Start, State};
 use crate::episode::{EpisodeConfig, EpisodeResult, Outcome};
-use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet};
+use crate::files::{self, FileError};
+use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet, NetError};
 use crate::replay::{ReplayBuffer, Transition};
 use crate::world::World;
 use burn::tensor::{Device, Tensor, TensorData};
@@ -42,6 +43,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::ops::Range;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Seed streams: per-episode seeds, exploration, batch sampling, and the
@@ -103,6 +105,52 @@ pub enum ConfigError {
     Zero(&'static str),
 }
 
+/// A checkpoint that does not fit the architecture, naming the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckpointError {
+    /// The online or target network has the wrong shapes or a non-finite
+    /// weight.
+    #[error("{field} network: {source}")]
+    Net {
+        /// `online` or `target`.
+        field: &'static str,
+        /// What is wrong with it.
+        source: NetError,
+    },
+    /// A network's channels differ from `config.channels`.
+    #[error("{field} network has {found} channels, config.channels is {expected}")]
+    Channels {
+        /// `online` or `target`.
+        field: &'static str,
+        /// The network's channels.
+        found: usize,
+        /// The configuration's.
+        expected: usize,
+    },
+    /// The Adam state has the wrong number of arrays.
+    #[error("adam.{field}: {found} arrays, expected {expected} (one per weight and bias array)")]
+    AdamArrays {
+        /// `m` or `v`.
+        field: &'static str,
+        /// Arrays found.
+        found: usize,
+        /// Twice the layers.
+        expected: usize,
+    },
+    /// An Adam array has the wrong length.
+    #[error("adam.{field}[{index}]: {found} values, expected {expected}")]
+    AdamSize {
+        /// `m` or `v`.
+        field: &'static str,
+        /// Array index (weights of layer `i` at `i`, biases at `LAYERS + i`).
+        index: usize,
+        /// Its length.
+        found: usize,
+        /// The parameter array's.
+        expected: usize,
+    },
+}
+
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -121,6 +169,17 @@ pub enum TrainError {
         /// The configured channels.
         expected_channels: usize,
     },
+    /// The checkpoint to resume is malformed (read from this file).
+    #[error("{}: {source}", .path.display())]
+    Checkpoint {
+        /// The checkpoint file (`checkpoint` when not from a file).
+        path: PathBuf,
+        /// What is wrong.
+        source: CheckpointError,
+    },
+    /// The checkpoint file could not be read or parsed.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The environment failed.
     #[error(transparent)]
     Env(#[from] EnvError),
@@ -386,6 +445,63 @@ pub struct Checkpoint {
     pub wall_s: f64,
 }
 
+impl Checkpoint {
+    /// Check every shape against the architecture and the configuration, so
+    /// that a damaged checkpoint is refused with the field named instead of
+    /// panicking in training.
+    pub fn check(&self) -> Result<(), CheckpointError> {
+        for (field, net) in [("online", &self.online), ("target", &self.target)] {
+            net.check()
+                .map_err(|source| CheckpointError::Net { field, source })?;
+            if net.channels != self.config.channels {
+                return Err(CheckpointError::Channels {
+                    field,
+                    found: net.channels,
+                    expected: self.config.channels,
+                });
+            }
+        }
+        let sizes: Vec<usize> = self
+            .online
+            .w
+            .iter()
+            .chain(&self.online.b)
+            .map(Vec::len)
+            .collect();
+        for (field, arrays) in [("m", &self.adam.m), ("v", &self.adam.v)] {
+            if arrays.len() != sizes.len() {
+                return Err(CheckpointError::AdamArrays {
+                    field,
+                    found: arrays.len(),
+                    expected: sizes.len(),
+                });
+            }
+            for (index, (a, &expected)) in arrays.iter().zip(&sizes).enumerate() {
+                if a.len() != expected {
+                    return Err(CheckpointError::AdamSize {
+                        field,
+                        index,
+                        found: a.len(),
+                        expected,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Read a checkpoint JSON file (as `train --resume` does) and
+    /// [`Checkpoint::check`] it; errors name the file.
+    pub fn read(path: &Path) -> Result<Self, TrainError> {
+        let c: Checkpoint = files::read_json(path)?;
+        c.check().map_err(|source| TrainError::Checkpoint {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(c)
+    }
+}
+
 /// Double-DQN targets `y = r + γ Q_target(s', argmax_{a' ∈ U(s')} Q(s', a'))`
 /// of a batch (`y = r` for terminal transitions), without gradients.
 fn targets(
@@ -543,6 +659,10 @@ fn initial(
     resume: Option<Checkpoint>,
 ) -> Result<Checkpoint, TrainError> {
     if let Some(c) = resume {
+        c.check().map_err(|source| TrainError::Checkpoint {
+            path: PathBuf::from("checkpoint"),
+            source,
+        })?;
         if c.world != world.name || c.config.channels != cfg.channels {
             return Err(TrainError::Mismatch {
                 world: c.world,
@@ -715,19 +835,4 @@ pub fn decision_states(
         .flat_map(|r| r.transitions)
         .map(|t| t.state.tensor.clone())
         .collect())
-}
-
-/// [`decision_states`] for callers that cannot take its error yet
-/// (`quant::export`); it panics where that fails: a world without training
-/// targets or reachable cells, or no thread for an episode. Transitional:
-/// remove once `quant::export` calls [`decision_states`].
-pub fn calibration_states(
-    world: &World,
-    net: &Arc<FloatNet>,
-    episodes: usize,
-    seed: u64,
-    base: &EpisodeConfig,
-) -> Vec<Vec<u8>> {
-    decision_states(world, net, episodes, seed, base)
-        .unwrap_or_else(|e| panic!("calibration states of {}: {e}", world.name))
 }

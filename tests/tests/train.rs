@@ -8,7 +8,9 @@ use objsearch_core::util::rng::Rng;
 use objsearch_sim::env::{EnvConfig, EnvError, SearchEnv, Start};
 use objsearch_sim::episode::{run_episode, EpisodeConfig, Outcome};
 use objsearch_sim::qnet::{FloatNet, HostNet};
-use objsearch_sim::train::{act, rollout, train, Checkpoint, TrainConfig, TrainError};
+use objsearch_sim::train::{
+    act, rollout, train, Checkpoint, CheckpointError, TrainConfig, TrainError,
+};
 use objsearch_sim::world::{office, World};
 use std::sync::Arc;
 
@@ -102,6 +104,100 @@ fn a_checkpoint_resumes_and_refuses_another_world() {
     .unwrap_err();
     assert!(matches!(e, TrainError::Mismatch { .. }), "{e:?}");
     assert!(e.to_string().contains("apartment"), "{e}");
+}
+
+/// A checkpoint file in a fresh temporary directory.
+fn write_checkpoint(name: &str, ck: &Checkpoint) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("objsearch-s4-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.json");
+    std::fs::write(&path, serde_json::to_string(ck).unwrap()).unwrap();
+    path
+}
+
+/// A default run (warm-up 1000 transitions) saves a curve whose losses are
+/// all `null` (no training step yet); that file resumes.
+#[test]
+fn a_default_short_run_resumes_from_its_file() {
+    let w = office();
+    let c = TrainConfig {
+        episodes: 4,
+        ..TrainConfig::default()
+    };
+    let first = train(&w, &c, &base(), None, &mut no_save, &mut |_| {}).unwrap();
+    assert_eq!(first.steps, 0);
+    assert!(
+        first.curve.iter().all(|p| p.4.is_none()),
+        "{:?}",
+        first.curve
+    );
+    let path = write_checkpoint("default", &first);
+    assert!(std::fs::read_to_string(&path).unwrap().contains("null"));
+    let read = Checkpoint::read(&path).unwrap();
+    assert_eq!(read, first);
+    let more = TrainConfig { episodes: 8, ..c };
+    let resumed = train(&w, &more, &base(), Some(read), &mut no_save, &mut |_| {}).unwrap();
+    assert_eq!(resumed.episode, 8);
+    assert_eq!(resumed.curve[..first.curve.len()], first.curve[..]);
+}
+
+/// A damaged checkpoint (a short layer, 5 channels where 4 are expected,
+/// an empty Adam state) is refused at load, naming the file and the field,
+/// and also by `train` itself: nothing panics.
+#[test]
+fn a_damaged_checkpoint_is_refused_naming_the_field() {
+    let w = office();
+    let c = TrainConfig {
+        episodes: 4,
+        ..cfg()
+    };
+    let good = train(&w, &c, &base(), None, &mut no_save, &mut |_| {}).unwrap();
+    let mut short = good.clone();
+    short.online.w[3].truncate(100);
+    let mut five = good.clone();
+    five.target = FloatNet::new(Variant::Geodesic, 1);
+    let mut five_online = good.clone();
+    five_online.online = FloatNet::new(Variant::Geodesic, 1);
+    let mut empty_adam = good.clone();
+    empty_adam.adam.m.clear();
+    empty_adam.adam.v.clear();
+    let mut short_adam = good.clone();
+    short_adam.adam.v[2].pop();
+    let cases = [
+        (
+            "short",
+            short,
+            "online network: layer 3: w has 100 values, not",
+        ),
+        (
+            "five",
+            five,
+            "target network has 5 channels, config.channels is 4",
+        ),
+        ("five-online", five_online, "online network has 5 channels"),
+        ("adam", empty_adam, "adam.m: 0 arrays, expected 16"),
+        ("adam-short", short_adam, "adam.v[2]:"),
+    ];
+    for (name, ck, words) in cases {
+        let path = write_checkpoint(name, &ck);
+        let e = Checkpoint::read(&path).unwrap_err();
+        assert!(matches!(e, TrainError::Checkpoint { .. }), "{name}: {e:?}");
+        let msg = e.to_string();
+        assert!(msg.contains("checkpoint.json: "), "{name}: {msg}");
+        assert!(msg.contains(words), "{name}: {msg}");
+        let e = train(&w, &cfg(), &base(), Some(ck), &mut no_save, &mut |_| {}).unwrap_err();
+        assert!(e.to_string().contains(words), "{name}: {e}");
+    }
+    assert_eq!(good.check(), Ok(()));
+    let mut nan = good;
+    nan.online.b[7][0] = f32::NAN;
+    assert!(matches!(
+        nan.check(),
+        Err(CheckpointError::Net {
+            field: "online",
+            ..
+        })
+    ));
 }
 
 #[test]

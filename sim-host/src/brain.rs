@@ -64,8 +64,8 @@ pub enum BrainError {
     /// No valid reply after this many attempts.
     #[error("no valid reply after {0} attempts")]
     NoReply(u32),
-    /// The MCU answered with a non-link error.
-    #[error("MCU error code {0}")]
+    /// The MCU answered with a non-link error (its wire code).
+    #[error("{}", mcu_error_words(*.0))]
     Mcu(u8),
     /// The MCU answered with a message that does not fit the request.
     #[error("unexpected reply {0:?}")]
@@ -74,8 +74,31 @@ pub enum BrainError {
     #[error("embedded weights refused: {0}")]
     Weights(WeightsError),
     /// The in-process searcher refused to start or step.
-    #[error("searcher: {0:?}")]
+    #[error("searcher: {0}")]
     Search(SearchError),
+}
+
+/// Every non-success wire error code, to name a code the MCU sent.
+const ERROR_CODES: [ErrorCode; 11] = [
+    ErrorCode::BadCrc,
+    ErrorCode::BadCobs,
+    ErrorCode::Oversize,
+    ErrorCode::Malformed,
+    ErrorCode::BadVersion,
+    ErrorCode::NotReady,
+    ErrorCode::BadMap,
+    ErrorCode::BadConfig,
+    ErrorCode::BadObservation,
+    ErrorCode::NoWeights,
+    ErrorCode::Finished,
+];
+
+/// An MCU error code in words (core's `ErrorCode` display), with the code.
+fn mcu_error_words(code: u8) -> String {
+    match ERROR_CODES.iter().find(|&&c| c as u8 == code) {
+        Some(c) => format!("the MCU answered: {c} (error code {code})"),
+        None => format!("the MCU answered with an unknown error code {code}"),
+    }
 }
 
 /// What a brain needs to start an episode.
@@ -111,11 +134,13 @@ pub trait Brain {
     fn goal(&self) -> Option<Goal> {
         None
     }
+    /// Goal decisions made since [`Brain::start`], asked at the end of an
+    /// episode: from the shared counters by default; a remote brain asks its
+    /// MCU (which counts cumulatively) and subtracts the count at start.
+    fn decisions(&mut self) -> Result<u32, BrainError> {
+        Ok(self.counters().map_or(0, |c| c.decisions))
+    }
 }
-
-/// The former name of [`Brain`] (when only the firmware was one), kept so
-/// that callers written against it still build.
-pub use self::Brain as Remote;
 
 impl<T: Brain + ?Sized> Brain for &mut T {
     fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
@@ -129,6 +154,9 @@ impl<T: Brain + ?Sized> Brain for &mut T {
     }
     fn goal(&self) -> Option<Goal> {
         (**self).goal()
+    }
+    fn decisions(&mut self) -> Result<u32, BrainError> {
+        (**self).decisions()
     }
 }
 
@@ -144,6 +172,9 @@ impl<T: Brain + ?Sized> Brain for Box<T> {
     }
     fn goal(&self) -> Option<Goal> {
         (**self).goal()
+    }
+    fn decisions(&mut self) -> Result<u32, BrainError> {
+        (**self).decisions()
     }
 }
 
@@ -222,7 +253,15 @@ pub trait Wire {
     /// duplicates of it). Only a link that knows it has no reply in flight
     /// can do this; the default does nothing.
     fn discard(&mut self) {}
+    /// Attempts per request a [`LinkBrain`] makes over this link before it
+    /// gives up ([`DEFAULT_ATTEMPTS`] unless the link knows its fault rate).
+    fn attempts(&self) -> u32 {
+        DEFAULT_ATTEMPTS
+    }
 }
+
+/// Attempts per request over a link without known faults.
+pub const DEFAULT_ATTEMPTS: u32 = 200;
 
 /// The protocol client over any [`Wire`].
 pub struct LinkBrain<L: Wire> {
@@ -237,18 +276,21 @@ pub struct LinkBrain<L: Wire> {
     /// Send detections in short `Detections` chunks (for lossy links)
     /// instead of inline in the `Observation` frame.
     pub chunked: bool,
+    /// The MCU's cumulative decision count when this episode started.
+    decisions_at_start: u32,
 }
 
 impl<L: Wire> LinkBrain<L> {
     /// A client over `link`.
     pub fn new(link: L) -> Self {
         Self {
+            max_attempts: link.attempts(),
             link,
             decoder: Box::new(FrameDecoder::new()),
             seq: 0,
             resends: 0,
-            max_attempts: 200,
             chunked: false,
+            decisions_at_start: 0,
         }
     }
 
@@ -375,7 +417,18 @@ impl<L: Wire> Brain for LinkBrain<L> {
             seed,
             weights_crc,
         })?;
-        self.expect_ready(&HostMsg::Reset)
+        self.expect_ready(&HostMsg::Reset)?;
+        self.decisions_at_start = self.stats()?.decisions;
+        Ok(())
+    }
+
+    /// The MCU's cumulative count now, less the count at start (`QueryStats`
+    /// changes no state on the MCU, so asking does not alter the episode).
+    fn decisions(&mut self) -> Result<u32, BrainError> {
+        Ok(self
+            .stats()?
+            .decisions
+            .wrapping_sub(self.decisions_at_start))
     }
 
     fn step(&mut self, pose: Pose, detections: &[Detection]) -> Result<Step, BrainError> {
@@ -440,6 +493,62 @@ pub struct Faults {
     pub seed: u64,
 }
 
+/// The largest per-byte fault rate [`Faults::symmetric`] accepts. Every
+/// request is one frame there and one back, at most [`ROUND_TRIP_BYTES`]
+/// in all (a 64-byte map or detection chunk with its header, CRC and COBS
+/// overhead, and the reply), and it gets through only if no byte of either
+/// is hit: at rate `p` (flip and drop each) with probability
+/// `(1 - p)^(2 · 128)`. That is 1/175 at 0.02 and 1/500 000 at 0.05, so
+/// above 0.02 the retries a run needs grow without useful bound.
+pub const MAX_FAULT_RATE: f32 = 0.02;
+
+/// An upper bound on the bytes of one request and its reply (see
+/// [`MAX_FAULT_RATE`]).
+pub const ROUND_TRIP_BYTES: i32 = 128;
+
+/// A fault rate [`Faults::symmetric`] refuses.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "link fault rate {0} is outside [0, {MAX_FAULT_RATE}]: above {MAX_FAULT_RATE} a \
+     {ROUND_TRIP_BYTES}-byte request and reply almost never cross the link intact, \
+     so the run could not finish"
+)]
+pub struct FaultRateError(pub f32);
+
+impl Faults {
+    /// Flips and drops each at `rate`, which must be in
+    /// `[0, MAX_FAULT_RATE]`.
+    pub fn symmetric(rate: f32, seed: u64) -> Result<Self, FaultRateError> {
+        if !(0.0..=MAX_FAULT_RATE).contains(&rate) {
+            return Err(FaultRateError(rate));
+        }
+        Ok(Self {
+            flip: rate,
+            drop: rate,
+            seed,
+        })
+    }
+
+    /// Attempts per request so that one fails with probability below
+    /// 1e-12 (at least [`DEFAULT_ATTEMPTS`]): with `s` the chance a round
+    /// trip of [`ROUND_TRIP_BYTES`] is clean, `ln(1e-12) / ln(1 - s)`. About
+    /// 4 900 at [`MAX_FAULT_RATE`]; an in-process attempt costs microseconds.
+    pub fn attempts(&self) -> u32 {
+        let clean = ((1.0 - self.drop as f64) * (1.0 - self.flip as f64)).powi(ROUND_TRIP_BYTES);
+        let n = (1e-12f64).ln() / (1.0 - clean).ln();
+        if n.is_finite() {
+            (n.ceil() as u32).max(DEFAULT_ATTEMPTS)
+        } else {
+            // `clean` is 0 (rate 1) or 1 (no faults).
+            if clean > 0.5 {
+                DEFAULT_ATTEMPTS
+            } else {
+                u32::MAX
+            }
+        }
+    }
+}
+
 fn corrupt(bytes: &[u8], faults: &Faults, rng: &mut Rng, out: &mut Vec<u8>, count: &mut u64) {
     for &b in bytes {
         if rng.unit() < faults.drop {
@@ -469,7 +578,7 @@ pub struct InProcess {
 
 impl InProcess {
     /// The firmware with its embedded weights.
-    pub fn new(faults: Option<Faults>) -> Result<Self, String> {
+    pub fn new(faults: Option<Faults>) -> Result<Self, BrainError> {
         let mut server = Box::new(objsearch_firmware::Server::new(
             objsearch_firmware::App::new(objsearch_firmware::Platform::NONE),
         ));
@@ -480,7 +589,7 @@ impl InProcess {
             .flatten()
         {
             if let objsearch_firmware::BlobStatus::Invalid(e) = s {
-                return Err(BrainError::Weights(*e).to_string());
+                return Err(BrainError::Weights(*e));
             }
         }
         Ok(Self {
@@ -532,6 +641,12 @@ impl Wire for InProcess {
 
     fn discard(&mut self) {
         self.rx.clear();
+    }
+
+    fn attempts(&self) -> u32 {
+        self.faults
+            .as_ref()
+            .map_or(DEFAULT_ATTEMPTS, |(f, _)| f.attempts())
     }
 }
 

@@ -178,6 +178,8 @@ pub struct Episode<'w, B = Native> {
     t0: std::time::Instant,
     /// Why the episode ended in `Outcome::Error`, if it did.
     pub error: Option<BrainError>,
+    /// Goal decisions, asked of the brain once the episode has ended.
+    decisions: Option<u32>,
 }
 
 impl<'w> Episode<'w, Native> {
@@ -193,16 +195,6 @@ impl<'w> Episode<'w, Native> {
     ) -> Self {
         let brain = Native::new(world, method, cfg.net.clone());
         Self::with_brain(world, method, target, start, seed, cfg, brain)
-    }
-}
-
-/// So that `ep.searcher` reads a native episode's searcher
-/// (`ep.brain.searcher`), as it did when the searcher was a field of the
-/// episode.
-impl<'w> std::ops::Deref for Episode<'w, Native> {
-    type Target = Native;
-    fn deref(&self) -> &Native {
-        &self.brain
     }
 }
 
@@ -258,6 +250,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             shortest,
             t0,
             error,
+            decisions: None,
         }
     }
 
@@ -305,7 +298,22 @@ impl<'w, B: Brain> Episode<'w, B> {
             }
             Step::GaveUp => self.outcome = Some(Outcome::GaveUp),
         }
+        if self.outcome.is_some() {
+            self.finish();
+        }
         Some(step)
+    }
+
+    /// Ask the brain for the episode's decisions (a remote brain counts them
+    /// on the MCU); a brain that cannot answer ends the episode in an error.
+    fn finish(&mut self) {
+        match self.brain.decisions() {
+            Ok(n) => self.decisions = Some(n),
+            Err(e) => {
+                self.outcome = Some(Outcome::Error);
+                self.error = Some(e);
+            }
+        }
     }
 
     /// Whether `cell` is within the success radius of the target's cell.
@@ -350,7 +358,10 @@ impl<'w, B: Brain> Episode<'w, B> {
             outcome,
             primitives: self.primitives(),
             distance,
-            decisions: counters.map_or(0, |c| c.decisions),
+            decisions: self
+                .decisions
+                .or(counters.map(|c| c.decisions))
+                .unwrap_or(0),
             found_cell: self.found_cell,
             shortest: self.shortest,
             spl,
@@ -393,7 +404,7 @@ pub fn run_episode(
 }
 
 /// [`run_episode`] on `brain` (the in-process core if `None`); also returns
-/// why the episode ended in an error, if it did.
+/// why the episode ended in [`Outcome::Error`], if it did.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode_on<'w>(
     world: &'w World,
@@ -404,9 +415,9 @@ pub fn run_episode_on<'w>(
     cfg: &EpisodeConfig,
     brain: Option<Box<dyn Brain + 'w>>,
     trace: Option<&mut Vec<TraceStep>>,
-) -> (EpisodeResult, Option<String>) {
+) -> (EpisodeResult, Option<BrainError>) {
     let brain = brain.unwrap_or_else(|| Box::new(Native::new(world, method, cfg.net.clone())));
     let mut ep = Episode::with_brain(world, method, target, start, seed, cfg, brain);
     ep.run(trace);
-    (ep.result(), ep.error.take().map(|e| e.to_string()))
+    (ep.result(), ep.error.take())
 }

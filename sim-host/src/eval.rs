@@ -14,7 +14,7 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
-use crate::brain::{BrainError, Faults, InProcess, LinkBrain, Qemu, Remote};
+use crate::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu};
 use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
 use crate::sensor::viewpoints;
 use crate::world::World;
@@ -48,10 +48,8 @@ pub enum EvalError {
         /// Episodes asked for.
         asked: usize,
     },
-    /// The in-process firmware could not start (its embedded weights refused).
-    #[error("{0}")]
-    Firmware(String),
-    /// The remote brain (QEMU) failed outside an episode.
+    /// A remote brain failed outside an episode (QEMU did not start, or the
+    /// in-process firmware refused its embedded weights).
     #[error(transparent)]
     Brain(#[from] BrainError),
     /// A remote brain failed during an episode.
@@ -339,7 +337,7 @@ fn run_tasks(
             Ok((rs, None))
         }
         BrainSpec::Firmware(faults) => {
-            let mut b = LinkBrain::new(InProcess::new(*faults).map_err(EvalError::Firmware)?);
+            let mut b = LinkBrain::new(InProcess::new(*faults)?);
             b.chunked = faults.is_some();
             let rs = remote_episodes(spec, tasks, starts, &cfg_of, &mut b, progress)?;
             let mcu = McuReport {
@@ -441,7 +439,7 @@ fn remote_episodes(
     tasks: &[Task],
     starts: &[Vec<Pose>],
     cfg_of: &dyn Fn(usize, usize) -> EpisodeConfig,
-    brain: &mut dyn Remote,
+    brain: &mut dyn Brain,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeResult>, EvalError> {
     let mut out = Vec::with_capacity(tasks.len());
@@ -463,7 +461,7 @@ fn remote_episodes(
                 world: w.name.clone(),
                 method: m.name.clone(),
                 episode: e,
-                reason,
+                reason: reason.to_string(),
             });
         }
         out.push(r);

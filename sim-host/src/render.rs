@@ -112,7 +112,7 @@ fn tint(label: u8) -> [u8; 3] {
 
 /// Render the episode's current state to `path`.
 pub fn render(ep: &Episode, path: &Path) -> Result<(), RenderError> {
-    let g = ep.searcher.grid();
+    let g = ep.brain.searcher.grid();
     let (gw, gh) = (g.width() as usize, g.height() as usize);
     let mut cv = Canvas::new(2 * gw * CELL_PX + CELL_PX, gh * CELL_PX);
     paint_cells(&mut cv, ep);
@@ -133,16 +133,16 @@ fn cell_box(g: &crate::HostGrid, cell: usize, x_off: usize) -> (i64, i64) {
 /// Both panels' cell colours: map, clusters and posterior on the left,
 /// entropy on the right.
 fn paint_cells(cv: &mut Canvas, ep: &Episode) {
-    let g = ep.searcher.grid();
+    let g = ep.brain.searcher.grid();
     let panel = g.width() as usize * CELL_PX;
-    let belief = ep.searcher.belief();
-    let k = ep.searcher.target_index();
+    let belief = ep.brain.searcher.belief();
+    let k = ep.brain.searcher.target_index();
     let prior = 1.0 / (crate::K as f32 + 1.0);
     let pmax = belief
         .iter()
         .map(|(_, b)| b.posterior(k))
         .fold(prior, f32::max);
-    let clusters = ep.searcher.clusters();
+    let clusters = ep.brain.searcher.clusters();
     for cell in 0..g.len() {
         let (x0, y0) = cell_box(g, cell, 0);
         let left = if let Some(b) = belief.at(cell) {
@@ -182,7 +182,7 @@ fn paint_cells(cv: &mut Canvas, ep: &Episode) {
 
 /// Centroids, trajectory, goal, detections, target and robot.
 fn paint_marks(cv: &mut Canvas, ep: &Episode) {
-    let g = ep.searcher.grid();
+    let g = ep.brain.searcher.grid();
     let gh = g.height() as usize;
     let panel = g.width() as usize * CELL_PX;
     let to_px = |x: f32, y: f32| -> (f64, f64) {
@@ -191,7 +191,7 @@ fn paint_marks(cv: &mut Canvas, ep: &Episode) {
         let fy = (y - oy) / g.resolution() * CELL_PX as f32;
         (fx as f64, (gh * CELL_PX) as f64 - fy as f64)
     };
-    let clusters = ep.searcher.clusters();
+    let clusters = ep.brain.searcher.clusters();
     for m in 0..clusters.len() {
         let Some(c) = clusters.centroid(m) else {
             continue;
@@ -207,7 +207,7 @@ fn paint_marks(cv: &mut Canvas, ep: &Episode) {
         let (a, b) = (to_px(w[0].x, w[0].y), to_px(w[1].x, w[1].y));
         cv.line(a, b, [30, 80, 230]);
     }
-    if let Some(goal) = ep.searcher.goal() {
+    if let Some(goal) = ep.brain.searcher.goal() {
         let (x, y) = cell_box(g, goal.cell.index(), 0);
         cv.ring(x as f64 + 6.0, y as f64 + 6.0, 9.0, [0, 200, 0]);
     }

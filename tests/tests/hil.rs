@@ -7,7 +7,7 @@
 use objsearch_core::policy::Method;
 use objsearch_core::searcher::Step;
 use objsearch_core::Pose;
-use objsearch_sim::brain::{Faults, InProcess, LinkBrain, Qemu, Remote};
+use objsearch_sim::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu, MAX_FAULT_RATE};
 use objsearch_sim::episode::{run_episode_on, EpisodeConfig, EpisodeResult, TraceStep};
 use objsearch_sim::eval::{episode_seed, start_poses};
 use objsearch_sim::qnet::{int8_from_bytes, HostNet};
@@ -43,10 +43,10 @@ fn run(
     m: Method,
     (start, seed): (Pose, u64),
     cfg: &EpisodeConfig,
-    remote: Option<&mut dyn Remote>,
+    remote: Option<&mut dyn Brain>,
 ) -> (Vec<Step>, EpisodeResult) {
     let mut trace: Vec<TraceStep> = Vec::new();
-    let remote = remote.map(|r| Box::new(r) as Box<dyn Remote>);
+    let remote = remote.map(|r| Box::new(r) as Box<dyn Brain>);
     let (r, err) = run_episode_on(
         w,
         m,
@@ -63,7 +63,7 @@ fn run(
 
 /// Compare `remote` against native on `n` episodes per method; returns the
 /// number of steps compared.
-fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Remote) -> usize {
+fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Brain) -> usize {
     let cfg = config(&w.name);
     let mut steps = 0;
     for &m in methods {
@@ -83,6 +83,8 @@ fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Remote) -> u
             assert_eq!(rn.primitives, rf.primitives);
             assert_eq!(rn.found_cell, rf.found_cell);
             assert_eq!(rn.distance.to_bits(), rf.distance.to_bits());
+            // Counted on the MCU (cumulative `Stats.decisions`, per episode).
+            assert_eq!(rn.decisions, rf.decisions, "{} {m:?} episode {i}", w.name);
             steps += native.len();
         }
     }
@@ -123,6 +125,51 @@ fn one_percent_byte_faults_change_no_outcome() {
     assert!(s.dropped_frames > 0 && s.retries > 0, "{s:?}");
 }
 
+/// Some episodes decide at all (RWS never does), so the decision comparison
+/// in [`parity`] compares something.
+#[test]
+fn the_mcu_counts_decisions_per_episode() {
+    let w = office();
+    let cfg = config("office");
+    let mut brain = LinkBrain::new(InProcess::new(None).unwrap());
+    let mut per_episode = Vec::new();
+    for ep in episodes(&w, 3, &cfg) {
+        per_episode.push(
+            run(&w, Method::Pcss, ep, &cfg, Some(&mut brain))
+                .1
+                .decisions,
+        );
+    }
+    assert!(per_episode.iter().all(|&d| d > 0), "{per_episode:?}");
+    // Per episode, not cumulative: they sum to the MCU's total.
+    assert_eq!(
+        per_episode.iter().sum::<u32>(),
+        brain.link.stats().decisions
+    );
+}
+
+/// The highest accepted fault rate finishes (the attempts grow with the
+/// rate), and a higher one is refused up front with the reason.
+#[test]
+fn fault_rates_up_to_the_limit_finish_and_above_are_refused() {
+    let faults = Faults::symmetric(MAX_FAULT_RATE, 3).unwrap();
+    assert!(faults.attempts() > 1000, "{}", faults.attempts());
+    let mut brain = LinkBrain::new(InProcess::new(Some(faults)).unwrap());
+    brain.chunked = true;
+    let steps = parity(&office(), 1, &[Method::Pcss, Method::Bbdps], &mut brain);
+    assert!(
+        steps > 10 && brain.resends > 100,
+        "{steps} {}",
+        brain.resends
+    );
+    assert_eq!(Faults::symmetric(0.0, 3).unwrap().attempts(), 200);
+    for bad in [0.021, 0.3, -0.1, f32::NAN] {
+        let e = Faults::symmetric(bad, 3).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("outside [0, 0.02]"), "{bad}: {msg}");
+    }
+}
+
 #[test]
 fn firmware_refuses_bbdps_without_its_weights() {
     let w = office();
@@ -138,7 +185,7 @@ fn firmware_refuses_bbdps_without_its_weights() {
         cfg.net = HostNet::Int8(Arc::new(n));
     }
     let ep = episodes(&w, 1, &cfg)[0];
-    let remote = Box::new(&mut brain as &mut dyn Remote) as Box<dyn Remote>;
+    let remote = Box::new(&mut brain as &mut dyn Brain) as Box<dyn Brain>;
     let (r, err) = run_episode_on(
         &w,
         Method::Bbdps,
@@ -151,7 +198,11 @@ fn firmware_refuses_bbdps_without_its_weights() {
     );
     assert_eq!(r.outcome, objsearch_sim::episode::Outcome::Error);
     let err = err.unwrap();
-    assert!(err.contains("code 10"), "{err}"); // ErrorCode::NoWeights
+    assert!(matches!(err, BrainError::Mcu(10)), "{err:?}"); // ErrorCode::NoWeights
+    assert_eq!(
+        err.to_string(),
+        "the MCU answered: no valid weights with that CRC on the MCU (error code 10)"
+    );
 }
 
 /// Build the release firmware into `target_dir` with `features` (a no-op

@@ -2,7 +2,7 @@
 //! and `results.json` + `episodes.csv` in the output directory.
 
 use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
-use anyhow::bail;
+use anyhow::{bail, Context};
 use objsearch_core::nn::Variant;
 use objsearch_sim::brain::{Faults, DEFAULT_ELF};
 use objsearch_sim::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec};
@@ -57,7 +57,8 @@ pub struct EvalArgs {
     #[arg(long, default_value = DEFAULT_ELF)]
     elf: PathBuf,
     /// Byte fault rate on the simulated link of `--brain firmware`: each
-    /// byte is flipped with this probability and dropped with it.
+    /// byte is flipped with this probability and dropped with it (at most
+    /// 0.02, `objsearch_sim::brain::MAX_FAULT_RATE`).
     #[arg(long, default_value_t = 0.0)]
     link_faults: f32,
     #[command(flatten)]
@@ -67,16 +68,10 @@ pub struct EvalArgs {
 /// The brain to run, checking the fault rate (and making the QEMU log's
 /// directory).
 fn brain_spec(brain: BrainArg, elf: PathBuf, faults: f32, out: &Path) -> anyhow::Result<BrainSpec> {
-    if !(0.0..0.5).contains(&faults) {
-        bail!("--link-faults {faults}: must be in [0, 0.5)");
-    }
+    let faults = Faults::symmetric(faults, 1).context("--link-faults")?;
     Ok(match brain {
         BrainArg::Native => BrainSpec::Native,
-        BrainArg::Firmware => BrainSpec::Firmware((faults > 0.0).then_some(Faults {
-            flip: faults,
-            drop: faults,
-            seed: 1,
-        })),
+        BrainArg::Firmware => BrainSpec::Firmware((faults.flip > 0.0).then_some(faults)),
         BrainArg::Qemu => {
             files::create_dir_all(out)?;
             BrainSpec::Qemu {

@@ -16,7 +16,7 @@
 //! and steering), and each is timed with the platform clock for
 //! [`Stats`].
 
-use crate::capacity::{FwSearcher, K, N, W};
+use crate::capacity::{C, K, M, N, W};
 use crate::policies::{FwNet, Policies};
 use objsearch_core::map::grid::{CellState, Grid};
 use objsearch_core::map::pose::Pose;
@@ -32,6 +32,9 @@ use objsearch_core::wire::{
     DETECTION_BYTES, MAP_CHUNK_BYTES, PROTOCOL_VERSION, STAGE_CHUNK,
 };
 use objsearch_core::NUM_COCO;
+
+/// The firmware's searcher type.
+pub type FwSearcher = Searcher<Policies, K, N, W, C, M>;
 
 /// Bytes of the 2-bit occupancy map at capacity.
 pub const MAP_BYTES: usize = N.div_ceil(4);

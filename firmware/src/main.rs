@@ -3,7 +3,7 @@
 //! over USART2 with the wire protocol of `docs/protocol.md`.
 //!
 //! Memory: the application state (`App`, int8 scratch included, see
-//! `firmware/src/capacity.rs`) is one static in SRAM, built at compile time;
+//! `firmware/src/budget.rs`) is one static in SRAM, built at compile time;
 //! the stack takes the rest of SRAM. CCM is not used: QEMU 7.2's
 //! netduinoplus2 does not model it, and it is not needed. Logging is
 //! defmt over semihosting (QEMU) or RTT (`--no-default-features --features
@@ -34,7 +34,7 @@ mod target {
     use embedded_io::Write;
     use objsearch_firmware::app::BlobStatus;
     use objsearch_firmware::blobs::{NAMES, WEIGHTS};
-    use objsearch_firmware::capacity::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
+    use objsearch_firmware::budget::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
     use objsearch_firmware::{App, Platform, Server};
 
     #[cfg(feature = "rtt")]
@@ -54,7 +54,7 @@ mod target {
         stack_used: stack::used,
     };
 
-    /// [`objsearch_firmware::capacity::COMPONENTS`]' sizes, read from the
+    /// [`objsearch_firmware::budget::COMPONENTS`]' sizes, read from the
     /// ELF by `scripts/memory-budget.sh`.
     #[used]
     #[no_mangle]

@@ -1,15 +1,18 @@
 //! The MCU side of the wire protocol (`docs/protocol.md`): one host message
 //! in, one reply out, over the core's [`Searcher`].
 //!
-//! Session: `Hello`, the `MapInit` chunks, `SetTarget` and `Config` may come
-//! in any order and be repeated (each is idempotent, so a host may resend
-//! any of them after a lost reply). The first `Observation` after them (or
-//! after `Reset`) starts the episode: its pose is the start pose that picks
-//! the reachable component `F` (the simulator's `Searcher::reset(.., Some(start))`
-//! does the same). Each `Observation` is fused and answered with a
-//! `Primitive`, `Found` or `GaveUp`; the reply is cached under the
-//! observation's `seq`, so a resent observation is answered again without
-//! being fused twice.
+//! Session ([`Phase`]): `Hello`, the `MapInit` chunks, `SetTarget` and
+//! `Config` may come in any order and be repeated (each is idempotent, so a
+//! host may resend any of them after a lost reply); until all of the map,
+//! the target and the configuration are in place the session is `Idle`,
+//! then `Configured`. The first `Observation` after that (or after `Reset`)
+//! starts the episode (`Running`): its pose is the start pose that picks
+//! the reachable component `F` (the simulator's
+//! `Searcher::reset(.., Some(start))` does the same). Each `Observation` is
+//! fused and answered with a `Primitive`, `Found` or `GaveUp` (then the
+//! session is `Finished` until `Reset` or a new setup); the reply is cached
+//! under the observation's `seq`, so a resent observation is answered again
+//! without being fused twice.
 //!
 //! Every step is split into the core's two halves, [`Searcher::observe`]
 //! (belief update with visibility) and [`Searcher::act`] (goal selection
@@ -97,20 +100,147 @@ struct MapAssembly {
     cells: [u8; MAP_BYTES],
 }
 
+/// Where the session stands (see the module docs); [`App::phase`].
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Phase {
+    /// Some of the map, the target and the configuration are missing;
+    /// an `Observation` is answered `Error(NotReady)`.
+    Idle,
+    /// Map, target and configuration in place: the next `Observation`
+    /// starts the episode at its pose.
+    Configured,
+    /// An episode is running.
+    Running,
+    /// The episode ended (`Found` or `GaveUp`): a new `Observation` is
+    /// answered `Error(Finished)`, a resent one from the cache.
+    Finished,
+}
+
+/// What the host has set up towards an episode so far; each part arrives
+/// on its own, in any order.
+#[derive(Clone, Copy)]
+struct Setup {
+    /// The searcher holds the complete, valid map of the last `MapInit`s.
+    map: bool,
+    /// From `SetTarget`.
+    target: Option<u8>,
+    /// From `Config`: the search configuration and the episode seed.
+    config: Option<(SearchConfig, u64)>,
+}
+
+impl Setup {
+    /// Nothing set up (at boot and after `Hello`).
+    const NONE: Setup = Setup {
+        map: false,
+        target: None,
+        config: None,
+    };
+
+    /// The session this setup allows before any observation: `Configured`
+    /// once it is complete, else `Idle`.
+    fn session(self) -> Session {
+        match self {
+            Setup {
+                map: true,
+                target: Some(target),
+                config: Some((config, seed)),
+            } => Session::Configured(Episode {
+                config: SearchConfig { target, ..config },
+                seed,
+            }),
+            _ => Session::Idle(self),
+        }
+    }
+}
+
+/// A complete setup: what an episode starts from.
+#[derive(Clone, Copy)]
+struct Episode {
+    /// The configuration from `Config`, with the target from `SetTarget`.
+    config: SearchConfig,
+    seed: u64,
+}
+
+/// The step that answered the last fused observation, under its `seq`, for
+/// resends (kept as a `Step`: 8 bytes, where an `McuMsg` takes the size of
+/// its `Stats` variant).
+#[derive(Clone, Copy)]
+struct Cached {
+    seq: u16,
+    step: Step,
+}
+
+/// The session state behind [`Phase`], with the data each phase has.
+#[derive(Clone, Copy)]
+enum Session {
+    /// Setting up.
+    Idle(Setup),
+    /// Waiting for the first observation.
+    Configured(Episode),
+    /// Started by an observation; `last` is `None` until one is answered
+    /// (the first may fail after the searcher's reset).
+    Running {
+        episode: Episode,
+        last: Option<Cached>,
+    },
+    /// Ended with `last`.
+    Finished { episode: Episode, last: Cached },
+}
+
+impl Session {
+    /// The setup this session was built from.
+    fn setup(&self) -> Setup {
+        match *self {
+            Session::Idle(s) => s,
+            Session::Configured(e)
+            | Session::Running { episode: e, .. }
+            | Session::Finished { episode: e, .. } => Setup {
+                map: true,
+                target: Some(e.config.target),
+                config: Some((e.config, e.seed)),
+            },
+        }
+    }
+
+    /// The episode's parameters, once the setup is complete.
+    fn episode(&self) -> Option<Episode> {
+        match *self {
+            Session::Idle(_) => None,
+            Session::Configured(e)
+            | Session::Running { episode: e, .. }
+            | Session::Finished { episode: e, .. } => Some(e),
+        }
+    }
+
+    /// The cached reply, in an episode.
+    fn last(&self) -> Option<Cached> {
+        match *self {
+            Session::Running { last, .. } => last,
+            Session::Finished { last, .. } => Some(last),
+            Session::Idle(_) | Session::Configured(_) => None,
+        }
+    }
+}
+
+/// `Detections` chunks received for one observation.
+#[derive(Clone, Copy)]
+struct Staged {
+    seq: u16,
+    count: u8,
+    /// Bit `b` set: the chunk at `b * STAGE_CHUNK` has arrived.
+    blocks: u128,
+}
+
 /// The MCU application: the searcher, the session state and the embedded
 /// networks. Lives in one place for the firmware's whole run.
 pub struct App {
     searcher: FwSearcher,
     nets: [Option<Int8Net<'static>>; MAX_NETS],
     map: MapAssembly,
-    map_ready: bool,
-    target: Option<u8>,
-    config: Option<(SearchConfig, u64)>,
-    started: bool,
-    last: Option<(u16, McuMsg)>,
+    session: Session,
     dets: [Detection; MAX_DETECTIONS],
-    /// `Detections` chunks received: (seq, count, block mask).
-    stage: Option<(u16, u8, u128)>,
+    /// The `Detections` chunks in `dets`, if any.
+    staged: Option<Staged>,
     stats: Stats,
     platform: Platform,
     /// The last error this app answered with (for the firmware's log).
@@ -150,13 +280,9 @@ impl App {
                 received: 0,
                 cells: [0; MAP_BYTES],
             },
-            map_ready: false,
-            target: None,
-            config: None,
-            started: false,
-            last: None,
+            session: Session::Idle(Setup::NONE),
             dets: [NO_DETECTION; MAX_DETECTIONS],
-            stage: None,
+            staged: None,
             stats: Stats::ZERO,
             platform,
             last_error: None,
@@ -257,24 +383,31 @@ impl App {
         McuMsg::Error(code as u8)
     }
 
+    /// Enter the session `setup` allows (`Configured` or `Idle`), dropping
+    /// any episode, its cached reply and staged detections.
+    fn enter(&mut self, setup: Setup) {
+        self.session = setup.session();
+        self.staged = None;
+    }
+
     fn new_episode(&mut self) {
-        self.started = false;
-        self.last = None;
-        self.stage = None;
+        self.enter(self.session.setup());
     }
 
     fn hello(&mut self, version: u16) -> Result<McuMsg, ErrorCode> {
         if version != PROTOCOL_VERSION {
             return Err(ErrorCode::BadVersion);
         }
-        self.map_ready = false;
         self.map.received = 0;
-        self.target = None;
-        self.config = None;
-        self.new_episode();
+        self.enter(Setup::NONE);
         Ok(McuMsg::Ready)
     }
 
+    // `map_init`, `configure` and `stage` stay out of `handle`, whose frame
+    // is on the deepest stack path (an observation's decision and DQN
+    // pass): inlined, their temporaries (a whole `Grid` for a map) would
+    // sit under it (about 0.7 KiB of stack, measured under QEMU).
+    #[inline(never)]
     fn map_init(
         &mut self,
         (width, height): (u16, u16),
@@ -314,7 +447,13 @@ impl App {
         m.cells[start..start + len].copy_from_slice(cells);
         m.received |= 1 << chunk;
         if m.received.count_ones() as u16 == chunks {
-            self.map_ready = false;
+            // Not ready until the whole map is checked: a refused map
+            // leaves the session idle (with the old grid unused).
+            let setup = self.session.setup();
+            self.session = Session::Idle(Setup {
+                map: false,
+                ..setup
+            });
             let mut grid =
                 Grid::new(width, height, resolution, origin).map_err(|_| ErrorCode::BadMap)?;
             for i in 0..n {
@@ -327,8 +466,7 @@ impl App {
                 grid.set_index(i, state);
             }
             self.searcher.set_grid(grid);
-            self.map_ready = true;
-            self.new_episode();
+            self.enter(Setup { map: true, ..setup });
         }
         Ok(McuMsg::Ready)
     }
@@ -337,11 +475,15 @@ impl App {
         if !TRACKED.contains(&class) {
             return Err(ErrorCode::BadConfig);
         }
-        self.target = Some(class);
-        self.new_episode();
+        let setup = self.session.setup();
+        self.enter(Setup {
+            target: Some(class),
+            ..setup
+        });
         Ok(McuMsg::Ready)
     }
 
+    #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     fn configure(
         &mut self,
@@ -381,12 +523,16 @@ impl App {
             self.searcher.policy_mut().bbdps.net.net = Some(*net);
         }
         self.searcher.policy_mut().method = method;
-        self.config = Some((cfg, seed));
-        self.new_episode();
+        let setup = self.session.setup();
+        self.enter(Setup {
+            config: Some((cfg, seed)),
+            ..setup
+        });
         Ok(McuMsg::Ready)
     }
 
     /// Store one `Detections` chunk straight into the detection array.
+    #[inline(never)]
     fn stage(
         &mut self,
         seq: u16,
@@ -394,7 +540,7 @@ impl App {
         offset: u16,
         bytes: &[u8],
     ) -> Result<McuMsg, ErrorCode> {
-        if self.last.is_some_and(|(s, _)| s == seq) {
+        if self.session.last().is_some_and(|c| c.seq == seq) {
             return Ok(McuMsg::Ready); // a late duplicate of a fused frame
         }
         let total = count as usize * DETECTION_BYTES;
@@ -406,8 +552,8 @@ impl App {
         {
             return Err(ErrorCode::BadObservation);
         }
-        let mask = match self.stage {
-            Some((s, c, m)) if s == seq && c == count => m,
+        let blocks = match self.staged {
+            Some(s) if s.seq == seq && s.count == count => s.blocks,
             _ => 0,
         };
         for (k, w) in bytes.chunks_exact(4).enumerate() {
@@ -418,7 +564,11 @@ impl App {
                 [w[0], w[1], w[2], w[3]],
             );
         }
-        self.stage = Some((seq, count, mask | 1 << (offset / STAGE_CHUNK)));
+        self.staged = Some(Staged {
+            seq,
+            count,
+            blocks: blocks | 1 << (offset / STAGE_CHUNK),
+        });
         Ok(McuMsg::Ready)
     }
 
@@ -429,14 +579,11 @@ impl App {
         bytes: &[u8],
         staged: u8,
     ) -> Result<McuMsg, ErrorCode> {
-        let (Some(target), Some((cfg, seed)), true) = (self.target, self.config, self.map_ready)
-        else {
-            return Err(ErrorCode::NotReady);
-        };
-        if let Some((s, reply)) = self.last {
-            if s == seq {
+        let episode = self.session.episode().ok_or(ErrorCode::NotReady)?;
+        if let Some(c) = self.session.last() {
+            if c.seq == seq {
                 self.stats.retries = self.stats.retries.saturating_add(1);
-                return Ok(reply);
+                return Ok(reply(c.step));
             }
         }
         let count = if staged > 0 {
@@ -446,8 +593,8 @@ impl App {
             } else {
                 (1u128 << blocks) - 1
             };
-            match self.stage {
-                Some((s, c, m)) if s == seq && c == staged && m & full == full => {}
+            match self.staged {
+                Some(s) if s.seq == seq && s.count == staged && s.blocks & full == full => {}
                 _ => return Err(ErrorCode::BadObservation),
             }
             staged as usize
@@ -464,13 +611,14 @@ impl App {
             }
             count
         };
-        if !self.started {
-            let mut cfg = cfg;
-            cfg.target = target;
+        if let Session::Configured(e) = self.session {
             self.searcher
-                .reset(cfg, seed, Some(pose))
+                .reset(e.config, e.seed, Some(pose))
                 .map_err(search_code)?;
-            self.started = true;
+            self.session = Session::Running {
+                episode: e,
+                last: None,
+            };
         }
         let now = self.platform.now;
         let t0 = now();
@@ -502,25 +650,46 @@ impl App {
         s.steps = s.steps.saturating_add(1);
         s.step_total = s.step_total.saturating_add(ins);
         s.step_max = s.step_max.max(ins.min(u32::MAX as u64) as u32);
-        let reply = match step {
-            Step::Act(p) => McuMsg::Primitive(primitive_code(p)),
-            Step::Found { cell, confidence } => McuMsg::Found {
-                cell: cell.0,
-                confidence,
+        let last = Cached { seq, step };
+        self.session = match step {
+            Step::Act(_) => Session::Running {
+                episode,
+                last: Some(last),
             },
-            Step::GaveUp => McuMsg::GaveUp,
+            Step::Found { .. } | Step::GaveUp => Session::Finished { episode, last },
         };
-        self.last = Some((seq, reply));
-        Ok(reply)
+        Ok(reply(step))
     }
 
     fn insns(&self, ticks: u64) -> u64 {
         (self.platform.to_instructions)(ticks)
     }
 
+    /// Where the session stands.
+    pub fn phase(&self) -> Phase {
+        match self.session {
+            Session::Idle(_) => Phase::Idle,
+            Session::Configured(_) => Phase::Configured,
+            Session::Running { .. } => Phase::Running,
+            Session::Finished { .. } => Phase::Finished,
+        }
+    }
+
     /// Whether an episode is running (started by its first observation).
     pub fn in_episode(&self) -> bool {
-        self.started && !self.searcher.is_finished()
+        self.phase() == Phase::Running
+    }
+}
+
+/// The reply that carries `step`.
+fn reply(step: Step) -> McuMsg {
+    match step {
+        Step::Act(p) => McuMsg::Primitive(primitive_code(p)),
+        Step::Found { cell, confidence } => McuMsg::Found {
+            cell: cell.0,
+            confidence,
+        },
+        Step::GaveUp => McuMsg::GaveUp,
     }
 }
 

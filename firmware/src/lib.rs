@@ -8,7 +8,7 @@
 //! - [`blobs`]: the embedded weights;
 //! - [`selftest`]: the boot self-test of the DSP kernels;
 //! - [`policies`]: the policy set, sized by the capacities;
-//! - [`app`]: the protocol application;
+//! - [`app`]: the protocol application and its session state;
 //! - [`server`]: its framing and serve loop over embedded-io;
 //! - [`budget`]: the RAM budget, a compile-time check of the sizes of all
 //!   of the above.
@@ -28,5 +28,5 @@ pub mod policies;
 pub mod selftest;
 pub mod server;
 
-pub use app::{App, BlobStatus, Platform};
+pub use app::{App, BlobStatus, Phase, Platform};
 pub use server::Server;

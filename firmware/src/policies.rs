@@ -21,6 +21,24 @@ pub enum NetError {
     Engine(EngineError),
 }
 
+impl core::fmt::Display for NetError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            NetError::NoNetwork => f.write_str("BBDPS has no validated weights selected"),
+            NetError::Engine(e) => write!(f, "the int8 engine refused its buffers: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for NetError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            NetError::NoNetwork => None,
+            NetError::Engine(e) => Some(e),
+        }
+    }
+}
+
 /// The int8 BBDPS network with its own scratch (sized for the 5-channel
 /// variant on a 46 × 46 grid), timed with the platform clock.
 pub struct FwNet {
@@ -125,5 +143,30 @@ impl Policy<K> for Policies {
     fn uses_goals(&self) -> bool {
         // RWS returns primitives (as `Rws::uses_goals` says); the rest goals.
         self.method != Method::Rws
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::string::ToString;
+
+    #[test]
+    fn without_weights_the_network_refuses_with_a_readable_error() {
+        let mut net = FwNet::new(|| 0);
+        let mut q = [0.0f32; 16];
+        let r = net.q_cells(&[0; 64], 4, 4, &[0, 1], &mut q);
+        assert_eq!(r, Err(NetError::NoNetwork));
+        let e: &dyn core::error::Error = &NetError::NoNetwork;
+        assert_eq!(e.to_string(), "BBDPS has no validated weights selected");
+        let e = NetError::Engine(EngineError::BadBuffer);
+        let engine = EngineError::BadBuffer.to_string();
+        assert_eq!(
+            e.to_string(),
+            std::format!("the int8 engine refused its buffers: {engine}")
+        );
+        let source = core::error::Error::source(&e).map(|s| s.to_string());
+        assert_eq!(source, Some(engine));
     }
 }

@@ -40,6 +40,16 @@ pub enum UsartError {
     Overrun,
 }
 
+impl core::fmt::Display for UsartError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            UsartError::Overrun => f.write_str("USART2 overrun: a received byte was lost"),
+        }
+    }
+}
+
+impl core::error::Error for UsartError {}
+
 impl embedded_io::Error for UsartError {
     fn kind(&self) -> ErrorKind {
         ErrorKind::Other

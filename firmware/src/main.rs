@@ -28,25 +28,19 @@ mod board;
 
 #[cfg(target_os = "none")]
 mod target {
-    use crate::board::{clock, stack, usart::Usart2, StatusPin, TickDelay};
-    use core::ptr::addr_of_mut;
+    use crate::board::{self, clock, stack, Board, BoardConfig};
     use cortex_m_rt::entry;
     use embedded_io::Write;
     use objsearch_firmware::app::BlobStatus;
     use objsearch_firmware::blobs::{NAMES, WEIGHTS};
     use objsearch_firmware::budget::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
     use objsearch_firmware::{App, Platform, Server};
+    use static_cell::ConstStaticCell;
 
     #[cfg(feature = "rtt")]
     use defmt_rtt as _;
     #[cfg(feature = "semihosting")]
     use defmt_semihosting as _;
-
-    /// APB1 clock after reset: the 16 MHz HSI (RM0090 §6.2). QEMU's SysTick
-    /// runs at its model's 168 MHz whatever the RCC says; the calibration
-    /// absorbs it.
-    const PCLK1: u32 = 16_000_000;
-    const BAUD: u32 = 115_200;
 
     const PLATFORM: Platform = Platform {
         now: clock::now,
@@ -69,25 +63,29 @@ mod target {
     };
 
     /// The whole application, built at compile time (`App::new` is a `const
-    /// fn`); it lands in .data and is copied from flash at reset.
-    static mut SERVER: Server = Server::new(App::new(PLATFORM));
+    /// fn`); it lands in .data and is copied from flash at reset. `main`
+    /// takes it once.
+    static SERVER: ConstStaticCell<Server> = ConstStaticCell::new(Server::new(App::new(PLATFORM)));
 
     #[entry]
     fn main() -> ! {
-        stack::paint();
         let cp = cortex_m::Peripherals::take().unwrap_or_else(|| halt("peripherals taken"));
-        clock::start(cp.SYST);
-        let (insns, ticks) = clock::calibrate();
+        let Board {
+            mut link,
+            mut status,
+            mut delay,
+            calibration,
+        } = board::init(cp, BoardConfig::DEFAULT);
         defmt::info!(
             "objsearch firmware: app {=usize} B in SRAM (int8 scratch {=usize} B); clock: {=u64} instructions in {=u64} ticks",
             APP_BYTES,
             SCRATCH_BYTES,
-            insns,
-            ticks
+            calibration.instructions,
+            calibration.ticks
         );
-        // SAFETY: main runs once and never returns; SERVER is reached only
-        // through this reference.
-        let server: &'static mut Server = unsafe { &mut *addr_of_mut!(SERVER) };
+        let server = SERVER
+            .try_take()
+            .unwrap_or_else(|| halt("application state taken"));
         // BBDPS runs only if the SMLAD kernels compute what they define.
         let dsp_ok = objsearch_firmware::selftest::dsp_kernels_agree();
         if dsp_ok {
@@ -95,8 +93,8 @@ mod target {
         } else {
             defmt::error!("SMLAD kernels disagree with their definition: BBDPS disabled");
         }
-        let status = server.app.load_weights(if dsp_ok { &WEIGHTS } else { &[] });
-        for (name, s) in NAMES.iter().zip(status) {
+        let loaded = server.app.load_weights(if dsp_ok { &WEIGHTS } else { &[] });
+        for (name, s) in NAMES.iter().zip(loaded) {
             match s {
                 Some(BlobStatus::Valid(crc)) => {
                     defmt::info!("weights {=str}: valid, crc {=u32:#x}", name, crc)
@@ -112,9 +110,6 @@ mod target {
         if cfg!(feature = "boot-panic-test") {
             panic!("boot-panic-test: checking the panic handler");
         }
-        let mut link = Usart2::new(PCLK1, BAUD);
-        let mut pin = StatusPin::new();
-        let mut delay = TickDelay { ticks_per_us: 168 };
         if let Some(f) = server.boot_frame() {
             let _ = link.write_all(f);
         }
@@ -124,7 +119,7 @@ mod target {
             stack::size()
         );
         loop {
-            server.serve(&mut link, &mut pin, &mut delay);
+            server.serve(&mut link, &mut status, &mut delay);
             if let Some(code) = server.app.last_error.take() {
                 defmt::debug!("answered error {}", code);
             }

@@ -12,6 +12,7 @@ use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::exception;
+use embedded_hal::delay::DelayNs;
 
 const RELOAD: u32 = 0x00FF_FFFF;
 static WRAPS: AtomicU32 = AtomicU32::new(0);
@@ -24,7 +25,7 @@ fn SysTick() {
 }
 
 /// Start SysTick from the core clock, wrapping every 2^24 ticks.
-pub fn start(mut syst: SYST) {
+pub(super) fn start(mut syst: SYST) {
     syst.set_clock_source(SystClkSource::Core);
     syst.set_reload(RELOAD);
     syst.clear_current();
@@ -56,10 +57,18 @@ pub fn to_instructions(ticks: u64) -> u64 {
 /// Loop iterations of the calibration (2 instructions each).
 pub const CALIBRATION_LOOPS: u32 = 1_000_000;
 
+/// The boot calibration of the clock: a loop of known length, timed.
+#[derive(Clone, Copy, Debug)]
+pub struct Calibration {
+    /// Instructions the loop executed.
+    pub instructions: u64,
+    /// Ticks it took.
+    pub ticks: u64,
+}
+
 /// Time `subs; bne` run [`CALIBRATION_LOOPS`] times (2 instructions per
 /// iteration, plus 1 for the `mov`) and set the instructions-per-tick ratio.
-/// Returns (instructions, ticks).
-pub fn calibrate() -> (u64, u64) {
+pub(super) fn calibrate() -> Calibration {
     let t0 = now();
     // SAFETY: a register-only countdown loop; it touches no memory.
     unsafe {
@@ -74,10 +83,34 @@ pub fn calibrate() -> (u64, u64) {
         );
     }
     let ticks = now().wrapping_sub(t0).max(1);
-    let insns = 2 * CALIBRATION_LOOPS as u64 + 1;
+    let instructions = 2 * CALIBRATION_LOOPS as u64 + 1;
     RATIO_Q16.store(
-        ((insns << 16) / ticks).min(u32::MAX as u64) as u32,
+        ((instructions << 16) / ticks).min(u32::MAX as u64) as u32,
         Ordering::Relaxed,
     );
-    (insns, ticks)
+    Calibration {
+        instructions,
+        ticks,
+    }
+}
+
+/// A busy-wait delay on the tick counter; [`super::init`] makes it once the
+/// clock runs.
+pub struct TickDelay {
+    ticks_per_us: u64,
+}
+
+impl TickDelay {
+    /// A delay for a clock of `ticks_per_us` ticks per microsecond.
+    pub(super) fn new(ticks_per_us: u64) -> Self {
+        Self { ticks_per_us }
+    }
+}
+
+impl DelayNs for TickDelay {
+    fn delay_ns(&mut self, ns: u32) {
+        let t0 = now();
+        let wait = (ns as u64 * self.ticks_per_us).div_ceil(1000);
+        while now().wrapping_sub(t0) < wait {}
+    }
 }

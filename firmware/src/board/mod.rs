@@ -1,61 +1,77 @@
-//! The STM32F405 board: USART2, SysTick counting, stack painting, and the
-//! status pin and delay the serve loop asks for.
+//! The STM32F405 board: [`init`] brings it up once and hands out what the
+//! serve loop owns (USART2, the status pin, the delay); SysTick counting
+//! and stack painting stay here for the platform's probes.
+//!
+//! Registers are in [`regs`], the one register file; the drivers can only
+//! be made by [`init`], which takes `cortex_m::Peripherals` by value and so
+//! runs at most once.
 
 pub mod clock;
+mod pin;
+mod regs;
 pub mod stack;
 pub mod usart;
 
-use core::convert::Infallible;
-use embedded_hal::delay::DelayNs;
-use embedded_hal::digital::{ErrorType, OutputPin};
+pub use clock::{Calibration, TickDelay};
+pub use pin::StatusPin;
+pub use usart::Usart2;
 
-/// The status LED (PA5 on most F405 boards; QEMU has no LED, the writes
-/// are ignored). High while a reply is being sent.
-pub struct StatusPin;
+use regs::{modify, RCC_AHB1ENR, RCC_AHB1ENR_GPIOAEN, RCC_APB1ENR, RCC_APB1ENR_USART2EN};
 
-const GPIOA_MODER: usize = 0x4002_0000;
-const GPIOA_BSRR: usize = 0x4002_0018;
-
-impl StatusPin {
-    /// Configure PA5 as a push-pull output.
-    pub fn new() -> Self {
-        // SAFETY: GPIOA registers; USART2's driver touches only PA2/PA3's
-        // bits, this only PA5's.
-        unsafe {
-            let m = core::ptr::read_volatile(GPIOA_MODER as *const u32) & !(0b11 << 10);
-            core::ptr::write_volatile(GPIOA_MODER as *mut u32, m | (0b01 << 10));
-        }
-        StatusPin
-    }
-}
-
-impl ErrorType for StatusPin {
-    type Error = Infallible;
-}
-
-impl OutputPin for StatusPin {
-    fn set_low(&mut self) -> Result<(), Infallible> {
-        // SAFETY: BSRR writes are atomic set/reset of PA5 only.
-        unsafe { core::ptr::write_volatile(GPIOA_BSRR as *mut u32, 1 << (5 + 16)) };
-        Ok(())
-    }
-    fn set_high(&mut self) -> Result<(), Infallible> {
-        // SAFETY: as above.
-        unsafe { core::ptr::write_volatile(GPIOA_BSRR as *mut u32, 1 << 5) };
-        Ok(())
-    }
-}
-
-/// A busy-wait delay on the SysTick tick counter.
-pub struct TickDelay {
-    /// Ticks per microsecond.
+/// How the board is brought up.
+#[derive(Clone, Copy, Debug)]
+pub struct BoardConfig {
+    /// APB1 clock in Hz, USART2's input.
+    pub pclk1: u32,
+    /// USART2 baud rate (8N1).
+    pub baud: u32,
+    /// SysTick ticks per microsecond, for the delay.
     pub ticks_per_us: u64,
 }
 
-impl DelayNs for TickDelay {
-    fn delay_ns(&mut self, ns: u32) {
-        let t0 = clock::now();
-        let wait = (ns as u64 * self.ticks_per_us).div_ceil(1000);
-        while clock::now().wrapping_sub(t0) < wait {}
+impl BoardConfig {
+    /// After reset the APB1 clock is the 16 MHz HSI (RM0090 §6.2); the link
+    /// runs at 115 200 baud. QEMU's SysTick runs at its model's 168 MHz
+    /// whatever the RCC says (the clock calibration absorbs it).
+    pub const DEFAULT: BoardConfig = BoardConfig {
+        pclk1: 16_000_000,
+        baud: 115_200,
+        ticks_per_us: 168,
+    };
+}
+
+impl Default for BoardConfig {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The board, brought up; the fields in the order the serve loop takes
+/// them.
+pub struct Board {
+    /// USART2, the host link.
+    pub link: Usart2,
+    /// The status pin.
+    pub status: StatusPin,
+    /// A delay on the running clock.
+    pub delay: TickDelay,
+    /// The clock's boot calibration.
+    pub calibration: Calibration,
+}
+
+/// Bring the board up: paint the stack, start and calibrate the SysTick
+/// clock, turn on the GPIOA and USART2 clocks, start USART2 and the status
+/// pin. Taking the core peripherals by value makes this run once.
+pub fn init(cp: cortex_m::Peripherals, cfg: BoardConfig) -> Board {
+    stack::paint();
+    clock::start(cp.SYST);
+    let calibration = clock::calibrate();
+    modify(RCC_AHB1ENR, RCC_AHB1ENR_GPIOAEN, RCC_AHB1ENR_GPIOAEN);
+    modify(RCC_APB1ENR, RCC_APB1ENR_USART2EN, RCC_APB1ENR_USART2EN);
+    Board {
+        link: Usart2::new(cfg.pclk1, cfg.baud),
+        status: StatusPin::new(),
+        delay: TickDelay::new(cfg.ticks_per_us),
+        calibration,
     }
 }

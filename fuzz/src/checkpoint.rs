@@ -82,11 +82,8 @@ pub fn check(data: &[u8]) {
     };
     let saved = serde_json::to_string(&ck).expect("a loaded checkpoint serialises");
     match serde_json::from_str::<Checkpoint>(&saved) {
-        Ok(again) => assert_eq!(
-            serde_json::to_string(&again).expect("serialises"),
-            saved,
-            "checkpoint changed on save and load"
-        ),
+        // JSON yields no NaN, so equality is exact.
+        Ok(again) => assert!(again == ck, "checkpoint changed on save and load"),
         Err(e) => panic!("a loaded checkpoint saves to a file that does not load: {e}"),
     }
     if !accepted(&ck) {
@@ -135,7 +132,12 @@ fn zero_checkpoint(config: TrainConfig) -> Checkpoint {
 /// small ones whose networks are empty, short or of the wrong variant (the
 /// cases `train --resume` must refuse), as JSON.
 pub fn seeds() -> Vec<(String, Vec<u8>)> {
-    let json = |ck: &Checkpoint| serde_json::to_vec(ck).expect("seed serialises");
+    // Zeros written as `0`, not `0.0`: the same values in a third fewer
+    // bytes, so the fuzzer runs the large valid seeds faster.
+    let json = |ck: &Checkpoint| {
+        let text = serde_json::to_string(ck).expect("seed serialises");
+        text.replace(",0.0", ",0").replace("[0.0", "[0").into_bytes()
+    };
     let base = TrainConfig::default();
     let five = TrainConfig {
         channels: 5,

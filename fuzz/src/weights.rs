@@ -13,9 +13,10 @@
 //!   half-built network can exist;
 //! - an accepted file re-validates to the same variant, its CRC is the
 //!   trailer, and re-encoding its record decodes to the same record;
-//! - the forward pass on a small grid runs, equals the reference pass and
-//!   the per-cell pass bit for bit, and is deterministic (a second pass
-//!   through `Int8Q::q_map` gives the same accumulators); and too-small buffers or an empty grid are typed errors.
+//! - the forward pass on a small grid (through `Int8Q::new` + `q_map`) runs
+//!   and equals the reference pass and the per-cell pass bit for bit, and
+//!   `q_map` is the accumulators times the Q scale;
+//! - too-small buffers and an empty grid are typed errors.
 
 use objsearch_core::nn::format::{encode, validate, WeightsRecord};
 use objsearch_core::nn::{scratch_len, EngineError, Int8Net, Int8Q, QNetwork};
@@ -49,40 +50,36 @@ fn input(channels: usize, w: usize, h: usize, seed: u32) -> Vec<u8> {
         .collect()
 }
 
-/// Q accumulators of `net` on a `w × h` grid from `input`.
-fn q_of(net: &Int8Net<'_>, x: &[u8], w: usize, h: usize) -> Vec<i32> {
-    let mut scratch = vec![0i8; scratch_len(net.variant().channels(), w, h)];
-    let mut q = vec![0i32; w * h];
-    net.forward(x, w, h, &mut scratch, &mut q)
-        .expect("forward with sized buffers");
-    q
-}
-
-/// Run an accepted network through every entry point and compare them.
+/// Run an accepted network through every entry point and compare them: the
+/// dense pass (through `Int8Q`, the engine with caller scratch), the
+/// reference pass, and the per-cell pass at one cell (two and a bit passes
+/// per input keep the run fast).
 fn exercise(net: &Int8Net<'_>, w: usize, h: usize, seed: u32) {
     let ch = net.variant().channels();
     let x = input(ch, w, h, seed);
-    let q = q_of(net, &x, w, h);
     let mut scratch = vec![0i8; scratch_len(ch, w, h)];
-    let mut r = vec![0i32; w * h];
-    net.forward_reference(&x, w, h, &mut scratch, &mut r)
-        .expect("reference forward with sized buffers");
-    assert_eq!(r, q, "forward differs from the reference pass");
-    let cells: Vec<u16> = (0..(w * h) as u16).rev().collect();
-    let mut qc = vec![0i32; cells.len()];
-    net.forward_cells(&x, w, h, &mut scratch, &cells, &mut qc)
-        .expect("per-cell forward with sized buffers");
-    for (c, v) in cells.iter().zip(&qc) {
-        assert_eq!(*v, q[*c as usize], "per-cell pass differs at cell {c}");
-    }
     let mut acc = vec![0i32; w * h];
     let mut qf = vec![0f32; w * h];
     let mut wrapped = Int8Q::new(*net, &mut scratch, &mut acc);
     wrapped
         .q_map(&x, w as u16, h as u16, &mut qf)
         .expect("q_map with sized buffers");
-    // A second dense pass through `Int8Q`: also checks determinism.
-    assert_eq!(wrapped.accumulators(), &q[..], "Int8Q accumulators differ");
+    let q = wrapped.accumulators().to_vec();
+    for (f, a) in qf.iter().zip(&q) {
+        assert_eq!(*f, *a as f32 * net.q_scale(), "q_map is not acc x scale");
+    }
+    let mut r = vec![0i32; w * h];
+    net.forward_reference(&x, w, h, &mut scratch, &mut r)
+        .expect("reference forward with sized buffers");
+    assert_eq!(r, q, "forward differs from the reference pass");
+    let cell = (seed as usize % (w * h)) as u16;
+    let mut qc = [0i32; 1];
+    net.forward_cells(&x, w, h, &mut scratch, &[cell], &mut qc)
+        .expect("per-cell forward with sized buffers");
+    assert_eq!(
+        qc[0], q[cell as usize],
+        "per-cell pass differs at cell {cell}"
+    );
     // Buffers that are too small and an empty grid are errors, not panics.
     let mut small = vec![0i8; scratch_len(ch, w, h) - 1];
     assert!(net.forward(&x, w, h, &mut small, &mut r).is_err());

@@ -12,6 +12,7 @@ case $t in wire | weights) maxlen=${3:-16384} ;; *) maxlen=${3:-131072} ;; esac
 export AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_NO_AFFINITY=1 AFL_NO_UI=1
 # Committed crash reproducers stay in the corpus; the long run skips them.
 export AFL_IGNORE_SEED_PROBLEMS=1
+cargo afl build --release --features afl --bin "$t"
 rm -rf "out/run/$t"
 mkdir -p out/run
 start=$(date +%s)

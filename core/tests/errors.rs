@@ -4,7 +4,7 @@
 use core::error::Error;
 use objsearch_core::belief::fusion::FusionError;
 use objsearch_core::map::cluster::ClusterError;
-use objsearch_core::nn::format::WeightsError;
+use objsearch_core::nn::format::{Mismatch, WeightsError};
 use objsearch_core::nn::EngineError;
 use objsearch_core::perception::calibration::CalibrationError;
 use objsearch_core::perception::camera::ProjectionError;
@@ -33,6 +33,7 @@ fn every_error_has_a_message() {
         Box::new(SearchError::Update(UpdateError::BadPose)),
         Box::new(SearchError::TargetNotTracked),
         Box::new(WeightsError::BadCrc),
+        Box::new(Mismatch::World),
         Box::new(EngineError::ScratchTooSmall),
         Box::new(CalibrationError::BadTemperature),
         Box::new(ProjectionError::BadDepth),

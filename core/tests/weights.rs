@@ -3,7 +3,7 @@
 //! wrong magic, wrong shapes, and bad requantisation parameters.
 
 use objsearch_core::nn::format::{
-    encode, parse, LayerRecord, WeightsError, WeightsRecord, MAGIC, VERSION,
+    encode, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord, MAGIC, VERSION,
 };
 use objsearch_core::nn::{scratch_len, shapes, Int8Net, LAYERS};
 use objsearch_core::util::crc::crc32;
@@ -50,6 +50,10 @@ fn record(b: &Bufs, channels: usize) -> WeightsRecord<'_> {
         magic: MAGIC,
         version: VERSION,
         channels: channels as u8,
+        trained_for: TrainedFor {
+            world: "test",
+            map_digest: None,
+        },
         input_scale: 1.0 / 127.0,
         scales: [0.05; LAYERS],
         layers: core::array::from_fn(|l| LayerRecord {
@@ -137,6 +141,19 @@ fn wrong_version_magic_shape_and_requant_are_typed_errors() {
     let mut r = record(&b, 4);
     r.channels = 7;
     assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::BadVariant(7));
+    for bad in ["", "../office", "office\n"] {
+        let mut r = record(&b, 4);
+        r.trained_for.world = bad;
+        assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::BadWorldName);
+    }
+    let mut r = record(&b, 4);
+    r.trained_for = TrainedFor {
+        world: "map-lab",
+        map_digest: Some(0xdead_beef),
+    };
+    let bytes = file(&r);
+    let net = Int8Net::from_bytes(&bytes).unwrap();
+    assert_eq!(net.trained_for(), r.trained_for);
     let mut r = record(&b, 4);
     r.layers[3].dilation = 3;
     assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::LayerShape(3));

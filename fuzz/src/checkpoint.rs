@@ -21,14 +21,15 @@ use objsearch_core::nn::{shapes, Variant, LAYERS};
 use objsearch_sim::qnet::FloatNet;
 use objsearch_sim::train::{Adam, Checkpoint, TrainConfig};
 
-/// The checks a checkpoint passes today before `train --resume` uses it:
-/// `files::read_json` parses it, and `train::train` compares its world and
-/// channel count with the run's (validated) configuration, so any checkpoint
-/// whose `config.channels` names a variant can be resumed by a run of that
-/// world and variant. Its other fields are not checked. When `train.rs`
-/// gains a checkpoint validation of its own, this is the one call to change.
+/// The checks a checkpoint passes before `train --resume` uses it:
+/// `files::read_json` parses it, `Checkpoint::check` checks every shape
+/// against the architecture and its configuration, and `train::train`
+/// compares its world and channel count with the run's (validated)
+/// configuration, so any checkpoint that passes `check` and whose
+/// `config.channels` names a variant can be resumed by a run of that world
+/// and variant.
 pub fn accepted(ck: &Checkpoint) -> bool {
-    Variant::from_channels(ck.config.channels).is_some()
+    Variant::from_channels(ck.config.channels).is_some() && ck.check().is_ok()
 }
 
 /// Why an accepted network cannot be used, if it cannot.
@@ -136,7 +137,9 @@ pub fn seeds() -> Vec<(String, Vec<u8>)> {
     // bytes, so the fuzzer runs the large valid seeds faster.
     let json = |ck: &Checkpoint| {
         let text = serde_json::to_string(ck).expect("seed serialises");
-        text.replace(",0.0", ",0").replace("[0.0", "[0").into_bytes()
+        text.replace(",0.0", ",0")
+            .replace("[0.0", "[0")
+            .into_bytes()
     };
     let base = TrainConfig::default();
     let five = TrainConfig {
@@ -153,6 +156,7 @@ pub fn seeds() -> Vec<(String, Vec<u8>)> {
     let mut small = zero_checkpoint(base.clone());
     let empty = FloatNet {
         channels: 4,
+        trained_for: None,
         w: vec![],
         b: vec![],
     };
@@ -166,6 +170,7 @@ pub fn seeds() -> Vec<(String, Vec<u8>)> {
     out.push(("empty-nets".into(), json(&small)));
     small.online = FloatNet {
         channels: 5,
+        trained_for: None,
         w: vec![vec![0.5; 3]; LAYERS],
         b: vec![vec![0.0; 1]; LAYERS],
     };
@@ -195,6 +200,7 @@ mod tests {
     fn short_layers_are_named() {
         let net = FloatNet {
             channels: 4,
+            trained_for: None,
             w: vec![vec![0.0; 3]; LAYERS],
             b: vec![vec![0.0; 8]; LAYERS],
         };

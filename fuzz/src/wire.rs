@@ -12,9 +12,11 @@
 //! - `push` returns `None` between delimiters and, at each delimiter, exactly
 //!   the model's verdict (the same payload bytes, or the same error kind);
 //! - a refused frame leaves no partial state: right after every error the
-//!   payload is empty, and a clone of the decoder fed a clean reference frame
-//!   returns that frame exactly (resynchronisation at the next delimiter);
-//!   the same holds at the end of the stream after one `0x00`;
+//!   payload is empty, and (for the first [`PROBES`] errors of an input) a
+//!   clone of the decoder fed a clean reference frame returns that frame
+//!   exactly (resynchronisation at the next delimiter); the same holds at the
+//!   end of the stream after one `0x00`; and every later frame of the stream
+//!   gets the model's verdict;
 //! - every accepted payload goes through `decode_host` and `decode_mcu`; a
 //!   message that decodes re-encodes with the real encoder into a frame that
 //!   decodes to the same message (compared as postcard bytes, since NaN
@@ -177,6 +179,10 @@ fn feed_frame<const B: usize>(dec: &mut FrameDecoder<B>, frame: &[u8]) -> Option
     })
 }
 
+/// Refused frames per input and decoder after which a clean reference frame
+/// is fed to a clone of the decoder.
+const PROBES: usize = 16;
+
 /// The next clean frame is accepted exactly (on a clone of `dec`).
 fn assert_resyncs<const B: usize>(dec: &FrameDecoder<B>) {
     let (frame, payload) = reference();
@@ -239,6 +245,10 @@ fn check_payload(payload: &[u8]) {
 /// Run `bytes` through a decoder of capacity `B` against the model.
 fn run<const B: usize>(bytes: &[u8]) {
     let mut dec = Box::new(FrameDecoder::<B>::new());
+    // Each probe clones the decoder (its whole buffer): the first few
+    // refusals of an input get one. Every later frame of the stream is still
+    // checked against the model, which is resynchronisation too.
+    let mut probes = PROBES;
     let mut want = model_frames(bytes, B).into_iter();
     for &b in bytes {
         let got = dec.push(b);
@@ -262,7 +272,10 @@ fn run<const B: usize>(bytes: &[u8]) {
                     dec.payload().is_empty(),
                     "payload left after a refused frame"
                 );
-                assert_resyncs(&*dec);
+                if probes > 0 {
+                    probes -= 1;
+                    assert_resyncs(&*dec);
+                }
             }
             None => {}
         }

@@ -3,6 +3,7 @@
 //! variants.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use objsearch_core::nn::format::TrainedFor;
 use objsearch_core::nn::{scratch_len, Int8Net, Variant};
 use objsearch_sim::qnet::FloatNet;
 use objsearch_sim::quant::{activation_ranges, quantize};
@@ -14,7 +15,11 @@ fn forward(c: &mut Criterion) {
         let net = FloatNet::new(v, 1);
         let input: Vec<u8> = (0..ch * w * h).map(|i| (i * 31 % 256) as u8).collect();
         let ranges = activation_ranges(&net, std::slice::from_ref(&input), w, h);
-        let bytes = quantize(&net, &ranges).unwrap();
+        let general = TrainedFor {
+            world: "general",
+            map_digest: None,
+        };
+        let bytes = quantize(&net, &ranges, general).unwrap();
         let q8 = Int8Net::from_bytes(&bytes).unwrap();
         let mut scratch = vec![0i8; scratch_len(ch, w, h)];
         let mut acc = vec![0i32; w * h];

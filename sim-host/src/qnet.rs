@@ -10,6 +10,7 @@
 use burn::tensor::module::{conv2d, max_pool2d};
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
+use objsearch_core::nn::format::TrainedFor;
 use objsearch_core::nn::QNetwork;
 use objsearch_core::nn::{
     canvas, shapes, EngineError, Int8Net, Variant, C0, CM, DILATIONS, LAYERS,
@@ -59,11 +60,45 @@ pub enum ForwardError {
     Int8(EngineError),
 }
 
+/// What a float network was trained for: the owned form of the weights
+/// file's [`TrainedFor`] (a world's weights name and, for a per-map network,
+/// the map digest).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct TrainedForBuf {
+    /// The world's weights name (`office`, `map-<stem>`, `general`).
+    pub world: String,
+    /// The map digest, or `None` for a network meant for any map.
+    pub map_digest: Option<u32>,
+}
+
+impl TrainedForBuf {
+    /// The borrowed form the weights file records.
+    pub fn as_core(&self) -> TrainedFor<'_> {
+        TrainedFor {
+            world: &self.world,
+            map_digest: self.map_digest,
+        }
+    }
+}
+
+impl From<TrainedFor<'_>> for TrainedForBuf {
+    fn from(t: TrainedFor<'_>) -> Self {
+        Self {
+            world: t.world.to_string(),
+            map_digest: t.map_digest,
+        }
+    }
+}
+
 /// Float weights: per layer, `w[cout][cin][k][k]` and `b[cout]`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct FloatNet {
     /// Input channels (4 or 5).
     pub channels: usize,
+    /// What the network was trained for (set by `train`; `None` for a
+    /// fresh network). The weights store refuses a float file without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trained_for: Option<TrainedForBuf>,
     /// Weights per layer.
     pub w: Vec<Vec<f32>>,
     /// Biases per layer.
@@ -96,6 +131,7 @@ impl FloatNet {
         }
         Self {
             channels: variant.channels(),
+            trained_for: None,
             w,
             b,
         }

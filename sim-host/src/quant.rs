@@ -15,7 +15,7 @@ use crate::eval::{
 use crate::qnet::{ActivationMax, FloatNet, HostNet};
 use crate::store::{StoreError, WeightsStore};
 use crate::world::World;
-use objsearch_core::nn::format::{encode, LayerRecord, WeightsRecord, MAGIC, VERSION};
+use objsearch_core::nn::format::{encode, LayerRecord, TrainedFor, WeightsRecord, MAGIC, VERSION};
 use objsearch_core::nn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
 use objsearch_core::policy::{AnyPolicy, Method};
 use serde::Serialize;
@@ -67,8 +67,13 @@ pub fn activation_ranges(
     m
 }
 
-/// Quantise a float network into weights-file bytes.
-pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, QuantError> {
+/// Quantise a float network into weights-file bytes that record
+/// `trained_for`.
+pub fn quantize(
+    net: &FloatNet,
+    ranges: &ActivationMax,
+    trained_for: TrainedFor<'_>,
+) -> Result<Vec<u8>, QuantError> {
     net.check()
         .map_err(|e| QuantError::Network(e.to_string()))?;
     let sh = shapes(net.channels);
@@ -138,6 +143,7 @@ pub fn quantize(net: &FloatNet, ranges: &ActivationMax) -> Result<Vec<u8>, Quant
         magic: MAGIC,
         version: VERSION,
         channels: net.channels as u8,
+        trained_for,
         input_scale: s_in as f32,
         scales: out_scale.map(|x| x as f32),
         layers,
@@ -347,8 +353,8 @@ pub fn quant_check(
     let mut floats = Vec::new();
     let mut int8s = Vec::new();
     for (w, _) in worlds {
-        floats.push(Arc::new(store.load_float(&w.name, variant)?));
-        int8s.push(store.load_int8(&w.name, variant)?);
+        floats.push(Arc::new(store.load_float(w, variant)?));
+        int8s.push(store.load_int8(w, variant)?);
     }
     // Sample on a seed stream apart from the eval's.
     let samples = sample_states(worlds, &floats, sample_episodes, seed ^ 0x9a11, base)?;
@@ -462,7 +468,13 @@ pub fn calibrate_and_quantize(
         world.grid.width() as usize,
         world.grid.height() as usize,
     );
-    Ok((quantize(net, &ranges)?, states.len()))
+    // What the float network records (checked against `world` when it was
+    // loaded), else `world` itself.
+    let bytes = match &net.trained_for {
+        Some(t) => quantize(net, &ranges, t.as_core())?,
+        None => quantize(net, &ranges, world.trained_for())?,
+    };
+    Ok((bytes, states.len()))
 }
 
 /// What [`WeightsStore::export`] wrote.
@@ -495,7 +507,7 @@ impl WeightsStore {
     ) -> Result<Exported, QuantError> {
         if net.channels != variant.channels() {
             return Err(StoreError::Variant {
-                path: self.float_path(&world.name, variant),
+                path: self.float_path(world, variant),
                 found: net.channels,
                 variant,
             }
@@ -503,7 +515,7 @@ impl WeightsStore {
         }
         let (bytes, calibration_states) =
             calibrate_and_quantize(world, net, episodes, training_seed ^ EXPORT_SEED, base)?;
-        let path = self.write_int8(&world.name, variant, &bytes)?;
+        let path = self.write_int8(world, variant, &bytes)?;
         Ok(Exported {
             path,
             bytes: bytes.len(),

@@ -44,6 +44,7 @@ use crate::files::{self, FileError};
 use crate::world::{Object, World};
 use crate::{HostGrid, HOST_CELLS};
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
+use objsearch_core::nn::format::MAX_WORLD_NAME;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::util::rng::Rng;
 use objsearch_core::{CellState, Grid};
@@ -795,6 +796,7 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     let mut objects = Vec::new();
     let shell = World {
         name: String::new(),
+        weights_name: String::new(),
         grid: grid.clone(),
         objects: Vec::new(),
         training_targets: vec![],
@@ -834,11 +836,37 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     let name = yaml.display().to_string();
     Ok(World {
         name,
+        weights_name: weights_name(yaml),
         grid,
         objects,
         training_targets: vec![58, 63, 77],
         eval_target: 62,
     })
+}
+
+/// The weights name of a ROS map: `map-` and the YAML's file stem, each
+/// character outside `[A-Za-z0-9._-]` replaced by `_`, cut to
+/// [`MAX_WORLD_NAME`] bytes. Two maps with one stem in different folders get
+/// one name; the map digest in the weights file tells them apart.
+pub fn weights_name(yaml: &Path) -> String {
+    let stem = yaml
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut name = String::from("map-");
+    for c in stem.chars() {
+        if name.len() >= MAX_WORLD_NAME {
+            break;
+        }
+        name.push(
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            },
+        );
+    }
+    name
 }
 
 #[cfg(test)]
@@ -893,6 +921,22 @@ mod tests {
         assert_eq!(classify(&[65], &r), CellState::Occupied);
         assert_eq!(classify(&[40], &r), CellState::Unknown);
         assert_eq!(classify(&[255], &r), CellState::Unknown);
+    }
+
+    #[test]
+    fn weights_names_are_sanitised_and_never_a_builtin() {
+        assert_eq!(
+            weights_name(Path::new("../shared/maps/office.yaml")),
+            "map-office"
+        );
+        assert_eq!(
+            weights_name(Path::new("/x/willow garage (v2).yml")),
+            "map-willow_garage__v2_"
+        );
+        let long = format!("/m/{}.yaml", "é".repeat(100));
+        let n = weights_name(Path::new(&long));
+        assert!(n.len() <= MAX_WORLD_NAME && n.starts_with("map-___"), "{n}");
+        assert!(objsearch_core::nn::format::valid_world_name(&n));
     }
 
     #[test]

@@ -7,15 +7,20 @@
 //! - `<dir>/<name>.float.json`: the float reference it was quantised from
 //!   (what the `-float` methods run, and what `objsearch export` re-quantises).
 //!
-//! `<name>` is the world for the paper's 4-channel network (`office`) and
+//! `<name>` is the world's weights name (`World::weights_name`: `office`,
+//! or `map-<stem>` for a ROS map) for the paper's 4-channel network and
 //! `<world>-<variant>` otherwise (`office-geodesic5`). Loading checks that a
-//! file holds the variant its name says. Quantise-and-write is
+//! file holds the variant its name says and that it was trained for the
+//! world and map at hand (the world name and map digest the file records,
+//! `objsearch_core::nn::format::TrainedFor`), so a renamed or copied file,
+//! or a map edited since training, is refused with words, never run. Quantise-and-write is
 //! `WeightsStore::export`, implemented in `quant.rs` beside the
 //! quantiser (the store itself only names, reads and writes files).
 
 use crate::files::{self, FileError};
 use crate::qnet::{int8_from_bytes, FloatNet};
-use objsearch_core::nn::format::WeightsError;
+use crate::world::World;
+use objsearch_core::nn::format::{Mismatch, TrainedFor, WeightsError};
 use objsearch_core::nn::{Int8Net, Variant, WeightsName};
 use std::path::{Path, PathBuf};
 
@@ -62,6 +67,38 @@ pub enum StoreError {
         /// The variant asked for.
         variant: Variant,
     },
+    /// The file was trained for another world or map.
+    #[error("{}: {}", path.display(), mismatch_words(*.mismatch, trained, world))]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        mismatch: Mismatch,
+        /// The world name the file records.
+        trained: String,
+        /// The world it was asked to run on.
+        world: String,
+    },
+    /// A float file that records no world (written before the weights
+    /// format recorded one).
+    #[error(
+        "{}: field `trained_for` missing: the file does not say which world it was trained \
+         for; re-train, or add it with the world's name and map digest (`objsearch weights`)",
+        path.display()
+    )]
+    Untagged {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+fn mismatch_words(m: Mismatch, trained: &str, world: &str) -> String {
+    match m {
+        Mismatch::World => {
+            format!("field `trained_for.world`: trained for {trained:?}, not for {world:?}")
+        }
+        Mismatch::MapDigest { .. } => format!("field `trained_for.map_digest`: {m}"),
+    }
 }
 
 /// A directory of weights files (see the module docs for the layout).
@@ -83,34 +120,40 @@ impl WeightsStore {
         Self { dir: dir.into() }
     }
 
-    /// The file stem for `world` and `variant` ([`WeightsName`]).
+    /// The file stem for weights name `world` and `variant` ([`WeightsName`]).
     pub fn stem(world: &str, variant: Variant) -> String {
         WeightsName { world, variant }.to_string()
     }
 
-    fn path(&self, world: &str, variant: Variant, ext: &str) -> PathBuf {
-        self.dir
-            .join(format!("{}.{ext}", Self::stem(world, variant)))
+    fn path(&self, world: &World, variant: Variant, ext: &str) -> PathBuf {
+        self.dir.join(format!(
+            "{}.{ext}",
+            Self::stem(&world.weights_name, variant)
+        ))
     }
 
     /// `<dir>/<name>.bin`.
-    pub fn int8_path(&self, world: &str, variant: Variant) -> PathBuf {
+    pub fn int8_path(&self, world: &World, variant: Variant) -> PathBuf {
         self.path(world, variant, INT8_EXT)
     }
 
     /// `<dir>/<name>.float.json`.
-    pub fn float_path(&self, world: &str, variant: Variant) -> PathBuf {
+    pub fn float_path(&self, world: &World, variant: Variant) -> PathBuf {
         self.path(world, variant, FLOAT_EXT)
     }
 
     /// Whether the int8 file exists.
-    pub fn has_int8(&self, world: &str, variant: Variant) -> bool {
+    pub fn has_int8(&self, world: &World, variant: Variant) -> bool {
         self.int8_path(world, variant).exists()
     }
 
-    /// Read and check the int8 network (the bytes live for the process, as
-    /// [`int8_from_bytes`] explains).
-    pub fn load_int8(&self, world: &str, variant: Variant) -> Result<Int8Net<'static>, StoreError> {
+    /// Read and check the int8 network for `world` (the bytes live for the
+    /// process, as [`int8_from_bytes`] explains).
+    pub fn load_int8(
+        &self,
+        world: &World,
+        variant: Variant,
+    ) -> Result<Int8Net<'static>, StoreError> {
         let path = self.int8_path(world, variant);
         let bytes = files::read(&path)?;
         let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
@@ -118,11 +161,12 @@ impl WeightsStore {
             error,
         })?;
         check_variant(&path, net.variant().channels(), variant)?;
+        check_fit(&path, net.trained_for(), world)?;
         Ok(net)
     }
 
-    /// Read and check the float reference network.
-    pub fn load_float(&self, world: &str, variant: Variant) -> Result<FloatNet, StoreError> {
+    /// Read and check the float reference network for `world`.
+    pub fn load_float(&self, world: &World, variant: Variant) -> Result<FloatNet, StoreError> {
         let path = self.float_path(world, variant);
         let net: FloatNet = files::read_json(&path)?;
         net.check().map_err(|e| StoreError::Invalid {
@@ -131,37 +175,64 @@ impl WeightsStore {
         })?;
         check_variant(&path, net.channels, variant)?;
         check_magnitude(&path, &net)?;
+        let Some(t) = &net.trained_for else {
+            return Err(StoreError::Untagged { path });
+        };
+        check_fit(&path, t.as_core(), world)?;
         Ok(net)
     }
 
     /// Write int8 bytes to `<dir>/<name>.bin` (creating the directory);
-    /// returns the path.
+    /// returns the path. The bytes must parse and fit `world`.
     pub fn write_int8(
         &self,
-        world: &str,
+        world: &World,
         variant: Variant,
         bytes: &[u8],
     ) -> Result<PathBuf, StoreError> {
-        files::create_dir_all(&self.dir)?;
         let path = self.int8_path(world, variant);
+        let net = Int8Net::from_bytes(bytes).map_err(|error| StoreError::Refused {
+            path: path.clone(),
+            error,
+        })?;
+        check_variant(&path, net.variant().channels(), variant)?;
+        check_fit(&path, net.trained_for(), world)?;
+        files::create_dir_all(&self.dir)?;
         files::write_atomic(&path, bytes)?;
         Ok(path)
     }
 
     /// Write the float network to `<dir>/<name>.float.json` (creating the
-    /// directory); returns the path.
+    /// directory); returns the path. A network that records no world is
+    /// recorded as trained on `world` (its weights name and map digest); one
+    /// that records another world is refused.
     pub fn write_float(
         &self,
-        world: &str,
+        world: &World,
         variant: Variant,
         net: &FloatNet,
     ) -> Result<PathBuf, StoreError> {
-        check_variant(&self.float_path(world, variant), net.channels, variant)?;
-        files::create_dir_all(&self.dir)?;
         let path = self.float_path(world, variant);
-        files::write_atomic(&path, files::to_json(&path, net)?)?;
+        check_variant(&path, net.channels, variant)?;
+        let mut net = net.clone();
+        let t = net
+            .trained_for
+            .get_or_insert_with(|| world.trained_for().into());
+        check_fit(&path, t.as_core(), world)?;
+        files::create_dir_all(&self.dir)?;
+        files::write_atomic(&path, files::to_json(&path, &net)?)?;
         Ok(path)
     }
+}
+
+fn check_fit(path: &Path, t: TrainedFor<'_>, world: &World) -> Result<(), StoreError> {
+    t.check(&world.weights_name, world.grid.digest())
+        .map_err(|mismatch| StoreError::Mismatch {
+            path: path.to_path_buf(),
+            mismatch,
+            trained: t.world.to_string(),
+            world: world.weights_name.clone(),
+        })
 }
 
 /// Largest |weight| or |bias| a float network may hold: trained networks stay
@@ -204,6 +275,9 @@ fn check_variant(path: &Path, found: usize, variant: Variant) -> Result<(), Stor
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::quant::quantize;
+    use crate::world::{apartment, office};
+    use objsearch_core::nn::LAYERS;
 
     fn temp_store(tag: &str) -> WeightsStore {
         WeightsStore::new(
@@ -211,15 +285,19 @@ mod tests {
         )
     }
 
+    fn int8_bytes(net: &FloatNet, world: &World) -> Vec<u8> {
+        quantize(net, &[1.0; LAYERS], world.trained_for()).unwrap()
+    }
+
     #[test]
     fn names_follow_the_core_rule() {
         let s = WeightsStore::new("w");
         assert_eq!(
-            s.int8_path("office", Variant::Paper),
+            s.int8_path(&office(), Variant::Paper),
             Path::new("w/office.bin")
         );
         assert_eq!(
-            s.float_path("apartment", Variant::Geodesic),
+            s.float_path(&apartment(), Variant::Geodesic),
             Path::new("w/apartment-geodesic5.float.json")
         );
     }
@@ -227,33 +305,100 @@ mod tests {
     #[test]
     fn float_round_trip_and_variant_check() {
         let s = temp_store("float");
+        let w = office();
         let net = FloatNet::new(Variant::Paper, 3);
-        let p = s.write_float("office", Variant::Paper, &net).unwrap();
-        assert_eq!(p, s.float_path("office", Variant::Paper));
-        assert_eq!(s.load_float("office", Variant::Paper).unwrap(), net);
+        let p = s.write_float(&w, Variant::Paper, &net).unwrap();
+        assert_eq!(p, s.float_path(&w, Variant::Paper));
+        let back = s.load_float(&w, Variant::Paper).unwrap();
+        assert_eq!(back.w, net.w);
+        assert_eq!(back.trained_for, Some(w.trained_for().into()));
         // A 4-channel net is refused under a geodesic5 name, on write and on read.
-        let e = s
-            .write_float("office", Variant::Geodesic, &net)
-            .unwrap_err();
+        let e = s.write_float(&w, Variant::Geodesic, &net).unwrap_err();
         assert!(matches!(e, StoreError::Variant { found: 4, .. }), "{e}");
-        std::fs::copy(&p, s.float_path("office", Variant::Geodesic)).unwrap();
-        let e = s.load_float("office", Variant::Geodesic).unwrap_err();
+        std::fs::copy(&p, s.float_path(&w, Variant::Geodesic)).unwrap();
+        let e = s.load_float(&w, Variant::Geodesic).unwrap_err();
         assert!(e.to_string().contains("field `channels`"), "{e}");
+        // A float file that records no world is refused by name.
+        std::fs::write(&p, serde_json::to_string(&net).unwrap()).unwrap();
+        let e = s.load_float(&w, Variant::Paper).unwrap_err();
+        assert!(matches!(e, StoreError::Untagged { .. }), "{e}");
+        std::fs::remove_dir_all(&s.dir).ok();
+    }
+
+    #[test]
+    fn another_worlds_or_maps_network_is_refused() {
+        let s = temp_store("mismatch");
+        let (off, apt) = (office(), apartment());
+        let net = FloatNet::new(Variant::Paper, 4);
+        // The apartment's files copied over the office's.
+        s.write_float(&apt, Variant::Paper, &net).unwrap();
+        s.write_int8(&apt, Variant::Paper, &int8_bytes(&net, &apt))
+            .unwrap();
+        for ext in [INT8_EXT, FLOAT_EXT] {
+            std::fs::copy(
+                s.path(&apt, Variant::Paper, ext),
+                s.path(&off, Variant::Paper, ext),
+            )
+            .unwrap();
+        }
+        let e = s.load_int8(&off, Variant::Paper).unwrap_err();
+        assert!(
+            e.to_string().contains(
+                "field `trained_for.world`: trained for \"apartment\", not for \"office\""
+            ),
+            "{e}"
+        );
+        let e = s.load_float(&off, Variant::Paper).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                StoreError::Mismatch {
+                    mismatch: Mismatch::World,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // Writing refuses too: no file lands under a name it does not fit.
+        let e = s
+            .write_int8(&off, Variant::Paper, &int8_bytes(&net, &apt))
+            .unwrap_err();
+        assert!(matches!(e, StoreError::Mismatch { .. }), "{e}");
+        // Same name, edited map: the digest differs.
+        let mut edited = apt.clone();
+        let free = (0..edited.grid.len())
+            .find(|&i| edited.grid.is_free(i))
+            .unwrap();
+        edited
+            .grid
+            .set_index(free, objsearch_core::CellState::Occupied);
+        let e = s.load_int8(&edited, Variant::Paper).unwrap_err();
+        assert!(
+            e.to_string().contains("field `trained_for.map_digest`"),
+            "{e}"
+        );
+        assert!(s.load_int8(&apt, Variant::Paper).is_ok());
         std::fs::remove_dir_all(&s.dir).ok();
     }
 
     #[test]
     fn missing_and_corrupt_files_name_the_file() {
         let s = temp_store("bad");
-        let e = s.load_int8("office", Variant::Paper).unwrap_err();
-        let bin = s.int8_path("office", Variant::Paper);
+        let w = office();
+        let e = s.load_int8(&w, Variant::Paper).unwrap_err();
+        let bin = s.int8_path(&w, Variant::Paper);
         assert!(
             e.to_string().starts_with(&format!("{}: ", bin.display())),
             "{e}"
         );
-        s.write_int8("office", Variant::Paper, b"not weights at all")
-            .unwrap();
-        let e = s.load_int8("office", Variant::Paper).unwrap_err();
+        let e = s
+            .write_int8(&w, Variant::Paper, b"not weights at all")
+            .unwrap_err();
+        assert!(matches!(e, StoreError::Refused { .. }), "{e}");
+        assert!(!bin.exists());
+        std::fs::create_dir_all(&s.dir).unwrap();
+        std::fs::write(&bin, b"not weights at all").unwrap();
+        let e = s.load_int8(&w, Variant::Paper).unwrap_err();
         assert!(matches!(e, StoreError::Refused { .. }), "{e}");
         assert!(e.to_string().contains("refused"), "{e}");
         std::fs::remove_dir_all(&s.dir).ok();

@@ -675,7 +675,8 @@ fn initial(
     }
     let variant =
         Variant::from_channels(cfg.channels).ok_or(ConfigError::Channels(cfg.channels))?;
-    let online = FloatNet::new(variant, cfg.seed);
+    let mut online = FloatNet::new(variant, cfg.seed);
+    online.trained_for = Some(world.trained_for().into());
     Ok(Checkpoint {
         world: world.name.clone(),
         config: cfg.clone(),

@@ -17,6 +17,7 @@
 
 use crate::{HostGrid, TRACKED};
 use objsearch_core::map::grid::GridError;
+use objsearch_core::nn::format::TrainedFor;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::{CellState, Grid};
 
@@ -34,8 +35,13 @@ pub struct Object {
 /// A world to search.
 #[derive(Clone, Debug)]
 pub struct World {
-    /// Name (`office`, `apartment`, or the map file stem).
+    /// Name (`office`, `apartment`, or the ROS map's YAML path).
     pub name: String,
+    /// The name its BBDPS weights are stored and recorded under
+    /// (`objsearch_core::nn::WeightsName`, `TrainedFor::world`): a built-in
+    /// world's name, or `map-<stem>` for a ROS map, so that no map is ever
+    /// taken for a built-in world.
+    pub weights_name: String,
     /// The grid, with `F` and candidates derived.
     pub grid: HostGrid,
     /// Every object, targets and distractors.
@@ -129,6 +135,15 @@ pub enum WorldError {
 }
 
 impl World {
+    /// What a network trained on this world alone records: its weights name
+    /// and its map digest.
+    pub fn trained_for(&self) -> TrainedFor<'_> {
+        TrainedFor {
+            world: &self.weights_name,
+            map_digest: Some(self.grid.digest()),
+        }
+    }
+
     /// The object of class `class`, if there is exactly one.
     pub fn target(&self, class: u8) -> Option<&Object> {
         let mut it = self.objects.iter().filter(|o| o.class == class);
@@ -166,6 +181,7 @@ impl World {
             .collect::<Result<Vec<_>, _>>()?;
         let w = World {
             name: name.to_string(),
+            weights_name: name.to_string(),
             grid,
             objects,
             training_targets,

@@ -244,6 +244,23 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
         &["map.yaml"],
     );
     assert!(!e.contains("weights/office.bin"), "{e}");
+    // Even the office's network under the map's weights name is refused:
+    // it records the world it was trained for.
+    let wd = scratch("office-weights");
+    std::fs::copy(root().join("weights/office.bin"), wd.join("map-map.bin")).unwrap();
+    let e = fails(
+        &[
+            "episode",
+            "--world",
+            &y,
+            "--method",
+            "bbdps",
+            "--weights",
+            &wd.display().to_string(),
+        ],
+        &["map-map.bin", "trained for \"office\", not for \"map-map\""],
+    );
+    assert!(!e.contains("panicked"), "{e}");
 }
 
 #[test]
@@ -258,6 +275,13 @@ fn mislabelled_and_corrupt_weights_are_refused() {
     fails(
         &["episode", "--method", "bbdps", "--weights", &w],
         &["office.bin", "channels"],
+    );
+    // The apartment's network copied over the office's: the file records
+    // the world it was trained for.
+    std::fs::copy(root().join("weights/apartment.bin"), d.join("office.bin")).unwrap();
+    fails(
+        &["episode", "--method", "bbdps", "--weights", &w],
+        &["office.bin", "trained_for.world", "\"apartment\""],
     );
     // Float weights scaled by 1e30.
     let text = std::fs::read_to_string(root().join("weights/office.float.json")).unwrap();

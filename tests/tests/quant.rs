@@ -6,6 +6,7 @@ use objsearch_core::nn::{Int8Net, Variant};
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::qnet::FloatNet;
 use objsearch_sim::quant::{activation_ranges, compare, quant_check, quantize, sample_states};
+use objsearch_sim::store::WeightsStore;
 use objsearch_sim::train::TrainConfig;
 use objsearch_sim::world::office;
 use std::sync::Arc;
@@ -30,7 +31,7 @@ fn int8_decides_like_float_on_sampled_states() {
         );
         let states: Vec<Vec<u8>> = samples.iter().map(|s| s.state.clone()).collect();
         let ranges = activation_ranges(&net, &states, gw, gh);
-        let bytes = quantize(&net, &ranges).unwrap();
+        let bytes = quantize(&net, &ranges, worlds[0].0.trained_for()).unwrap();
         let int8 = Int8Net::from_bytes(&bytes).unwrap();
         assert_eq!(int8.variant(), variant);
         let refs: Vec<_> = samples.iter().collect();
@@ -57,12 +58,14 @@ fn small_quant_check_runs_end_to_end() {
     let samples = sample_states(&worlds, std::slice::from_ref(&net), 4, 1, &base()).unwrap();
     let states: Vec<Vec<u8>> = samples.iter().map(|s| s.state.clone()).collect();
     let ranges = activation_ranges(&net, &states, 33, 20);
-    std::fs::write(dir.join("office.bin"), quantize(&net, &ranges).unwrap()).unwrap();
-    std::fs::write(
-        dir.join("office.float.json"),
-        serde_json::to_string(&*net).unwrap(),
-    )
-    .unwrap();
+    let store = WeightsStore::new(&dir);
+    let bytes = quantize(&net, &ranges, worlds[0].0.trained_for()).unwrap();
+    store
+        .write_int8(&worlds[0].0, Variant::Paper, &bytes)
+        .unwrap();
+    store
+        .write_float(&worlds[0].0, Variant::Paper, &net)
+        .unwrap();
     let r = quant_check(&worlds, Variant::Paper, &dir, 4, 6, 2, &base()).unwrap();
     assert!(r.overall.states > 10);
     assert_eq!(r.eval.len(), 1);

@@ -15,6 +15,7 @@
 //!   touch reachable space can ever be seen, so only they carry a belief.
 
 use crate::map::bitset::{BitSet, Bits};
+use crate::util::crc::Crc32;
 use crate::words_for;
 
 /// A cell index into the grid (`row * width + col`), as stored in compact
@@ -182,6 +183,11 @@ impl<const N: usize, const W: usize> Grid<N, W> {
             reachable: BitSet::new(),
             candidate: BitSet::new(),
         })
+    }
+
+    /// The map digest ([`GridRef::digest`]).
+    pub fn digest(&self) -> u32 {
+        self.view().digest()
     }
 
     /// A borrowed, capacity-free view for the algorithms that read the grid.
@@ -451,6 +457,34 @@ impl<'a> GridRef<'a> {
         } else {
             CellState::Free
         }
+    }
+
+    /// The map digest: CRC-32 of the width and height (`u16` LE), the
+    /// resolution (`f32` LE bits) and one byte per cell in index order (0
+    /// free, 1 occupied, 2 unknown). The origin is left out, so that moving
+    /// a map (re-origining it) keeps its digest. A weights file records the
+    /// digest of the map it was trained on ([`crate::nn::format::TrainedFor`]),
+    /// so that a network is never silently run on another map.
+    pub fn digest(&self) -> u32 {
+        let mut c = Crc32::new();
+        c.update(&self.width.to_le_bytes());
+        c.update(&self.height.to_le_bytes());
+        c.update(&self.resolution.to_bits().to_le_bytes());
+        let mut chunk = [0u8; 64];
+        let mut i = 0;
+        while i < self.len() {
+            let n = (self.len() - i).min(chunk.len());
+            for (k, b) in chunk[..n].iter_mut().enumerate() {
+                *b = match self.state(i + k) {
+                    CellState::Free => 0,
+                    CellState::Occupied => 1,
+                    CellState::Unknown => 2,
+                };
+            }
+            c.update(&chunk[..n]);
+            i += n;
+        }
+        c.finish()
     }
 
     /// Whether a cell is free.

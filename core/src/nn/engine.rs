@@ -1,7 +1,7 @@
 //! The int8 inference engine for the Q-network of [`crate::nn::arch`].
 
 use crate::nn::arch::*;
-use crate::nn::format::{le_i32, parse, WeightsError, WeightsRecord};
+use crate::nn::format::{le_i32, parse, TrainedFor, WeightsError, WeightsRecord};
 use crate::nn::kernels::{dot3s, pack, rows6};
 
 /// Why a forward pass could not run.
@@ -60,6 +60,11 @@ impl<'a> Int8Net<'a> {
     /// The variant.
     pub fn variant(&self) -> Variant {
         self.variant
+    }
+
+    /// What the network was trained for (world name, map digest).
+    pub fn trained_for(&self) -> TrainedFor<'a> {
+        self.rec.trained_for
     }
 
     /// The record.

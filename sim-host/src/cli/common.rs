@@ -151,10 +151,26 @@ impl MethodArg {
         };
         let mut nets = Vec::new();
         for (w, _) in worlds {
-            nets.push(if float {
-                HostNet::Float(Arc::new(store.load_float(&w.name, variant)?))
+            let path = if float {
+                store.float_path(w, variant)
             } else {
-                HostNet::Int8(Arc::new(store.load_int8(&w.name, variant)?))
+                store.int8_path(w, variant)
+            };
+            if !path.exists() {
+                bail!(
+                    "{}: no {} network for world {} (weights name {:?}): train one with \
+                     `objsearch train --world {}`, or pick another --weights or --method",
+                    path.display(),
+                    self.name(),
+                    w.name,
+                    w.weights_name,
+                    w.name
+                );
+            }
+            nets.push(if float {
+                HostNet::Float(Arc::new(store.load_float(w, variant)?))
+            } else {
+                HostNet::Int8(Arc::new(store.load_int8(w, variant)?))
             });
         }
         Ok(MethodSpec {

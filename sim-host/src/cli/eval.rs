@@ -93,10 +93,7 @@ fn methods_or_default(
         return asked;
     }
     let mut v = MethodArg::BASELINES.to_vec();
-    if ws
-        .iter()
-        .all(|(w, _)| store.has_int8(&w.name, Variant::Paper))
-    {
+    if ws.iter().all(|(w, _)| store.has_int8(w, Variant::Paper)) {
         v.push(MethodArg::Bbdps);
     } else {
         eprintln!(

@@ -44,8 +44,8 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     let w = load_world(&a.world, a.common.object_seed)?;
     let v = a.variant.core();
     let out = WeightsStore::new(a.out);
-    check_overwrite(&[out.int8_path(&w.name, v)], a.force)?;
-    let net = WeightsStore::new(a.weights).load_float(&w.name, v)?;
+    check_overwrite(&[out.int8_path(&w, v)], a.force)?;
+    let net = WeightsStore::new(a.weights).load_float(&w, v)?;
     let bin = out.export(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
     println!(
         "wrote {} ({} bytes, {} calibration states)",

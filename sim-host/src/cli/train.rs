@@ -120,10 +120,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", w.name, v.name())));
     let store = WeightsStore::new(&a.weights);
-    check_overwrite(
-        &[store.int8_path(&w.name, v), store.float_path(&w.name, v)],
-        a.force,
-    )?;
+    check_overwrite(&[store.int8_path(&w, v), store.float_path(&w, v)], a.force)?;
     files::create_dir_all(&out)?;
     let resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
     let ck = train_loop(&w, &cfg, &base, resume, &out.join("checkpoint.json"))?;
@@ -137,7 +134,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     )?;
     // int8 calibration on decisions of greedy episodes on the training targets.
     let bin = store.export(&w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
-    let fl = store.write_float(&w.name, v, &ck.online)?;
+    let fl = store.write_float(&w, v, &ck.online)?;
     println!(
         "trained {} ({}) for {} episodes, {} steps in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
         w.name,

@@ -1,18 +1,21 @@
 //! `objsearch weights`: list the weights store, the files for each world and
-//! variant as the store names them, and whether each loads. Exits 1 if one
-//! is missing or refused, so that scripts can check what training wrote
-//! without knowing the naming rule.
+//! variant as the store names them, and whether each loads (for this world's
+//! map: name and digest). Exits 1 if one is missing or refused, so that
+//! scripts can check what training wrote without knowing the naming rule.
 
-use super::common::VariantArg;
+use super::common::{load_world, VariantArg};
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct WeightsArgs {
-    /// World names (default: office and apartment); a ROS map's world is
-    /// named after its directory.
+    /// Worlds: built-in names or ROS map YAML files (default: office and
+    /// apartment). A ROS map's weights are named `map-<file stem>`.
     #[arg(long = "world")]
     worlds: Vec<String>,
+    /// Seed of the objects placed on a ROS map (does not change the digest).
+    #[arg(long, default_value_t = 0)]
+    object_seed: u64,
     /// Variants (repeatable; default: paper4 and geodesic5).
     #[arg(long = "variant", value_enum)]
     variants: Vec<VariantArg>,
@@ -33,7 +36,14 @@ pub fn run(a: WeightsArgs) -> anyhow::Result<()> {
         a.variants
     };
     let mut bad = 0;
-    for w in &worlds {
+    for spec in &worlds {
+        let w = &load_world(spec, a.object_seed)?;
+        println!(
+            "{}: weights name {:?}, map digest {:08x}",
+            w.name,
+            w.weights_name,
+            w.grid.digest()
+        );
         for v in variants.iter().map(|v| v.core()) {
             let int8 = store.load_int8(w, v).map(|n| n.variant());
             let float = store.load_float(w, v).map(|n| n.variant());

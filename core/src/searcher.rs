@@ -443,8 +443,12 @@ where
                             cell: CellId(g as u16),
                         });
                         self.goal_blocked = 0;
-                        self.planner
-                            .compute(self.grid.view(), g, self.goal_field.view_mut());
+                        self.planner.compute_to(
+                            self.grid.view(),
+                            g,
+                            self.goal_field.view_mut(),
+                            Some(cell),
+                        );
                     }
                     Choice::Nothing => {
                         // Nothing reachable is admissible: mark all visited so
@@ -468,9 +472,15 @@ where
                 }
                 self.recentre = false;
             }
-            if self.goal_field.source() != Some(g) {
-                self.planner
-                    .compute(self.grid.view(), g, self.goal_field.view_mut());
+            // The goal's field is computed out to the robot only; a robot
+            // pushed beyond it (or a new goal) extends it from here.
+            if self.goal_field.source() != Some(g) || !self.goal_field.view().covers(cell) {
+                self.planner.compute_to(
+                    self.grid.view(),
+                    g,
+                    self.goal_field.view_mut(),
+                    Some(cell),
+                );
             }
             match self.planner.next_step(self.goal_field.view(), cell) {
                 Some(next) => return Ok(steer(pose, self.grid.center(next), &self.cfg.motion)),
@@ -491,8 +501,9 @@ where
 
     fn decide(&mut self, pose: &Pose, cell: usize) -> Choice {
         self.centroid_distance = [UNREACHED; M];
-        self.robot_field.clear();
-        if self.policy.uses_goals() {
+        if !self.policy.uses_goals() {
+            self.robot_field.clear();
+        } else {
             self.planner
                 .compute(self.grid.view(), cell, self.robot_field.view_mut());
             for m in 0..self.clusters.len().min(M) {

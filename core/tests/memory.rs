@@ -23,15 +23,16 @@ const fn belief_bytes(n: usize, c: usize, k: usize) -> usize {
 const fn cluster_bytes(n: usize, m: usize) -> usize {
     (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
 }
-/// Planner: traversable bits, allowed moves (u8), heap and heap position
-/// (u16) per cell, plus a 17-byte header (size, heap length, inflation). The
-/// distance fields are the caller's ([`field_bytes`]).
+/// Planner: traversable bits, allowed moves (u8), the bucket queue's next
+/// and previous links (u16) per cell, plus a 9-byte header (size,
+/// inflation). The distance fields are the caller's ([`field_bytes`]).
 const fn planner_bytes(n: usize, w: usize) -> usize {
-    (4 * w + n + 2 * n + 2 * n + 17).next_multiple_of(8)
+    (4 * w + n + 2 * n + 2 * n + 9).next_multiple_of(4)
 }
-/// A distance field: one u32 per cell and its source (`Option<usize>`).
+/// A distance field: one u32 per cell, its source (`Option<usize>`) and the
+/// largest exact distance (u32).
 const fn field_bytes(n: usize) -> usize {
-    4 * n + 16
+    (4 * n + 16 + 4).next_multiple_of(8)
 }
 
 fn check<const N: usize, const W: usize, const C: usize>(name: &str) {

@@ -83,7 +83,8 @@ pub fn check(data: &[u8]) {
         height: img.height,
         cells,
     };
-    if let Ok(grid) = resample(&fine, DEFAULT_RESOLUTION as f64, yaml) {
+    if let Ok(r) = resample(&fine, DEFAULT_RESOLUTION as f64, yaml) {
+        let grid = r.grid;
         let n = grid.width() as usize * grid.height() as usize;
         assert!(n > 0 && n <= HOST_CELLS, "grid of {n} cells");
     }

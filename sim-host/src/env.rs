@@ -234,6 +234,7 @@ impl SearchEnv {
         let channels = self.cfg.channels;
         let thread = std::thread::Builder::new()
             .name("search-env".into())
+            .stack_size(crate::THREAD_STACK)
             .spawn(move || play(&world, &cfg, start, channels, event_tx, goal_rx))
             .map_err(|e| EnvError::Spawn(e.to_string()))?;
         self.run = Some(Run {

@@ -37,12 +37,21 @@ use objsearch_core::policy::AnyPolicy;
 use objsearch_core::searcher::Searcher;
 use objsearch_core::words_for;
 
-/// Host grid capacity: 4096 cells (e.g. 64 × 64 at 0.30 m = 19.2 m square).
-pub const HOST_CELLS: usize = 4096;
+/// Host grid capacity: 65 536 cells, the most `u16` cell indices name
+/// (e.g. 256 × 256 at 0.30 m = 76.8 m square).
+pub const HOST_CELLS: usize = objsearch_core::map::grid::MAX_CELLS;
 /// Bit-set words for [`HOST_CELLS`].
 pub const HOST_WORDS: usize = words_for(HOST_CELLS);
-/// Host candidate-cell capacity.
-pub const HOST_CANDIDATES: usize = 2048;
+/// Host candidate-cell capacity (cells next to reachable space that carry a
+/// belief): a quarter of the grid.
+pub const HOST_CANDIDATES: usize = HOST_CELLS / 4;
+/// Stack size of every thread the harness runs a search on (rayon's pool in
+/// `main`, the training environment's thread): the core keeps its state in
+/// fixed arrays, and at [`HOST_CELLS`] a searcher is about 2.2 MB, which
+/// `Box::new` may build on the stack first (always in debug builds). Tests
+/// get the same through `RUST_MIN_STACK` in `.cargo/config.toml`.
+pub const THREAD_STACK: usize = 64 << 20;
+
 /// Tracked classes `K`.
 pub const K: usize = 6;
 /// Cluster capacity `M`.

@@ -74,6 +74,14 @@ fn main() -> ExitCode {
             };
         }
     };
+    // Searches at the host capacity need more stack than rayon's default.
+    if let Err(e) = rayon::ThreadPoolBuilder::new()
+        .stack_size(objsearch_sim::THREAD_STACK)
+        .build_global()
+    {
+        eprintln!("error: starting the worker threads: {e}");
+        return ExitCode::FAILURE;
+    }
     match run(cli.cmd) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

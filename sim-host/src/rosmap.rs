@@ -97,7 +97,7 @@ pub const MIN_RESOLUTION: f64 = 1e-3;
 /// Coarsest `resolution` accepted, m/pixel.
 pub const MAX_RESOLUTION: f64 = 10.0;
 /// Largest |x| or |y| of `origin`, metres.
-pub const MAX_ORIGIN: f64 = 1e6;
+pub const MAX_ORIGIN: f64 = 1e8;
 
 /// `map_server`'s interpretation mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -659,8 +659,24 @@ pub fn load_fine(yaml: &Path) -> Result<FineMap, MapError> {
     })
 }
 
+/// A map resampled to the search grid.
+#[derive(Clone, Debug)]
+pub struct Resampled {
+    /// The grid, in map-local metres: its corner is at (0, 0).
+    pub grid: HostGrid,
+    /// Where the grid's corner is in the map's frame (the YAML's `origin`
+    /// frame), metres, kept in `f64` for output.
+    pub origin: [f64; 2],
+}
+
 /// Resample to `cell` metres and crop to the known area (see module docs).
-pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapError> {
+///
+/// **Re-origin.** The grid works in map-local metres, with its corner at
+/// (0, 0), and the map-frame position of that corner is returned beside it:
+/// an `f32` holds positions to about 1e-7 of their magnitude, so a map whose
+/// origin is far from 0 (UTM-referenced maps have origins near [5e5, 5e6])
+/// would round every move to 0.5 m in map coordinates.
+pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<Resampled, MapError> {
     let res = fine.meta.resolution;
     let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0usize, 0usize);
     for j in 0..fine.height {
@@ -686,12 +702,22 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapE
     let w = (ext_x / cell).ceil() as usize + 2;
     let h = (ext_y / cell).ceil() as usize + 2;
     if w > u16::MAX as usize || h > u16::MAX as usize || w * h > HOST_CELLS {
+        let hint = COARSER
+            .iter()
+            .find(|&&r| {
+                let (cw, ch) = ((ext_x / r).ceil() + 2.0, (ext_y / r).ceil() + 2.0);
+                r > cell && cw * ch <= HOST_CELLS as f64
+            })
+            .map(|r| format!("; try --resolution {r}"))
+            .unwrap_or_default();
         return Err(err(
             yaml,
             None,
             Some("image"),
             format!(
-                "building is {ext_x:.1} x {ext_y:.1} m = {w} x {h} cells at {cell} m, more than the compiled capacity of {HOST_CELLS} cells"
+                "map has {} cells ({w} x {h} at {cell:.2} m: the building is {ext_x:.1} x {ext_y:.1} m), \
+                 more than the compiled capacity of {HOST_CELLS} cells{hint}",
+                w * h
             ),
         ));
     }
@@ -714,8 +740,8 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapE
             }
         }
     }
-    let mut grid: HostGrid = Grid::new(w as u16, h as u16, cell as f32, (gx as f32, gy as f32))
-        .map_err(|e| err(yaml, None, Some("resolution"), format!("{e:?}")))?;
+    let mut grid: HostGrid = Grid::new(w as u16, h as u16, cell as f32, (0.0, 0.0))
+        .map_err(|e| err(yaml, None, Some("resolution"), e.to_string()))?;
     for r in 0..h {
         for c in 0..w {
             let [o, f, u] = counts[r * w + c];
@@ -744,10 +770,42 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<HostGrid, MapE
             yaml,
             None,
             Some("image"),
-            format!("no navigable space after resampling: {e:?}"),
+            format!("no navigable space after resampling: {e}"),
         )
     })?;
-    Ok(grid)
+    Ok(Resampled {
+        grid,
+        origin: [gx, gy],
+    })
+}
+
+/// Coarser grid resolutions suggested when a map is over capacity, metres.
+pub const COARSER: [f64; 5] = [0.45, 0.6, 0.9, 1.2, 1.5];
+
+/// Finest `--resolution` accepted for the search grid, metres: below the
+/// robot's 0.30 m diameter a cell no longer holds the robot, and the
+/// camera's footprint model assumes cells of tens of centimetres.
+pub const MIN_GRID_RESOLUTION: f64 = 0.10;
+/// Coarsest `--resolution` accepted, metres.
+pub const MAX_GRID_RESOLUTION: f64 = 2.0;
+
+/// How a ROS map becomes a world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapOptions {
+    /// Seed of the generated objects.
+    pub object_seed: u64,
+    /// Search-grid resolution, metres (default 0.30, the paper's; used as
+    /// the `f32` the grid stores).
+    pub resolution: f64,
+}
+
+impl Default for MapOptions {
+    fn default() -> Self {
+        Self {
+            object_seed: 0,
+            resolution: DEFAULT_RESOLUTION as f64,
+        }
+    }
 }
 
 /// Fewest viewpoint cells a generated target's cell must have.
@@ -760,8 +818,33 @@ pub const MIN_VIEWPOINTS: usize = 12;
 /// Targets go only on cells seen from at least [`MIN_VIEWPOINTS`] free cells,
 /// so that no target hides in a pocket no path ever faces.
 pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
+    load_world_with(
+        yaml,
+        &MapOptions {
+            object_seed,
+            ..MapOptions::default()
+        },
+    )
+}
+
+/// [`load_world`] with a search-grid resolution of choice.
+pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError> {
+    let object_seed = opts.object_seed;
+    // The grid holds its resolution as `f32`: resample at exactly that.
+    let cell = opts.resolution as f32 as f64;
+    if !(MIN_GRID_RESOLUTION..=MAX_GRID_RESOLUTION).contains(&cell) {
+        return Err(err(
+            yaml,
+            None,
+            None,
+            format!(
+                "--resolution {}: the search grid's cells must be {MIN_GRID_RESOLUTION} to {MAX_GRID_RESOLUTION} m",
+                opts.resolution
+            ),
+        ));
+    }
     let fine = load_fine(yaml)?;
-    let grid = resample(&fine, DEFAULT_RESOLUTION as f64, yaml)?;
+    let Resampled { grid, origin } = resample(&fine, cell, yaml)?;
     let mut cells: Vec<usize> = grid
         .candidates()
         .iter()
@@ -797,6 +880,7 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     let shell = World {
         name: String::new(),
         weights_name: String::new(),
+        map_origin: origin,
         grid: grid.clone(),
         objects: Vec::new(),
         training_targets: vec![],
@@ -837,6 +921,7 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     Ok(World {
         name,
         weights_name: weights_name(yaml),
+        map_origin: origin,
         grid,
         objects,
         training_targets: vec![58, 63, 77],
@@ -1086,17 +1171,19 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("objsearch-rosmap-{}", std::process::id()));
         let y = write_map(&dir, &img, w, h, "");
         let fine = load_fine(&y).unwrap();
-        let g = resample(&fine, 0.3, &y).unwrap();
+        let Resampled { grid: g, origin } = resample(&fine, 0.3, &y).unwrap();
         // 36 px = 1.8 m = 6 cells, plus a margin cell each side.
         assert_eq!((g.width(), g.height()), (8, 8));
         // The 1-px wall makes the whole ring of cells occupied; inside is free.
         let free = (0..g.len()).filter(|&i| g.is_free(i)).count();
         assert_eq!(free, 16);
         assert_eq!(g.reachable_count(), 16);
-        let (ox, oy) = g.origin();
+        // The grid works in map-local metres; the map-frame corner is kept.
+        assert_eq!(g.origin(), (0.0, 0.0));
+        let [ox, oy] = origin;
         assert!(
-            (ox - (-1.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-5
-                && (oy - (-2.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-5
+            (ox - (-1.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-9
+                && (oy - (-2.0 + 12.0 * 0.05 - 0.3)).abs() < 1e-9
         );
         std::fs::remove_dir_all(&dir).ok();
     }
@@ -1113,11 +1200,26 @@ mod tests {
         .unwrap();
         let e = load_fine(&y).unwrap_err();
         assert_eq!((e.line, e.field.as_deref()), (Some(1), Some("image")));
-        // 1400 x 1400 px of free space = 70 m square: far above capacity.
-        let y = write_map(&dir, &vec![254u8; 1400 * 1400], 1400, 1400, "");
+        // 1800 x 1800 px of free space = 90 m square: 302 x 302 cells at
+        // 0.30 m, above capacity; it fits at 0.45 m, which the error suggests.
+        let y = write_map(&dir, &vec![254u8; 1800 * 1800], 1800, 1800, "");
         let e = load_world(&y, 0).unwrap_err();
-        assert!(e.message.contains("capacity"), "{e}");
+        assert!(
+            e.message
+                .contains("map has 91204 cells (302 x 302 at 0.30 m")
+                && e.message
+                    .contains("capacity of 65536 cells; try --resolution 0.45"),
+            "{e}"
+        );
         assert_eq!(e.field.as_deref(), Some("image"));
+        let coarse = MapOptions {
+            resolution: 0.45,
+            ..MapOptions::default()
+        };
+        let w = load_world_with(&y, &coarse).unwrap();
+        // 90 m / 0.45 m (as f32, 0.44999998) rounds up to 201, plus margins.
+        assert_eq!((w.grid.width(), w.grid.height()), (203, 203));
+        assert!((w.grid.resolution() - 0.45).abs() < 1e-6);
         std::fs::remove_dir_all(&dir).ok();
     }
 

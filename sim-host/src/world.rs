@@ -42,6 +42,10 @@ pub struct World {
     /// world's name, or `map-<stem>` for a ROS map, so that no map is ever
     /// taken for a built-in world.
     pub weights_name: String,
+    /// Where the grid's corner (its local (0, 0)) is in the map's own frame,
+    /// metres: (0, 0) for a built-in world, the ROS map's cropped origin
+    /// otherwise. The search works in grid-local metres; output adds this.
+    pub map_origin: [f64; 2],
     /// The grid, with `F` and candidates derived.
     pub grid: HostGrid,
     /// Every object, targets and distractors.
@@ -182,6 +186,7 @@ impl World {
         let w = World {
             name: name.to_string(),
             weights_name: name.to_string(),
+            map_origin: [0.0, 0.0],
             grid,
             objects,
             training_targets,

@@ -371,3 +371,77 @@ fn quant_check_with_no_episodes_is_refused() {
     );
     assert!(!d.join("q.json").exists());
 }
+
+#[test]
+fn a_far_origin_searches_exactly_like_a_near_one() {
+    // UTM-like origins: the search works in map-local metres (issue 11), so
+    // the episode is the same step for step, printed in the map's frame.
+    let d = scratch("origin");
+    let near = map(&d, "room.pgm", YAML);
+    let far_yaml = d.join("far.yaml");
+    std::fs::write(
+        &far_yaml,
+        "image: room.pgm\nresolution: 0.1\norigin: [500000, 5000000, 0]\n",
+    )
+    .unwrap();
+    let far = far_yaml.display().to_string();
+    let run_ep = |y: &str| succeeds(&["episode", "--world", y, "--method", "pcss", "--index", "1"]);
+    let (a, b) = (run_ep(&near), run_ep(&far));
+    assert_eq!(
+        a.lines().last(),
+        b.lines().last(),
+        "outcome, primitives, distance"
+    );
+    assert!(a.lines().last().unwrap().starts_with("Success"), "{a}");
+    let x_of = |line: &str| -> f64 {
+        line.split("x=")
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (xa, xb) = (
+        x_of(a.lines().next().unwrap()),
+        x_of(b.lines().next().unwrap()),
+    );
+    assert!((xb - xa - 500000.0).abs() < 0.02, "{xa} {xb}");
+}
+
+#[test]
+fn resolution_option_resamples_ros_maps_only() {
+    let d = scratch("resolution");
+    let y = map(&d, "room.pgm", YAML);
+    // No network was trained for it: `weights` names and lists what is missing.
+    let o = run(&["weights", "--world", &y, "--resolution", "0.6"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        out.contains("weights name \"map-map\", map digest"),
+        "{out}"
+    );
+    assert!(out.contains("map-map.bin"), "{out}");
+    fails(
+        &["episode", "--world", &y, "--resolution", "0.01"],
+        &["--resolution 0.01", "0.1 to 2 m"],
+    );
+    fails(
+        &["episode", "--world", "office", "--resolution", "0.6"],
+        &["--resolution 0.6", "built-in world office"],
+    );
+    let coarse = succeeds(&[
+        "episode",
+        "--world",
+        &y,
+        "--method",
+        "pcss",
+        "--resolution",
+        "0.6",
+    ]);
+    assert!(
+        coarse.lines().last().unwrap().contains("primitives"),
+        "{coarse}"
+    );
+}

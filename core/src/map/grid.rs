@@ -18,6 +18,9 @@ use crate::map::bitset::{BitSet, Bits};
 use crate::util::crc::Crc32;
 use crate::words_for;
 
+/// Largest grid capacity: cells are indexed by `u16` (0 to 65 535).
+pub const MAX_CELLS: usize = 1 << 16;
+
 /// A cell index into the grid (`row * width + col`), as stored in compact
 /// per-cell tables.
 pub type Cell = u16;
@@ -153,7 +156,8 @@ impl<const N: usize, const W: usize> Grid<N, W> {
         resolution: f32,
         origin: (f32, f32),
     ) -> Result<Self, GridError> {
-        if W != words_for(N) || N > u16::MAX as usize {
+        // Cells are named by `u16` indices: at most 65 536 of them.
+        if W != words_for(N) || N > MAX_CELLS {
             return Err(GridError::CapacityMismatch);
         }
         if width == 0 || height == 0 {

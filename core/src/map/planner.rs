@@ -12,7 +12,22 @@
 //! 0.30 m cells gives 0: the robot centred in a free cell touches no other
 //! cell, and the no-corner-cutting rule keeps diagonal moves clear.
 //!
-//! The planner keeps the traversable set, the allowed moves and the heap; the
+//! **Queue.** Dijkstra with a bucket queue of width [`ORTHO`], the smallest
+//! step cost (Dinitz's observation): every cell in the lowest non-empty bucket
+//! `[b·1000, (b+1)·1000)` already has its final distance, because any path
+//! through another unsettled cell costs at least one more step of ≥ 1000. So
+//! the cells of a bucket are settled in any order, each pop and each
+//! relaxation is O(1), and a relaxation from bucket `b` lands in `b + 1` or
+//! `b + 2` (steps cost 1000 or 1414): three buckets in a ring suffice. The
+//! buckets are doubly linked lists through two per-cell `u16` link arrays
+//! (a cell whose tentative distance in `b + 2` improves into `b + 1` is
+//! unlinked and moved). The distances are those of any exact
+//! Dijkstra (shortest distances are unique); the order cells are settled in
+//! is fixed by the grid, so the planner is deterministic. Compared with the
+//! indexed binary heap it replaced (same 4 bytes per cell), a field on the
+//! 182 × 198 willow_full floor is several times faster.
+//!
+//! The planner keeps the traversable set, the allowed moves and the queue; the
 //! distance fields it computes are the caller's ([`DistanceField`]), so that
 //! two fields (from the robot, for the policies; from the goal, for steering)
 //! are two named things and no caller relies on the planner's last run. A
@@ -62,8 +77,8 @@ impl PlannerConfig {
     }
 }
 
-/// Dijkstra state for an `N`-cell grid: the traversable set, the distance
-/// field and an indexed binary heap.
+/// Dijkstra state for an `N`-cell grid: the traversable set, the allowed
+/// moves and the bucket queue's links.
 #[derive(Clone, Debug)]
 pub struct Planner<const N: usize, const W: usize> {
     trav: BitSet<W>,
@@ -73,13 +88,19 @@ pub struct Planner<const N: usize, const W: usize> {
     /// [`NEIGHBOURS8`] is allowed (from [`Planner::step_allowed`], cached by
     /// `prepare` so that the searches test one bit).
     moves: [u8; N],
-    heap: [u16; N],
-    pos: [u16; N],
-    len: usize,
+    /// Bucket list links: `link[NEXT][cell]` and `link[PREV][cell]`; a cell
+    /// linking to itself ends (or starts) its list.
+    link: [[u16; N]; 2],
     inflation: u8,
 }
 
-const NOT_IN_HEAP: u16 = u16::MAX;
+/// Buckets in the ring: a step costs less than two bucket widths.
+const RING: usize = 3;
+/// An empty bucket's head.
+const EMPTY: u32 = u32::MAX;
+/// `link` rows.
+const NEXT: usize = 0;
+const PREV: usize = 1;
 
 impl<const N: usize, const W: usize> Default for Planner<N, W> {
     fn default() -> Self {
@@ -95,9 +116,7 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             width: 0,
             height: 0,
             moves: [0; N],
-            heap: [0; N],
-            pos: [NOT_IN_HEAP; N],
-            len: 0,
+            link: [[0; N]; 2],
             inflation: 0,
         }
     }
@@ -152,12 +171,28 @@ impl<const N: usize, const W: usize> Planner<N, W> {
     /// Compute the distance field from `source` over traversable cells into
     /// `field`. A non-traversable source leaves every cell unreached.
     pub fn compute(&mut self, grid: GridRef<'_>, source: usize, field: FieldMut<'_>) {
+        self.compute_to(grid, source, field, None);
+    }
+
+    /// [`Planner::compute`], stopping once `stop`'s distance is final: every
+    /// cell up to the end of `stop`'s bucket is exact, and the field says so
+    /// ([`FieldRef::covers`]). Steering from the robot to a goal needs the
+    /// goal's field only that far (a next step always goes to a closer
+    /// cell), so a near goal costs a small disc of the map, not all of it.
+    /// With `stop` unreachable (or `None`) the whole field is computed.
+    pub fn compute_to(
+        &mut self,
+        grid: GridRef<'_>,
+        source: usize,
+        field: FieldMut<'_>,
+        stop: Option<usize>,
+    ) {
         let dist = field.dist;
-        dist.iter_mut().for_each(|d| *d = UNREACHED);
         *field.source = Some(source);
-        self.pos = [NOT_IN_HEAP; N];
-        self.len = 0;
+        *field.limit = UNREACHED;
         let n = grid.len().min(N).min(dist.len());
+        // Only the grid's cells: the capacity may be far larger than the map.
+        dist[..n].iter_mut().for_each(|d| *d = UNREACHED);
         if source >= n {
             return;
         }
@@ -165,31 +200,91 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         if !self.traversable(sc, sr) {
             return;
         }
+        let mut head = [EMPTY; RING];
+        let mut queued = 1usize;
         dist[source] = 0;
-        self.push(dist, source);
+        self.insert(&mut head, 0, source);
         let offsets = self.offsets();
-        // Each cell is popped at most once: at most n iterations.
-        while let Some(cell) = self.pop(dist) {
-            let d = dist[cell];
-            let moves = self.moves[cell];
-            for (i, off) in offsets.iter().enumerate() {
-                if moves & (1 << i) == 0 {
-                    continue;
-                }
-                // An allowed move stays on the grid (`prepare` checked).
-                let j = (cell as isize + off) as usize;
-                if j >= n {
-                    continue;
-                }
-                let nd = d.saturating_add(if i < 4 { ORTHO } else { DIAG });
-                if nd < dist[j] {
-                    dist[j] = nd;
-                    if self.pos[j] == NOT_IN_HEAP {
-                        self.push(dist, j);
-                    } else {
-                        self.sift_up(dist, self.pos[j] as usize);
+        let mut bucket = 0u32;
+        // Every cell is queued once, moved at most once, settled once.
+        while queued > 0 {
+            let slot = bucket as usize % RING;
+            // Relaxations land in later buckets, so only these pops change
+            // this list while it is emptied.
+            while head[slot] != EMPTY {
+                let cell = head[slot] as usize;
+                self.unlink(&mut head, slot, cell);
+                queued -= 1;
+                let d = dist[cell];
+                let moves = self.moves[cell];
+                for (i, off) in offsets.iter().enumerate() {
+                    if moves & (1 << i) == 0 {
+                        continue;
+                    }
+                    // An allowed move stays on the grid (`prepare` checked).
+                    let j = (cell as isize + off) as usize;
+                    if j >= n {
+                        continue;
+                    }
+                    let nd = d.saturating_add(if i < 4 { ORTHO } else { DIAG });
+                    let old = dist[j];
+                    if nd < old {
+                        dist[j] = nd;
+                        if old == UNREACHED {
+                            self.insert(&mut head, nd, j);
+                            queued += 1;
+                        } else if old / ORTHO != nd / ORTHO {
+                            self.unlink(&mut head, (old / ORTHO) as usize % RING, j);
+                            self.insert(&mut head, nd, j);
+                        }
                     }
                 }
+            }
+            // `stop` is settled with its bucket: everything below the next
+            // bucket is exact.
+            if let Some(t) = stop.filter(|&t| t < n) {
+                if dist[t] / ORTHO == bucket {
+                    if queued > 0 {
+                        *field.limit = (bucket + 1) * ORTHO - 1;
+                    }
+                    return;
+                }
+            }
+            bucket += 1;
+        }
+    }
+
+    /// Put `cell` at the head of the bucket of distance `d`.
+    fn insert(&mut self, head: &mut [u32; RING], d: u32, cell: usize) {
+        let slot = (d / ORTHO) as usize % RING;
+        let c = cell as u16;
+        self.link[PREV][cell] = c;
+        if head[slot] == EMPTY {
+            self.link[NEXT][cell] = c;
+        } else {
+            let h = head[slot] as usize;
+            self.link[NEXT][cell] = h as u16;
+            self.link[PREV][h] = c;
+        }
+        head[slot] = cell as u32;
+    }
+
+    /// Take `cell` out of bucket `slot`'s list.
+    fn unlink(&mut self, head: &mut [u32; RING], slot: usize, cell: usize) {
+        let (prev, next) = (
+            self.link[PREV][cell] as usize,
+            self.link[NEXT][cell] as usize,
+        );
+        let last = next == cell;
+        if prev == cell {
+            head[slot] = if last { EMPTY } else { next as u32 };
+            if !last {
+                self.link[PREV][next] = next as u16;
+            }
+        } else {
+            self.link[NEXT][prev] = if last { prev as u16 } else { next as u16 };
+            if !last {
+                self.link[PREV][next] = prev as u16;
             }
         }
     }
@@ -268,75 +363,6 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         }
         n
     }
-
-    fn push(&mut self, dist: &[u32], cell: usize) {
-        if self.len >= N {
-            return;
-        }
-        self.heap[self.len] = cell as u16;
-        self.pos[cell] = self.len as u16;
-        self.len += 1;
-        self.sift_up(dist, self.len - 1);
-    }
-
-    fn pop(&mut self, dist: &[u32]) -> Option<usize> {
-        if self.len == 0 {
-            return None;
-        }
-        let top = self.heap[0] as usize;
-        self.len -= 1;
-        self.pos[top] = NOT_IN_HEAP;
-        if self.len > 0 {
-            let last = self.heap[self.len];
-            self.heap[0] = last;
-            self.pos[last as usize] = 0;
-            self.sift_down(dist, 0);
-        }
-        Some(top)
-    }
-
-    /// Heap order: distance, then cell index (a total order, so the pop
-    /// sequence is deterministic).
-    fn less(dist: &[u32], a: u16, b: u16) -> bool {
-        let (da, db) = (dist[a as usize], dist[b as usize]);
-        da < db || (da == db && a < b)
-    }
-
-    fn sift_up(&mut self, dist: &[u32], mut i: usize) {
-        while i > 0 {
-            let parent = (i - 1) / 2;
-            if Self::less(dist, self.heap[i], self.heap[parent]) {
-                self.swap(i, parent);
-                i = parent;
-            } else {
-                break;
-            }
-        }
-    }
-
-    fn sift_down(&mut self, dist: &[u32], mut i: usize) {
-        loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
-            let mut m = i;
-            if l < self.len && Self::less(dist, self.heap[l], self.heap[m]) {
-                m = l;
-            }
-            if r < self.len && Self::less(dist, self.heap[r], self.heap[m]) {
-                m = r;
-            }
-            if m == i {
-                break;
-            }
-            self.swap(i, m);
-            i = m;
-        }
-    }
-
-    fn swap(&mut self, i: usize, j: usize) {
-        self.heap.swap(i, j);
-        self.pos[self.heap[i] as usize] = i as u16;
-        self.pos[self.heap[j] as usize] = j as u16;
-    }
 }
 
 /// A distance field over the grid's cells (millicells from its source, or
@@ -345,6 +371,8 @@ impl<const N: usize, const W: usize> Planner<N, W> {
 pub struct DistanceField<const N: usize> {
     dist: [u32; N],
     source: Option<usize>,
+    /// Largest exact distance ([`UNREACHED`]: the whole field is exact).
+    limit: u32,
 }
 
 impl<const N: usize> Default for DistanceField<N> {
@@ -359,18 +387,21 @@ impl<const N: usize> DistanceField<N> {
         Self {
             dist: [UNREACHED; N],
             source: None,
+            limit: UNREACHED,
         }
     }
     /// Every cell unreached, no source (in place: no `[u32; N]` temporary).
     pub fn clear(&mut self) {
         self.dist.iter_mut().for_each(|d| *d = UNREACHED);
         self.source = None;
+        self.limit = UNREACHED;
     }
     /// The read-only view.
     pub fn view(&self) -> FieldRef<'_> {
         FieldRef {
             dist: &self.dist,
             source: self.source,
+            limit: self.limit,
         }
     }
     /// The view [`Planner::compute`] writes.
@@ -378,12 +409,14 @@ impl<const N: usize> DistanceField<N> {
         FieldMut {
             dist: &mut self.dist,
             source: &mut self.source,
+            limit: &mut self.limit,
         }
     }
     /// Lend the storage as scratch (cluster seeding); the field is then
     /// invalid (no source) until computed again.
     pub fn as_scratch(&mut self) -> &mut [u32] {
         self.source = None;
+        self.limit = UNREACHED;
         &mut self.dist
     }
     /// See [`FieldRef::source`].
@@ -405,6 +438,7 @@ impl<const N: usize> DistanceField<N> {
 pub struct FieldRef<'a> {
     dist: &'a [u32],
     source: Option<usize>,
+    limit: u32,
 }
 
 impl<'a> FieldRef<'a> {
@@ -413,8 +447,16 @@ impl<'a> FieldRef<'a> {
         self.source
     }
     /// Distance (millicells) from the source to `cell`, or [`UNREACHED`].
+    /// Exact where [`FieldRef::covers`] holds.
     pub fn distance(&self, cell: usize) -> u32 {
         self.dist.get(cell).copied().unwrap_or(UNREACHED)
+    }
+    /// Whether `cell`'s distance is final: always for a whole field; for one
+    /// stopped early ([`Planner::compute_to`]), for the cells up to the
+    /// stop's bucket. [`Planner::next_step`] from a covered cell is the
+    /// whole field's next step.
+    pub fn covers(&self, cell: usize) -> bool {
+        self.distance(cell) <= self.limit
     }
     /// Distance in metres, or `None` if unreachable.
     pub fn distance_m(&self, cell: usize, resolution: f32) -> Option<f32> {
@@ -434,6 +476,7 @@ impl<'a> FieldRef<'a> {
 pub struct FieldMut<'a> {
     dist: &'a mut [u32],
     source: &'a mut Option<usize>,
+    limit: &'a mut u32,
 }
 
 #[cfg(test)]
@@ -526,6 +569,33 @@ mod tests {
                     len += if a.0 != b.0 && a.1 != b.1 { DIAG } else { ORTHO };
                 }
                 prop_assert_eq!(len, want[dst]);
+            }
+        }
+
+        /// A field stopped at `stop` is exact wherever it says it covers,
+        /// covers `stop` and every cell closer than it, and steps like the
+        /// whole field from every covered cell.
+        #[test]
+        fn stopped_field_is_exact_where_it_covers(walls in proptest::collection::vec(any::<bool>(), 100), src in 0usize..100, stop in 0usize..100) {
+            let mut g = G::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
+            for (i, w) in walls.iter().enumerate() {
+                if *w && i % 3 == 1 { g.set_index(i, CellState::Occupied); }
+            }
+            let mut p = Planner::<100, 4>::new();
+            p.prepare(g.view(), 0);
+            let mut full = DistanceField::<100>::new();
+            p.compute(g.view(), src, full.view_mut());
+            let mut part = DistanceField::<100>::new();
+            p.compute_to(g.view(), src, part.view_mut(), Some(stop));
+            prop_assert!(part.view().covers(stop));
+            for c in 0..100 {
+                if full.distance(c) <= full.distance(stop) {
+                    prop_assert!(part.view().covers(c));
+                }
+                if part.view().covers(c) {
+                    prop_assert_eq!(part.distance(c), full.distance(c));
+                    prop_assert_eq!(p.next_step(part.view(), c), p.next_step(full.view(), c));
+                }
             }
         }
     }

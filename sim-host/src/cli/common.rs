@@ -3,6 +3,7 @@
 //! networks from the weights store.
 
 use anyhow::bail;
+use objsearch_core::map::grid::DEFAULT_RESOLUTION;
 use objsearch_core::nn::Variant;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::policy::Method;
@@ -11,9 +12,10 @@ use objsearch_sim::calibrate::Calibration;
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{episode_seed, start_poses, MethodSpec};
 use objsearch_sim::qnet::HostNet;
+use objsearch_sim::rosmap::{self, MapOptions};
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use objsearch_sim::world::World;
-use objsearch_sim::{rosmap, TRACKED};
+use objsearch_sim::TRACKED;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -58,6 +60,21 @@ pub struct Common {
     /// Seed for objects on ROS maps.
     #[arg(long, default_value_t = 0)]
     pub object_seed: u64,
+    /// Search-grid cell size for ROS maps, metres (the map is resampled to
+    /// it; 0.45 or 0.60 fit larger buildings in the capacity). The built-in
+    /// worlds are drawn at 0.30 m.
+    #[arg(long, default_value = "0.30")]
+    pub resolution: f64,
+}
+
+impl Common {
+    /// How ROS maps become worlds.
+    pub fn map_options(&self) -> MapOptions {
+        MapOptions {
+            object_seed: self.object_seed,
+            resolution: self.resolution,
+        }
+    }
 }
 
 /// Which episode of the eval protocol to run.
@@ -204,12 +221,19 @@ impl VariantArg {
 }
 
 /// A built-in world by name, or a ROS map YAML.
-pub fn load_world(spec: &str, object_seed: u64) -> anyhow::Result<World> {
+pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
     if let Some(w) = World::builtin(spec) {
+        if opts.resolution as f32 != DEFAULT_RESOLUTION {
+            bail!(
+                "--resolution {}: the built-in world {spec} is drawn at {DEFAULT_RESOLUTION} m; \
+                 --resolution applies to ROS maps",
+                opts.resolution
+            );
+        }
         return Ok(w);
     }
     if spec.ends_with(".yaml") || spec.ends_with(".yml") {
-        return Ok(rosmap::load_world(Path::new(spec), object_seed)?);
+        return Ok(rosmap::load_world_with(Path::new(spec), opts)?);
     }
     bail!("unknown world {spec:?}: use office, apartment or a ROS map .yaml")
 }
@@ -224,7 +248,7 @@ pub fn load_worlds(names: &[String], common: &Common) -> anyhow::Result<Vec<(Wor
     };
     let mut ws = Vec::new();
     for n in names {
-        let w = load_world(n, common.object_seed)?;
+        let w = load_world(n, &common.map_options())?;
         let t = target_of(&w, &common.target)?;
         ws.push((w, t));
     }
@@ -282,7 +306,7 @@ impl EpisodeSetup {
             );
         }
         let mut cfg = episode_config(&a.common.calibration)?;
-        let world = load_world(&a.world, a.common.object_seed)?;
+        let world = load_world(&a.world, &a.common.map_options())?;
         let target = target_of(&world, &a.common.target)?;
         let worlds = [(world, target)];
         let spec = a.method.spec(&worlds, &WeightsStore::new(&a.weights))?;

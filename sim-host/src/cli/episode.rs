@@ -32,8 +32,9 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
             .collect();
         println!(
             "{i:4} x={:6.2} y={:6.2} yaw={:6.1}° goal={:?} dets=[{}] -> {:?}",
-            s.pose.x,
-            s.pose.y,
+            // In the map's frame (the search runs in grid-local metres).
+            s.pose.x as f64 + w.map_origin[0],
+            s.pose.y as f64 + w.map_origin[1],
             s.pose.yaw.to_degrees(),
             s.goal.map(|g| (g.cluster.0, w.grid.coords(g.cell.index()))),
             dets.join(", "),

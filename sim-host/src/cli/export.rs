@@ -41,7 +41,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
     }
     let base = episode_config(&a.common.calibration)?;
-    let w = load_world(&a.world, a.common.object_seed)?;
+    let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.core();
     let out = WeightsStore::new(a.out);
     check_overwrite(&[out.int8_path(&w, v)], a.force)?;

@@ -111,7 +111,7 @@ fn train_loop(
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common.calibration)?;
-    let w = load_world(&a.world, a.common.object_seed)?;
+    let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.core();
     let cfg = a.config();
     cfg.validate().map_err(anyhow::Error::msg)?;

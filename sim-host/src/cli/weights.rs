@@ -4,6 +4,7 @@
 //! scripts can check what training wrote without knowing the naming rule.
 
 use super::common::{load_world, VariantArg};
+use objsearch_sim::rosmap::MapOptions;
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
@@ -13,9 +14,9 @@ pub struct WeightsArgs {
     /// apartment). A ROS map's weights are named `map-<file stem>`.
     #[arg(long = "world")]
     worlds: Vec<String>,
-    /// Seed of the objects placed on a ROS map (does not change the digest).
-    #[arg(long, default_value_t = 0)]
-    object_seed: u64,
+    /// Search-grid cell size for ROS maps, metres (it changes the digest).
+    #[arg(long, default_value = "0.30")]
+    resolution: f64,
     /// Variants (repeatable; default: paper4 and geodesic5).
     #[arg(long = "variant", value_enum)]
     variants: Vec<VariantArg>,
@@ -37,7 +38,11 @@ pub fn run(a: WeightsArgs) -> anyhow::Result<()> {
     };
     let mut bad = 0;
     for spec in &worlds {
-        let w = &load_world(spec, a.object_seed)?;
+        let opts = MapOptions {
+            resolution: a.resolution,
+            ..MapOptions::default()
+        };
+        let w = &load_world(spec, &opts)?;
         println!(
             "{}: weights name {:?}, map digest {:08x}",
             w.name,

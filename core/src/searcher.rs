@@ -32,6 +32,7 @@ use crate::perception::classes::ClassMap;
 use crate::perception::observation::{
     check_pose, update, Detection, DropCounts, PerceptionConfig, UpdateError,
 };
+use crate::perception::visibility::for_each_visible;
 use crate::policy::{Choice, Context, Policy};
 use crate::util::rng::Rng;
 
@@ -57,6 +58,11 @@ pub struct SearchConfig {
     pub max_blocked: u8,
     /// COCO id of the target class κ.
     pub target: u8,
+    /// Look around at a reached goal (beyond the paper, which only looks
+    /// along the path): turn in place while a turn brings never-observed
+    /// candidate cells into view, at most a full circle. Goal policies only
+    /// (RWS has no goals). Default on; see [`Searcher`]'s "Look-around".
+    pub look_around: bool,
 }
 
 impl SearchConfig {
@@ -73,6 +79,7 @@ impl SearchConfig {
         epsilon: 0.0,
         max_blocked: 3,
         target: 62, // tv
+        look_around: true,
     };
 }
 
@@ -211,6 +218,8 @@ pub struct Searcher<
     goal: Option<Goal>,
     goal_blocked: u8,
     recentre: bool,
+    /// Look-around turns left at the reached goal, and their direction.
+    scan: Option<(u8, Primitive)>,
     last_pose: Option<Pose>,
     last_primitive: Option<Primitive>,
     horizon: u32,
@@ -245,6 +254,7 @@ where
             goal: None,
             goal_blocked: 0,
             recentre: false,
+            scan: None,
             last_pose: None,
             last_primitive: None,
             horizon: 0,
@@ -303,6 +313,7 @@ where
         self.goal = None;
         self.goal_blocked = 0;
         self.recentre = false;
+        self.scan = None;
         self.last_pose = None;
         self.last_primitive = None;
         let h = cfg.horizon_factor * self.grid.reachable_count() as f32;
@@ -404,6 +415,10 @@ where
     }
 
     fn next_primitive(&mut self, pose: &Pose, cell: usize) -> Result<Primitive, SearchError> {
+        let reached = self.goal.is_some_and(|g| g.cell.index() == cell);
+        if reached && self.cfg.look_around && self.policy.uses_goals() {
+            self.scan = self.scan_start(pose);
+        }
         if self.clusters.visit_cell(cell) {
             if let Some(goal) = self.goal {
                 if !self.clusters.is_admissible(goal.cluster.index()) {
@@ -411,8 +426,19 @@ where
                 }
             }
         }
-        if self.goal.is_some_and(|g| g.cell.index() == cell) {
+        if reached {
             self.goal = None;
+        }
+        if let Some((left, turn)) = self.scan {
+            self.scan = if left > 1 {
+                Some((left - 1, turn))
+            } else {
+                None
+            };
+            if self.unseen_ahead(pose, turn) {
+                return Ok(turn);
+            }
+            self.scan = None;
         }
         if self.goal.is_some() && self.goal_blocked >= self.cfg.max_blocked {
             self.abandon_goal();
@@ -489,6 +515,75 @@ where
         }
         // Unreachable in practice: every cluster was tried. Turn in place.
         Ok(Primitive::TurnLeft)
+    }
+
+    /// Normalised entropy above which a candidate cell counts as never
+    /// observed (the prior is 1; one miss at 5 m brings it to about 0.9).
+    const UNSEEN_ENTROPY: f32 = 0.99;
+
+    /// Never-observed candidate cells the camera would see from `pose`.
+    fn unseen_in_view(&self, pose: &Pose) -> usize {
+        let belief = self.belief.view();
+        let mut n = 0;
+        for_each_visible(
+            self.grid.view(),
+            &self.cfg.perception.camera,
+            pose,
+            |c, _| {
+                if belief.entropy(c) > Self::UNSEEN_ENTROPY {
+                    n += 1;
+                }
+            },
+        );
+        n
+    }
+
+    /// Start a look-around at a reached goal: the turn direction with more
+    /// never-observed cells a quarter turn away, and turns for a full circle
+    /// (the field of view covers the last quarter). `None` if nothing around
+    /// is unseen.
+    fn scan_start(&self, pose: &Pose) -> Option<(u8, Primitive)> {
+        let quarter = core::f32::consts::FRAC_PI_2;
+        let at = |dyaw: f32| {
+            self.unseen_in_view(&Pose {
+                yaw: pose.yaw + dyaw,
+                ..*pose
+            })
+        };
+        let (left, right, back) = (at(quarter), at(-quarter), at(2.0 * quarter));
+        if left + right + back == 0 {
+            return None;
+        }
+        let turn = if left >= right {
+            Primitive::TurnLeft
+        } else {
+            Primitive::TurnRight
+        };
+        let step = self.cfg.motion.turn_step;
+        let turns = if step > 0.0 {
+            libm::ceilf(3.0 * quarter / step).clamp(1.0, 24.0) as u8
+        } else {
+            0
+        };
+        (turns > 0).then_some((turns, turn))
+    }
+
+    /// Whether turning `turn`-wise from `pose` still brings never-observed
+    /// cells into view (a quarter, a half or three quarters round).
+    fn unseen_ahead(&self, pose: &Pose, turn: Primitive) -> bool {
+        let sign = if turn == Primitive::TurnLeft {
+            1.0
+        } else {
+            -1.0
+        };
+        let quarter = core::f32::consts::FRAC_PI_2;
+        (1..=3).any(|q| {
+            let p = Pose {
+                yaw: pose.yaw + sign * q as f32 * quarter,
+                ..*pose
+            };
+            self.unseen_in_view(&p) > 0
+        })
     }
 
     fn abandon_goal(&mut self) {

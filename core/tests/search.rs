@@ -93,11 +93,21 @@ fn run<P: Policy<2>>(
     target_class: u8,
     seed: u64,
 ) -> (Step, Vec<Primitive>, Searcher<P, 2, N, W, C, M>) {
+    run_with(policy, target_class, seed, true)
+}
+
+fn run_with<P: Policy<2>>(
+    policy: P,
+    target_class: u8,
+    seed: u64,
+    look_around: bool,
+) -> (Step, Vec<Primitive>, Searcher<P, 2, N, W, C, M>) {
     let g = world();
     let target = g.index(15, 8).unwrap();
     let mut s = Searcher::<P, 2, N, W, C, M>::new(g.clone(), classes(), policy);
     let cfg = SearchConfig {
         target: TV,
+        look_around,
         ..SearchConfig::default()
     };
     s.reset(cfg, seed, Some(start())).unwrap();
@@ -141,6 +151,29 @@ fn pcss_finds_the_target_on_the_right_cell() {
 fn bbums_finds_the_target_too() {
     let (out, _, _) = run(Bbums::default(), TV, 1);
     assert!(matches!(out, Step::Found { .. }), "{out:?}");
+}
+
+#[test]
+fn look_around_turns_goal_policies_in_place_and_leaves_rws_alone() {
+    // Nothing to find (laptop object, tv target): the runs go to the horizon.
+    let (_, on, s_on) = run_with(Pcss, LAPTOP, 3, true);
+    let (_, off, s_off) = run_with(Pcss, LAPTOP, 3, false);
+    assert_ne!(on, off, "look-around changes a goal policy's primitives");
+    let turns = |p: &[Primitive]| p.iter().filter(|&&q| q != Primitive::MoveForward).count();
+    assert!(
+        turns(&on) > turns(&off),
+        "{} vs {}",
+        turns(&on),
+        turns(&off)
+    );
+    // Looking round observes more of the candidate cells.
+    let observed =
+        |b: &objsearch_core::Belief<2, N, C>| b.iter().filter(|(_, d)| d.entropy() < 0.99).count();
+    assert!(observed(s_on.belief()) >= observed(s_off.belief()));
+    // RWS has no goals, so nothing to look around at.
+    let (_, a, _) = run_with(Rws, LAPTOP, 3, true);
+    let (_, b, _) = run_with(Rws, LAPTOP, 3, false);
+    assert_eq!(a, b);
 }
 
 #[test]

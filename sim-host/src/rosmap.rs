@@ -808,15 +808,25 @@ impl Default for MapOptions {
     }
 }
 
-/// Fewest viewpoint cells a generated target's cell must have.
+/// Fewest strong viewpoints ([`crate::sensor::strong_viewpoints`]) a
+/// generated target's cell must have.
 pub const MIN_VIEWPOINTS: usize = 12;
+/// Range of a strong viewpoint, metres.
+pub const VIEW_RANGE: f32 = 3.0;
+/// Visible fraction of the object's samples a strong viewpoint sees.
+pub const VIEW_MIN_VISIBILITY: f32 = 0.8;
 
 /// Load a ROS map as a world, with objects placed by a seeded generator: one
 /// instance of each of the office's targets (potted plant, laptop, teddy bear,
 /// tv; tv is the evaluation target) and eight distractors of untracked
 /// classes, on distinct occupied candidate cells (unknown ones if too few).
-/// Targets go only on cells seen from at least [`MIN_VIEWPOINTS`] free cells,
-/// so that no target hides in a pocket no path ever faces.
+/// Targets go only on cells with at least [`MIN_VIEWPOINTS`] strong
+/// viewpoints: reachable cells within [`VIEW_RANGE`] that see at least
+/// [`VIEW_MIN_VISIBILITY`] of the detector's occlusion samples. (Counting
+/// every cell with a line of sight to the centre, as before, let a target
+/// sit on the face of a shelf seen only at grazing angles: on
+/// aws_small_warehouse the tv had 35 such cells but 4 from which it can be
+/// declared, and every method found it in at most 26% of episodes.)
 pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     load_world_with(
         yaml,
@@ -907,7 +917,14 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
             let cell = cells[i];
             i += 1;
             if !is_target
-                || crate::sensor::viewpoints(&shell, cell, &camera).len() >= MIN_VIEWPOINTS
+                || crate::sensor::strong_viewpoints(
+                    &shell,
+                    cell,
+                    VIEW_RANGE.min(camera.max_range),
+                    VIEW_MIN_VISIBILITY,
+                )
+                .len()
+                    >= MIN_VIEWPOINTS
             {
                 let z = 0.4 + 0.8 * rng.unit();
                 objects.push(Object { class, cell, z });
@@ -929,27 +946,29 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
     })
 }
 
-/// The weights name of a ROS map: `map-` and the YAML's file stem, each
-/// character outside `[A-Za-z0-9._-]` replaced by `_`, cut to
-/// [`MAX_WORLD_NAME`] bytes. Two maps with one stem in different folders get
-/// one name; the map digest in the weights file tells them apart.
+/// The weights name of a ROS map: `map-`, the YAML's folder name and its
+/// file stem (`map-aws_bookstore-map`: many maps are all called
+/// `map.yaml`), each character outside `[A-Za-z0-9._-]` replaced by `_`,
+/// cut to [`MAX_WORLD_NAME`] bytes. Two maps that still share a name get one
+/// weights file name; the map digest in the file tells them apart.
 pub fn weights_name(yaml: &Path) -> String {
-    let stem = yaml
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let part = |p: Option<&std::ffi::OsStr>| p.map(|s| s.to_string_lossy().into_owned());
+    let stem = part(yaml.file_stem()).unwrap_or_default();
+    let dir = part(yaml.parent().and_then(|d| d.file_name()));
+    let raw = match dir {
+        Some(d) if !d.is_empty() => format!("{d}-{stem}"),
+        _ => stem,
+    };
     let mut name = String::from("map-");
-    for c in stem.chars() {
+    for c in raw.chars() {
         if name.len() >= MAX_WORLD_NAME {
             break;
         }
-        name.push(
-            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-                c
-            } else {
-                '_'
-            },
-        );
+        name.push(if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+            c
+        } else {
+            '_'
+        });
     }
     name
 }
@@ -1011,16 +1030,17 @@ mod tests {
     #[test]
     fn weights_names_are_sanitised_and_never_a_builtin() {
         assert_eq!(
-            weights_name(Path::new("../shared/maps/office.yaml")),
-            "map-office"
+            weights_name(Path::new("../shared/maps/aws_bookstore/map.yaml")),
+            "map-aws_bookstore-map"
         );
+        assert_eq!(weights_name(Path::new("office.yaml")), "map-office");
         assert_eq!(
             weights_name(Path::new("/x/willow garage (v2).yml")),
-            "map-willow_garage__v2_"
+            "map-x-willow_garage__v2_"
         );
         let long = format!("/m/{}.yaml", "é".repeat(100));
         let n = weights_name(Path::new(&long));
-        assert!(n.len() <= MAX_WORLD_NAME && n.starts_with("map-___"), "{n}");
+        assert!(n.len() <= MAX_WORLD_NAME && n.starts_with("map-m-___"), "{n}");
         assert!(objsearch_core::nn::format::valid_world_name(&n));
     }
 

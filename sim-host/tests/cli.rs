@@ -247,7 +247,7 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
     // Even the office's network under the map's weights name is refused:
     // it records the world it was trained for.
     let wd = scratch("office-weights");
-    std::fs::copy(root().join("weights/office.bin"), wd.join("map-map.bin")).unwrap();
+    std::fs::copy(root().join("weights/office.bin"), wd.join("map-office-map.bin")).unwrap();
     let e = fails(
         &[
             "episode",
@@ -258,7 +258,7 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
             "--weights",
             &wd.display().to_string(),
         ],
-        &["map-map.bin", "trained for \"office\", not for \"map-map\""],
+        &["map-office-map.bin", "trained for \"office\", not for \"map-office-map\""],
     );
     assert!(!e.contains("panicked"), "{e}");
 }
@@ -419,10 +419,10 @@ fn resolution_option_resamples_ros_maps_only() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1));
     assert!(
-        out.contains("weights name \"map-map\", map digest"),
+        out.contains("weights name \"map-objsearch-cli-resolution-"),
         "{out}"
     );
-    assert!(out.contains("map-map.bin"), "{out}");
+    assert!(out.contains("-map.bin"), "{out}");
     fails(
         &["episode", "--world", &y, "--resolution", "0.01"],
         &["--resolution 0.01", "0.1 to 2 m"],

@@ -80,7 +80,11 @@ fn state_at(w: &World, name: &str) -> CellState {
     let (x, y) = landmark(name);
     let cell = w
         .grid
-        .cell_at(x as f32, y as f32)
+        // Landmarks are in the map's frame; the grid works in map-local metres.
+        .cell_at(
+            (x - w.map_origin[0]) as f32,
+            (y - w.map_origin[1]) as f32,
+        )
         .unwrap_or_else(|| panic!("{}: landmark {name} is off the grid", w.name));
     w.grid.state(cell)
 }
@@ -163,10 +167,10 @@ fn the_search_grid_keeps_walls_rooms_doors_and_pockets() {
         // The 12 x 9 m building is 40 x 30 cells, plus a margin cell each side,
         // which starts one cell before the building (plan (0.5, 0.5)).
         assert_eq!((g.width(), g.height()), (42, 32), "{what}");
-        let (ox, oy) = g.origin();
+        assert_eq!(g.origin(), (0.0, 0.0), "{what}: map-local metres");
+        let [ox, oy] = w.map_origin;
         assert!(
-            (ox as f64 - (ORIGIN[0] + 0.2)).abs() < 1e-4
-                && (oy as f64 - (ORIGIN[1] + 0.2)).abs() < 1e-4,
+            (ox - (ORIGIN[0] + 0.2)).abs() < 1e-6 && (oy - (ORIGIN[1] + 0.2)).abs() < 1e-6,
             "{what}: origin {ox}, {oy}"
         );
         assert_eq!(at("outer wall"), Occupied, "{what}");
@@ -177,20 +181,18 @@ fn the_search_grid_keeps_walls_rooms_doors_and_pockets() {
         assert_eq!(at("shadow"), Unknown, "{what}");
         assert_eq!(at("outside"), Unknown, "{what}");
         // The three rooms are one component through the doors.
+        let [mx, my] = w.map_origin;
+        let local = |x: f64, y: f64| g.cell_at((x - mx) as f32, (y - my) as f32);
         let cell = |n: &str| {
             let (x, y) = landmark(n);
-            g.cell_at(x as f32, y as f32).unwrap()
+            local(x, y).unwrap()
         };
         assert!(
             g.is_reachable(cell("west room floor")) && g.is_reachable(cell("door")),
             "{what}"
         );
-        let south_east = g
-            .cell_at((9.5 + ORIGIN[0]) as f32, (3.05 + ORIGIN[1]) as f32)
-            .unwrap();
-        let north_east = g
-            .cell_at((9.5 + ORIGIN[0]) as f32, (8.05 + ORIGIN[1]) as f32)
-            .unwrap();
+        let south_east = local(9.5 + ORIGIN[0], 3.05 + ORIGIN[1]).unwrap();
+        let north_east = local(9.5 + ORIGIN[0], 8.05 + ORIGIN[1]).unwrap();
         assert!(
             g.is_reachable(south_east) && g.is_reachable(north_east),
             "{what}"

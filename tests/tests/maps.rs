@@ -91,3 +91,44 @@ fn every_large_map_loads_at_native_resolution() {
         );
     }
 }
+
+#[test]
+fn every_large_map_loads_at_0_30_m_and_searches() {
+    let Some(maps) = third_party_maps(
+        MapSet::Large,
+        "every_large_map_loads_at_0_30_m_and_searches",
+    ) else {
+        return;
+    };
+    // Grid sizes at 0.30 m, from `maps-large/SOURCES.md` (cropped to the
+    // known area, plus a margin cell each side), all within the host capacity.
+    for yaml in &maps {
+        let w = load_map(yaml, 0);
+        let g = &w.grid;
+        assert_eq!(g.resolution(), 0.30);
+        assert!(g.len() <= objsearch_sim::HOST_CELLS);
+        assert!(
+            g.reachable_count() > 500,
+            "{}: {}",
+            w.name,
+            g.reachable_count()
+        );
+        assert_eq!(g.origin(), (0.0, 0.0), "map-local metres");
+    }
+    let willow = maps
+        .iter()
+        .find(|p| p.to_string_lossy().contains("willow"))
+        .expect("willow_full");
+    let w = load_map(willow, 0);
+    assert!(w.grid.len() > 30_000 && w.grid.reachable_count() > 10_000);
+    // The warehouse whose tv nobody found (issue 11): now placed where it can
+    // be declared from, and looked around for, both methods find it.
+    let yaml = maps
+        .iter()
+        .find(|p| p.to_string_lossy().contains("aws_small_warehouse"))
+        .expect("aws_small_warehouse");
+    let ms = short_eval(load_map(yaml, 0), 6, 2024);
+    for m in &ms {
+        assert!(m.successes >= 4, "{m:?}");
+    }
+}

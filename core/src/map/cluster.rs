@@ -200,21 +200,16 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         }
 
         // Lloyd iterations.
-        self.label = [NO_CLUSTER; N];
+        self.label.iter_mut().for_each(|l| *l = NO_CLUSTER);
         let mut k = k;
+        let mut order = [0u8; M];
         for _ in 0..cfg.max_iterations.max(1) {
             let mut changed = false;
+            sort_by_x(&centers[..k], &mut order[..k]);
             for i in grid.reachable().iter() {
-                let p = fixed(grid.coords(i));
-                let mut best = (0u8, u32::MAX);
-                for (m, &c) in centers[..k].iter().enumerate() {
-                    let d = dist2(p, c);
-                    if d < best.1 {
-                        best = (m as u8, d);
-                    }
-                }
-                if self.label[i] != best.0 {
-                    self.label[i] = best.0;
+                let best = nearest_center(fixed(grid.coords(i)), &centers[..k], &order[..k]);
+                if self.label[i] != best {
+                    self.label[i] = best;
                     changed = true;
                 }
             }
@@ -252,9 +247,20 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             }
         }
         self.count = k as u16;
+        // Snap: per cluster, the member cell nearest its mean (lowest index
+        // on ties), all clusters in one pass over F.
+        let mut snap = [(0usize, u32::MAX); M];
+        for i in grid.reachable().iter() {
+            let m = self.label[i] as usize;
+            if m < k {
+                let d = dist2(fixed(grid.coords(i)), centers[m]);
+                if d < snap[m].1 {
+                    snap[m] = (i, d);
+                }
+            }
+        }
         for m in 0..k {
-            self.centroid[m] =
-                nearest_member(grid, Some(m as u8), centers[m], &self.label, 0) as u16;
+            self.centroid[m] = snap[m].0 as u16;
             self.visited[m] = false;
         }
         Ok(())
@@ -419,6 +425,81 @@ fn dist2(a: (i32, i32), b: (i32, i32)) -> u32 {
     (dx * dx + dy * dy).min(u32::MAX as i64) as u32
 }
 
+/// `order[..k]`: the indices of `centers` sorted by x, then index.
+fn sort_by_x(centers: &[(i32, i32)], order: &mut [u8]) {
+    for (m, o) in order.iter_mut().enumerate() {
+        *o = m as u8;
+    }
+    // Insertion sort: k ≤ 255, and the centres move little between
+    // iterations, so the order is nearly sorted already.
+    for a in 1..order.len() {
+        let mut b = a;
+        while b > 0 && key(centers, order[b]) < key(centers, order[b - 1]) {
+            order.swap(b, b - 1);
+            b -= 1;
+        }
+    }
+}
+
+fn key(centers: &[(i32, i32)], m: u8) -> (i32, u8) {
+    (centers[m as usize].0, m)
+}
+
+/// The index of the centre nearest `p` (squared distance, then lowest
+/// index), as a scan of all centres would find it, but visiting centres
+/// outward from `p`'s x in `order` (sorted by x) and stopping each side once
+/// the x distance alone exceeds the best squared distance: a centre further
+/// out in x cannot be nearer, nor tie.
+fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u8]) -> u8 {
+    let k = order.len();
+    // First position whose centre has x ≥ p.x.
+    let (mut lo, mut hi) = (0usize, k);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if centers[order[mid] as usize].0 < p.0 {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    let mut best = (u32::MAX, u8::MAX);
+    let (mut left, mut right) = (lo, lo);
+    let (mut left_open, mut right_open) = (left > 0, right < k);
+    while left_open || right_open {
+        if right_open {
+            let m = order[right];
+            let c = centers[m as usize];
+            let dx = (c.0 - p.0) as i64;
+            if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
+                right_open = false;
+            } else {
+                let d = dist2(p, c);
+                if (d, m) < best {
+                    best = (d, m);
+                }
+                right += 1;
+                right_open = right < k;
+            }
+        }
+        if left_open {
+            let m = order[left - 1];
+            let c = centers[m as usize];
+            let dx = (p.0 - c.0) as i64;
+            if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
+                left_open = false;
+            } else {
+                let d = dist2(p, c);
+                if (d, m) < best {
+                    best = (d, m);
+                }
+                left -= 1;
+                left_open = left > 0;
+            }
+        }
+    }
+    best.1
+}
+
 /// The cell of `F` (restricted to cluster `only` if given) nearest fixed-point
 /// `p`; lowest index on ties. Returns `fallback` if there is none.
 fn nearest_member(
@@ -459,6 +540,36 @@ mod tests {
         }
         g.derive(None).unwrap();
         g
+    }
+
+    proptest! {
+        /// The pruned nearest-centre search is the full scan (distance, then
+        /// lowest index), ties and duplicates included.
+        #[test]
+        fn nearest_center_is_the_full_scan(
+            centers in proptest::collection::vec((0i32..40, 0i32..40), 1..60),
+            p in (0i32..40, 0i32..40),
+        ) {
+            // Coarse coordinates make ties and duplicate centres common.
+            let n = centers.len();
+            let mut fixed_centers = [(0i32, 0i32); 60];
+            for (f, &(x, y)) in fixed_centers.iter_mut().zip(centers.iter()) {
+                *f = (x * 16, y * 16);
+            }
+            let centers = &fixed_centers[..n];
+            let p = (p.0 * 16 + 8, p.1 * 16);
+            let mut order = [0u8; 60];
+            let order = &mut order[..n];
+            sort_by_x(centers, order);
+            let mut want = (u32::MAX, 0u8);
+            for (m, &c) in centers.iter().enumerate() {
+                let d = dist2(p, c);
+                if d < want.0 {
+                    want = (d, m as u8);
+                }
+            }
+            prop_assert_eq!(nearest_center(p, centers, order), want.1);
+        }
     }
 
     proptest! {

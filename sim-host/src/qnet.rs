@@ -7,8 +7,11 @@
 //! op: zero-padded 3×3 convolutions with dilation, ReLU, 2×2 max-pool on the
 //! even canvas, nearest 2× upsample, concat, two 1×1 layers.
 
+#[cfg(feature = "train")]
 use burn::tensor::module::{conv2d, max_pool2d};
+#[cfg(feature = "train")]
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
+#[cfg(feature = "train")]
 use burn::tensor::{Device, Tensor, TensorData};
 use objsearch_core::nn::format::TrainedFor;
 use objsearch_core::nn::QNetwork;
@@ -298,6 +301,7 @@ fn conv3x3_f32(
     out
 }
 
+#[cfg(feature = "train")]
 /// Batched burn forward over `[B, C, H_e, W_e]` inputs (already scaled to
 /// `[0, 1]` and padded to the even canvas). `params` are `(w, b)` per layer.
 pub fn burn_forward(params: &[(Tensor<4>, Tensor<1>)], x: Tensor<4>) -> Tensor<4> {
@@ -338,6 +342,7 @@ pub fn burn_forward(params: &[(Tensor<4>, Tensor<1>)], x: Tensor<4>) -> Tensor<4
     )
 }
 
+#[cfg(feature = "train")]
 /// Burn tensors of a float net's parameters; `grad` makes them autodiff leaves.
 pub fn burn_params(net: &FloatNet, device: &Device, grad: bool) -> Vec<(Tensor<4>, Tensor<1>)> {
     shapes(net.channels)
@@ -358,6 +363,7 @@ pub fn burn_params(net: &FloatNet, device: &Device, grad: bool) -> Vec<(Tensor<4
         .collect()
 }
 
+#[cfg(feature = "train")]
 /// Inputs for burn: `states` (each `channels × width × height` bytes) to a
 /// `[B, C, H_e, W_e]` tensor.
 pub fn burn_input(

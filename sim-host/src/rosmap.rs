@@ -964,11 +964,13 @@ pub fn weights_name(yaml: &Path) -> String {
         if name.len() >= MAX_WORLD_NAME {
             break;
         }
-        name.push(if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
-            c
-        } else {
-            '_'
-        });
+        name.push(
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            },
+        );
     }
     name
 }
@@ -1040,7 +1042,10 @@ mod tests {
         );
         let long = format!("/m/{}.yaml", "é".repeat(100));
         let n = weights_name(Path::new(&long));
-        assert!(n.len() <= MAX_WORLD_NAME && n.starts_with("map-m-___"), "{n}");
+        assert!(
+            n.len() <= MAX_WORLD_NAME && n.starts_with("map-m-___"),
+            "{n}"
+        );
         assert!(objsearch_core::nn::format::valid_world_name(&n));
     }
 

@@ -31,25 +31,39 @@
 //!   hundreds of MiB).
 
 use crate::env::{EnvConfig, EnvError, SearchEnv, Start, State};
-use crate::episode::{EpisodeConfig, EpisodeResult, Outcome};
+use crate::episode::{EpisodeConfig, EpisodeResult};
 use crate::files::{self, FileError};
-use crate::qnet::{burn_forward, burn_input, burn_params, FloatNet, NetError};
-use crate::replay::{ReplayBuffer, Transition};
+use crate::qnet::{FloatNet, NetError};
+use crate::replay::Transition;
 use crate::world::World;
-use burn::tensor::{Device, Tensor, TensorData};
-use objsearch_core::nn::{canvas, Variant};
+use objsearch_core::nn::Variant;
 use objsearch_core::util::rng::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+// The training loop proper (feature `train`: burn).
+#[cfg(feature = "train")]
+use crate::episode::Outcome;
+#[cfg(feature = "train")]
+use crate::qnet::{burn_forward, burn_input, burn_params};
+#[cfg(feature = "train")]
+use crate::replay::ReplayBuffer;
+#[cfg(feature = "train")]
+use burn::tensor::{Device, Tensor, TensorData};
+#[cfg(feature = "train")]
+use objsearch_core::nn::canvas;
+#[cfg(feature = "train")]
+use std::collections::VecDeque;
+#[cfg(feature = "train")]
+use std::ops::Range;
 
 /// Seed streams: per-episode seeds, exploration, batch sampling, and the
 /// starts of calibration episodes.
 const EPISODE_STREAM: u64 = 0x5eed_0000;
+#[cfg(feature = "train")]
 const EXPLORE_STREAM: u64 = 0xe9_5100;
+#[cfg(feature = "train")]
 const SAMPLE_STREAM: u64 = 0x7a1e;
 const CALIBRATION_STREAM: u64 = 0xca1_0000;
 
@@ -388,6 +402,8 @@ pub struct Adam {
     pub t: u64,
 }
 
+// Used by the training loop only.
+#[cfg_attr(not(feature = "train"), allow(dead_code))]
 impl Adam {
     fn new(net: &FloatNet) -> Self {
         let shapes: Vec<usize> = net.w.iter().chain(net.b.iter()).map(|x| x.len()).collect();
@@ -502,6 +518,7 @@ impl Checkpoint {
     }
 }
 
+#[cfg(feature = "train")]
 /// Double-DQN targets `y = r + γ Q_target(s', argmax_{a' ∈ U(s')} Q(s', a'))`
 /// of a batch (`y = r` for terminal transitions), without gradients.
 fn targets(
@@ -546,12 +563,14 @@ fn targets(
     y
 }
 
+#[cfg(feature = "train")]
 /// A gradient's values (empty if there is none).
 fn flat<const D: usize>(g: Option<Tensor<D>>) -> Vec<f32> {
     g.and_then(|t| t.into_data().try_to_vec::<f32>().ok())
         .unwrap_or_default()
 }
 
+#[cfg(feature = "train")]
 /// Gradients of `loss` for `params`, per layer: weights first, then biases.
 fn gradients(params: &[(Tensor<4>, Tensor<1>)], loss: Tensor<1>) -> Vec<Vec<f32>> {
     let grads = loss.backward();
@@ -560,6 +579,7 @@ fn gradients(params: &[(Tensor<4>, Tensor<1>)], loss: Tensor<1>) -> Vec<Vec<f32>
     g
 }
 
+#[cfg(feature = "train")]
 /// One gradient step on a batch: Huber loss (δ = 1) of `Q(s, a)` against the
 /// Double-DQN targets, the global gradient norm clipped at 10, Adam. Returns
 /// the mean loss.
@@ -615,6 +635,7 @@ pub fn train_step(
     loss_v
 }
 
+#[cfg(feature = "train")]
 /// Progress report after each collected batch.
 pub struct Progress {
     /// Episodes done.
@@ -629,10 +650,12 @@ pub struct Progress {
     pub steps: u64,
 }
 
+#[cfg(feature = "train")]
 /// Returns and successes of the last 100 episodes.
 #[derive(Default)]
 struct Recent(VecDeque<(f32, bool)>);
 
+#[cfg(feature = "train")]
 impl Recent {
     fn push(&mut self, r: &Rollout) {
         self.0
@@ -651,6 +674,7 @@ impl Recent {
     }
 }
 
+#[cfg(feature = "train")]
 /// The checkpoint to continue: `resume` if it fits `world` and `cfg`, else
 /// a fresh network (seeded by `cfg.seed`) and optimiser.
 fn initial(
@@ -690,6 +714,7 @@ fn initial(
     })
 }
 
+#[cfg(feature = "train")]
 /// Play training episodes `episodes` in parallel, each in its own
 /// environment on its own seed, with the frozen `net` at ε; in order.
 fn collect(
@@ -717,6 +742,7 @@ fn collect(
         .collect()
 }
 
+#[cfg(feature = "train")]
 /// Train on `world`. `resume` continues a checkpoint; `save` is called with a
 /// checkpoint every `checkpoint_every` episodes and at the end; `progress`
 /// after each collected batch.

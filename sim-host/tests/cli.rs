@@ -247,7 +247,11 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
     // Even the office's network under the map's weights name is refused:
     // it records the world it was trained for.
     let wd = scratch("office-weights");
-    std::fs::copy(root().join("weights/office.bin"), wd.join("map-office-map.bin")).unwrap();
+    std::fs::copy(
+        root().join("weights/office.bin"),
+        wd.join("map-office-map.bin"),
+    )
+    .unwrap();
     let e = fails(
         &[
             "episode",
@@ -258,7 +262,10 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
             "--weights",
             &wd.display().to_string(),
         ],
-        &["map-office-map.bin", "trained for \"office\", not for \"map-office-map\""],
+        &[
+            "map-office-map.bin",
+            "trained for \"office\", not for \"map-office-map\"",
+        ],
     );
     assert!(!e.contains("panicked"), "{e}");
 }

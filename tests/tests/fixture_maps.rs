@@ -81,10 +81,7 @@ fn state_at(w: &World, name: &str) -> CellState {
     let cell = w
         .grid
         // Landmarks are in the map's frame; the grid works in map-local metres.
-        .cell_at(
-            (x - w.map_origin[0]) as f32,
-            (y - w.map_origin[1]) as f32,
-        )
+        .cell_at((x - w.map_origin[0]) as f32, (y - w.map_origin[1]) as f32)
         .unwrap_or_else(|| panic!("{}: landmark {name} is off the grid", w.name));
     w.grid.state(cell)
 }

@@ -190,6 +190,7 @@ pub struct Goal {
 
 /// The search state machine for `K` tracked classes on an `N`-cell grid
 /// (`W = words_for(N)`), with `C` candidate cells and `M` clusters.
+#[derive(Clone)]
 pub struct Searcher<
     P,
     const K: usize,

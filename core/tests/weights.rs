@@ -164,6 +164,11 @@ fn wrong_version_magic_shape_and_requant_are_typed_errors() {
     let mut r = record(&b, 4);
     r.layers[1].multiplier = &bad_m;
     assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::BadRequant(1));
+    // A bias that could overflow an accumulator (found by the fuzzer).
+    let big_b: Vec<u8> = (0..64).flat_map(|_| (i32::MAX - 5).to_le_bytes()).collect();
+    let mut r = record(&b, 4);
+    r.layers[6].bias = &big_b[..4 * r.layers[6].cout as usize];
+    assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::BadBias(6));
     let mut r = record(&b, 4);
     r.scales[0] = f32::NAN;
     assert_eq!(parse(&file(&r)).unwrap_err(), WeightsError::BadScale);

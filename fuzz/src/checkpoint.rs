@@ -13,9 +13,13 @@
 //!   configuration's channel count and the architecture's layer shapes, run
 //!   a forward pass on a small grid, and the Adam moments have the networks'
 //!   parameter shapes (anything else panics later, inside training);
-//! - what loads saves to a file that loads again to the same checkpoint
-//!   (`serde_json` writes a non-finite float as `null`, which does not load
-//!   back as `f32`).
+//! - what is accepted saves to a file that is accepted again (`serde_json`
+//!   writes a non-finite float as `null`, which does not load back as
+//!   `f32`: the fuzzer found that a number beyond `f32`'s range loads as
+//!   infinity; `Checkpoint::check` now refuses it), and saving that file
+//!   again gives the same text. (Not the same checkpoint after one round:
+//!   `serde_json` reads an `f32` through `f64`, so a decimal with many
+//!   digits can round twice, to the neighbouring `f32`, on its first load.)
 
 use objsearch_core::nn::{shapes, Variant, LAYERS};
 use objsearch_sim::qnet::FloatNet;
@@ -81,15 +85,25 @@ pub fn check(data: &[u8]) {
     let Ok(ck) = serde_json::from_str::<Checkpoint>(text) else {
         return;
     };
-    let saved = serde_json::to_string(&ck).expect("a loaded checkpoint serialises");
-    match serde_json::from_str::<Checkpoint>(&saved) {
-        // JSON yields no NaN, so equality is exact.
-        Ok(again) => assert!(again == ck, "checkpoint changed on save and load"),
-        Err(e) => panic!("a loaded checkpoint saves to a file that does not load: {e}"),
-    }
     if !accepted(&ck) {
         return;
     }
+    let saved = serde_json::to_string(&ck).expect("a loaded checkpoint serialises");
+    let again = match serde_json::from_str::<Checkpoint>(&saved) {
+        Ok(again) => again,
+        Err(e) => panic!("an accepted checkpoint saves to a file that does not load: {e}"),
+    };
+    assert!(
+        accepted(&again),
+        "an accepted checkpoint saves to a refused file"
+    );
+    let resaved = serde_json::to_string(&again).expect("a loaded checkpoint serialises");
+    let third: Checkpoint = serde_json::from_str(&resaved).expect("the saved file loads");
+    assert_eq!(
+        serde_json::to_string(&third).expect("serialises"),
+        resaved,
+        "a saved checkpoint changes on every save and load"
+    );
     let ch = ck.config.channels;
     for (name, net) in [("online", &ck.online), ("target", &ck.target)] {
         if let Some(why) = unusable(net, ch) {

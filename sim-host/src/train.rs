@@ -122,6 +122,14 @@ pub enum ConfigError {
 /// A checkpoint that does not fit the architecture, naming the field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CheckpointError {
+    /// A number that must be finite is not (a value beyond `f32`'s range
+    /// reads as infinity, and would save as `null`: the file could not be
+    /// resumed again).
+    #[error("field `{field}`: not a finite number")]
+    NonFinite {
+        /// Where (`curve[i]`, `wall_s`, `adam.m[i]`, `config.lr`, ...).
+        field: String,
+    },
     /// The online or target network has the wrong shapes or a non-finite
     /// weight.
     #[error("{field} network: {source}")]
@@ -466,6 +474,7 @@ impl Checkpoint {
     /// that a damaged checkpoint is refused with the field named instead of
     /// panicking in training.
     pub fn check(&self) -> Result<(), CheckpointError> {
+        self.check_finite()?;
         for (field, net) in [("online", &self.online), ("target", &self.target)] {
             net.check()
                 .map_err(|source| CheckpointError::Net { field, source })?;
@@ -501,6 +510,38 @@ impl Checkpoint {
                         expected,
                     });
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Every number of the record outside the networks is finite (the
+    /// networks' weights are checked by `FloatNet::check`).
+    fn check_finite(&self) -> Result<(), CheckpointError> {
+        let bad = |field: String| Err(CheckpointError::NonFinite { field });
+        let c = &self.config;
+        for (name, x) in [
+            ("config.gamma", c.gamma),
+            ("config.lr", c.lr),
+            ("config.eps_start", c.eps_start),
+            ("config.eps_end", c.eps_end),
+            ("config.eps_fraction", c.eps_fraction),
+        ] {
+            if !x.is_finite() {
+                return bad(name.to_string());
+            }
+        }
+        if !self.wall_s.is_finite() {
+            return bad("wall_s".into());
+        }
+        for (i, &(_, a, b, c, d)) in self.curve.iter().enumerate() {
+            if ![a, b, c, d.unwrap_or(0.0)].iter().all(|x| x.is_finite()) {
+                return bad(format!("curve[{i}]"));
+            }
+        }
+        for (name, arrays) in [("adam.m", &self.adam.m), ("adam.v", &self.adam.v)] {
+            if let Some(i) = arrays.iter().position(|a| a.iter().any(|x| !x.is_finite())) {
+                return bad(format!("{name}[{i}]"));
             }
         }
         Ok(())

@@ -27,6 +27,11 @@ pub const MAGIC: [u8; 4] = *b"OSQN";
 /// [`WeightsError::UnsupportedVersion`].
 pub const VERSION: u16 = 2;
 
+/// Largest |bias| a layer may have: 2^30. The quantiser's biases are
+/// orders of magnitude smaller; a file with larger ones is refused, so that
+/// no input makes an accumulator overflow.
+pub const MAX_BIAS: u32 = 1 << 30;
+
 /// Longest world name a weights file may record, in bytes.
 pub const MAX_WORLD_NAME: usize = 48;
 
@@ -173,6 +178,9 @@ pub enum WeightsError {
     LayerLength(u8),
     /// Layer `n` has a multiplier outside `[2^30, 2^31)` or a shift above 62.
     BadRequant(u8),
+    /// Layer `n` has a bias beyond ±[`MAX_BIAS`] (an accumulator could
+    /// overflow).
+    BadBias(u8),
     /// A scale is not finite and positive.
     BadScale,
 }
@@ -199,6 +207,10 @@ impl core::fmt::Display for WeightsError {
             WeightsError::BadRequant(l) => write!(
                 f,
                 "layer {l} has an out-of-range requantisation multiplier or shift"
+            ),
+            WeightsError::BadBias(l) => write!(
+                f,
+                "layer {l} has a bias beyond ±2^30 (its accumulators could overflow)"
             ),
             WeightsError::BadScale => write!(f, "a scale is not finite and positive"),
         }
@@ -283,6 +295,13 @@ pub fn validate(rec: &WeightsRecord<'_>) -> Result<Variant, WeightsError> {
             || l.shift.len() != s.cout
         {
             return Err(WeightsError::LayerLength(n));
+        }
+        // With |bias| ≤ 2^30, an accumulator (bias + at most 108 products of
+        // two int8s, < 2^21 in all) stays far inside i32.
+        for o in 0..s.cout {
+            if le_i32(l.bias, o).unsigned_abs() > MAX_BIAS {
+                return Err(WeightsError::BadBias(n));
+            }
         }
         // The last layer's accumulators are the output: no requantisation.
         if i + 1 < LAYERS {

@@ -189,6 +189,21 @@ fn a_damaged_checkpoint_is_refused_naming_the_field() {
         assert!(e.to_string().contains(words), "{name}: {e}");
     }
     assert_eq!(good.check(), Ok(()));
+    // A number beyond f32's range loads as infinity and would save as
+    // `null`, which no resume reads (found by the fuzzer): refused by field.
+    let text = serde_json::to_string(&good).unwrap().replacen(
+        "\"curve\":[",
+        "\"curve\":[[9,0.5,1e39,0.5,null],",
+        1,
+    );
+    let path = write_checkpoint("huge", &good);
+    std::fs::write(&path, text).unwrap();
+    let e = Checkpoint::read(&path).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("field `curve[0]`: not a finite number"),
+        "{e}"
+    );
     let mut nan = good;
     nan.online.b[7][0] = f32::NAN;
     assert!(matches!(

@@ -705,6 +705,8 @@ pub fn resample(fine: &FineMap, cell: f64, yaml: &Path) -> Result<Resampled, Map
         let hint = COARSER
             .iter()
             .find(|&&r| {
+                // As `load_world_with` will resample: at the f32 value.
+                let r = r as f32 as f64;
                 let (cw, ch) = ((ext_x / r).ceil() + 2.0, (ext_y / r).ceil() + 2.0);
                 r > cell && cw * ch <= HOST_CELLS as f64
             })

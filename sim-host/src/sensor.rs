@@ -349,16 +349,28 @@ pub fn strong_viewpoints(
 ) -> Vec<usize> {
     let g = &world.grid;
     let (tx, ty) = g.center(target);
-    (0..g.len())
-        .filter(|&c| {
-            if !g.is_reachable(c) {
-                return false;
+    // Only the box of cells within `range` (a map-wide scan per drawn cell
+    // made loading slow on maps where few cells qualify).
+    let (tc, tr) = g.coords(target);
+    let k = (range / g.resolution()).ceil().max(0.0) as i32 + 1;
+    let mut out = Vec::new();
+    for r in tr - k..=tr + k {
+        for c in tc - k..=tc + k {
+            let Some(cell) = g.index(c, r) else {
+                continue;
+            };
+            if !g.is_reachable(cell) {
+                continue;
             }
-            let (x, y) = g.center(c);
+            let (x, y) = g.center(cell);
             let d = ((tx - x).powi(2) + (ty - y).powi(2)).sqrt();
-            d <= range && sample_visibility(world, (x, y), target) >= min_visibility
-        })
-        .collect()
+            if d <= range && sample_visibility(world, (x, y), target) >= min_visibility {
+                out.push(cell);
+            }
+        }
+    }
+    out.sort_unstable();
+    out
 }
 
 /// World cells from which the camera (any heading) sees object cell

@@ -475,7 +475,9 @@ impl<'a> FieldRef<'a> {
             d => Some(d as f32 * 1e-3 * resolution),
         }
     }
-    /// The distances, one per cell.
+    /// The distances, one per cell of the capacity: only the first
+    /// `grid.len()` are the field's (the planner writes the grid's cells
+    /// only; the rest may hold an earlier, larger map's values).
     pub fn as_slice(&self) -> &'a [u32] {
         self.dist
     }

@@ -165,38 +165,40 @@ pub fn seeds() -> Vec<(String, Vec<u8>)> {
             _ => 0,
         })
         .collect();
+    let png_seed = |name: &str, yaml: &str, color: C, px: &[u8]| {
+        (
+            name.to_string(),
+            seed(yaml, &png(w as u32, h as u32, color, D::Eight, px)),
+        )
+    };
     let base = "image: map.pgm\nresolution: 0.1\norigin: [-1.0, -2.5, 0.0]\n";
     vec![
         ("trinary-p5".into(), seed(&format!("{base}negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"), &p5)),
         ("p2-comments".into(), seed(&format!("---\n# a map\n{base}mode: trinary  # default\n"), &p2)),
         ("p5-16bit".into(), seed(&format!("{base}negate: 1\n"), &p5_16)),
-        (
-            "png-grey-quoted".into(),
-            seed(
-                "image: \"map.png\"\nresolution: 0.05\norigin: [0, 0, 0]\nmode: 'trinary'\n",
-                &png(w as u32, h as u32, C::Grayscale, D::Eight, &grey),
-            ),
+        png_seed(
+            "png-grey-quoted",
+            "image: \"map.png\"\nresolution: 0.05\norigin: [0, 0, 0]\nmode: 'trinary'\n",
+            C::Grayscale,
+            &grey,
         ),
-        (
-            "png-grey-alpha-scale".into(),
-            seed(
-                "image: map.png\nresolution: 0.3\norigin: [1.5, 0.0, 0.0]\nmode: scale\n",
-                &png(w as u32, h as u32, C::GrayscaleAlpha, D::Eight, &ga),
-            ),
+        png_seed(
+            "png-grey-alpha-scale",
+            "image: map.png\nresolution: 0.3\norigin: [1.5, 0.0, 0.0]\nmode: scale\n",
+            C::GrayscaleAlpha,
+            &ga,
         ),
-        (
-            "png-rgb-thresholds".into(),
-            seed(
-                "image: map.png\nresolution: 0.6\norigin: [0.0, 0.0, 1.57]\noccupied_thresh: 0.9\nfree_thresh: 0.1\n",
-                &png(w as u32, h as u32, C::Rgb, D::Eight, &rgb),
-            ),
+        png_seed(
+            "png-rgb-thresholds",
+            "image: map.png\nresolution: 0.6\norigin: [0.0, 0.0, 1.57]\noccupied_thresh: 0.9\nfree_thresh: 0.1\n",
+            C::Rgb,
+            &rgb,
         ),
-        (
-            "png-rgba-scale".into(),
-            seed(
-                "image: map.png\nresolution: 0.15\norigin: [0.0, 0.0, 0.0]\nmode: scale\nnegate: 0\n",
-                &png(w as u32, h as u32, C::Rgba, D::Eight, &rgba),
-            ),
+        png_seed(
+            "png-rgba-scale",
+            "image: map.png\nresolution: 0.15\norigin: [0.0, 0.0, 0.0]\nmode: scale\nnegate: 0\n",
+            C::Rgba,
+            &rgba,
         ),
         (
             "raw-p5".into(),

@@ -467,37 +467,37 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u8]) -> u8 {
     let (mut left_open, mut right_open) = (left > 0, right < k);
     while left_open || right_open {
         if right_open {
-            let m = order[right];
-            let c = centers[m as usize];
-            let dx = (c.0 - p.0) as i64;
-            if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
-                right_open = false;
-            } else {
-                let d = dist2(p, c);
-                if (d, m) < best {
-                    best = (d, m);
-                }
+            right_open = offer(p, centers, order[right], &mut best);
+            if right_open {
                 right += 1;
                 right_open = right < k;
             }
         }
         if left_open {
-            let m = order[left - 1];
-            let c = centers[m as usize];
-            let dx = (p.0 - c.0) as i64;
-            if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
-                left_open = false;
-            } else {
-                let d = dist2(p, c);
-                if (d, m) < best {
-                    best = (d, m);
-                }
+            left_open = offer(p, centers, order[left - 1], &mut best);
+            if left_open {
                 left -= 1;
                 left_open = left > 0;
             }
         }
     }
     best.1
+}
+
+/// Offer centre `m` to `best` (squared distance, index) in the outward
+/// walk of [`nearest_center`]; `false` when its x gap alone exceeds the best
+/// distance, which closes that side of the walk.
+fn offer(p: (i32, i32), centers: &[(i32, i32)], m: u8, best: &mut (u32, u8)) -> bool {
+    let c = centers[m as usize];
+    let dx = (c.0 - p.0) as i64;
+    if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
+        return false;
+    }
+    let d = dist2(p, c);
+    if (d, m) < *best {
+        *best = (d, m);
+    }
+    true
 }
 
 /// The cell of `F` (restricted to cluster `only` if given) nearest fixed-point

@@ -553,18 +553,27 @@ mod tests {
         assert_eq!(PlannerConfig { robot_radius: 0.3 }.inflation(0.30), 1);
     }
 
+    /// A 10 x 10 grid with `walls[i]` occupied where `i % 3 == phase`, and
+    /// its prepared planner.
+    fn walled(walls: &[bool], phase: usize) -> (G, Planner<100, 4>) {
+        let mut g = G::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
+        for (i, w) in walls.iter().enumerate() {
+            if *w && i % 3 == phase {
+                g.set_index(i, CellState::Occupied);
+            }
+        }
+        let mut p = Planner::<100, 4>::new();
+        p.prepare(g.view(), 0);
+        (g, p)
+    }
+
     proptest! {
         /// Paths avoid walls, follow allowed steps, and have the length a
         /// reference relaxation gives.
         #[test]
         fn matches_reference(walls in proptest::collection::vec(any::<bool>(), 100), src in 0usize..100, dst in 0usize..100) {
-            let mut g = G::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
-            for (i, w) in walls.iter().enumerate() {
-                if *w && i % 3 == 0 { g.set_index(i, CellState::Occupied); }
-            }
-            let mut p = Planner::<100, 4>::new();
-            p.prepare(g.view(), 0);
-        let mut f = DistanceField::<100>::new();
+            let (g, mut p) = walled(&walls, 0);
+            let mut f = DistanceField::<100>::new();
             p.compute(g.view(), src, f.view_mut());
             let want = reference(&g, &p, src);
             for c in 0..100 { prop_assert_eq!(f.distance(c), want[c]); }
@@ -589,12 +598,7 @@ mod tests {
         /// whole field from every covered cell.
         #[test]
         fn stopped_field_is_exact_where_it_covers(walls in proptest::collection::vec(any::<bool>(), 100), src in 0usize..100, stop in 0usize..100) {
-            let mut g = G::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
-            for (i, w) in walls.iter().enumerate() {
-                if *w && i % 3 == 1 { g.set_index(i, CellState::Occupied); }
-            }
-            let mut p = Planner::<100, 4>::new();
-            p.prepare(g.view(), 0);
+            let (g, mut p) = walled(&walls, 1);
             let mut full = DistanceField::<100>::new();
             p.compute(g.view(), src, full.view_mut());
             let mut part = DistanceField::<100>::new();

@@ -744,8 +744,12 @@ mod tests {
 
     #[test]
     fn weights_names() {
-        extern crate std;
-        use std::string::ToString;
+        use core::fmt::Write;
+        let shown = |n: WeightsName<'_>| {
+            let mut out = heapless::String::<32>::new();
+            write!(out, "{n}").unwrap();
+            out
+        };
         let paper = WeightsName {
             world: "apartment",
             variant: Variant::Paper,
@@ -754,8 +758,8 @@ mod tests {
             world: "office",
             variant: Variant::Geodesic,
         };
-        assert_eq!(paper.to_string(), "apartment");
-        assert_eq!(geo.to_string(), "office-geodesic5");
+        assert_eq!(shown(paper), "apartment");
+        assert_eq!(shown(geo), "office-geodesic5");
     }
 
     #[test]

@@ -9,8 +9,8 @@ fn main() {
     let (w, h) = (46, 46);
     let mut rng = Rng::new(1);
     let input: Vec<u8> = (0..4 * w * h).map(|_| rng.next_u32() as u8).collect();
-    let mut scratch = vec![0i8; scratch_len(4, w, h)];
     let cells: Vec<u16> = (0..60).map(|i| (i * 35) as u16).collect();
+    let mut scratch = vec![0i8; scratch_len(4, w, h, cells.len())];
     let mut q = vec![0i32; cells.len()];
     let mut sum = 0i64;
     for _ in 0..5 {

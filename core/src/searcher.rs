@@ -200,15 +200,17 @@ pub struct Searcher<
     const M: usize,
 > {
     grid: Grid<N, W>,
-    belief: Belief<K, N, C>,
+    belief: Belief<K, W, C>,
     clusters: Clusters<N, M>,
     planner: Planner<N, W>,
-    /// Distance field from the robot's cell, computed for each decision; it
-    /// doubles as the clusters' seeding scratch during a refinement (which
-    /// happens before the decision that recomputes it).
-    robot_field: DistanceField<N>,
-    /// Distance field from the current goal: the path the robot follows.
-    goal_field: DistanceField<N>,
+    /// The one distance field, in three roles in turn: the clusters'
+    /// seeding scratch during a refinement; the field from the robot's cell
+    /// while a decision is made (centroid distances, the policies' inputs);
+    /// then, once the goal is chosen, the field from the goal, which is the
+    /// path the robot follows until the next decision. The roles never
+    /// overlap (a refinement and a decision happen only without a goal), so
+    /// one `4 N`-byte field serves all three.
+    field: DistanceField<N>,
     /// Path distance from the robot to each cluster's centroid.
     centroid_distance: [u32; M],
     policy: P,
@@ -244,8 +246,7 @@ where
             belief: Belief::new(),
             clusters: Clusters::new(),
             planner: Planner::new(),
-            robot_field: DistanceField::new(),
-            goal_field: DistanceField::new(),
+            field: DistanceField::new(),
             centroid_distance: [UNREACHED; M],
             policy,
             rng: Rng::new(0),
@@ -296,18 +297,13 @@ where
             .reset(self.grid.view())
             .map_err(SearchError::Belief)?;
         self.clusters
-            .build(
-                self.grid.view(),
-                cfg.cluster,
-                0,
-                self.robot_field.as_scratch(),
-            )
+            .build(self.grid.view(), cfg.cluster, 0, self.field.as_scratch())
             .map_err(SearchError::Cluster)?;
         self.planner.prepare(
             self.grid.view(),
             cfg.planner.inflation(self.grid.resolution()),
         );
-        self.goal_field.clear();
+        self.field.clear();
         self.cfg = cfg;
         self.target_index = target_index;
         self.rng = Rng::new(seed);
@@ -450,7 +446,7 @@ where
             if self.goal.is_none() {
                 if self.clusters.admissible_count() == 0 {
                     self.clusters
-                        .refine_if_exhausted(self.grid.view(), self.robot_field.as_scratch())
+                        .refine_if_exhausted(self.grid.view(), self.field.as_scratch())
                         .map_err(SearchError::Cluster)?;
                 }
                 // A fresh level may put a centroid under the robot.
@@ -473,7 +469,7 @@ where
                         self.planner.compute_to(
                             self.grid.view(),
                             g,
-                            self.goal_field.view_mut(),
+                            self.field.view_mut(),
                             Some(cell),
                         );
                     }
@@ -501,15 +497,11 @@ where
             }
             // The goal's field is computed out to the robot only; a robot
             // pushed beyond it (or a new goal) extends it from here.
-            if self.goal_field.source() != Some(g) || !self.goal_field.view().covers(cell) {
-                self.planner.compute_to(
-                    self.grid.view(),
-                    g,
-                    self.goal_field.view_mut(),
-                    Some(cell),
-                );
+            if self.field.source() != Some(g) || !self.field.view().covers(cell) {
+                self.planner
+                    .compute_to(self.grid.view(), g, self.field.view_mut(), Some(cell));
             }
-            match self.planner.next_step(self.goal_field.view(), cell) {
+            match self.planner.next_step(self.field.view(), cell) {
                 Some(next) => return Ok(steer(pose, self.grid.center(next), &self.cfg.motion)),
                 None => self.abandon_goal(),
             }
@@ -598,13 +590,13 @@ where
     fn decide(&mut self, pose: &Pose, cell: usize) -> Choice {
         self.centroid_distance = [UNREACHED; M];
         if !self.policy.uses_goals() {
-            self.robot_field.clear();
+            self.field.clear();
         } else {
             self.planner
-                .compute(self.grid.view(), cell, self.robot_field.view_mut());
+                .compute(self.grid.view(), cell, self.field.view_mut());
             for m in 0..self.clusters.len().min(M) {
                 if let Some(c) = self.clusters.centroid(m) {
-                    self.centroid_distance[m] = self.robot_field.distance(c);
+                    self.centroid_distance[m] = self.field.distance(c);
                 }
             }
         }
@@ -613,7 +605,7 @@ where
             belief: self.belief.view(),
             clusters: self.clusters.view(),
             centroid_distance: &self.centroid_distance,
-            robot_field: self.robot_field.view(),
+            robot_field: self.field.view(),
             pose: *pose,
             robot_cell: CellId(cell as u16),
             target: self.target_index,
@@ -644,7 +636,7 @@ where
         &self.grid
     }
     /// The belief map.
-    pub fn belief(&self) -> &Belief<K, N, C> {
+    pub fn belief(&self) -> &Belief<K, W, C> {
         &self.belief
     }
     /// The clusters.
@@ -659,14 +651,11 @@ where
     pub fn planner(&self) -> &Planner<N, W> {
         &self.planner
     }
-    /// The distance field from the robot's cell at the last decision (no
-    /// source after a refinement lent it as scratch).
-    pub fn robot_field(&self) -> &DistanceField<N> {
-        &self.robot_field
-    }
-    /// The distance field from the current goal: the path being followed.
-    pub fn goal_field(&self) -> &DistanceField<N> {
-        &self.goal_field
+    /// The distance field: from the current goal while one is followed
+    /// (the path), from the robot's cell after a decision without a goal,
+    /// no source after a refinement lent it as scratch.
+    pub fn field(&self) -> &DistanceField<N> {
+        &self.field
     }
     /// The policy.
     pub fn policy(&self) -> &P {

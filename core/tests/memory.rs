@@ -14,20 +14,22 @@ use objsearch_core::searcher::Searcher;
 const fn grid_bytes(w: usize) -> usize {
     4 * 4 * w + 16
 }
-/// Belief: slot index per cell (u16), cell per slot (u16), β per slot, length.
-const fn belief_bytes(n: usize, c: usize, k: usize) -> usize {
-    (2 * n + 2 * c + 4 * (k + 1) * c + 2).next_multiple_of(4)
+/// Belief: the slot index (a membership bit per cell, a u16 rank per word),
+/// cell per slot (u16), β per slot, length.
+const fn belief_bytes(w: usize, c: usize, k: usize) -> usize {
+    (4 * w + 2 * w + 2 * c + 4 * (k + 1) * c + 2).next_multiple_of(4)
 }
 /// Clusters: label per cell (u8), centroid per cluster (u16), visited flag per
 /// cluster, count, level, flags, config.
 const fn cluster_bytes(n: usize, m: usize) -> usize {
     (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
 }
-/// Planner: traversable bits, allowed moves (u8), the bucket queue's next
-/// and previous links (u16) per cell, plus a 9-byte header (size,
-/// inflation). The distance fields are the caller's ([`field_bytes`]).
+/// Planner: traversable bits, the bucket queue's next and previous links
+/// (u16) per cell, plus a 9-byte header (size, inflation); the allowed
+/// moves are derived, not stored. The distance field is the caller's
+/// ([`field_bytes`]).
 const fn planner_bytes(n: usize, w: usize) -> usize {
-    (4 * w + n + 2 * n + 2 * n + 9).next_multiple_of(4)
+    (4 * w + 2 * n + 2 * n + 9).next_multiple_of(4)
 }
 /// A distance field: one u32 per cell, its source (`Option<usize>`) and the
 /// largest exact distance (u32).
@@ -37,20 +39,20 @@ const fn field_bytes(n: usize) -> usize {
 
 fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
     let g = size_of::<Grid<N, W>>();
-    let b = size_of::<Belief<K, N, C>>();
+    let b = size_of::<Belief<K, W, C>>();
     let cl = size_of::<Clusters<N, M>>();
     let p = size_of::<Planner<N, W>>();
     let s = size_of::<Searcher<Pcss, K, N, W, C, M>>();
-    let any = size_of::<AnyPolicy<NoNetwork, N>>();
+    let any = size_of::<AnyPolicy<NoNetwork>>();
     println!("{name}: grid {g}, belief {b}, clusters {cl}, planner {p}, searcher(PCSS) {s}, AnyPolicy {any}");
     assert_eq!(g, grid_bytes(W), "grid");
-    assert_eq!(b, belief_bytes(N, C, K), "belief");
+    assert_eq!(b, belief_bytes(W, C, K), "belief");
     assert_eq!(cl, cluster_bytes(N, M), "clusters");
     assert_eq!(p, planner_bytes(N, W), "planner");
     assert_eq!(size_of::<DistanceField<N>>(), field_bytes(N), "field");
-    // Searcher = parts + the robot and goal fields + centroid distances (4 M)
+    // Searcher = parts + its one distance field + centroid distances (4 M)
     // + config and counters (< 512 B).
-    let parts = g + b + cl + p + 2 * field_bytes(N) + 4 * M;
+    let parts = g + b + cl + p + field_bytes(N) + 4 * M;
     assert!(
         s >= parts && s < parts + 512,
         "searcher {s} vs parts {parts}"

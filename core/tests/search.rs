@@ -168,7 +168,7 @@ fn look_around_turns_goal_policies_in_place_and_leaves_rws_alone() {
     );
     // Looking round observes more of the candidate cells.
     let observed =
-        |b: &objsearch_core::Belief<2, N, C>| b.iter().filter(|(_, d)| d.entropy() < 0.99).count();
+        |b: &objsearch_core::Belief<2, W, C>| b.iter().filter(|(_, d)| d.entropy() < 0.99).count();
     assert!(observed(s_on.belief()) >= observed(s_off.belief()));
     // RWS has no goals, so nothing to look around at.
     let (_, a, _) = run_with(Rws, LAPTOP, 3, true);

@@ -84,7 +84,7 @@ fn a_valid_file_parses_and_runs() {
         let net = Int8Net::from_bytes(&bytes).unwrap();
         let (w, h) = (7, 5);
         let input: Vec<u8> = (0..ch * w * h).map(|i| (i * 29 % 256) as u8).collect();
-        let mut scratch = vec![0i8; scratch_len(ch, w, h)];
+        let mut scratch = vec![0i8; scratch_len(ch, w, h, w * h)];
         let mut q = vec![0i32; w * h];
         net.forward(&input, w, h, &mut scratch, &mut q).unwrap();
         // Deterministic.

@@ -45,7 +45,7 @@ const _: () = assert!(
 pub const COMPONENTS: [(&str, usize); 11] = [
     ("App (all application state)", APP_BYTES),
     ("Searcher", size_of::<FwSearcher>()),
-    ("Belief", size_of::<Belief<K, N, C>>()),
+    ("Belief", size_of::<Belief<K, W, C>>()),
     ("Planner", size_of::<Planner<N, W>>()),
     ("Clusters", size_of::<Clusters<N, M>>()),
     ("Grid", size_of::<Grid<N, W>>()),

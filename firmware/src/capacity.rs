@@ -20,5 +20,6 @@ pub const M: usize = presets::M;
 /// Largest grid side the DQN runs on (the scratch is sized for a square
 /// grid of this side; smaller maps use less).
 pub const DQN_SIDE: usize = 46;
-/// int8 activation scratch for the larger (5-channel) variant.
-pub const SCRATCH: usize = scratch_len(5, DQN_SIDE, DQN_SIDE);
+/// int8 activation scratch for the larger (5-channel) variant, asked
+/// about every cluster's centroid.
+pub const SCRATCH: usize = scratch_len(5, DQN_SIDE, DQN_SIDE, M);

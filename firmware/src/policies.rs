@@ -7,8 +7,8 @@
 //! method switch is a byte write. The decisions are the same as `AnyPolicy`'s
 //! (the HIL parity test in `tests/tests/hil.rs` checks it).
 
-use crate::capacity::{K, M, N, SCRATCH};
-use objsearch_core::nn::{EngineError, Int8Net};
+use crate::capacity::{K, M, SCRATCH};
+use objsearch_core::nn::{EngineError, InputRows, Int8Net};
 use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
 use objsearch_core::util::rng::Rng;
 
@@ -40,7 +40,8 @@ impl core::error::Error for NetError {
 }
 
 /// The int8 BBDPS network with its own scratch (sized for the 5-channel
-/// variant on a 46 × 46 grid), timed with the platform clock.
+/// variant on the largest grid, asked about `M` centroids), timed with the
+/// platform clock.
 pub struct FwNet {
     /// The selected network (`None`: BBDPS is refused at `Config`).
     pub net: Option<Int8Net<'static>>,
@@ -69,22 +70,9 @@ impl QNetwork for FwNet {
     fn channels(&self) -> usize {
         self.net.map_or(4, |n| n.variant().channels())
     }
-    /// Not available on the MCU: a dense map needs `N` accumulators, and
-    /// BBDPS asks only for its centroids ([`QNetwork::q_cells`]).
-    fn q_map(
-        &mut self,
-        input: &[u8],
-        width: u16,
-        height: u16,
-        q: &mut [f32],
-    ) -> Result<(), NetError> {
-        let _ = (input, width, height, q);
-        Err(NetError::Engine(EngineError::BadBuffer))
-    }
-
     fn q_cells(
         &mut self,
-        input: &[u8],
+        input: &dyn InputRows,
         width: u16,
         height: u16,
         cells: &[u16],
@@ -97,12 +85,10 @@ impl QNetwork for FwNet {
         let t0 = (self.now)();
         let (w, h) = (width as usize, height as usize);
         let acc = &mut self.acc[..cells.len()];
-        let r = net.forward_cells(input, w, h, &mut self.scratch, cells, acc);
+        let r = net.forward_rows(input, w, h, &mut self.scratch, cells, acc);
         let s = net.q_scale();
-        for (&c, &a) in cells.iter().zip(acc.iter()) {
-            if let Some(v) = q.get_mut(c as usize) {
-                *v = a as f32 * s;
-            }
+        for (v, &a) in q.iter_mut().zip(acc.iter()) {
+            *v = a as f32 * s;
         }
         self.last_ticks = (self.now)().wrapping_sub(t0);
         r.map_err(NetError::Engine)
@@ -116,7 +102,7 @@ pub struct Policies {
     /// BBUMS (its default weights, Sec. IV-B c).
     pub bbums: Bbums,
     /// BBDPS with the firmware's int8 network.
-    pub bbdps: Bbdps<FwNet, N>,
+    pub bbdps: Bbdps<FwNet>,
 }
 
 impl Policies {
@@ -150,13 +136,15 @@ impl Policy<K> for Policies {
 mod tests {
     extern crate std;
     use super::*;
+    use objsearch_core::nn::Planes;
     use std::string::ToString;
 
     #[test]
     fn without_weights_the_network_refuses_with_a_readable_error() {
         let mut net = FwNet::new(|| 0);
         let mut q = [0.0f32; 16];
-        let r = net.q_cells(&[0; 64], 4, 4, &[0, 1], &mut q);
+        let input = Planes::new(&[0; 64], 4, 4, 4).unwrap();
+        let r = net.q_cells(&input, 4, 4, &[0, 1], &mut q);
         assert_eq!(r, Err(NetError::NoNetwork));
         let e: &dyn core::error::Error = &NetError::NoNetwork;
         assert_eq!(e.to_string(), "BBDPS has no validated weights selected");

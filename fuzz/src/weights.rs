@@ -13,13 +13,16 @@
 //!   half-built network can exist;
 //! - an accepted file re-validates to the same variant, its CRC is the
 //!   trailer, and re-encoding its record decodes to the same record;
-//! - the forward pass on a small grid (through `Int8Q::new` + `q_map`) runs
-//!   and equals the reference pass and the per-cell pass bit for bit, and
-//!   `q_map` is the accumulators times the Q scale;
+//! - the forward pass on a small grid (through `Int8Q::new` + `q_cells` at
+//!   every cell, from input rows) runs and equals the reference pass and the
+//!   per-cell pass bit for bit, and `q_cells` is the accumulators times the
+//!   Q scale;
 //! - too-small buffers and an empty grid are typed errors.
 
 use objsearch_core::nn::format::{encode, validate, WeightsRecord};
-use objsearch_core::nn::{scratch_len, EngineError, Int8Net, Int8Q, QNetwork};
+use objsearch_core::nn::{
+    reference_scratch_len, scratch_len, EngineError, Int8Net, Int8Q, Planes, QNetwork,
+};
 use objsearch_core::util::crc::crc32;
 
 /// The shipped office weights (seeds).
@@ -57,19 +60,23 @@ fn input(channels: usize, w: usize, h: usize, seed: u32) -> Vec<u8> {
 fn exercise(net: &Int8Net<'_>, w: usize, h: usize, seed: u32) {
     let ch = net.variant().channels();
     let x = input(ch, w, h, seed);
-    let mut scratch = vec![0i8; scratch_len(ch, w, h)];
-    let mut acc = vec![0i32; w * h];
-    let mut qf = vec![0f32; w * h];
+    let n = w * h;
+    let all: Vec<u16> = (0..n as u16).collect();
+    let mut scratch = vec![0i8; scratch_len(ch, w, h, n)];
+    let mut acc = vec![0i32; n];
+    let mut qf = vec![0f32; n];
+    let planes = Planes::new(&x, w, h, ch).expect("sized input");
     let mut wrapped = Int8Q::new(*net, &mut scratch, &mut acc);
     wrapped
-        .q_map(&x, w as u16, h as u16, &mut qf)
-        .expect("q_map with sized buffers");
+        .q_cells(&planes, w as u16, h as u16, &all, &mut qf)
+        .expect("q_cells with sized buffers");
     let q = wrapped.accumulators().to_vec();
     for (f, a) in qf.iter().zip(&q) {
-        assert_eq!(*f, *a as f32 * net.q_scale(), "q_map is not acc x scale");
+        assert_eq!(*f, *a as f32 * net.q_scale(), "q_cells is not acc x scale");
     }
-    let mut r = vec![0i32; w * h];
-    net.forward_reference(&x, w, h, &mut scratch, &mut r)
+    let mut r = vec![0i32; n];
+    let mut ref_scratch = vec![0i8; reference_scratch_len(w, h)];
+    net.forward_reference(&x, w, h, &mut ref_scratch, &mut r)
         .expect("reference forward with sized buffers");
     assert_eq!(r, q, "forward differs from the reference pass");
     let cell = (seed as usize % (w * h)) as u16;
@@ -81,10 +88,10 @@ fn exercise(net: &Int8Net<'_>, w: usize, h: usize, seed: u32) {
         "per-cell pass differs at cell {cell}"
     );
     // Buffers that are too small and an empty grid are errors, not panics.
-    let mut small = vec![0i8; scratch_len(ch, w, h) - 1];
+    let mut small = vec![0i8; scratch_len(ch, w, h, n) - 1];
     assert!(net.forward(&x, w, h, &mut small, &mut r).is_err());
     let mut short_q = vec![0i32; w * h - 1];
-    let mut ok_scratch = vec![0i8; scratch_len(ch, w, h)];
+    let mut ok_scratch = vec![0i8; scratch_len(ch, w, h, n)];
     assert_eq!(
         net.forward(&x, w, h, &mut ok_scratch, &mut short_q),
         Err(EngineError::BadBuffer)

@@ -21,7 +21,7 @@ fn forward(c: &mut Criterion) {
         };
         let bytes = quantize(&net, &ranges, general).unwrap();
         let q8 = Int8Net::from_bytes(&bytes).unwrap();
-        let mut scratch = vec![0i8; scratch_len(ch, w, h)];
+        let mut scratch = vec![0i8; scratch_len(ch, w, h, w * h)];
         let mut acc = vec![0i32; w * h];
         c.bench_function(&format!("int8_forward_46x46/{}", v.name()), |b| {
             b.iter(|| q8.forward(&input, w, h, &mut scratch, &mut acc).unwrap())

@@ -23,6 +23,7 @@
 use crate::brain::Native;
 use crate::episode::{Episode, EpisodeConfig, EpisodeResult, Outcome};
 use crate::world::World;
+use objsearch_core::nn::InputRows;
 use objsearch_core::policy::{Method, QNetwork};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
@@ -384,16 +385,11 @@ impl QNetwork for AskCaller {
         self.channels
     }
 
-    /// Only the admissible centroids have an answer ([`QNetwork::q_cells`]).
-    fn q_map(&mut self, _: &[u8], _: u16, _: u16, _: &mut [f32]) -> Result<(), Gone> {
-        Err(Gone)
-    }
-
     fn q_cells(
         &mut self,
-        input: &[u8],
-        _width: u16,
-        _height: u16,
+        input: &dyn InputRows,
+        width: u16,
+        height: u16,
         cells: &[u16],
         q: &mut [f32],
     ) -> Result<(), Gone> {
@@ -401,7 +397,7 @@ impl QNetwork for AskCaller {
             return Ok(());
         }
         let state = State {
-            tensor: input.to_vec(),
+            tensor: crate::qnet::planes(input, width as usize, height as usize, self.channels),
             admissible: cells.to_vec(),
         };
         let primitives = self.link.primitives.get();
@@ -415,8 +411,8 @@ impl QNetwork for AskCaller {
             self.link.gone.set(true);
             return Err(Gone);
         };
-        for &c in cells {
-            q[c as usize] = if c == goal { 1.0 } else { 0.0 };
+        for (v, &c) in q.iter_mut().zip(cells) {
+            *v = if c == goal { 1.0 } else { 0.0 };
         }
         Ok(())
     }

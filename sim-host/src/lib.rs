@@ -60,7 +60,7 @@ pub const CLUSTERS: usize = objsearch_core::map::cluster::MAX_CLUSTERS;
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;
 /// The host policy type (BBDPS's network plugs in here).
-pub type HostPolicy = AnyPolicy<qnet::HostNet, HOST_CELLS>;
+pub type HostPolicy = AnyPolicy<qnet::HostNet>;
 /// The host searcher type.
 pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 

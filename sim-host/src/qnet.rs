@@ -14,10 +14,10 @@ use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 #[cfg(feature = "train")]
 use burn::tensor::{Device, Tensor, TensorData};
 use objsearch_core::nn::format::TrainedFor;
-use objsearch_core::nn::QNetwork;
 use objsearch_core::nn::{
     canvas, shapes, EngineError, Int8Net, Variant, C0, CM, DILATIONS, LAYERS,
 };
+use objsearch_core::nn::{scratch_len, InputRows, QNetwork};
 use objsearch_core::util::rng::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -407,6 +407,22 @@ pub enum HostNet {
     Float(std::sync::Arc<FloatNet>),
     /// The int8 engine (scratch is per thread).
     Int8(std::sync::Arc<Int8Net<'static>>),
+    /// The float network, keeping every input it is asked about with the
+    /// cells asked for (`quant-check`'s decision states).
+    Recording(
+        std::sync::Arc<FloatNet>,
+        std::sync::Arc<std::sync::Mutex<Vec<(Vec<u8>, Vec<u16>)>>>,
+    ),
+}
+
+/// The whole input tensor as channel-major planes (what [`FloatNet::forward`]
+/// reads), from the rows BBDPS hands its network.
+pub fn planes(input: &dyn InputRows, width: usize, height: usize, channels: usize) -> Vec<u8> {
+    let mut row = vec![0i8; width * channels];
+    let mut out = vec![0u8; channels * width * height];
+    let ok = objsearch_core::nn::read_planes(input, width, height, channels, &mut row, &mut out);
+    debug_assert!(ok, "buffers sized for the grid");
+    out
 }
 
 thread_local! {
@@ -418,33 +434,42 @@ impl QNetwork for HostNet {
     fn channels(&self) -> usize {
         match self {
             HostNet::None => 4,
-            HostNet::Float(f) => f.channels,
+            HostNet::Float(f) | HostNet::Recording(f, _) => f.channels,
             HostNet::Int8(i) => i.variant().channels(),
         }
     }
-    fn q_map(
+    fn q_cells(
         &mut self,
-        input: &[u8],
+        input: &dyn InputRows,
         width: u16,
         height: u16,
+        cells: &[u16],
         q: &mut [f32],
     ) -> Result<(), ForwardError> {
         let (w, h) = (width as usize, height as usize);
         match self {
             HostNet::None => Err(ForwardError::NoNetwork),
-            HostNet::Float(f) => {
-                let out = f.forward(input, w, h, None);
-                q[..out.len()].copy_from_slice(&out);
+            HostNet::Float(f) | HostNet::Recording(f, _) => {
+                let x = planes(input, w, h, f.channels);
+                let out = f.forward(&x, w, h, None);
+                for (o, &c) in q.iter_mut().zip(cells) {
+                    *o = out[c as usize];
+                }
+                if let HostNet::Recording(_, log) = self {
+                    log.lock()
+                        .expect("no thread panicked holding the log")
+                        .push((x, cells.to_vec()));
+                }
                 Ok(())
             }
             HostNet::Int8(i) => SCRATCH.with(|s| {
                 let (scratch, acc) = &mut *s.borrow_mut();
-                let need = objsearch_core::nn::scratch_len(i.variant().channels(), w, h);
+                let need = scratch_len(i.variant().channels(), w, h, cells.len());
                 scratch.resize(need, 0);
-                acc.resize(w * h, 0);
+                acc.resize(cells.len(), 0);
                 // The core's adapter, exactly as the firmware uses it.
                 objsearch_core::nn::Int8Q::new(**i, scratch, acc)
-                    .q_map(input, width, height, q)
+                    .q_cells(input, width, height, cells, q)
                     .map_err(ForwardError::Int8)
             }),
         }
@@ -488,7 +513,13 @@ mod tests {
             })
         ));
         assert_eq!(
-            HostNet::None.q_map(&[], 1, 1, &mut [0.0]),
+            HostNet::None.q_cells(
+                &objsearch_core::nn::Planes::new(&[0; 4], 1, 1, 4).unwrap(),
+                1,
+                1,
+                &[0],
+                &mut [0.0]
+            ),
             Err(ForwardError::NoNetwork)
         );
     }

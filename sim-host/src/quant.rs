@@ -17,7 +17,7 @@ use crate::store::{StoreError, WeightsStore};
 use crate::world::World;
 use objsearch_core::nn::format::{encode, LayerRecord, TrainedFor, WeightsRecord, MAGIC, VERSION};
 use objsearch_core::nn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
-use objsearch_core::policy::{AnyPolicy, Method};
+use objsearch_core::policy::Method;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -160,7 +160,7 @@ pub struct Sample {
     pub world: usize,
     /// Input bytes.
     pub state: Vec<u8>,
-    /// Admissible centroid cells.
+    /// The centroid cells BBDPS asked Q for (the selectable clusters').
     pub admissible: Vec<u16>,
 }
 
@@ -176,35 +176,21 @@ pub fn sample_states(
     let mut out = Vec::new();
     for (wi, (w, t)) in worlds.iter().enumerate() {
         let starts = start_poses(w, *t, episodes, seed, base)?;
+        // The float network records every input BBDPS hands it, with the
+        // selectable centroids it asks about.
+        let log = Arc::new(std::sync::Mutex::new(Vec::new()));
         let mut cfg = base.clone();
-        cfg.net = HostNet::Float(nets[wi].clone());
-        let n = w.grid.len();
+        cfg.net = HostNet::Recording(nets[wi].clone(), log.clone());
         for (e, s) in starts.iter().enumerate() {
             let mut ep = Episode::new(w, Method::Bbdps, *t, *s, episode_seed(seed, wi, e), &cfg);
-            let mut decisions = 0;
-            while ep.advance().is_some() {
-                let c = ep.brain.searcher.counters().decisions;
-                if c > decisions {
-                    decisions = c;
-                    if let AnyPolicy::Bbdps(b) = ep.brain.searcher.policy() {
-                        let admissible = ep
-                            .brain
-                            .searcher
-                            .clusters()
-                            .admissible()
-                            .filter_map(|m| {
-                                ep.brain.searcher.clusters().centroid(m).map(|c| c as u16)
-                            })
-                            .collect();
-                        out.push(Sample {
-                            world: wi,
-                            state: b.tensor().as_flattened()[..nets[wi].channels * n].to_vec(),
-                            admissible,
-                        });
-                    }
-                }
-            }
+            while ep.advance().is_some() {}
         }
+        let states = std::mem::take(&mut *log.lock().expect("no thread panicked holding the log"));
+        out.extend(states.into_iter().map(|(state, admissible)| Sample {
+            world: wi,
+            state,
+            admissible,
+        }));
     }
     Ok(out)
 }
@@ -232,7 +218,7 @@ pub fn compare(
 ) -> Agreement {
     let mut agree = 0usize;
     let mut rel = Vec::new();
-    let mut scratch = vec![0i8; scratch_len(float.channels, width, height)];
+    let mut scratch = vec![0i8; scratch_len(float.channels, width, height, width * height)];
     let mut acc = vec![0i32; width * height];
     for s in samples {
         if s.admissible.is_empty() {

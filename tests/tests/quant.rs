@@ -156,7 +156,7 @@ fn committed_weights_agree_with_their_float_reference() {
 
 #[test]
 fn fast_int8_engine_equals_the_reference_loops() {
-    use objsearch_core::nn::scratch_len;
+    use objsearch_core::nn::{reference_scratch_len, scratch_len};
     use objsearch_core::util::rng::Rng;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../weights");
     let mut rng = Rng::new(11);
@@ -169,7 +169,18 @@ fn fast_int8_engine_equals_the_reference_loops() {
         let bytes = std::fs::read(root.join(format!("{name}.bin"))).unwrap();
         let net = Int8Net::from_bytes(&bytes).unwrap();
         let cin = net.variant().channels();
-        let sizes = [(46, 46), (33, 20), (7, 5), (1, 1), (2, 9)];
+        // Within the sparsity masks (up to 64 × 64) and beyond them (dense),
+        // odd and even sides, rings shorter and longer than the grid.
+        let sizes = [
+            (46, 46),
+            (64, 64),
+            (70, 37),
+            (33, 20),
+            (7, 5),
+            (1, 1),
+            (2, 9),
+            (3, 80),
+        ];
         for ((w, h), sparse) in sizes.iter().flat_map(|&s| [(s, false), (s, true)]) {
             let n = w * h;
             // Random bytes with many 0 and 255 (the tensor's extremes), or,
@@ -182,8 +193,8 @@ fn fast_int8_engine_equals_the_reference_loops() {
                     _ => 0,
                 })
                 .collect();
-            let mut s1 = vec![0i8; scratch_len(cin, w, h)];
-            let mut s2 = s1.clone();
+            let mut s1 = vec![0i8; scratch_len(cin, w, h, n.max(20))];
+            let mut s2 = vec![0i8; reference_scratch_len(w, h)];
             let (mut q1, mut q2) = (vec![0i32; n], vec![0i32; n]);
             net.forward(&input, w, h, &mut s1, &mut q1).unwrap();
             net.forward_reference(&input, w, h, &mut s2, &mut q2)

@@ -2,10 +2,12 @@
 //!
 //! Each candidate cell holds `β ∈ R^{K+1}_{>0}` over `K` tracked classes and
 //! background, with the uniform prior `β = 1`. Storage is dense over candidate
-//! cells only: `slot_of[cell]` gives a cell's slot (or [`NO_SLOT`]) and
-//! `cell_of[slot]` the reverse, so memory is
-//! `2 N + C (4 (K + 1) + 2)` bytes for `N` grid cells and `C` candidates
-//! (see `memory-budget.md`).
+//! cells only, in cell order: slot `s` is the `s`-th candidate cell. A cell's
+//! slot is its rank among the candidates, found in O(1) from a bit per cell
+//! and a `u16` count per 32-cell word ([`SlotIndex`]); `cell_of[slot]` is
+//! the reverse. Memory is `6 W + C (4 (K + 1) + 2)` bytes for `W = ⌈N/32⌉`
+//! bit-set words and `C` candidates, i.e. 0.19 bytes per grid cell (a `u16`
+//! slot per cell, the earlier index, was 2; see `memory-budget.md`).
 //!
 //! **Storage type: `f32`.** Kaplan's update multiplies `β` by factors close to
 //! 1; a 16-bit format (f16, or u16 fixed point) has a relative step of about
@@ -17,10 +19,11 @@
 use crate::belief::dirichlet::Dirichlet;
 use crate::belief::evidence::Evidence;
 use crate::belief::fusion::{kaplan_update, FusionError};
+use crate::map::bitset::BitSet;
 use crate::map::grid::GridRef;
 
-/// Slot value for a cell without a belief.
-pub const NO_SLOT: u16 = u16::MAX;
+/// Most candidate cells any belief indexes (slots and cells are `u16`).
+pub const MAX_SLOTS: usize = u16::MAX as usize;
 
 /// Why a belief could not be built.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -33,7 +36,7 @@ pub enum BeliefError {
         /// Compiled capacity.
         capacity: u32,
     },
-    /// The grid has more cells than the belief's index `N`.
+    /// The grid has more cells than the belief's index (`32 W` cells).
     GridTooLarge,
     /// An observation was refused by the fusion rule.
     Fusion(FusionError),
@@ -56,26 +59,31 @@ impl core::fmt::Display for BeliefError {
 
 impl core::error::Error for BeliefError {}
 
-/// Beliefs over `K` classes for up to `C` candidate cells of an `N`-cell grid.
+/// Beliefs over `K` classes for up to `C` candidate cells of a grid of up
+/// to `32 W` cells (`W` bit-set words, as the [`crate::map::grid::Grid`]'s).
 #[derive(Clone, Debug)]
-pub struct Belief<const K: usize, const N: usize, const C: usize> {
-    slot_of: [u16; N],
+pub struct Belief<const K: usize, const W: usize, const C: usize> {
+    /// The candidate cells.
+    member: BitSet<W>,
+    /// `rank[w]`: candidates in words `0..w`.
+    rank: [u16; W],
     cell_of: [u16; C],
     beta: [Dirichlet<K>; C],
     len: u16,
 }
 
-impl<const K: usize, const N: usize, const C: usize> Default for Belief<K, N, C> {
+impl<const K: usize, const W: usize, const C: usize> Default for Belief<K, W, C> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
+impl<const K: usize, const W: usize, const C: usize> Belief<K, W, C> {
     /// An empty belief (no candidate cells). Call [`Belief::reset`].
     pub const fn new() -> Self {
         Self {
-            slot_of: [NO_SLOT; N],
+            member: BitSet::new(),
+            rank: [0; W],
             cell_of: [0; C],
             beta: [Dirichlet::uniform(); C],
             len: 0,
@@ -86,31 +94,45 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
     /// On error the belief is left empty.
     pub fn reset(&mut self, grid: GridRef<'_>) -> Result<(), BeliefError> {
         self.len = 0;
-        self.slot_of = [NO_SLOT; N];
-        if grid.len() > N {
+        self.member.clear();
+        self.rank = [0; W];
+        if grid.len() > 32 * W {
             return Err(BeliefError::GridTooLarge);
         }
         let needed = grid.candidates().count();
-        if needed > C || C > NO_SLOT as usize {
+        if needed > C || C > MAX_SLOTS {
             return Err(BeliefError::TooManyCandidates {
                 needed: needed as u32,
                 capacity: C as u32,
             });
         }
+        // Candidates come in increasing cell order, so slot = rank.
         for (slot, cell) in grid.candidates().iter().enumerate() {
-            self.slot_of[cell] = slot as u16;
+            self.member.set(cell, true);
             self.cell_of[slot] = cell as u16;
             self.beta[slot] = Dirichlet::uniform();
         }
+        let mut before = 0u16;
+        for (r, &word) in self.rank.iter_mut().zip(self.member.bits().0) {
+            *r = before;
+            before += word.count_ones() as u16;
+        }
         self.len = needed as u16;
         Ok(())
+    }
+
+    fn index(&self) -> SlotIndex<'_> {
+        SlotIndex {
+            member: self.member.bits().0,
+            rank: &self.rank,
+        }
     }
 
     /// A borrowed, capacity-free view for the algorithms that read the belief.
     pub fn view(&self) -> BeliefRef<'_, K> {
         let n = self.len as usize;
         BeliefRef {
-            slot_of: &self.slot_of,
+            index: self.index(),
             cell_of: &self.cell_of[..n],
             beta: &self.beta[..n],
         }
@@ -120,8 +142,12 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
     /// (the frame update, [`crate::perception::observation::update`]).
     pub fn view_mut(&mut self) -> BeliefMut<'_, K> {
         let n = self.len as usize;
+        let index = SlotIndex {
+            member: self.member.bits().0,
+            rank: &self.rank,
+        };
         BeliefMut {
-            slot_of: &self.slot_of,
+            index,
             cell_of: &self.cell_of[..n],
             beta: &mut self.beta[..n],
         }
@@ -181,11 +207,34 @@ impl<const K: usize, const N: usize, const C: usize> Belief<K, N, C> {
     }
 }
 
+/// The slot of a candidate cell: its rank among the candidates, from the
+/// membership bits and the per-word counts (`rank[w] + popcount` of the
+/// word's bits below the cell).
+#[derive(Clone, Copy, Debug)]
+pub struct SlotIndex<'a> {
+    member: &'a [u32],
+    rank: &'a [u16],
+}
+
+impl SlotIndex<'_> {
+    /// The slot of `cell`, if it is a candidate.
+    #[inline]
+    pub fn slot(&self, cell: usize) -> Option<usize> {
+        let (w, b) = (cell / 32, cell % 32);
+        let word = *self.member.get(w)?;
+        if word & (1 << b) == 0 {
+            return None;
+        }
+        let below = (word & ((1u32 << b) - 1)).count_ones() as usize;
+        Some(*self.rank.get(w)? as usize + below)
+    }
+}
+
 /// A borrowed, capacity-free view of a [`Belief`]: what the policies and the
 /// tensor read. `K` is the model's class count, not a capacity.
 #[derive(Clone, Copy, Debug)]
 pub struct BeliefRef<'a, const K: usize> {
-    slot_of: &'a [u16],
+    index: SlotIndex<'a>,
     cell_of: &'a [u16],
     beta: &'a [Dirichlet<K>],
 }
@@ -204,10 +253,7 @@ impl<'a, const K: usize> BeliefRef<'a, K> {
     /// The slot of a grid cell, if it is a candidate.
     #[inline]
     pub fn slot(&self, cell: usize) -> Option<usize> {
-        match self.slot_of.get(cell) {
-            Some(&s) if s != NO_SLOT => Some(s as usize),
-            _ => None,
-        }
+        self.index.slot(cell)
     }
 
     /// The grid cell of a slot.
@@ -282,7 +328,7 @@ impl<'a, const K: usize> BeliefRef<'a, K> {
 /// A borrowed, capacity-free view of a [`Belief`] that can fuse evidence.
 #[derive(Debug)]
 pub struct BeliefMut<'a, const K: usize> {
-    slot_of: &'a [u16],
+    index: SlotIndex<'a>,
     cell_of: &'a [u16],
     beta: &'a mut [Dirichlet<K>],
 }
@@ -291,7 +337,7 @@ impl<const K: usize> BeliefMut<'_, K> {
     /// The read-only view.
     pub fn view(&self) -> BeliefRef<'_, K> {
         BeliefRef {
-            slot_of: self.slot_of,
+            index: self.index,
             cell_of: self.cell_of,
             beta: self.beta,
         }
@@ -330,13 +376,13 @@ mod tests {
     #[test]
     fn indexes_candidates_densely() {
         let g = grid();
-        let mut b = Belief::<3, 36, 32>::new();
+        let mut b = Belief::<3, 2, 32>::new();
         b.reset(g.view()).unwrap();
         assert_eq!(b.len(), 20); // ring minus 4 corners... all 8-adjacent: 6*6-16
         assert!(b.slot(g.index(2, 2).unwrap()).is_none());
         let c = g.index(0, 0).unwrap();
         assert_eq!(b.cell(b.slot(c).unwrap()), Some(c));
-        let mut small = Belief::<3, 36, 8>::new();
+        let mut small = Belief::<3, 2, 8>::new();
         assert_eq!(
             small.reset(g.view()),
             Err(BeliefError::TooManyCandidates {
@@ -344,6 +390,39 @@ mod tests {
                 capacity: 8
             })
         );
+    }
+
+    #[test]
+    fn slot_is_the_rank_among_candidates() {
+        // Scattered obstacles over four bit-set words: every cell's slot is
+        // its position in the candidate list, and non-candidates have none.
+        let mut g = Grid::<100, 4>::new(10, 10, 0.3, (0.0, 0.0)).unwrap();
+        let mut x = 12345u32;
+        for r in 0..10 {
+            for c in 0..10 {
+                x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                let state = if (x >> 16) % 4 == 0 {
+                    CellState::Occupied
+                } else {
+                    CellState::Free
+                };
+                g.set(c, r, state).unwrap();
+            }
+        }
+        g.derive(None).unwrap();
+        let mut b = Belief::<2, 4, 100>::new();
+        b.reset(g.view()).unwrap();
+        assert!(b.len() > 10);
+        let cands: heapless::Vec<usize, 100> = g.view().candidates().iter().collect();
+        for cell in 0..100 {
+            let want = cands.iter().position(|&c| c == cell);
+            assert_eq!(b.slot(cell), want, "cell {cell}");
+            if let Some(s) = want {
+                assert_eq!(b.cell(s), Some(cell));
+            }
+        }
+        assert_eq!(b.slot(100), None);
+        assert_eq!(b.slot(10_000), None);
     }
 
     #[test]
@@ -361,7 +440,7 @@ mod tests {
     #[test]
     fn maps_and_max() {
         let g = grid();
-        let mut b = Belief::<2, 36, 32>::new();
+        let mut b = Belief::<2, 2, 32>::new();
         b.reset(g.view()).unwrap();
         let c = g.index(0, 3).unwrap();
         for _ in 0..5 {

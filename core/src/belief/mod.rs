@@ -11,4 +11,4 @@ pub mod fusion;
 pub mod map;
 
 pub use dirichlet::Dirichlet;
-pub use map::{Belief, BeliefError, BeliefMut, BeliefRef, NO_SLOT};
+pub use map::{Belief, BeliefError, BeliefMut, BeliefRef, SlotIndex, MAX_SLOTS};

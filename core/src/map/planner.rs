@@ -27,10 +27,12 @@
 //! indexed binary heap it replaced (same 4 bytes per cell), a field on the
 //! 182 × 198 willow_full floor is several times faster.
 //!
-//! The planner keeps the traversable set, the allowed moves and the queue; the
-//! distance fields it computes are the caller's ([`DistanceField`]), so that
-//! two fields (from the robot, for the policies; from the goal, for steering)
-//! are two named things and no caller relies on the planner's last run. A
+//! The planner keeps the traversable set and the queue (a cell's allowed
+//! moves are derived from the traversable bits when it is expanded,
+//! [`Planner::moves_at`]); the distance fields it computes are the caller's
+//! ([`DistanceField`]), so that no caller relies on the planner's last run.
+//! The searcher keeps one field and uses it in turn from the robot (for the
+//! policies) and from the goal (for steering). A
 //! field computed *from the goal* is also the path: from any cell, the next waypoint is the neighbour that
 //! minimises step cost + remaining distance, so a robot pushed off the path
 //! simply continues from where it is.
@@ -77,21 +79,56 @@ impl PlannerConfig {
     }
 }
 
-/// Dijkstra state for an `N`-cell grid: the traversable set, the allowed
-/// moves and the bucket queue's links.
+/// Dijkstra state for an `N`-cell grid: the traversable set and the bucket
+/// queue's links. The allowed moves of a cell are derived from the
+/// traversable bits of its 3 × 3 neighbourhood when it is expanded
+/// ([`Planner::moves_at`]), not stored: a byte per cell less, for about
+/// twenty instructions per settled cell.
 #[derive(Clone, Debug)]
 pub struct Planner<const N: usize, const W: usize> {
     trav: BitSet<W>,
     width: i32,
     height: i32,
-    /// Per cell, bit `k` set if the step to neighbour `k` of
-    /// [`NEIGHBOURS8`] is allowed (from [`Planner::step_allowed`], cached by
-    /// `prepare` so that the searches test one bit).
-    moves: [u8; N],
     /// Bucket list links: `link[NEXT][cell]` and `link[PREV][cell]`; a cell
     /// linking to itself ends (or starts) its list.
     link: [[u16; N]; 2],
     inflation: u8,
+}
+
+/// The allowed moves for each 3 × 3 traversable mask (bit `(dr+1)·3 +
+/// (dc+1)` set if the cell at offset (`dc`, `dr`) is traversable): bit `k`
+/// set if neighbour `k` of [`NEIGHBOURS8`] is traversable and, for a
+/// diagonal, both orthogonal cells are (no corner cutting). 512 bytes of
+/// flash instead of a byte per cell of RAM.
+pub const MOVES_OF: [u8; 512] = moves_table();
+
+const fn moves_table() -> [u8; 512] {
+    let mut t = [0u8; 512];
+    let mut mask = 0;
+    while mask < 512 {
+        let mut m = 0u8;
+        let mut k = 0;
+        while k < 8 {
+            let (dc, dr) = NEIGHBOURS8[k];
+            let ok = if dc != 0 && dr != 0 {
+                mask_has(mask, dc, dr) && mask_has(mask, dc, 0) && mask_has(mask, 0, dr)
+            } else {
+                mask_has(mask, dc, dr)
+            };
+            if ok {
+                m |= 1 << k;
+            }
+            k += 1;
+        }
+        t[mask] = m;
+        mask += 1;
+    }
+    t
+}
+
+/// Whether the 3 × 3 mask has the cell at offset (`dc`, `dr`).
+const fn mask_has(mask: usize, dc: i32, dr: i32) -> bool {
+    mask & (1 << ((dr + 1) * 3 + dc + 1)) != 0
 }
 
 /// Buckets in the ring: a step costs less than two bucket widths.
@@ -115,7 +152,6 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             trav: BitSet::new(),
             width: 0,
             height: 0,
-            moves: [0; N],
             link: [[0; N]; 2],
             inflation: 0,
         }
@@ -140,17 +176,28 @@ impl<const N: usize, const W: usize> Planner<N, W> {
             }
             self.trav.set(i, ok);
         }
-        for i in 0..grid.len().min(N) {
-            let (c, r) = grid.coords(i);
-            let mut m = 0u8;
-            for (k, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
-                let (nc, nr) = (c + dc, r + dr);
-                if grid.index(nc, nr).is_some() && self.step_allowed(c, r, nc, nr) {
-                    m |= 1 << k;
+    }
+
+    /// The allowed moves from `cell`: bit `k` set if the step to neighbour
+    /// `k` of [`NEIGHBOURS8`] is allowed (as [`Planner::step_allowed`]
+    /// says; the target is then on the grid, since off-grid cells are not
+    /// traversable). Nine bit reads make the 3 × 3 traversable mask, and
+    /// [`MOVES_OF`] turns it into moves. A cell off the grid has none.
+    #[inline]
+    pub fn moves_at(&self, cell: usize) -> u8 {
+        if self.width <= 0 || cell >= (self.width * self.height) as usize {
+            return 0;
+        }
+        let (c, r) = ((cell as i32) % self.width, (cell as i32) / self.width);
+        let mut mask = 0usize;
+        for dr in -1..=1 {
+            for dc in -1..=1 {
+                if self.traversable(c + dc, r + dr) {
+                    mask |= 1 << ((dr + 1) * 3 + dc + 1);
                 }
             }
-            self.moves[i] = m;
         }
+        MOVES_OF[mask]
     }
 
     /// The obstacle inflation in cells.
@@ -216,12 +263,12 @@ impl<const N: usize, const W: usize> Planner<N, W> {
                 self.unlink(&mut head, slot, cell);
                 queued -= 1;
                 let d = dist[cell];
-                let moves = self.moves[cell];
+                let moves = self.moves_at(cell);
                 for (i, off) in offsets.iter().enumerate() {
                     if moves & (1 << i) == 0 {
                         continue;
                     }
-                    // An allowed move stays on the grid (`prepare` checked).
+                    // An allowed move stays on the grid (`moves_at`).
                     let j = (cell as isize + off) as usize;
                     if j >= n {
                         continue;
@@ -325,7 +372,7 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         let n = ((self.width * self.height) as usize)
             .min(N)
             .min(field.dist.len());
-        let moves = self.moves[cell];
+        let moves = self.moves_at(cell);
         let mut best: Option<(usize, u32)> = None;
         for (i, off) in self.offsets().iter().enumerate() {
             if moves & (1 << i) == 0 {

@@ -212,13 +212,38 @@ pub const fn canvas(width: usize, height: usize) -> (usize, usize) {
     (width + width % 2, height + height % 2)
 }
 
-/// Bytes of scratch the int8 engine needs for a grid: layer 0's output
-/// (8 planes on the even canvas) and two half-resolution 12-plane buffers.
-/// (`cin` is accepted for symmetry; the input is read in place.)
-pub const fn scratch_len(cin: usize, width: usize, height: usize) -> usize {
+/// Rows of the engine's dilation ring: `d + 1` for the largest dilation,
+/// or the half-resolution height if smaller (slot `r mod (d + 1)` is then
+/// `r`).
+pub const fn ring_rows(half_height: usize) -> usize {
+    let d = DILATIONS[DILATIONS.len() - 1] + 1;
+    if half_height < d {
+        half_height
+    } else {
+        d
+    }
+}
+
+/// Bytes of scratch the int8 engine ([`crate::nn::Int8Net::forward_rows`])
+/// needs for a `width × height` grid and `cells` requested cells: the
+/// half-resolution buffer (`12` bytes per pixel of the even canvas halved,
+/// about 3 bytes per grid cell), the dilation ring ([`ring_rows`] rows of
+/// it), layer 0's two output rows, layer 0's output at the cells (8 bytes
+/// each) and four input rows. About `3 N + 204 ⌈w/2⌉ + 8 cells` bytes: the
+/// in-place trunk replaced one that held layer 0's output and two
+/// half-resolution buffers (`14 N`).
+pub const fn scratch_len(cin: usize, width: usize, height: usize, cells: usize) -> usize {
+    let (we, he) = canvas(width, height);
+    let (hw, hh) = (we / 2, he / 2);
+    CM * hw * hh + ring_rows(hh) * hw * CM + 2 * we * C0 + C0 * cells + 4 * width * cin
+}
+
+/// Bytes of scratch [`crate::nn::Int8Net::forward_reference`] needs: layer
+/// 0's output (8 planes on the even canvas) and two half-resolution
+/// 12-plane buffers.
+pub const fn reference_scratch_len(width: usize, height: usize) -> usize {
     let (we, he) = canvas(width, height);
     let full = we * he;
-    let _ = cin;
     C0 * full + 2 * CM * (full / 4)
 }
 

@@ -1,7 +1,7 @@
 //! The int8 inference engine for the Q-network of [`crate::nn::arch`].
 
 use crate::nn::arch::*;
-use crate::nn::format::{le_i32, parse, TrainedFor, WeightsError, WeightsRecord};
+use crate::nn::format::{le_i32, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord};
 use crate::nn::kernels::{dot3s, pack, rows6};
 
 /// Why a forward pass could not run.
@@ -79,6 +79,7 @@ impl<'a> Int8Net<'a> {
 
     /// Dense forward pass. `input`: `C_in` planes of `width × height` bytes
     /// (`x · 255`), channel-major; `q`: `width × height` i32 Q accumulators.
+    /// `scratch`: [`scratch_len`]`(C_in, width, height, width · height)`.
     pub fn forward(
         &self,
         input: &[u8],
@@ -87,25 +88,13 @@ impl<'a> Int8Net<'a> {
         scratch: &mut [i8],
         q: &mut [i32],
     ) -> Result<(), EngineError> {
-        let n = width * height;
-        if q.len() < n {
-            return Err(EngineError::BadBuffer);
-        }
-        self.trunk(input, width, height, scratch, None)?;
-        for (cell, out) in q.iter_mut().enumerate().take(n) {
-            *out = self.head(scratch, width, height, cell);
-        }
-        Ok(())
+        let planes = Planes::new(input, width, height, self.variant.channels())?;
+        self.run(&planes, width, height, scratch, None, q)
     }
 
-    /// Q accumulators at `cells` only: `q[i]` for `cells[i]`. Every layer
-    /// computes only the outputs the head at those cells depends on (layer
-    /// 5 at the cells' half-resolution pixels, layer 4 at their dilated
-    /// taps, and so on down), and the 1×1 head runs only at the cells, so a
-    /// decision over a few dozen centroids skips the head's 0.71 M MACs and
-    /// most of the last dilated layers. The values equal
-    /// [`Int8Net::forward`]'s at those cells. A cell off the grid is an
-    /// error.
+    /// Q accumulators at `cells` only: `q[i]` for `cells[i]`, from input
+    /// planes in memory (as [`Int8Net::forward`]). See
+    /// [`Int8Net::forward_rows`].
     pub fn forward_cells(
         &self,
         input: &[u8],
@@ -115,63 +104,80 @@ impl<'a> Int8Net<'a> {
         cells: &[u16],
         q: &mut [i32],
     ) -> Result<(), EngineError> {
-        let n = width * height;
-        if q.len() < cells.len() || cells.iter().any(|&c| c as usize >= n) {
-            return Err(EngineError::BadBuffer);
-        }
-        self.trunk(input, width, height, scratch, Some(cells))?;
-        for (out, &cell) in q.iter_mut().zip(cells) {
-            *out = self.head(scratch, width, height, cell as usize);
-        }
-        Ok(())
+        let planes = Planes::new(input, width, height, self.variant.channels())?;
+        self.run(&planes, width, height, scratch, Some(cells), q)
     }
 
-    /// The buffer checks every pass makes: a non-empty grid, `C_in` input
-    /// planes, enough scratch.
-    fn check(
+    /// Q accumulators at `cells` (`q[i]` for `cells[i]`), reading the input
+    /// a row at a time from `input`, so that the input tensor is never
+    /// stored whole. `scratch`: [`scratch_len`]`(C_in, width, height,
+    /// cells.len())`, about 3 bytes per grid cell (see [`scratch_len`]).
+    ///
+    /// Every layer computes only the outputs the head at `cells` depends on
+    /// when the grid is small enough for the sparsity masks (64 × 64): layer
+    /// 5 at the cells' half-resolution pixels, layer 4 at their dilated
+    /// taps, and so on down; the 1×1 head runs only at the cells. The values
+    /// equal [`Int8Net::forward_reference`]'s at those cells (a test holds
+    /// them equal). A cell off the grid is an error.
+    pub fn forward_rows<I: InputRows + ?Sized>(
         &self,
-        input: &[u8],
+        input: &I,
         width: usize,
         height: usize,
-        scratch: &[i8],
+        scratch: &mut [i8],
+        cells: &[u16],
+        q: &mut [i32],
+    ) -> Result<(), EngineError> {
+        self.run(input, width, height, scratch, Some(cells), q)
+    }
+
+    /// The forward pass, in place over one half-resolution buffer.
+    ///
+    /// 1. Layer 0 and the 2×2 max-pool, two full-resolution rows at a time
+    ///    from a ring of four input rows: the pooled 8 channels go to the
+    ///    half-resolution buffer `T` (12 bytes per pixel), and layer 0's
+    ///    output at the requested cells is kept for the head's concat.
+    /// 2. Layers 1–5 in place in `T`, row by row: before output row `r`
+    ///    overwrites input row `r`, the input row is saved in a ring of
+    ///    `d + 1` rows, where output rows `r + 1 … r + d` find it (a 3×3
+    ///    tap at dilation `d` reads input rows `r − d`, `r`, `r + d`; row `r
+    ///    + d` is still unwritten).
+    /// 3. The 1×1 head at each cell.
+    fn run<I: InputRows + ?Sized>(
+        &self,
+        input: &I,
+        width: usize,
+        height: usize,
+        scratch: &mut [i8],
+        cells: Option<&[u16]>,
+        q: &mut [i32],
     ) -> Result<(), EngineError> {
         let cin = self.variant.channels();
         if width == 0 || height == 0 {
             return Err(EngineError::EmptyGrid);
         }
-        if input.len() < cin * width * height {
+        let n = width * height;
+        let ncells = cells.map_or(n, |c| c.len());
+        if q.len() < ncells || cells.is_some_and(|c| c.iter().any(|&c| c as usize >= n)) {
             return Err(EngineError::BadBuffer);
         }
-        if scratch.len() < scratch_len(cin, width, height) {
+        if scratch.len() < scratch_len(cin, width, height, ncells) {
             return Err(EngineError::ScratchTooSmall);
         }
-        Ok(())
-    }
-
-    /// Layers 0–5 into `scratch`: layer 0's output (full canvas) first, then
-    /// two half-resolution buffers, of which the second holds layer 5.
-    fn trunk(
-        &self,
-        input: &[u8],
-        width: usize,
-        height: usize,
-        scratch: &mut [i8],
-        cells: Option<&[u16]>,
-    ) -> Result<(), EngineError> {
-        self.check(input, width, height, scratch)?;
-        let cin = self.variant.channels();
-        let n = width * height;
+        let cell_at = |i: usize| cells.map_or(i, |c| c[i] as usize);
         let (we, he) = canvas(width, height);
         let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
         let half = hw * hh;
         let l = &self.rec.layers;
         // Which outputs each layer must produce for the head at `cells`
-        // (all of them for a dense map): layer 5 at the cells' half-res
-        // pixels, each earlier layer at the taps of the next one's, layer 0
-        // under the pooled pixels layer 1 reads and at the cells themselves.
-        // Skipped outputs are never read, so the Q values are unchanged.
+        // (all of them for a dense map or a grid beyond the masks): layer 5
+        // at the cells' half-res pixels, each earlier layer at the taps of
+        // the next one's, the pool at the pixels layer 1 reads, layer 0
+        // under those and at the cells themselves. Skipped outputs are
+        // never read, so the Q values are unchanged.
         let mut masks = [HalfMask::EMPTY; 6];
+        let mut pooled = HalfMask::EMPTY;
         let mut m0 = FullMask::EMPTY;
         let sparse = match cells {
             Some(cells) if half <= HalfMask::BITS && full <= FullMask::BITS => {
@@ -182,7 +188,7 @@ impl<'a> Int8Net<'a> {
                 for k in (1..5).rev() {
                     masks[k] = masks[k + 1].dilate(hh, hw, DILATIONS[k]);
                 }
-                let pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
+                pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
                 for p in 0..half {
                     if pooled.get(p) {
                         let (r, c) = (p / hw, p % hw);
@@ -200,61 +206,91 @@ impl<'a> Int8Net<'a> {
             _ => false,
         };
         let need = |k: usize| sparse.then_some(&masks[k]);
-        let n0 = sparse.then_some(&m0);
-        // Activations are stored pixel-major (all channels of a pixel
-        // together: `C0` bytes per pixel on the canvas, `CM` at half
-        // resolution), so a tap's channels are whole 32-bit words.
-        let (a0, rest) = scratch.split_at_mut(C0 * full);
-        if cin == 4 {
-            // The four input planes, transposed to one word per pixel in the
-            // half-resolution buffers (free until layer 1; 6·full ≥ 4·n).
-            let tin = &mut rest[..4 * n];
-            for (i, px) in tin.chunks_exact_mut(4).enumerate() {
-                for (ch, b) in px.iter_mut().enumerate() {
-                    *b = input[ch * n + i] as i8;
+        // Scratch: T, the dilation ring, layer 0's two rows, layer 0 at the
+        // cells, the input ring.
+        let (t, rest) = scratch.split_at_mut(CM * half);
+        let (ring, rest) = rest.split_at_mut(ring_rows(hh) * hw * CM);
+        let (l0rows, rest) = rest.split_at_mut(2 * we * C0);
+        let (l0_at, rest) = rest.split_at_mut(C0 * ncells);
+        let row_in = width * cin;
+        let inring = &mut rest[..4 * row_in];
+        let layer0 = Layer0::new(&l[0], cin);
+        let mut produced = 0;
+        for r in 0..hh {
+            // Input rows 2r − 1 … 2r + 2 (those on the grid), slot y mod 4.
+            while produced < height && produced <= 2 * r + 2 {
+                let s = produced % 4;
+                input.row(produced, &mut inring[s * row_in..(s + 1) * row_in]);
+                produced += 1;
+            }
+            for dy in 0..2 {
+                let y = 2 * r + dy;
+                let ring_row = |yy: Option<usize>| {
+                    yy.filter(|&v| v < height)
+                        .map(|v| &inring[(v % 4) * row_in..(v % 4 + 1) * row_in])
+                };
+                let rows = [
+                    ring_row(y.checked_sub(1)),
+                    ring_row(Some(y)),
+                    ring_row(Some(y + 1)),
+                ];
+                let out = &mut l0rows[dy * we * C0..(dy + 1) * we * C0];
+                layer0.row(rows, width, we, |x| !sparse || m0.get(y * we + x), out);
+            }
+            for c in 0..hw {
+                if sparse && !pooled.get(r * hw + c) {
+                    continue;
+                }
+                let p = |dy: usize, dx: usize| (dy * we + 2 * c + dx) * C0;
+                let (p00, p01, p10, p11) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
+                let o = (r * hw + c) * CM;
+                for ch in 0..C0 {
+                    let a = l0rows[p00 + ch].max(l0rows[p01 + ch]);
+                    t[o + ch] = a.max(l0rows[p10 + ch]).max(l0rows[p11 + ch]);
                 }
             }
-            conv3x3_in4(tin, (height, width), (he, we), &l[0], n0, a0);
-        } else {
-            conv3x3_cp::<3>(input, cin, (height, width), (he, we), &l[0], 1, n0, a0);
-        }
-        let (ha, rest) = rest.split_at_mut(CM * half);
-        let hb = &mut rest[..CM * half];
-        // 2x2 max-pool into ha (C0 bytes per pixel).
-        for r in 0..hh {
-            for c in 0..hw {
-                let p = |dr: usize, dc: usize| ((2 * r + dr) * we + 2 * c + dc) * C0;
-                let (p00, p01, p10, p11) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
-                let o = (r * hw + c) * C0;
-                for ch in 0..C0 {
-                    let a = a0[p00 + ch].max(a0[p01 + ch]);
-                    ha[o + ch] = a.max(a0[p10 + ch]).max(a0[p11 + ch]);
+            // Layer 0 at the cells of rows 2r and 2r + 1.
+            let mut keep = |i: usize, cell: usize| {
+                let (cr, cc) = (cell / width, cell % width);
+                let at = ((cr - 2 * r) * we + cc) * C0;
+                l0_at[i * C0..(i + 1) * C0].copy_from_slice(&l0rows[at..at + C0]);
+            };
+            match cells {
+                None => {
+                    for cell in (2 * r * width)..((2 * r + 2).min(height) * width) {
+                        keep(cell, cell);
+                    }
+                }
+                Some(cs) => {
+                    for (i, &cell) in cs.iter().enumerate() {
+                        if cell as usize / width / 2 == r {
+                            keep(i, cell as usize);
+                        }
+                    }
                 }
             }
         }
         let hs = (hh, hw);
-        conv3x3_words::<{ C0 / 4 }, 32>(ha, hs, hs, &l[1], DILATIONS[0], need(1), hb);
-        conv3x3_words::<{ CM / 4 }, 32>(hb, hs, hs, &l[2], DILATIONS[1], need(2), ha);
-        conv3x3_words::<{ CM / 4 }, 32>(ha, hs, hs, &l[3], DILATIONS[2], need(3), hb);
-        conv3x3_words::<{ CM / 4 }, 32>(hb, hs, hs, &l[4], DILATIONS[3], need(4), ha);
-        conv3x3_words::<{ CM / 4 }, 32>(ha, hs, hs, &l[5], DILATIONS[4], need(5), hb);
+        conv_in_place::<{ C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
+        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
+        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
+        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
+        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
+        for (i, out) in q.iter_mut().enumerate().take(ncells) {
+            let cell = cell_at(i);
+            let (r, c) = (cell / width, cell % width);
+            let at5 = ((r / 2) * hw + c / 2) * CM;
+            *out = self.head(&l0_at[i * C0..(i + 1) * C0], &t[at5..at5 + CM]);
+        }
         Ok(())
     }
 
-    /// Layers 6–7 at one cell, from the trunk in `scratch`: a 1×1 conv over
-    /// [layer 0 (8), upsampled layer 5 (12)], then a 1×1 conv to Q.
-    fn head(&self, scratch: &[i8], width: usize, height: usize, cell: usize) -> i32 {
-        let (we, he) = canvas(width, height);
-        let full = we * he;
-        let (hw, hh) = (we / 2, he / 2);
-        let half = hw * hh;
-        let (r, c) = (cell / width, cell % width);
-        let hb = &scratch[C0 * full + CM * half..];
+    /// Layers 6–7 at one cell: a 1×1 conv over [layer 0 (8), upsampled
+    /// layer 5 (12)], then a 1×1 conv to Q.
+    fn head(&self, l0: &[i8], l5: &[i8]) -> i32 {
         let mut f = [0i8; C0 + CM];
-        let at0 = (r * we + c) * C0;
-        f[..C0].copy_from_slice(&scratch[at0..at0 + C0]);
-        let at5 = ((r / 2) * hw + c / 2) * CM;
-        f[C0..].copy_from_slice(&hb[at5..at5 + CM]);
+        f[..C0].copy_from_slice(l0);
+        f[C0..].copy_from_slice(l5);
         let (l6, l7) = (&self.rec.layers[6], &self.rec.layers[7]);
         let mut acc7 = le_i32(l7.bias, 0);
         for (o, w7) in l7.weights.iter().enumerate().take(CH) {
@@ -266,13 +302,13 @@ impl<'a> Int8Net<'a> {
             let h = requantize(acc, le_i32(l6.multiplier, o), l6.shift[o], 0, 127);
             acc7 += (*w7 as i8) as i32 * h as i32;
         }
-        let _ = hh;
         acc7
     }
 
     /// The reference forward pass: the architecture's loops written out
-    /// plainly, one multiply-accumulate at a time. [`Int8Net::forward`]
-    /// computes the same integers faster; a test holds them equal.
+    /// plainly, one multiply-accumulate at a time, over whole planes
+    /// (scratch: [`reference_scratch_len`]). [`Int8Net::forward`] computes
+    /// the same integers faster and in place; a test holds them equal.
     pub fn forward_reference(
         &self,
         input: &[u8],
@@ -281,8 +317,11 @@ impl<'a> Int8Net<'a> {
         scratch: &mut [i8],
         q: &mut [i32],
     ) -> Result<(), EngineError> {
-        self.check(input, width, height, scratch)?;
         let cin = self.variant.channels();
+        Planes::new(input, width, height, cin)?;
+        if scratch.len() < reference_scratch_len(width, height) {
+            return Err(EngineError::ScratchTooSmall);
+        }
         if q.len() < width * height {
             return Err(EngineError::BadBuffer);
         }
@@ -340,6 +379,66 @@ impl<'a> Int8Net<'a> {
     }
 }
 
+/// The network's input, a row at a time: [`InputRows::row`] writes row `y`
+/// of the `C_in` input channels, pixel-major (`out[x · C_in + ch]`, the
+/// byte `x · 255` stored as its `i8` bit pattern, `v as i8`), for every
+/// column `x` of the grid. The engine asks for each row once, in order, so
+/// the whole tensor is never stored (see [`Int8Net::forward_rows`]).
+pub trait InputRows {
+    /// Write row `y` into `out` (`width · C_in` bytes).
+    fn row(&self, y: usize, out: &mut [i8]);
+}
+
+/// Input planes in memory (`C_in` planes of `width × height` bytes,
+/// channel-major) as [`InputRows`].
+#[derive(Clone, Copy, Debug)]
+pub struct Planes<'a> {
+    data: &'a [u8],
+    width: usize,
+    height: usize,
+    channels: usize,
+}
+
+impl<'a> Planes<'a> {
+    /// The planes in `data`; an error if it is shorter than `channels ×
+    /// width × height`.
+    pub fn new(
+        data: &'a [u8],
+        width: usize,
+        height: usize,
+        channels: usize,
+    ) -> Result<Self, EngineError> {
+        if width == 0 || height == 0 {
+            return Err(EngineError::EmptyGrid);
+        }
+        if data.len() < channels * width * height {
+            return Err(EngineError::BadBuffer);
+        }
+        Ok(Self {
+            data,
+            width,
+            height,
+            channels,
+        })
+    }
+}
+
+impl InputRows for Planes<'_> {
+    fn row(&self, y: usize, out: &mut [i8]) {
+        let n = self.width * self.height;
+        let base = y * self.width;
+        for (x, px) in out
+            .chunks_exact_mut(self.channels)
+            .enumerate()
+            .take(self.width)
+        {
+            for (ch, b) in px.iter_mut().enumerate() {
+                *b = self.data[ch * n + base + x] as i8;
+            }
+        }
+    }
+}
+
 /// A bit per pixel of a layer's output, `32·W` pixels at most (larger
 /// grids run densely).
 #[derive(Clone, Copy)]
@@ -347,8 +446,8 @@ struct Mask<const W: usize>([u32; W]);
 
 /// Half-resolution layers: up to 1024 pixels (a 64 × 64 grid).
 type HalfMask = Mask<32>;
-/// Layer 0 on the canvas: up to 2304 pixels (a 48 × 48 grid).
-type FullMask = Mask<72>;
+/// Layer 0 on the canvas: up to 4096 pixels (a 64 × 64 grid).
+type FullMask = Mask<128>;
 
 impl<const W: usize> Mask<W> {
     const BITS: usize = 32 * W;
@@ -388,160 +487,226 @@ impl<const W: usize> Mask<W> {
     }
 }
 
-/// Layer 0 over the input planes (channel-major bytes) with `cin ≤ 2·P`
-/// channels in `P` two-lane words: a 3×3 convolution with zero padding,
-/// dilation `d`, ReLU and requantisation, written pixel-major (`cout` bytes
-/// per pixel). Used for the 5-channel variant ([`conv3x3_in4`] takes the
-/// 4-channel one); the plain loops are [`conv3x3_reference`].
-///
-/// Per output pixel, the nine taps' input values are gathered once into a
-/// column of i16 pairs (`im2col`, zeros outside the input), and every output
-/// channel is a dot product of that column with its i16 weight pairs
-/// ([`crate::nn::kernels::dot3s`]). Zero columns add nothing, and integer sums do not depend on
-/// order, so the outputs equal the reference's (a test in
-/// `tests/tests/quant.rs` checks).
-#[allow(clippy::too_many_arguments)]
-fn conv3x3_cp<const P: usize>(
-    input: &[u8],
+/// Bias, requantisation multiplier and shift per output channel.
+struct Requant {
+    cout: usize,
+    bias: [i32; CM],
+    mult: [i32; CM],
+    shift: [u8; CM],
+}
+
+impl Requant {
+    fn new(l: &LayerRecord<'_>) -> Self {
+        let cout = (l.cout as usize).min(CM);
+        let mut r = Requant {
+            cout,
+            bias: [0; CM],
+            mult: [0; CM],
+            shift: [0; CM],
+        };
+        for o in 0..cout {
+            r.bias[o] = le_i32(l.bias, o);
+            r.mult[o] = le_i32(l.multiplier, o);
+            r.shift[o] = l.shift[o];
+        }
+        r
+    }
+
+    #[inline]
+    fn out(&self, o: usize, acc: i32) -> i8 {
+        requantize(acc, self.mult[o], self.shift[o], 0, 127)
+    }
+}
+
+/// Layer 0's weights, packed for its kernel: for 4 input channels one
+/// input word per tap split into two lane words (bytes 0, 2 and 1, 3, as in
+/// [`conv_in_place`]), 18 words per output; for 5 channels three i16
+/// channel pairs per tap, 27 words per output.
+struct Layer0 {
     cin: usize,
-    (ih, iw): (usize, usize),
-    (oh, ow): (usize, usize),
-    l: &crate::nn::format::LayerRecord<'_>,
-    d: usize,
-    need: Option<&FullMask>,
-    out: &mut [i8],
-) {
-    let cout = (l.cout as usize).min(CM);
-    let plane = ih * iw;
-    let wt = |o: usize, ci: usize, t: usize| -> i16 {
-        if ci < cin {
-            l.weights[(o * cin + ci) * 9 + t] as i8 as i16
-        } else {
-            0
-        }
-    };
-    // Weights as i16 pairs, [o][tap][channel pair].
-    let mut w = [[[0u32; P]; 9]; CM];
-    for (o, wo) in w.iter_mut().enumerate().take(cout) {
-        for (t, wtap) in wo.iter_mut().enumerate() {
-            for (p, x) in wtap.iter_mut().enumerate() {
-                *x = pack(wt(o, 2 * p, t), wt(o, 2 * p + 1, t));
+    w: [[u32; 27]; CM],
+    rq: Requant,
+    /// Each output's value over an all-zero neighbourhood (its bias).
+    at_bias: [i8; CM],
+}
+
+impl Layer0 {
+    fn new(l: &LayerRecord<'_>, cin: usize) -> Self {
+        let rq = Requant::new(l);
+        let wt = |o: usize, ci: usize, t: usize| -> i16 {
+            if ci < cin {
+                l.weights[(o * cin + ci) * 9 + t] as i8 as i16
+            } else {
+                0
             }
-        }
-    }
-    let mut bias = [0i32; CM];
-    let mut mult = [0i32; CM];
-    for o in 0..cout {
-        bias[o] = le_i32(l.bias, o);
-        mult[o] = le_i32(l.multiplier, o);
-    }
-    let at = |ci: usize, src: usize| -> i16 {
-        if ci < cin {
-            input[ci * plane + src] as i16
-        } else {
-            0
-        }
-    };
-    // All nine taps every time: a tap outside the input is a zero column
-    // (this layer runs at full resolution with dilation 1, so only the
-    // border pixels have any).
-    let mut col = [[0u32; P]; 9];
-    let mut acc = [0i32; CM];
-    for r in 0..oh {
-        for c in 0..ow {
-            if need.is_some_and(|m| !m.get(r * ow + c)) {
-                continue;
-            }
-            for ky in 0..3 {
-                let rr = (r + ky * d).checked_sub(d).filter(|&v| v < ih);
-                for kx in 0..3 {
-                    let cc = (c + kx * d).checked_sub(d).filter(|&v| v < iw);
-                    let tap = &mut col[ky * 3 + kx];
-                    match (rr, cc) {
-                        (Some(rr), Some(cc)) => {
-                            let src = rr * iw + cc;
-                            for (p, x) in tap.iter_mut().enumerate() {
-                                *x = pack(at(2 * p, src), at(2 * p + 1, src));
-                            }
-                        }
-                        _ => *tap = [0; P],
+        };
+        let mut w = [[0u32; 27]; CM];
+        for (o, wo) in w.iter_mut().enumerate().take(rq.cout) {
+            for t in 0..9 {
+                if cin == 4 {
+                    wo[2 * t] = pack(wt(o, 0, t), wt(o, 2, t));
+                    wo[2 * t + 1] = pack(wt(o, 1, t), wt(o, 3, t));
+                } else {
+                    for p in 0..3 {
+                        wo[3 * t + p] = pack(wt(o, 2 * p, t), wt(o, 2 * p + 1, t));
                     }
                 }
             }
-            let cf = col.as_flattened();
-            for (o, (a, wo)) in acc.iter_mut().zip(w.iter()).enumerate().take(cout) {
-                *a = dot3s(cf, wo.as_flattened(), bias[o]);
+        }
+        let mut at_bias = [0i8; CM];
+        for (o, a) in at_bias.iter_mut().enumerate().take(rq.cout) {
+            *a = rq.out(o, rq.bias[o]);
+        }
+        Layer0 {
+            cin,
+            w,
+            rq,
+            at_bias,
+        }
+    }
+
+    /// One output row of layer 0 (3×3, dilation 1, zero padding, ReLU):
+    /// `rows` are the input rows above, at and below (pixel-major, `None`
+    /// off the grid), `iw` the grid's width, `ow` the canvas width; outputs
+    /// for which `need(x)` is false are skipped. `out`: `ow · C0` bytes.
+    ///
+    /// Per output pixel the nine taps' values are gathered into a column of
+    /// i16 pairs (`im2col`, zeros outside the input), and every output
+    /// channel is a dot product of that column with its weight pairs
+    /// ([`crate::nn::kernels::dot3s`]); a neighbourhood of zeros (free
+    /// space away from walls and candidates) is its bias. Integer sums do
+    /// not depend on order, so the outputs equal the reference's.
+    fn row(
+        &self,
+        rows: [Option<&[i8]>; 3],
+        iw: usize,
+        ow: usize,
+        need: impl Fn(usize) -> bool,
+        out: &mut [i8],
+    ) {
+        const LO: u32 = 0x00FF_00FF;
+        let cout = self.rq.cout;
+        let cin = self.cin;
+        let words = if cin == 4 { 18 } else { 27 };
+        let mut col = [0u32; 27];
+        for c in 0..ow {
+            if !need(c) {
+                continue;
             }
-            let px = (r * ow + c) * cout;
-            for o in 0..cout {
-                out[px + o] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
+            for (ky, row) in rows.iter().enumerate() {
+                for kx in 0..3 {
+                    let t = ky * 3 + kx;
+                    let px = row.zip((c + kx).checked_sub(1).filter(|&v| v < iw));
+                    if cin == 4 {
+                        let x = match px {
+                            Some((row, cc)) => {
+                                let b = &row[cc * 4..cc * 4 + 4];
+                                u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
+                            }
+                            None => 0,
+                        };
+                        col[2 * t] = x & LO;
+                        col[2 * t + 1] = (x >> 8) & LO;
+                    } else {
+                        for p in 0..3 {
+                            col[3 * t + p] = match px {
+                                Some((row, cc)) => {
+                                    let at = |ci: usize| {
+                                        if ci < cin {
+                                            row[cc * cin + ci] as u8 as i16
+                                        } else {
+                                            0
+                                        }
+                                    };
+                                    pack(at(2 * p), at(2 * p + 1))
+                                }
+                                None => 0,
+                            };
+                        }
+                    }
+                }
+            }
+            let px = c * cout;
+            if col[..words].iter().all(|&x| x == 0) {
+                out[px..px + cout].copy_from_slice(&self.at_bias[..cout]);
+                continue;
+            }
+            for (o, wo) in self.w.iter().enumerate().take(cout) {
+                let acc = dot3s(&col[..words], &wo[..words], self.rq.bias[o]);
+                out[px + o] = self.rq.out(o, acc);
             }
         }
     }
 }
 
-/// 3×3 convolution with zero padding, dilation `d`, ReLU and
-/// requantisation over pixel-major activations of `4·Q` channels (`Q` words
-/// per pixel; input `ih × iw`, output `oh × ow`, reading zeros outside the
-/// input), to `cout` channels per pixel. Layers 1–5, and layer 0 for the
-/// 4-channel input once transposed to pixel-major bytes.
+/// A 3×3 convolution with zero padding, dilation `d`, ReLU and
+/// requantisation, in place over the half-resolution buffer `t` (`CM`
+/// bytes per pixel, of which the input uses the first `4·Q`), with `ring`
+/// ([`ring_rows`] rows) holding the input rows already overwritten. Layers
+/// 1–5. Outputs not in `need` are skipped (they keep the input's bytes,
+/// which no later layer reads).
 ///
-/// Activations are ReLU outputs in `[0, 127]` (input bytes: `[0, 255]`),
-/// both non-negative, so a word's four bytes split
-/// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x & 0x00FF00FF`)
-/// and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). The weights are packed in
-/// the same lane order; each output is then a dot product over the valid
-/// taps' `2·Q` lane words.
-fn conv3x3_words<const Q: usize, const MW: usize>(
-    input: &[i8],
-    (ih, iw): (usize, usize),
-    (oh, ow): (usize, usize),
-    l: &crate::nn::format::LayerRecord<'_>,
+/// Activations are ReLU outputs in `[0, 127]`, so a word's four bytes split
+/// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x &
+/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). The weights are
+/// packed in the same lane order; each output is then a dot product over the
+/// valid taps' `2·Q` lane words, tap by tap ([`crate::nn::kernels::rows6`]).
+fn conv_in_place<const Q: usize>(
+    t: &mut [i8],
+    ring: &mut [i8],
+    (hh, hw): (usize, usize),
+    l: &LayerRecord<'_>,
     d: usize,
-    need: Option<&Mask<MW>>,
-    out: &mut [i8],
+    need: Option<&HalfMask>,
 ) {
     const LO: u32 = 0x00FF_00FF;
     let cin = 4 * Q;
-    let cout = (l.cout as usize).min(CM);
+    let rq = Requant::new(l);
+    let cout = rq.cout;
     let wt =
         |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * cin + ci) * 9 + t] as i8 as i16 };
     // [tap][o][2q]: lanes (4q, 4q+2), then (4q+1, 4q+3); words past 2Q are
     // zero (layer 1 has 8 channels, 4 words of 6).
     let mut wp = [[[0u32; 6]; CM]; 9];
-    for (t, wtap) in wp.iter_mut().enumerate() {
+    for (tap, wtap) in wp.iter_mut().enumerate() {
         for (o, wo) in wtap.iter_mut().enumerate().take(cout) {
             for q in 0..Q {
-                wo[2 * q] = pack(wt(o, 4 * q, t), wt(o, 4 * q + 2, t));
-                wo[2 * q + 1] = pack(wt(o, 4 * q + 1, t), wt(o, 4 * q + 3, t));
+                wo[2 * q] = pack(wt(o, 4 * q, tap), wt(o, 4 * q + 2, tap));
+                wo[2 * q + 1] = pack(wt(o, 4 * q + 1, tap), wt(o, 4 * q + 3, tap));
             }
         }
     }
-    let mut bias = [0i32; CM];
-    let mut mult = [0i32; CM];
-    for o in 0..cout {
-        bias[o] = le_i32(l.bias, o);
-        mult[o] = le_i32(l.multiplier, o);
-    }
+    let rb = hw * CM;
+    let slots = d + 1;
     let mut col = [[0u32; 6]; 9];
     let mut taps = [0usize; 9];
     let mut acc = [0i32; CM];
-    for r in 0..oh {
-        for c in 0..ow {
-            if need.is_some_and(|m| !m.get(r * ow + c)) {
+    for r in 0..hh {
+        let slot = r % slots;
+        ring[slot * rb..(slot + 1) * rb].copy_from_slice(&t[r * rb..(r + 1) * rb]);
+        let (head, tail) = t.split_at_mut((r + 1) * rb);
+        let out = &mut head[r * rb..];
+        let ring = &*ring;
+        let above = r
+            .checked_sub(d)
+            .map(|a| &ring[(a % slots) * rb..(a % slots + 1) * rb]);
+        let mid = Some(&ring[slot * rb..(slot + 1) * rb]);
+        let below = (r + d < hh).then(|| &tail[(d - 1) * rb..d * rb]);
+        let rows = [above, mid, below];
+        for c in 0..hw {
+            if need.is_some_and(|m| !m.get(r * hw + c)) {
                 continue;
             }
             let mut nt = 0;
-            for ky in 0..3 {
-                let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < ih) else {
+            for (ky, row) in rows.iter().enumerate() {
+                let Some(row) = row else {
                     continue;
                 };
                 for kx in 0..3 {
-                    let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < iw) else {
+                    let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < hw) else {
                         continue;
                     };
-                    let at = rr * iw + cc;
-                    let src = &input[at * cin..(at + 1) * cin];
+                    let src = &row[cc * CM..cc * CM + cin];
                     for (q, x) in src.chunks_exact(4).enumerate() {
                         let x =
                             u32::from_le_bytes([x[0] as u8, x[1] as u8, x[2] as u8, x[3] as u8]);
@@ -552,88 +717,13 @@ fn conv3x3_words<const Q: usize, const MW: usize>(
                     nt += 1;
                 }
             }
-            // Tap by tap: the tap's lane words stay in registers while every
-            // output channel accumulates its dot product with them.
-            acc[..cout].copy_from_slice(&bias[..cout]);
-            for (k, &t) in taps.iter().enumerate().take(nt) {
-                rows6(&col[k], wp[t.min(8)].as_flattened(), &mut acc[..cout]);
+            acc[..cout].copy_from_slice(&rq.bias[..cout]);
+            for (k, &tap) in taps.iter().enumerate().take(nt) {
+                rows6(&col[k], wp[tap.min(8)].as_flattened(), &mut acc[..cout]);
             }
-            let px = (r * ow + c) * cout;
+            let px = c * CM;
             for o in 0..cout {
-                out[px + o] = requantize(acc[o], mult[o], l.shift[o], 0, 127);
-            }
-        }
-    }
-}
-
-/// Layer 0 for four input channels, transposed to one word per pixel: a
-/// 3×3 convolution (dilation 1) with zero padding, ReLU and requantisation,
-/// to `cout` bytes per output pixel. Each tap is one input word split into
-/// two lane words (bytes 0, 2 and 1, 3, as in [`conv3x3_words`]); all nine
-/// taps (zero outside the input) make an 18-word column, and each output
-/// is one [`crate::nn::kernels::dot3s`] over it.
-fn conv3x3_in4(
-    input: &[i8],
-    (ih, iw): (usize, usize),
-    (oh, ow): (usize, usize),
-    l: &crate::nn::format::LayerRecord<'_>,
-    need: Option<&FullMask>,
-    out: &mut [i8],
-) {
-    const LO: u32 = 0x00FF_00FF;
-    let cout = (l.cout as usize).min(CM);
-    let wt =
-        |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * 4 + ci) * 9 + t] as i8 as i16 };
-    let mut w = [[0u32; 18]; CM];
-    for (o, wo) in w.iter_mut().enumerate().take(cout) {
-        for t in 0..9 {
-            wo[2 * t] = pack(wt(o, 0, t), wt(o, 2, t));
-            wo[2 * t + 1] = pack(wt(o, 1, t), wt(o, 3, t));
-        }
-    }
-    let mut bias = [0i32; CM];
-    let mut mult = [0i32; CM];
-    for o in 0..cout {
-        bias[o] = le_i32(l.bias, o);
-        mult[o] = le_i32(l.multiplier, o);
-    }
-    let mut at_bias = [0i8; CM];
-    for o in 0..cout {
-        at_bias[o] = requantize(bias[o], mult[o], l.shift[o], 0, 127);
-    }
-    let mut col = [0u32; 18];
-    for r in 0..oh {
-        for c in 0..ow {
-            if need.is_some_and(|m| !m.get(r * ow + c)) {
-                continue;
-            }
-            for ky in 0..3 {
-                let rr = (r + ky).checked_sub(1).filter(|&v| v < ih);
-                for kx in 0..3 {
-                    let cc = (c + kx).checked_sub(1).filter(|&v| v < iw);
-                    let x = match (rr, cc) {
-                        (Some(rr), Some(cc)) => {
-                            let a = (rr * iw + cc) * 4;
-                            let b = &input[a..a + 4];
-                            u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
-                        }
-                        _ => 0,
-                    };
-                    let t = ky * 3 + kx;
-                    col[2 * t] = x & LO;
-                    col[2 * t + 1] = (x >> 8) & LO;
-                }
-            }
-            let px = (r * ow + c) * cout;
-            if col.iter().all(|&x| x == 0) {
-                // Nothing around this pixel (free space away from walls and
-                // candidates): every output is its bias, requantised.
-                out[px..px + cout].copy_from_slice(&at_bias[..cout]);
-                continue;
-            }
-            for (o, wo) in w.iter().enumerate().take(cout) {
-                let acc = dot3s(&col, wo, bias[o]);
-                out[px + o] = requantize(acc, mult[o], l.shift[o], 0, 127);
+                out[px + o] = rq.out(o, acc[o]);
             }
         }
     }
@@ -696,8 +786,8 @@ pub struct Int8Q<'a, 's> {
 }
 
 impl<'a, 's> Int8Q<'a, 's> {
-    /// Wrap a network with scratch (≥ [`scratch_len`]) and an accumulator
-    /// buffer (≥ cells).
+    /// Wrap a network with scratch (≥ [`scratch_len`] for the grid and the
+    /// most cells asked for) and an accumulator buffer (≥ those cells).
     pub fn new(net: Int8Net<'a>, scratch: &'s mut [i8], acc: &'s mut [i32]) -> Self {
         Self { net, scratch, acc }
     }
@@ -712,26 +802,29 @@ impl crate::nn::QNetwork for Int8Q<'_, '_> {
     fn channels(&self) -> usize {
         self.net.variant().channels()
     }
-    fn q_map(
+    fn q_cells(
         &mut self,
-        input: &[u8],
+        input: &dyn InputRows,
         width: u16,
         height: u16,
+        cells: &[u16],
         q: &mut [f32],
     ) -> Result<(), EngineError> {
-        let n = width as usize * height as usize;
-        if q.len() < n || self.acc.len() < n {
+        let k = cells.len();
+        if q.len() < k || self.acc.len() < k {
             return Err(EngineError::BadBuffer);
         }
-        self.net.forward(
+        let acc = &mut self.acc[..k];
+        self.net.forward_rows(
             input,
             width as usize,
             height as usize,
             self.scratch,
-            self.acc,
+            cells,
+            acc,
         )?;
         let s = self.net.q_scale();
-        for (o, &a) in q.iter_mut().zip(self.acc.iter()).take(n) {
+        for (o, &a) in q.iter_mut().zip(acc.iter()) {
             *o = a as f32 * s;
         }
         Ok(())

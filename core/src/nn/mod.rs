@@ -12,39 +12,58 @@ pub mod format;
 pub mod kernels;
 
 pub use arch::*;
-pub use engine::{EngineError, Int8Net, Int8Q};
+pub use engine::{EngineError, InputRows, Int8Net, Int8Q, Planes};
 
-/// A Q-network for BBDPS: maps the tensor `T_t` (`channels()` planes of
-/// `width × height` bytes, see the policy layer's `tensor::write_tensor_u8`) to a dense
-/// Q-map over the grid's cells.
+/// A Q-network for BBDPS: maps the tensor `T_t` (`channels()` channels
+/// over a `width × height` grid, see the policy layer's
+/// `tensor::TensorRows`) to Q values at the cells BBDPS asks for (the
+/// selectable centroids).
+///
+/// The input is given as rows ([`InputRows`]), so that a network that
+/// streams it (the int8 engine, [`Int8Net::forward_rows`]) never needs the
+/// whole `C × N`-byte tensor in memory; one that wants it whole reads every
+/// row ([`read_planes`]).
 pub trait QNetwork {
     /// Why a forward pass failed.
     type Error;
-    /// Input planes the network reads (4 or 5).
+    /// Input channels the network reads (4 or 5).
     fn channels(&self) -> usize;
-    /// Fill `q[..width * height]` from `input`.
-    fn q_map(
-        &mut self,
-        input: &[u8],
-        width: u16,
-        height: u16,
-        q: &mut [f32],
-    ) -> Result<(), Self::Error>;
-    /// Fill `q[cell]` for every cell in `cells` (other entries of `q` are
-    /// unspecified afterwards). BBDPS only reads Q at the selectable
-    /// centroids, so a network may skip the rest; the default computes the
-    /// dense map.
+    /// Fill `q[i]` with the Q value at `cells[i]` for every `i`.
     fn q_cells(
         &mut self,
-        input: &[u8],
+        input: &dyn InputRows,
         width: u16,
         height: u16,
         cells: &[u16],
         q: &mut [f32],
-    ) -> Result<(), Self::Error> {
-        let _ = cells;
-        self.q_map(input, width, height, q)
+    ) -> Result<(), Self::Error>;
+}
+
+/// Read every row of `input` into `out` as channel-major planes (`channels`
+/// planes of `width × height` bytes), the layout of
+/// [`Int8Net::forward`]. `row` is a caller buffer of `width · channels`
+/// bytes. Returns `false` (writing nothing) if a buffer is too short.
+pub fn read_planes(
+    input: &dyn InputRows,
+    width: usize,
+    height: usize,
+    channels: usize,
+    row: &mut [i8],
+    out: &mut [u8],
+) -> bool {
+    let n = width * height;
+    if row.len() < width * channels || out.len() < channels * n || channels == 0 {
+        return false;
     }
+    for y in 0..height {
+        input.row(y, &mut row[..width * channels]);
+        for (x, px) in row.chunks_exact(channels).enumerate().take(width) {
+            for (ch, &b) in px.iter().enumerate() {
+                out[ch * n + y * width + x] = b as u8;
+            }
+        }
+    }
+    true
 }
 
 /// A [`QNetwork`] that always fails: for builds without a trained network.
@@ -57,7 +76,14 @@ impl QNetwork for NoNetwork {
     fn channels(&self) -> usize {
         4
     }
-    fn q_map(&mut self, _: &[u8], _: u16, _: u16, _: &mut [f32]) -> Result<(), ()> {
+    fn q_cells(
+        &mut self,
+        _: &dyn InputRows,
+        _: u16,
+        _: u16,
+        _: &[u16],
+        _: &mut [f32],
+    ) -> Result<(), ()> {
         Err(())
     }
 }

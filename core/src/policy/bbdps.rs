@@ -1,92 +1,94 @@
 //! Bayesian Belief-Driven Policy Search (Sec. III-C c-d): the masked Q-map
 //! of a [`QNetwork`], eq. (q_mask).
 
-use super::tensor::write_tensor_u8;
+use super::tensor::TensorRows;
 use super::{epsilon_greedy, random_selectable, Choice, Context, Policy};
 use crate::map::cluster::MAX_CLUSTERS;
-use crate::nn::arch::MAX_IN;
 use crate::nn::QNetwork;
 use crate::util::rng::Rng;
 
 /// Bayesian Belief-Driven Policy Search (Sec. III-C c-d): the goal is
 /// `argmax` of the masked Q-map, eq. (q_mask), over the admissible centroids.
 ///
-/// Owns its input (`5 × N` bytes) and Q (`N` floats) buffers. If the network
-/// fails, it falls back to the nearest admissible centroid (PCSS's choice) and
-/// counts the failure.
+/// Eq. (q_mask) sets Q to −∞ outside the admissible centroids, so only Q at
+/// those centroids matters: the network is asked for them alone
+/// ([`QNetwork::q_cells`]), and it reads the tensor `T_t` a row at a time
+/// ([`TensorRows`]). So BBDPS owns no per-cell buffer: its memory is the
+/// network's scratch plus a Q value per cluster. If the network fails, it
+/// falls back to the nearest admissible centroid (PCSS's choice) and counts
+/// the failure.
 #[derive(Clone, Debug)]
-pub struct Bbdps<Q, const N: usize> {
+pub struct Bbdps<Q> {
     /// The network.
     pub net: Q,
-    tensor: [[u8; N]; MAX_IN],
-    q: [f32; N],
+    /// The centroids asked for at the last decision, and their Q values.
+    cells: [u16; MAX_CLUSTERS],
+    q: [f32; MAX_CLUSTERS],
+    asked: usize,
     /// Forward passes that failed.
     pub failures: u32,
 }
 
-impl<Q, const N: usize> Bbdps<Q, N> {
+impl<Q> Bbdps<Q> {
     /// Wrap a network.
     pub const fn new(net: Q) -> Self {
         Self {
             net,
-            tensor: [[0; N]; MAX_IN],
-            q: [0.0; N],
+            cells: [0; MAX_CLUSTERS],
+            q: [0.0; MAX_CLUSTERS],
+            asked: 0,
             failures: 0,
         }
     }
-    /// The last Q-map. With a network that computes only the requested
-    /// cells ([`QNetwork::q_cells`]), only the selectable centroids' entries
-    /// are from the last decision.
-    pub fn q_values(&self) -> &[f32; N] {
-        &self.q
-    }
-    /// The last input, channel-major; only the first `grid.len()` bytes of
-    /// each plane, and only the network's channels, are meaningful.
-    pub fn tensor(&self) -> &[[u8; N]; MAX_IN] {
-        &self.tensor
+    /// The last decision's selectable centroids (cells) and their Q values
+    /// (meaningful only if that forward pass succeeded).
+    pub fn q_values(&self) -> impl Iterator<Item = (usize, f32)> + '_ {
+        self.cells[..self.asked]
+            .iter()
+            .zip(&self.q[..self.asked])
+            .map(|(&c, &q)| (c as usize, q))
     }
 }
 
-impl<Q: QNetwork, const K: usize, const N: usize> Policy<K> for Bbdps<Q, N> {
+impl<Q: QNetwork, const K: usize> Policy<K> for Bbdps<Q> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
-        let n = ctx.grid.len();
-        let ch = self.net.channels();
-        // The input planes are packed at stride n (not N) for the network.
-        let flat = self.tensor.as_flattened_mut();
-        let written = write_tensor_u8(
+        let tensor = TensorRows::new(
             ctx.grid,
             ctx.belief,
             ctx.robot_field,
             ctx.target,
             ctx.robot_cell,
-            ch,
-            flat,
-        )
-        .is_ok();
+            self.net.channels(),
+        );
         // ε is drawn first, so an exploratory decision skips the forward pass.
-        if written && ctx.epsilon > 0.0 && rng.unit() < ctx.epsilon {
+        if tensor.is_ok() && ctx.epsilon > 0.0 && rng.unit() < ctx.epsilon {
             return random_selectable(ctx, rng);
         }
-        // Q is read only at the selectable clusters' centroids.
-        let mut cells = [0u16; MAX_CLUSTERS];
+        // Q is read only at the selectable clusters' centroids; `slot[m]`
+        // is cluster m's index among them.
+        let mut slot = [u16::MAX; MAX_CLUSTERS];
         let mut nc = 0;
         for m in 0..ctx.clusters.len().min(MAX_CLUSTERS) {
             if let (true, Some(c)) = (ctx.selectable(m), ctx.clusters.centroid(m)) {
-                cells[nc] = c as u16;
+                self.cells[nc] = c as u16;
+                slot[m] = nc as u16;
                 nc += 1;
             }
         }
-        let ok = written
-            && self
+        self.asked = nc;
+        let ok = match &tensor {
+            Ok(t) => self
                 .net
                 .q_cells(
-                    &flat[..ch * n],
-                    ctx.grid.width(),
-                    ctx.grid.height(),
-                    &cells[..nc],
-                    &mut self.q[..n],
+                    t,
+                    ctx.grid.width() as u16,
+                    ctx.grid.height() as u16,
+                    &self.cells[..nc],
+                    &mut self.q[..nc],
                 )
-                .is_ok();
+                .is_ok(),
+            Err(_) => false,
+        };
         let greedy = Context {
             epsilon: 0.0,
             ..*ctx
@@ -97,7 +99,10 @@ impl<Q: QNetwork, const K: usize, const N: usize> Policy<K> for Bbdps<Q, N> {
         }
         let q = &self.q;
         epsilon_greedy(&greedy, rng, |m| {
-            ctx.clusters.centroid(m).map_or(f32::NEG_INFINITY, |c| q[c])
+            slot.get(m)
+                .and_then(|&s| q.get(s as usize))
+                .copied()
+                .unwrap_or(f32::NEG_INFINITY)
         })
     }
 }

@@ -185,7 +185,7 @@ impl Method {
 /// Any of the four policies, chosen at run time (the firmware and the
 /// simulator pick the method from their configuration).
 #[derive(Clone, Debug)]
-pub enum AnyPolicy<Q, const N: usize> {
+pub enum AnyPolicy<Q> {
     /// RWS.
     Rws(Rws),
     /// PCSS.
@@ -193,10 +193,10 @@ pub enum AnyPolicy<Q, const N: usize> {
     /// BBUMS.
     Bbums(Bbums),
     /// BBDPS.
-    Bbdps(Bbdps<Q, N>),
+    Bbdps(Bbdps<Q>),
 }
 
-impl<Q, const N: usize> AnyPolicy<Q, N> {
+impl<Q> AnyPolicy<Q> {
     /// Which method this is.
     pub fn method(&self) -> Method {
         match self {
@@ -208,7 +208,7 @@ impl<Q, const N: usize> AnyPolicy<Q, N> {
     }
 }
 
-impl<Q: QNetwork, const K: usize, const N: usize> Policy<K> for AnyPolicy<Q, N> {
+impl<Q: QNetwork, const K: usize> Policy<K> for AnyPolicy<Q> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         match self {
             AnyPolicy::Rws(p) => p.choose(ctx, rng),

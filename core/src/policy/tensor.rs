@@ -11,13 +11,16 @@
 //!   distance from the robot divided by its maximum over reachable cells, 1 for
 //!   unreachable cells.
 //!
-//! [`write_tensor_u8`] stores each value as `round(x · 255)`, the form the
-//! network consumes (see [`crate::nn`]).
+//! Each value is stored as `round(x · 255)`, the form the network consumes
+//! (see [`crate::nn`]). [`TensorRows`] produces the tensor a row at a time
+//! (what BBDPS hands its network, so the MCU never stores it whole);
+//! [`write_tensor_u8`] writes it whole, for the host.
 
 use crate::belief::BeliefRef;
 use crate::map::cluster::ClustersRef;
 use crate::map::grid::{CellId, GridRef};
 use crate::map::planner::{FieldRef, UNREACHED};
+use crate::nn::InputRows;
 
 /// Channels of the paper's tensor.
 pub const CHANNELS: usize = 4;
@@ -63,39 +66,124 @@ pub fn write_tensor_u8<const K: usize>(
     channels: usize,
     out: &mut [u8],
 ) -> Result<(), TensorError> {
-    let n = grid.len();
-    if !(channels == 4 || channels == 5) || out.len() < channels * n {
-        return Err(TensorError::BufferTooSmall);
-    }
-    for i in 0..n {
-        let (p, h) = match belief.at(i) {
-            Some(b) => (b.posterior(target), b.entropy()),
-            None => (0.0, 0.0),
-        };
-        out[i] = to_u8(p);
-        out[n + i] = to_u8(h);
-        out[2 * n + i] = if grid.is_free(i) { 0 } else { 255 };
-        out[3 * n + i] = if i == robot_cell.index() { 255 } else { 0 };
-    }
-    if channels == 5 {
-        let mut max = 0u32;
-        for i in 0..n {
-            let d = robot_field.distance(i);
-            if d != UNREACHED && d > max {
-                max = d;
+    TensorRows::new(grid, belief, robot_field, target, robot_cell, channels)?.write_planes(out)
+}
+
+/// `T_t` as rows: the values [`write_tensor_u8`] stores, produced a row at
+/// a time for the int8 engine ([`crate::nn::InputRows`]), so that BBDPS
+/// on the MCU never holds the `C × N`-byte tensor. The geodesic plane's
+/// normaliser (the largest reachable distance) is found once, at
+/// construction.
+#[derive(Clone, Copy, Debug)]
+pub struct TensorRows<'a, const K: usize> {
+    grid: GridRef<'a>,
+    belief: BeliefRef<'a, K>,
+    robot_field: FieldRef<'a>,
+    target: usize,
+    robot_cell: CellId,
+    channels: usize,
+    max_distance: u32,
+}
+
+impl<'a, const K: usize> TensorRows<'a, K> {
+    /// The tensor of `channels` planes (4, or 5 with the geodesic distance
+    /// from `robot_field`, the field from the robot's cell).
+    pub fn new(
+        grid: GridRef<'a>,
+        belief: BeliefRef<'a, K>,
+        robot_field: FieldRef<'a>,
+        target: usize,
+        robot_cell: CellId,
+        channels: usize,
+    ) -> Result<Self, TensorError> {
+        if !(channels == 4 || channels == 5) {
+            return Err(TensorError::BufferTooSmall);
+        }
+        let mut max_distance = 0u32;
+        if channels == 5 {
+            for i in 0..grid.len() {
+                let d = robot_field.distance(i);
+                if d != UNREACHED && d > max_distance {
+                    max_distance = d;
+                }
             }
         }
-        for i in 0..n {
-            let d = robot_field.distance(i);
-            out[4 * n + i] = if d == UNREACHED || max == 0 {
+        Ok(Self {
+            grid,
+            belief,
+            robot_field,
+            target,
+            robot_cell,
+            channels,
+            max_distance,
+        })
+    }
+    /// Input channels.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+    /// Grid width.
+    pub fn width(&self) -> usize {
+        self.grid.width() as usize
+    }
+    /// Grid height.
+    pub fn height(&self) -> usize {
+        self.grid.height() as usize
+    }
+    /// The `channels` values of cell `i`, as bytes.
+    #[inline]
+    pub fn cell(&self, i: usize) -> [u8; 5] {
+        let (p, h) = match self.belief.at(i) {
+            Some(b) => (b.posterior(self.target), b.entropy()),
+            None => (0.0, 0.0),
+        };
+        let mut v = [
+            to_u8(p),
+            to_u8(h),
+            if self.grid.is_free(i) { 0 } else { 255 },
+            if i == self.robot_cell.index() { 255 } else { 0 },
+            0,
+        ];
+        if self.channels == 5 {
+            let d = self.robot_field.distance(i);
+            let max = self.max_distance;
+            v[4] = if d == UNREACHED || max == 0 {
                 255
             } else {
                 // Integer rounding: identical on every platform.
                 ((d as u64 * 255 + max as u64 / 2) / max as u64) as u8
             };
         }
+        v
     }
-    Ok(())
+    /// Write the whole tensor, channel-major (`channels` planes of
+    /// `grid.len()` bytes), as [`write_tensor_u8`] does.
+    pub fn write_planes(&self, out: &mut [u8]) -> Result<(), TensorError> {
+        let n = self.grid.len();
+        if out.len() < self.channels * n {
+            return Err(TensorError::BufferTooSmall);
+        }
+        for i in 0..n {
+            let v = self.cell(i);
+            for ch in 0..self.channels {
+                out[ch * n + i] = v[ch];
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<const K: usize> InputRows for TensorRows<'_, K> {
+    fn row(&self, y: usize, out: &mut [i8]) {
+        let w = self.grid.width() as usize;
+        let ch = self.channels;
+        for (x, px) in out.chunks_exact_mut(ch).enumerate().take(w) {
+            let v = self.cell(y * w + x);
+            for (b, &val) in px.iter_mut().zip(v.iter()) {
+                *b = val as i8;
+            }
+        }
+    }
 }
 
 /// Write the admissible mask over the grid's cells: `true` at the centroid

@@ -19,10 +19,10 @@ const fn grid_bytes(w: usize) -> usize {
 const fn belief_bytes(w: usize, c: usize, k: usize) -> usize {
     (4 * w + 2 * w + 2 * c + 4 * (k + 1) * c + 2).next_multiple_of(4)
 }
-/// Clusters: label per cell (u8), centroid per cluster (u16), visited flag per
-/// cluster, count, level, flags, config.
+/// Clusters: label per cell (u16), centroid per cluster (u16), visited flag
+/// per cluster, count, level, flags, config (k0, iterations, cap).
 const fn cluster_bytes(n: usize, m: usize) -> usize {
-    (n + 2 * m + m + 2 + 1 + 1 + 4).next_multiple_of(4)
+    (2 * n + 2 * m + m + 2 + 1 + 1 + 6).next_multiple_of(2)
 }
 /// Planner: traversable bits, the bucket queue's next and previous links
 /// (u16) per cell, plus a 9-byte header (size, inflation); the allowed
@@ -43,7 +43,7 @@ fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
     let cl = size_of::<Clusters<N, M>>();
     let p = size_of::<Planner<N, W>>();
     let s = size_of::<Searcher<Pcss, K, N, W, C, M>>();
-    let any = size_of::<AnyPolicy<NoNetwork>>();
+    let any = size_of::<AnyPolicy<NoNetwork, M>>();
     println!("{name}: grid {g}, belief {b}, clusters {cl}, planner {p}, searcher(PCSS) {s}, AnyPolicy {any}");
     assert_eq!(g, grid_bytes(W), "grid");
     assert_eq!(b, belief_bytes(W, C, K), "belief");

@@ -149,7 +149,7 @@ fn pcss_finds_the_target_on_the_right_cell() {
 
 #[test]
 fn bbums_finds_the_target_too() {
-    let (out, _, _) = run(Bbums::default(), TV, 1);
+    let (out, _, _) = run(Bbums::<M>::default(), TV, 1);
     assert!(matches!(out, Step::Found { .. }), "{out:?}");
 }
 
@@ -195,8 +195,8 @@ fn same_seed_same_primitives() {
     let (_, c, _) = run(Rws, LAPTOP, 8);
     assert_eq!(a, b);
     assert_ne!(a, c);
-    let (_, a, _) = run(Bbums::default(), LAPTOP, 7);
-    let (_, b, _) = run(Bbums::default(), LAPTOP, 7);
+    let (_, a, _) = run(Bbums::<M>::default(), LAPTOP, 7);
+    let (_, b, _) = run(Bbums::<M>::default(), LAPTOP, 7);
     assert_eq!(a, b);
 }
 
@@ -239,7 +239,7 @@ fn pcss_visits_every_centroid_before_refining() {
         target: TV,
         cluster: ClusterConfig {
             k0: 4,
-            max_iterations: 20,
+            ..ClusterConfig::DEFAULT
         },
         horizon_factor: 3.0,
         ..SearchConfig::default()
@@ -296,7 +296,7 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
             g.view(),
             ClusterConfig {
                 k0: 2,
-                max_iterations: 20,
+                ..ClusterConfig::DEFAULT
             },
             0,
             &mut scratch,
@@ -328,11 +328,12 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
         target: 0,
         epsilon: 0.0,
     };
-    let u = Bbums::default().utilities(&ctx);
+    let mut u = [0.0f32; M];
+    Bbums::<M>::default().utilities(&ctx, &mut u);
     assert!(u[left] > u[1 - left], "{u:?}");
     let mut rng = Rng::new(0);
     assert_eq!(
-        Bbums::default().choose(&ctx, &mut rng),
+        Bbums::<M>::default().choose(&ctx, &mut rng),
         objsearch_core::policy::Choice::Goal(ClusterId(left as u16))
     );
 }

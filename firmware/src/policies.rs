@@ -100,9 +100,9 @@ pub struct Policies {
     /// The active method.
     pub method: Method,
     /// BBUMS (its default weights, Sec. IV-B c).
-    pub bbums: Bbums,
+    pub bbums: Bbums<M>,
     /// BBDPS with the firmware's int8 network.
-    pub bbdps: Bbdps<FwNet>,
+    pub bbdps: Bbdps<FwNet, M>,
 }
 
 impl Policies {

@@ -180,11 +180,11 @@ impl<T: Brain + ?Sized> Brain for Box<T> {
 
 /// The host searcher with BBDPS's network `Q`.
 pub type NativeSearcher<Q> =
-    Searcher<AnyPolicy<Q>, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
+    Searcher<AnyPolicy<Q, CLUSTERS>, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 
 /// The policy for a method. BBDPS uses `net`; without one it falls back to
 /// PCSS's nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
-pub fn policy<Q: Clone>(method: Method, net: &Q) -> AnyPolicy<Q> {
+pub fn policy<Q: Clone>(method: Method, net: &Q) -> AnyPolicy<Q, CLUSTERS> {
     match method {
         Method::Rws => AnyPolicy::Rws(Rws),
         Method::Pcss => AnyPolicy::Pcss(Pcss),

@@ -54,13 +54,14 @@ pub const THREAD_STACK: usize = 64 << 20;
 
 /// Tracked classes `K`.
 pub const K: usize = 6;
-/// Cluster capacity `M`.
-pub const CLUSTERS: usize = objsearch_core::map::cluster::MAX_CLUSTERS;
+/// Cluster capacity `M`: room for the cap study's 512 (`--clusters`); the
+/// cap in use is `ClusterConfig::max_clusters`, 128 by default.
+pub const CLUSTERS: usize = 512;
 
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;
 /// The host policy type (BBDPS's network plugs in here).
-pub type HostPolicy = AnyPolicy<qnet::HostNet>;
+pub type HostPolicy = AnyPolicy<qnet::HostNet, CLUSTERS>;
 /// The host searcher type.
 pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 

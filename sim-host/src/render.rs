@@ -101,7 +101,7 @@ fn posterior_colour(p: f32, prior: f32, pmax: f32) -> [u8; 3] {
     }
 }
 
-fn tint(label: u8) -> [u8; 3] {
+fn tint(label: u16) -> [u8; 3] {
     let h = (label as u32).wrapping_mul(2654435761);
     [
         200 + (h & 0x37) as u8,

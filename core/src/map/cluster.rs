@@ -30,11 +30,12 @@
 
 use crate::map::grid::GridRef;
 
-/// Default compiled cluster capacity `M` (labels are `u8`, so `M ≤ 255`).
+/// Default compiled cluster capacity `M` (the paper's scenes; labels are
+/// `u16`, so any `M < 65 535` compiles: see [`Clusters`]).
 pub const MAX_CLUSTERS: usize = 128;
 
 /// Label of a cell outside `F`.
-pub const NO_CLUSTER: u8 = u8::MAX;
+pub const NO_CLUSTER: u16 = u16::MAX;
 
 /// Clustering parameters.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -44,6 +45,11 @@ pub struct ClusterConfig {
     pub k0: u16,
     /// Lloyd iteration bound. Default 20.
     pub max_iterations: u8,
+    /// Most clusters at any level (also bounded by the compiled capacity
+    /// `M`): the paper's schedule `k_ℓ = min(2^ℓ k0, |F|)` stops at
+    /// `min(max_clusters, M, |F|)`. Default 128 ([`MAX_CLUSTERS`]); see
+    /// the README's cluster-cap study for larger floors.
+    pub max_clusters: u16,
 }
 
 impl ClusterConfig {
@@ -53,6 +59,7 @@ impl ClusterConfig {
     pub const DEFAULT: Self = Self {
         k0: 8,
         max_iterations: 20,
+        max_clusters: MAX_CLUSTERS as u16,
     };
 }
 
@@ -68,7 +75,7 @@ impl Default for ClusterConfig {
 pub enum ClusterError {
     /// `F` is empty.
     NoFreeCells,
-    /// `k0` is zero or `M` is 0 or above 255.
+    /// `k0` or `max_clusters` is zero, or `M` is 0 or 65 535 or more.
     BadConfig,
     /// The scratch slice is shorter than the grid.
     ScratchTooSmall,
@@ -78,7 +85,9 @@ impl core::fmt::Display for ClusterError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {
             ClusterError::NoFreeCells => "the reachable free set F is empty",
-            ClusterError::BadConfig => "k0 is zero or the cluster capacity is 0 or above 255",
+            ClusterError::BadConfig => {
+                "k0 or max_clusters is zero, or the cluster capacity is 0 or 65535 or more"
+            }
             ClusterError::ScratchTooSmall => "the scratch slice is shorter than the grid",
         })
     }
@@ -106,7 +115,7 @@ impl ClusterId {
 /// `M` clusters.
 #[derive(Clone, Debug)]
 pub struct Clusters<const N: usize, const M: usize> {
-    label: [u8; N],
+    label: [u16; N],
     centroid: [u16; M],
     visited: [bool; M],
     count: u16,
@@ -131,15 +140,14 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             count: 0,
             level: 0,
             last_level: false,
-            cfg: ClusterConfig {
-                k0: 8,
-                max_iterations: 20,
-            },
+            cfg: ClusterConfig::DEFAULT,
         }
     }
 
-    /// Partition `F` at level `level` (0 = coarsest). `scratch` holds one
-    /// `u32` per cell for the seeding distances.
+    /// Partition `F` at level `level` (0 = coarsest): level 0 by a global
+    /// Lloyd over `k0` farthest-point seeds, each finer level by splitting
+    /// the clusters of the one before ([`Clusters::refine_if_exhausted`]).
+    /// `scratch` holds one `u32` per cell for the seeding distances.
     pub fn build(
         &mut self,
         grid: GridRef<'_>,
@@ -147,7 +155,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         level: u8,
         scratch: &mut [u32],
     ) -> Result<(), ClusterError> {
-        if cfg.k0 == 0 || M == 0 || M > NO_CLUSTER as usize {
+        if cfg.k0 == 0 || cfg.max_clusters == 0 || M == 0 || M >= NO_CLUSTER as usize {
             return Err(ClusterError::BadConfig);
         }
         if scratch.len() < grid.len() || grid.len() > N {
@@ -158,14 +166,8 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             return Err(ClusterError::NoFreeCells);
         }
         self.cfg = cfg;
-        let cap = f.min(M);
-        let want = (cfg.k0 as usize)
-            .checked_shl(level as u32)
-            .unwrap_or(usize::MAX)
-            .min(cap);
-        self.level = level;
-        self.last_level = want >= cap;
-        let k = want.max(1);
+        let cap = f.min(M).min(cfg.max_clusters as usize);
+        let k = (cfg.k0 as usize).min(cap).max(1);
 
         // Seeding: farthest-point, in 1/16-cell fixed point.
         let mut centers = [(0i32, 0i32); M];
@@ -202,7 +204,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         // Lloyd iterations.
         self.label.iter_mut().for_each(|l| *l = NO_CLUSTER);
         let mut k = k;
-        let mut order = [0u8; M];
+        let mut order = [0u16; M];
         for _ in 0..cfg.max_iterations.max(1) {
             let mut changed = false;
             sort_by_x(&centers[..k], &mut order[..k]);
@@ -226,7 +228,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             let mut kept = 0usize;
             for m in 0..k {
                 if sum[m].2 > 0 {
-                    remap[m] = kept as u8;
+                    remap[m] = kept as u16;
                     let n = sum[m].2 as i64;
                     centers[kept] = (
                         (sum[m].0 * 16 / n) as i32 + 8,
@@ -246,9 +248,165 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                 break;
             }
         }
+        self.level = 0;
+        self.last_level = k >= cap;
+        self.snap(grid, &centers, k);
+        // Finer levels split these clusters (`split`).
+        while self.level < level && !self.last_level {
+            self.split(grid);
+        }
+        Ok(())
+    }
+
+    /// Refine to the next level by splitting clusters in two: every cluster
+    /// of at least two cells, largest first (lowest index on ties), while
+    /// the count stays within `min(|F|, M)`, so `k` doubles as the paper's
+    /// schedule `k_ℓ = min(2^ℓ k0, |F|)` says. Each split is a 2-means
+    /// inside the cluster: seeds are the member farthest from the cluster's
+    /// mean and the member farthest from that one (lowest index on ties),
+    /// then Lloyd iterations between the two halves only. A cell never
+    /// changes parent, so every pass is one walk over `F` for all clusters
+    /// at once: the cost is `O(|F|)` per iteration whatever `k` is, with no
+    /// per-cell scratch (a global Lloyd over `k` centres with farthest-point
+    /// seeding is `O(k |F|)`: 23 M instructions in one decision on the
+    /// apartment at `k = 128`). The first half keeps the parent's index; the
+    /// second gets the next free one.
+    fn split(&mut self, grid: GridRef<'_>) {
+        let k = self.count as usize;
+        let cap = grid
+            .reachable_count()
+            .min(M)
+            .min(self.cfg.max_clusters as usize);
+        self.level = self.level.saturating_add(1);
+        // Members and coordinate sums per cluster (a sum of x over at most
+        // N ≤ 65 536 cells of a grid w wide is below N·w/2 ≤ 2^31).
+        let mut sum = [(0u32, 0u32, 0u32); M];
+        for i in grid.reachable().iter() {
+            let l = self.label[i] as usize;
+            if l < k {
+                let (c, r) = grid.coords(i);
+                sum[l].0 += c as u32;
+                sum[l].1 += r as u32;
+                sum[l].2 += 1;
+            }
+        }
+        // Which clusters split, and the index of each one's second half.
+        let mut order = [0u16; M];
+        for (m, o) in order.iter_mut().enumerate().take(k) {
+            *o = m as u16;
+        }
+        order[..k].sort_unstable_by_key(|&m| (core::cmp::Reverse(sum[m as usize].2), m));
+        let mut second = [NO_CLUSTER; M];
+        let mut parent = [NO_CLUSTER; M];
+        let mut total = k;
+        for &m in &order[..k] {
+            if total >= cap || sum[m as usize].2 < 2 {
+                break;
+            }
+            second[m as usize] = total as u16;
+            parent[total] = m;
+            total += 1;
+        }
+        if total == k {
+            self.last_level = true;
+            return;
+        }
+        // Seeds: the member farthest from the mean, then the member
+        // farthest from that seed.
+        let mut centers = [(0i32, 0i32); M];
+        for m in 0..k {
+            centers[m] = mean(sum[m]);
+        }
+        let mut from = centers;
+        for round in 0..2 {
+            // With two or more distinct members, some member is at a
+            // positive distance, so `far` is a member.
+            let mut far = [(0u32, 0u32); M];
+            for i in grid.reachable().iter() {
+                let m = self.label[i] as usize;
+                if m < k && second[m] != NO_CLUSTER {
+                    let d = dist2(fixed(grid.coords(i)), from[m]);
+                    if d > far[m].1 {
+                        far[m] = (i as u32, d);
+                    }
+                }
+            }
+            for m in 0..k {
+                let s = second[m] as usize;
+                if s != NO_CLUSTER as usize {
+                    let seed = fixed(grid.coords(far[m].0 as usize));
+                    if round == 0 {
+                        centers[m] = seed;
+                        from[m] = seed;
+                    } else {
+                        centers[s] = seed;
+                    }
+                }
+            }
+        }
+        // 2-means inside each split cluster.
+        for _ in 0..self.cfg.max_iterations.max(1) {
+            let mut changed = false;
+            sum = [(0, 0, 0); M];
+            for i in grid.reachable().iter() {
+                let l = self.label[i];
+                let m = if (l as usize) < k {
+                    l
+                } else {
+                    parent[l as usize]
+                } as usize;
+                let s = second[m];
+                let p = fixed(grid.coords(i));
+                let l2 = if s != NO_CLUSTER && dist2(p, centers[s as usize]) < dist2(p, centers[m])
+                {
+                    s
+                } else {
+                    m as u16
+                };
+                if l2 != l {
+                    self.label[i] = l2;
+                    changed = true;
+                }
+                let (c, r) = grid.coords(i);
+                let a = &mut sum[l2 as usize];
+                a.0 += c as u32;
+                a.1 += r as u32;
+                a.2 += 1;
+            }
+            for (m, a) in sum.iter().enumerate().take(total) {
+                if a.2 > 0 {
+                    centers[m] = mean(*a);
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        // A half left empty is dropped (as in `build`), keeping the order
+        // of the rest.
+        let mut remap = [NO_CLUSTER; M];
+        let mut kept = 0usize;
+        for m in 0..total {
+            if sum[m].2 > 0 {
+                remap[m] = kept as u16;
+                centers[kept] = centers[m];
+                kept += 1;
+            }
+        }
+        if kept != total {
+            for i in grid.reachable().iter() {
+                self.label[i] = remap[self.label[i] as usize];
+            }
+        }
+        self.last_level = kept >= cap;
+        self.snap(grid, &centers, kept);
+    }
+
+    /// Centroids: per cluster, the member cell nearest its mean (lowest
+    /// index on ties), all clusters in one pass over `F`; every cluster
+    /// unvisited.
+    fn snap(&mut self, grid: GridRef<'_>, centers: &[(i32, i32)], k: usize) {
         self.count = k as u16;
-        // Snap: per cluster, the member cell nearest its mean (lowest index
-        // on ties), all clusters in one pass over F.
         let mut snap = [(0usize, u32::MAX); M];
         for i in grid.reachable().iter() {
             let m = self.label[i] as usize;
@@ -263,7 +421,6 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             self.centroid[m] = snap[m].0 as u16;
             self.visited[m] = false;
         }
-        Ok(())
     }
 
     /// A borrowed, capacity-free view for the policies.
@@ -296,7 +453,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         self.last_level
     }
     /// See [`ClustersRef::label`].
-    pub fn label(&self, cell: usize) -> u8 {
+    pub fn label(&self, cell: usize) -> u16 {
         self.view().label(cell)
     }
     /// See [`ClustersRef::centroid`].
@@ -349,8 +506,11 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             self.visited = [false; M];
             return Ok(true);
         }
-        let next = self.level.saturating_add(1);
-        self.build(grid, self.cfg, next, scratch)?;
+        let _ = scratch;
+        if grid.len() > N {
+            return Err(ClusterError::ScratchTooSmall);
+        }
+        self.split(grid);
         Ok(true)
     }
 }
@@ -359,7 +519,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
 /// admissible mask of the current level.
 #[derive(Clone, Copy, Debug)]
 pub struct ClustersRef<'a> {
-    label: &'a [u8],
+    label: &'a [u16],
     centroid: &'a [u16],
     visited: &'a [bool],
     level: u8,
@@ -389,7 +549,7 @@ impl<'a> ClustersRef<'a> {
         self.cfg
     }
     /// Cluster label of a cell, or [`NO_CLUSTER`].
-    pub fn label(&self, cell: usize) -> u8 {
+    pub fn label(&self, cell: usize) -> u16 {
         self.label.get(cell).copied().unwrap_or(NO_CLUSTER)
     }
     /// The snapped centroid cell of cluster `m`.
@@ -426,11 +586,11 @@ fn dist2(a: (i32, i32), b: (i32, i32)) -> u32 {
 }
 
 /// `order[..k]`: the indices of `centers` sorted by x, then index.
-fn sort_by_x(centers: &[(i32, i32)], order: &mut [u8]) {
+fn sort_by_x(centers: &[(i32, i32)], order: &mut [u16]) {
     for (m, o) in order.iter_mut().enumerate() {
-        *o = m as u8;
+        *o = m as u16;
     }
-    // Insertion sort: k ≤ 255, and the centres move little between
+    // Insertion sort: k ≤ M, and the centres move little between
     // iterations, so the order is nearly sorted already.
     for a in 1..order.len() {
         let mut b = a;
@@ -441,7 +601,7 @@ fn sort_by_x(centers: &[(i32, i32)], order: &mut [u8]) {
     }
 }
 
-fn key(centers: &[(i32, i32)], m: u8) -> (i32, u8) {
+fn key(centers: &[(i32, i32)], m: u16) -> (i32, u16) {
     (centers[m as usize].0, m)
 }
 
@@ -450,7 +610,7 @@ fn key(centers: &[(i32, i32)], m: u8) -> (i32, u8) {
 /// outward from `p`'s x in `order` (sorted by x) and stopping each side once
 /// the x distance alone exceeds the best squared distance: a centre further
 /// out in x cannot be nearer, nor tie.
-fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u8]) -> u8 {
+fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> u16 {
     let k = order.len();
     // First position whose centre has x ≥ p.x.
     let (mut lo, mut hi) = (0usize, k);
@@ -462,7 +622,7 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u8]) -> u8 {
             hi = mid;
         }
     }
-    let mut best = (u32::MAX, u8::MAX);
+    let mut best = (u32::MAX, u16::MAX);
     let (mut left, mut right) = (lo, lo);
     let (mut left_open, mut right_open) = (left > 0, right < k);
     while left_open || right_open {
@@ -487,7 +647,7 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u8]) -> u8 {
 /// Offer centre `m` to `best` (squared distance, index) in the outward
 /// walk of [`nearest_center`]; `false` when its x gap alone exceeds the best
 /// distance, which closes that side of the walk.
-fn offer(p: (i32, i32), centers: &[(i32, i32)], m: u8, best: &mut (u32, u8)) -> bool {
+fn offer(p: (i32, i32), centers: &[(i32, i32)], m: u16, best: &mut (u32, u16)) -> bool {
     let c = centers[m as usize];
     let dx = (c.0 - p.0) as i64;
     if (dx * dx).min(u32::MAX as i64) as u32 > best.0 {
@@ -504,9 +664,9 @@ fn offer(p: (i32, i32), centers: &[(i32, i32)], m: u8, best: &mut (u32, u8)) -> 
 /// `p`; lowest index on ties. Returns `fallback` if there is none.
 fn nearest_member(
     grid: GridRef<'_>,
-    only: Option<u8>,
+    only: Option<u16>,
     p: (i32, i32),
-    label: &[u8],
+    label: &[u16],
     fallback: usize,
 ) -> usize {
     let mut best = (fallback, u32::MAX);
@@ -558,14 +718,14 @@ mod tests {
             }
             let centers = &fixed_centers[..n];
             let p = (p.0 * 16 + 8, p.1 * 16);
-            let mut order = [0u8; 60];
+            let mut order = [0u16; 60];
             let order = &mut order[..n];
             sort_by_x(centers, order);
-            let mut want = (u32::MAX, 0u8);
+            let mut want = (u32::MAX, 0u16);
             for (m, &c) in centers.iter().enumerate() {
                 let d = dist2(p, c);
                 if d < want.0 {
-                    want = (d, m as u8);
+                    want = (d, m as u16);
                 }
             }
             prop_assert_eq!(nearest_center(p, centers, order), want.1);
@@ -600,6 +760,63 @@ mod tests {
     }
 
     #[test]
+    fn refinement_splits_each_cluster_within_the_cap() {
+        // Walls in a ring pattern so that clusters have uneven sizes.
+        let walls: [bool; 400] = core::array::from_fn(|i| i % 7 == 3 && i % 20 != 0);
+        let g = grid(&walls);
+        for cap in [5u16, 12, 32] {
+            let mut cl = Clusters::<400, 32>::new();
+            let mut s = [0u32; 400];
+            let cfg = ClusterConfig {
+                k0: 3,
+                max_clusters: cap,
+                ..ClusterConfig::DEFAULT
+            };
+            cl.build(g.view(), cfg, 0, &mut s).unwrap();
+            let mut last = cl.len();
+            for _ in 0..6 {
+                let before: [u16; 400] = core::array::from_fn(|i| cl.label(i));
+                let centroids: heapless::Vec<usize, 32> =
+                    (0..cl.len()).filter_map(|m| cl.centroid(m)).collect();
+                for m in 0..cl.len() {
+                    cl.mark_visited(m);
+                }
+                cl.refine_if_exhausted(g.view(), &mut s).unwrap();
+                if cl.len() == last {
+                    // The last level resets instead: same clusters.
+                    assert!(cl.is_last_level());
+                    assert_eq!(cl.admissible_count(), cl.len());
+                    continue;
+                }
+                // k doubles (up to the cap), and every new cluster lies
+                // inside one cluster of the level before: cells keep their
+                // parent, so a label maps to exactly one old label.
+                assert_eq!(cl.len(), (2 * last).min(cap as usize));
+                let mut parent = [NO_CLUSTER; 32];
+                for i in 0..400 {
+                    let (old, new) = (before[i], cl.label(i));
+                    assert_eq!(old == NO_CLUSTER, new == NO_CLUSTER);
+                    if new != NO_CLUSTER {
+                        let p = &mut parent[new as usize];
+                        assert!(
+                            *p == NO_CLUSTER || *p == old,
+                            "cluster {new} spans two parents"
+                        );
+                        *p = old;
+                    }
+                }
+                // Every centroid is a member of its own cluster.
+                for m in 0..cl.len() {
+                    assert_eq!(cl.label(cl.centroid(m).unwrap()) as usize, m);
+                }
+                let _ = centroids;
+                last = cl.len();
+            }
+            assert!(cl.len() <= cap as usize);
+        }
+    }
+
+    #[test]
     fn refinement_doubles_and_last_level_resets() {
         let g = grid(&[false; 400]);
         let mut cl = Clusters::<400, 32>::new();
@@ -608,7 +825,7 @@ mod tests {
             g.view(),
             ClusterConfig {
                 k0: 4,
-                max_iterations: 20,
+                ..ClusterConfig::DEFAULT
             },
             0,
             &mut s,
@@ -628,4 +845,14 @@ mod tests {
         assert!(cl.is_last_level());
         assert_eq!(cl.admissible_count(), 32);
     }
+}
+
+/// The mean of a cluster's (x sum, y sum, count) in 1/16-cell fixed point,
+/// at the cell centre (`+ 8`), as `build`'s Lloyd computes it.
+fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
+    let n = n.max(1) as u64;
+    (
+        (sx as u64 * 16 / n) as i32 + 8,
+        (sy as u64 * 16 / n) as i32 + 8,
+    )
 }

@@ -3,7 +3,6 @@
 
 use super::tensor::TensorRows;
 use super::{epsilon_greedy, random_selectable, Choice, Context, Policy};
-use crate::map::cluster::MAX_CLUSTERS;
 use crate::nn::QNetwork;
 use crate::util::rng::Rng;
 
@@ -14,28 +13,28 @@ use crate::util::rng::Rng;
 /// those centroids matters: the network is asked for them alone
 /// ([`QNetwork::q_cells`]), and it reads the tensor `T_t` a row at a time
 /// ([`TensorRows`]). So BBDPS owns no per-cell buffer: its memory is the
-/// network's scratch plus a Q value per cluster. If the network fails, it
+/// network's scratch plus a cell and a Q value per cluster (`6 M` bytes). If the network fails, it
 /// falls back to the nearest admissible centroid (PCSS's choice) and counts
 /// the failure.
 #[derive(Clone, Debug)]
-pub struct Bbdps<Q> {
+pub struct Bbdps<Q, const M: usize> {
     /// The network.
     pub net: Q,
     /// The centroids asked for at the last decision, and their Q values.
-    cells: [u16; MAX_CLUSTERS],
-    q: [f32; MAX_CLUSTERS],
+    cells: [u16; M],
+    q: [f32; M],
     asked: usize,
     /// Forward passes that failed.
     pub failures: u32,
 }
 
-impl<Q> Bbdps<Q> {
+impl<Q, const M: usize> Bbdps<Q, M> {
     /// Wrap a network.
     pub const fn new(net: Q) -> Self {
         Self {
             net,
-            cells: [0; MAX_CLUSTERS],
-            q: [0.0; MAX_CLUSTERS],
+            cells: [0; M],
+            q: [0.0; M],
             asked: 0,
             failures: 0,
         }
@@ -50,7 +49,7 @@ impl<Q> Bbdps<Q> {
     }
 }
 
-impl<Q: QNetwork, const K: usize> Policy<K> for Bbdps<Q> {
+impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for Bbdps<Q, M> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         let tensor = TensorRows::new(
             ctx.grid,
@@ -66,9 +65,9 @@ impl<Q: QNetwork, const K: usize> Policy<K> for Bbdps<Q> {
         }
         // Q is read only at the selectable clusters' centroids; `slot[m]`
         // is cluster m's index among them.
-        let mut slot = [u16::MAX; MAX_CLUSTERS];
+        let mut slot = [u16::MAX; M];
         let mut nc = 0;
-        for m in 0..ctx.clusters.len().min(MAX_CLUSTERS) {
+        for m in 0..ctx.clusters.len().min(M) {
             if let (true, Some(c)) = (ctx.selectable(m), ctx.clusters.centroid(m)) {
                 self.cells[nc] = c as u16;
                 slot[m] = nc as u16;

@@ -2,7 +2,7 @@
 //! `c* = argmax_m w_H H̄_m + w_d (1 - d̄_m) + w_p p̄_m`.
 
 use super::{epsilon_greedy, Choice, Context, Policy};
-use crate::map::cluster::{MAX_CLUSTERS, NO_CLUSTER};
+use crate::map::cluster::NO_CLUSTER;
 use crate::map::grid::NEIGHBOURS8;
 use crate::util::rng::Rng;
 
@@ -50,69 +50,118 @@ impl Default for BbumsWeights {
 /// cluster's forty border cells would swing its entropy term across the whole
 /// `[0, w_H]` range and outweigh the posterior term. A cluster that borders no
 /// candidate cell has `H̄ = p̄ = 0`.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Bbums {
+///
+/// **Storage:** the per-cluster sums live in the policy (`10 M` bytes for
+/// `M` clusters), not on the stack, so a large `M` costs RAM the budget
+/// counts rather than stack it does not.
+#[derive(Clone, Debug)]
+pub struct Bbums<const M: usize> {
     /// The utility weights.
     pub weights: BbumsWeights,
+    /// Per cluster: mean border entropy `H̄_m`, max target posterior, and
+    /// border candidate count, from the last [`Bbums::summarise`].
+    entropy: [f32; M],
+    posterior: [f32; M],
+    count: [u16; M],
 }
 
-impl Bbums {
+impl<const M: usize> Default for Bbums<M> {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+impl<const M: usize> Bbums<M> {
     /// BBUMS with the paper's weights.
-    pub const DEFAULT: Self = Bbums {
-        weights: BbumsWeights::DEFAULT,
-    };
-}
+    pub const DEFAULT: Self = Self::new(BbumsWeights::DEFAULT);
 
-/// Per-cluster summaries, indexed by cluster (at most [`MAX_CLUSTERS`]).
-pub type PerCluster<T> = [T; MAX_CLUSTERS];
+    /// BBUMS with `weights`.
+    pub const fn new(weights: BbumsWeights) -> Self {
+        Bbums {
+            weights,
+            entropy: [0.0; M],
+            posterior: [0.0; M],
+            count: [0; M],
+        }
+    }
 
-/// Per-cluster belief summaries used by BBUMS: `(mean entropy, max target
-/// posterior, bordering candidate count)`.
-pub fn cluster_summaries<const K: usize>(
-    ctx: &Context<'_, K>,
-) -> (PerCluster<f32>, PerCluster<f32>, PerCluster<u16>) {
-    const M: usize = MAX_CLUSTERS;
-    let mut h_sum = [0.0f32; M];
-    let mut p_max = [0.0f32; M];
-    let mut count = [0u16; M];
-    for (cell, beta) in ctx.belief.iter() {
-        let (c, r) = ctx.grid.coords(cell);
-        let mut seen = [NO_CLUSTER; 8];
-        let mut n_seen = 0;
-        for (dc, dr) in NEIGHBOURS8 {
-            let Some(j) = ctx.grid.index(c + dc, r + dr) else {
-                continue;
+    /// Per-cluster belief summaries: mean entropy, max target posterior and
+    /// the number of bordering candidate cells of every cluster `m < M`.
+    pub fn summarise<const K: usize>(&mut self, ctx: &Context<'_, K>) {
+        self.entropy = [0.0; M];
+        self.posterior = [0.0; M];
+        self.count = [0; M];
+        for (cell, beta) in ctx.belief.iter() {
+            let (c, r) = ctx.grid.coords(cell);
+            let mut seen = [NO_CLUSTER; 8];
+            let mut n_seen = 0;
+            for (dc, dr) in NEIGHBOURS8 {
+                let Some(j) = ctx.grid.index(c + dc, r + dr) else {
+                    continue;
+                };
+                let m = ctx.clusters.label(j);
+                if m == NO_CLUSTER || seen[..n_seen].contains(&m) {
+                    continue;
+                }
+                seen[n_seen] = m;
+                n_seen += 1;
+                let m = m as usize;
+                if m < M {
+                    self.entropy[m] += beta.entropy();
+                    self.posterior[m] = self.posterior[m].max(beta.posterior(ctx.target));
+                    self.count[m] = self.count[m].saturating_add(1);
+                }
+            }
+        }
+        for m in 0..M {
+            if self.count[m] > 0 {
+                self.entropy[m] /= self.count[m] as f32;
+            }
+        }
+    }
+
+    /// The last summaries of cluster `m`: `(H̄_m, max posterior, border
+    /// candidates)`.
+    pub fn summary(&self, m: usize) -> Option<(f32, f32, u16)> {
+        Some((*self.entropy.get(m)?, self.posterior[m], self.count[m]))
+    }
+
+    /// The BBUMS utility of every cluster into `out[m]` (0 for
+    /// non-selectable ones), after summarising.
+    pub fn utilities<const K: usize>(&mut self, ctx: &Context<'_, K>, out: &mut [f32]) {
+        self.summarise(ctx);
+        let (p_hi, d_hi) = self.normalisers(ctx);
+        for (m, u) in out.iter_mut().enumerate() {
+            *u = if ctx.selectable(m) {
+                self.utility(ctx, m, p_hi, d_hi)
+            } else {
+                0.0
             };
-            let m = ctx.clusters.label(j);
-            if m == NO_CLUSTER || seen[..n_seen].contains(&m) {
-                continue;
-            }
-            seen[n_seen] = m;
-            n_seen += 1;
-            let m = m as usize;
-            if m < M {
-                h_sum[m] += beta.entropy();
-                p_max[m] = p_max[m].max(beta.posterior(ctx.target));
-                count[m] = count[m].saturating_add(1);
-            }
         }
     }
-    for m in 0..M {
-        if count[m] > 0 {
-            h_sum[m] /= count[m] as f32;
-        }
-    }
-    (h_sum, p_max, count)
-}
 
-fn max_over(values: &[f32], selectable: impl Fn(usize) -> bool) -> f32 {
-    let mut hi = 0.0f32;
-    for (m, &v) in values.iter().enumerate() {
-        if selectable(m) && v > hi {
-            hi = v;
+    /// The largest posterior and distance over the selectable clusters.
+    fn normalisers<const K: usize>(&self, ctx: &Context<'_, K>) -> (f32, f32) {
+        let (mut p_hi, mut d_hi) = (0.0f32, 0.0f32);
+        for m in 0..ctx.clusters.len().min(M) {
+            if ctx.selectable(m) {
+                p_hi = p_hi.max(self.posterior[m]);
+                d_hi = d_hi.max(ctx.centroid_distance[m] as f32);
+            }
         }
+        (p_hi, d_hi)
     }
-    hi
+
+    fn utility<const K: usize>(&self, ctx: &Context<'_, K>, m: usize, p_hi: f32, d_hi: f32) -> f32 {
+        if m >= M {
+            return 0.0;
+        }
+        let w = self.weights;
+        let d = ctx.centroid_distance[m] as f32;
+        w.entropy * self.entropy[m]
+            + w.distance * (1.0 - ratio(d, d_hi))
+            + w.posterior * ratio(self.posterior[m], p_hi)
+    }
 }
 
 fn ratio(v: f32, hi: f32) -> f32 {
@@ -123,33 +172,10 @@ fn ratio(v: f32, hi: f32) -> f32 {
     }
 }
 
-impl Bbums {
-    /// The BBUMS utility of every cluster (0 for non-selectable ones).
-    pub fn utilities<const K: usize>(&self, ctx: &Context<'_, K>) -> PerCluster<f32> {
-        const M: usize = MAX_CLUSTERS;
-        let (h, p, _) = cluster_summaries(ctx);
-        let mut d = [0.0f32; M];
-        for m in 0..ctx.clusters.len().min(M) {
-            d[m] = ctx.centroid_distance[m] as f32;
-        }
-        let sel = |m: usize| ctx.selectable(m);
-        let (p_hi, d_hi) = (max_over(&p, sel), max_over(&d, sel));
-        let w = self.weights;
-        let mut u = [0.0f32; M];
-        for m in 0..ctx.clusters.len().min(M) {
-            if sel(m) {
-                u[m] = w.entropy * h[m]
-                    + w.distance * (1.0 - ratio(d[m], d_hi))
-                    + w.posterior * ratio(p[m], p_hi);
-            }
-        }
-        u
-    }
-}
-
-impl<const K: usize> Policy<K> for Bbums {
+impl<const K: usize, const M: usize> Policy<K> for Bbums<M> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
-        let u = self.utilities(ctx);
-        epsilon_greedy(ctx, rng, |m| u[m])
+        self.summarise(ctx);
+        let (p_hi, d_hi) = self.normalisers(ctx);
+        epsilon_greedy(ctx, rng, |m| self.utility(ctx, m, p_hi, d_hi))
     }
 }

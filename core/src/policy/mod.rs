@@ -32,7 +32,7 @@ pub mod tensor;
 /// The network interface BBDPS uses (defined in the network layer).
 pub use crate::nn::{NoNetwork, QNetwork};
 pub use bbdps::Bbdps;
-pub use bbums::{cluster_summaries, Bbums, BbumsWeights};
+pub use bbums::{Bbums, BbumsWeights};
 pub use pcss::Pcss;
 pub use rws::Rws;
 
@@ -185,18 +185,18 @@ impl Method {
 /// Any of the four policies, chosen at run time (the firmware and the
 /// simulator pick the method from their configuration).
 #[derive(Clone, Debug)]
-pub enum AnyPolicy<Q> {
+pub enum AnyPolicy<Q, const M: usize> {
     /// RWS.
     Rws(Rws),
     /// PCSS.
     Pcss(Pcss),
     /// BBUMS.
-    Bbums(Bbums),
+    Bbums(Bbums<M>),
     /// BBDPS.
-    Bbdps(Bbdps<Q>),
+    Bbdps(Bbdps<Q, M>),
 }
 
-impl<Q> AnyPolicy<Q> {
+impl<Q, const M: usize> AnyPolicy<Q, M> {
     /// Which method this is.
     pub fn method(&self) -> Method {
         match self {
@@ -208,7 +208,7 @@ impl<Q> AnyPolicy<Q> {
     }
 }
 
-impl<Q: QNetwork, const K: usize> Policy<K> for AnyPolicy<Q> {
+impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for AnyPolicy<Q, M> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         match self {
             AnyPolicy::Rws(p) => p.choose(ctx, rng),

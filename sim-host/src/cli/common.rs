@@ -65,6 +65,11 @@ pub struct Common {
     /// worlds are drawn at 0.30 m.
     #[arg(long, default_value = "0.30")]
     pub resolution: f64,
+    /// Most clusters at any refinement level (`ClusterConfig::max_clusters`;
+    /// the host holds up to 512).
+    #[arg(long, default_value_t = objsearch_core::map::cluster::MAX_CLUSTERS as u16,
+          value_parser = clap::value_parser!(u16).range(1..=objsearch_sim::CLUSTERS as i64))]
+    pub clusters: u16,
 }
 
 impl Common {
@@ -273,9 +278,12 @@ pub fn target_of(w: &World, name: &Option<String>) -> anyhow::Result<u8> {
 }
 
 /// The default episode configuration with the calibrated temperature (T = 1
-/// with a warning when there is no calibration file).
-pub fn episode_config(calibration: &Path) -> anyhow::Result<EpisodeConfig> {
+/// with a warning when there is no calibration file) and the options'
+/// cluster cap.
+pub fn episode_config(common: &Common) -> anyhow::Result<EpisodeConfig> {
+    let calibration = &common.calibration;
     let mut cfg = EpisodeConfig::default();
+    cfg.search.cluster.max_clusters = common.clusters;
     match Calibration::load(calibration)? {
         Some(c) => cfg.search.perception.temperature = c.temperature,
         None => eprintln!(
@@ -305,7 +313,7 @@ impl EpisodeSetup {
                 a.index
             );
         }
-        let mut cfg = episode_config(&a.common.calibration)?;
+        let mut cfg = episode_config(&a.common)?;
         let world = load_world(&a.world, &a.common.map_options())?;
         let target = target_of(&world, &a.common.target)?;
         let worlds = [(world, target)];

@@ -110,7 +110,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     for f in ["results.json", "episodes.csv"] {
         files::check_writable_file(&a.out.join(f))?;
     }
-    let cfg = episode_config(&a.common.calibration)?;
+    let cfg = episode_config(&a.common)?;
     let brain = brain_spec(a.brain, a.elf, a.link_faults, &a.out)?;
     let ws = load_worlds(&a.worlds, &a.common)?;
     let store = WeightsStore::new(a.weights);

@@ -40,7 +40,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     if a.calibration_episodes == 0 {
         bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
     }
-    let base = episode_config(&a.common.calibration)?;
+    let base = episode_config(&a.common)?;
     let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.core();
     let out = WeightsStore::new(a.out);

@@ -41,7 +41,7 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
         bail!("--episodes 0: must be at least 1 (no eval episodes, no SR to compare)");
     }
     files::check_writable_file(&a.out)?;
-    let base = episode_config(&a.common.calibration)?;
+    let base = episode_config(&a.common)?;
     let v = a.variant.core();
     let ws = load_worlds(&a.worlds, &a.common)?;
     let report = quant_check(

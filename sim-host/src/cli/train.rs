@@ -110,7 +110,7 @@ fn train_loop(
 }
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
-    let base = episode_config(&a.common.calibration)?;
+    let base = episode_config(&a.common)?;
     let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.core();
     let cfg = a.config();

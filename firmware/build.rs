@@ -6,10 +6,15 @@
 //!    `objsearch_core::nn::WeightsName`, the one naming rule that the host's
 //!    weights store and the scripts use too.
 //! 2. Link the firmware binary with cortex-m-rt's `link.x` (which includes
-//!    `memory.x`) and defmt's `defmt.x`, only when building for the MCU.
+//!    `memory.x`: the board's, `src/board/<board>/memory.x`, chosen by the
+//!    board feature) and defmt's `defmt.x`, only when building for the MCU.
 use objsearch_core::nn::{Variant, WeightsName};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// The boards, each with `src/board/<board>/memory.x` and a feature
+/// `board-<board>`.
+const BOARDS: [&str; 2] = ["f405", "m7"];
 
 /// The worlds with embedded networks.
 const WORLDS: [&str; 2] = ["apartment", "office"];
@@ -18,7 +23,9 @@ const WORLDS: [&str; 2] = ["apartment", "office"];
 const VARIANTS: [Variant; 2] = [Variant::Paper, Variant::Geodesic];
 
 fn main() {
-    println!("cargo:rerun-if-changed=memory.x");
+    for board in BOARDS {
+        println!("cargo:rerun-if-changed=src/board/{board}/memory.x");
+    }
     println!("cargo:rerun-if-changed=build.rs");
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let root = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets it"));
@@ -28,7 +35,15 @@ fn main() {
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() != Ok("none") {
         return;
     }
-    std::fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x");
+    // Exactly one board feature (`src/capacity.rs` stops the build otherwise;
+    // with none or both, link with the first so that error is the one shown).
+    let board = BOARDS
+        .iter()
+        .find(|b| std::env::var_os(format!("CARGO_FEATURE_BOARD_{}", b.to_uppercase())).is_some())
+        .unwrap_or(&BOARDS[0]);
+    let script = root.join("src/board").join(board).join("memory.x");
+    std::fs::copy(&script, out.join("memory.x"))
+        .unwrap_or_else(|e| panic!("copy {}: {e}", script.display()));
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rustc-link-arg-bins=--nmagic");
     println!("cargo:rustc-link-arg-bins=-Tlink.x");

@@ -19,7 +19,7 @@
 //! and steering), and each is timed with the platform clock for
 //! [`Stats`].
 
-use crate::capacity::{C, K, M, N, W};
+use crate::capacity::K;
 use crate::policies::{FwNet, Policies};
 use objsearch_core::map::grid::{CellState, Grid};
 use objsearch_core::map::pose::Pose;
@@ -36,15 +36,37 @@ use objsearch_core::wire::{
 };
 use objsearch_core::NUM_COCO;
 
-/// The firmware's searcher type.
-pub type FwSearcher = Searcher<Policies, K, N, W, C, M>;
+/// The firmware's searcher type for a board's capacities (`N` cells, `W`
+/// bit-set words, `C` candidates, `M` clusters, `S` bytes of DQN scratch).
+pub type FwSearcher<
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+    const S: usize,
+> = Searcher<Policies<N, M, S>, K, N, W, C, M>;
 
-/// Bytes of the 2-bit occupancy map at capacity.
-pub const MAP_BYTES: usize = N.div_ceil(4);
-/// Most `MapInit` chunks a map at capacity needs.
-pub const MAX_CHUNKS: usize = MAP_BYTES.div_ceil(MAP_CHUNK_BYTES);
-// The received chunks are the bits of a `u32`.
-const _: () = assert!(MAX_CHUNKS <= 32, "too many MapInit chunks for the u32 mask");
+/// Most `MapInit` chunks of any map: 256 chunks of [`MAP_CHUNK_BYTES`] are
+/// 65 536 cells, the most a `u16` cell index names.
+pub const MAX_CHUNKS: usize = 256;
+
+/// Which `MapInit` chunks have arrived: one bit per chunk.
+#[derive(Clone, Copy)]
+struct ChunkSet([u32; MAX_CHUNKS / 32]);
+
+impl ChunkSet {
+    const EMPTY: ChunkSet = ChunkSet([0; MAX_CHUNKS / 32]);
+
+    /// Mark chunk `i` (< [`MAX_CHUNKS`], checked by the caller).
+    fn insert(&mut self, i: usize) {
+        self.0[i / 32] |= 1 << (i % 32);
+    }
+
+    fn len(&self) -> usize {
+        self.0.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
+
 /// Most embedded weight files.
 pub const MAX_NETS: usize = 4;
 
@@ -89,15 +111,16 @@ pub enum BlobStatus {
     Invalid(WeightsError),
 }
 
-/// The occupancy map being assembled from `MapInit` chunks.
-struct MapAssembly {
+/// The occupancy map being assembled from `MapInit` chunks (`MB` bytes: 2
+/// bits per cell at capacity).
+struct MapAssembly<const MB: usize> {
     width: u16,
     height: u16,
     resolution: f32,
     origin: (f32, f32),
     chunks: u16,
-    received: u32,
-    cells: [u8; MAP_BYTES],
+    received: ChunkSet,
+    cells: [u8; MB],
 }
 
 /// Where the session stands (see the module docs); [`App::phase`].
@@ -233,10 +256,23 @@ struct Staged {
 
 /// The MCU application: the searcher, the session state and the embedded
 /// networks. Lives in one place for the firmware's whole run.
-pub struct App {
-    searcher: FwSearcher,
+///
+/// Sized by the board (`crate::capacity::{f405, m7}`; `crate::boards` names
+/// each board's type): `N` grid cells, `W = ⌈N/32⌉` bit-set words, `C`
+/// candidate cells, `M` clusters, `S` bytes of DQN scratch and `MB = ⌈N/4⌉`
+/// bytes of map assembly (stable Rust cannot compute `W` and `MB` from `N`
+/// in a type, so they are parameters, checked in [`App::new`]).
+pub struct App<
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+    const S: usize,
+    const MB: usize,
+> {
+    searcher: FwSearcher<N, W, C, M, S>,
     nets: [Option<Int8Net<'static>>; MAX_NETS],
-    map: MapAssembly,
+    map: MapAssembly<MB>,
     session: Session,
     dets: [Detection; MAX_DETECTIONS],
     /// The `Detections` chunks in `dets`, if any.
@@ -247,10 +283,6 @@ pub struct App {
     pub last_error: Option<ErrorCode>,
 }
 
-const IDLE_GRID: Grid<N, W> = match Grid::new(1, 1, 1.0, (0.0, 0.0)) {
-    Ok(g) => g,
-    Err(_) => panic!("a 1 x 1 grid fits any capacity"),
-};
 const CLASSES: ClassMap<K> = match ClassMap::new(TRACKED) {
     Ok(c) => c,
     Err(_) => panic!("the preset tracked classes are distinct COCO ids"),
@@ -262,14 +294,50 @@ const NO_DETECTION: Detection = Detection {
     logits: [0.0; NUM_COCO],
 };
 
-impl App {
+impl<
+        const N: usize,
+        const W: usize,
+        const C: usize,
+        const M: usize,
+        const S: usize,
+        const MB: usize,
+    > App<N, W, C, M, S, MB>
+{
+    const IDLE_GRID: Grid<N, W> = match Grid::new(1, 1, 1.0, (0.0, 0.0)) {
+        Ok(g) => g,
+        Err(_) => panic!("a 1 x 1 grid fits any capacity"),
+    };
+    /// The parameters agree: `W` and `MB` are `N`'s, and a map at capacity
+    /// takes at most [`MAX_CHUNKS`] chunks (cell indices are `u16`).
+    const PARAMETERS_AGREE: () = {
+        assert!(W == N.div_ceil(32), "W must be ceil(N / 32)");
+        assert!(MB == N.div_ceil(4), "MB must be ceil(N / 4)");
+        assert!(N <= 1 << 16, "cell indices are u16");
+        assert!(MB.div_ceil(MAP_CHUNK_BYTES) <= MAX_CHUNKS);
+    };
+
+    /// This app's compiled capacity, as `McuMsg::Capacity` reports it.
+    pub const CAPACITY: McuMsg = McuMsg::Capacity {
+        cells: N as u32,
+        candidates: C as u32,
+        clusters: M as u16,
+        dqn_scratch: S as u32,
+    };
+
     /// An app with no map, no weights and no session. A `const fn`: the
     /// firmware builds it at compile time into a static, because building
-    /// its ~120 KiB at run time would need as much again in stack
-    /// temporaries. (The two `panic!`s above are compile-time checks.)
+    /// its ~110 KiB (f405) or ~1 MiB (m7) at run time would need as much
+    /// again in stack temporaries. (The `panic!`s and `assert!`s above are
+    /// compile-time checks.)
     pub const fn new(platform: Platform) -> Self {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::PARAMETERS_AGREE;
         Self {
-            searcher: Searcher::new(IDLE_GRID, CLASSES, Policies::new(FwNet::new(platform.now))),
+            searcher: Searcher::new(
+                Self::IDLE_GRID,
+                CLASSES,
+                Policies::new(FwNet::new(platform.now)),
+            ),
             nets: [None; MAX_NETS],
             map: MapAssembly {
                 width: 0,
@@ -277,8 +345,8 @@ impl App {
                 resolution: 0.0,
                 origin: (0.0, 0.0),
                 chunks: 0,
-                received: 0,
-                cells: [0; MAP_BYTES],
+                received: ChunkSet::EMPTY,
+                cells: [0; MB],
             },
             session: Session::Idle(Setup::NONE),
             dets: [NO_DETECTION; MAX_DETECTIONS],
@@ -360,6 +428,7 @@ impl App {
                 s.stack_used = (self.platform.stack_used)();
                 Ok(McuMsg::Stats(s))
             }
+            HostMsg::QueryCapacity => Ok(Self::CAPACITY),
         };
         match r {
             Ok(m) => m,
@@ -398,7 +467,7 @@ impl App {
         if version != PROTOCOL_VERSION {
             return Err(ErrorCode::BadVersion);
         }
-        self.map.received = 0;
+        self.map.received = ChunkSet::EMPTY;
         self.enter(Setup::NONE);
         Ok(McuMsg::Ready)
     }
@@ -442,11 +511,11 @@ impl App {
         if !same {
             // A new map: start collecting its chunks afresh.
             (m.width, m.height, m.resolution) = (width, height, resolution);
-            (m.origin, m.chunks, m.received) = (origin, chunks, 0);
+            (m.origin, m.chunks, m.received) = (origin, chunks, ChunkSet::EMPTY);
         }
         m.cells[start..start + len].copy_from_slice(cells);
-        m.received |= 1 << chunk;
-        if m.received.count_ones() as u16 == chunks {
+        m.received.insert(chunk as usize);
+        if m.received.len() == chunks as usize {
             // Not ready until the whole map is checked: a refused map
             // leaves the session idle (with the old grid unused).
             let setup = self.session.setup();

@@ -1,14 +1,15 @@
-//! The RAM budget: the STM32F405's memories, the compile-time check that the
+//! The RAM budget per board: its memories, the compile-time check that the
 //! application state fits them, and the sizes of its parts.
 //!
-//! The build fails (a `const` assertion) if the application state (int8
-//! scratch included) does not fit the STM32F405's SRAM with
-//! [`SRAM_RESERVE`] left for the stack. `memory-budget.md` has the ELF's
-//! sections and the stack high-water mark measured under QEMU. This module
-//! sits on top of the others: it only measures them.
+//! The build fails (a `const` assertion) if a board's application state
+//! (int8 scratch included) does not fit its SRAM with the board's stack
+//! reserve left; both boards are checked in every build, whichever the
+//! binary is for. `memory-budget.md` has the ELFs' sections and the stack
+//! high-water marks measured under QEMU. This module sits on top of the
+//! others: it only measures them.
 
 use crate::app::{App, FwSearcher};
-use crate::capacity::{C, K, M, N, SCRATCH, W};
+use crate::capacity::K;
 use crate::policies::{FwNet, Policies};
 use core::mem::size_of;
 use objsearch_core::map::cluster::Clusters;
@@ -17,57 +18,131 @@ use objsearch_core::perception::observation::MAX_DETECTIONS;
 use objsearch_core::wire::{FrameDecoder, MAX_FRAME};
 use objsearch_core::{Belief, Detection, Grid};
 
-/// SRAM (main RAM) of the STM32F405: 128 KiB at 0x2000_0000.
-pub const SRAM: usize = 128 * 1024;
-/// Core-coupled RAM: 64 KiB at 0x1000_0000 (CPU only, no DMA).
-pub const CCM: usize = 64 * 1024;
-/// SRAM the budget keeps free beyond the application state: the server's
-/// framing buffers (about 5.5 KiB) and the stack (see `memory-budget.md`).
-pub const SRAM_RESERVE: usize = 12 * 1024;
-/// The application state (int8 scratch included), one static in SRAM built
-/// at compile time (`firmware/src/main.rs`).
-pub const APP_BYTES: usize = size_of::<App>();
-/// Of which the int8 scratch plus the Q accumulators (one per cluster).
-pub const SCRATCH_BYTES: usize = SCRATCH + 4 * M;
+/// How many parts [`components`] names.
+pub const PARTS: usize = 11;
 
-const _: () = assert!(
-    APP_BYTES + SRAM_RESERVE <= SRAM,
-    "the application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM"
-);
-
-/// Target-exact sizes of the application's parts, in this order, for
+/// Target-exact sizes of an application's parts, in this order, for
 /// `scripts/memory-budget.sh` (the firmware puts them in the ELF as the
 /// symbol `OBJSEARCH_MEMORY`, and `scripts/memory_budget.py` names them in
 /// the same order): the whole app; its searcher; the searcher's belief,
 /// planner, clusters and grid; the policy set; of which the BBDPS input
 /// tensor and Q-map; of which the int8 scratch and accumulators; the app's
-/// detection buffer; and the server's frame decoder.
-pub const COMPONENTS: [(&str, usize); 11] = [
-    ("App (all application state)", APP_BYTES),
-    ("Searcher", size_of::<FwSearcher>()),
-    ("Belief", size_of::<Belief<K, N, C>>()),
-    ("Planner", size_of::<Planner<N, W>>()),
-    ("Clusters", size_of::<Clusters<N, M>>()),
-    ("Grid", size_of::<Grid<N, W>>()),
-    ("Policies (4 methods)", size_of::<Policies>()),
-    (
-        "BBDPS tensor + Q-map",
-        size_of::<Policies>() - size_of::<FwNet>(),
-    ),
-    ("int8 scratch + accumulators", SCRATCH_BYTES),
-    ("detection buffer", size_of::<[Detection; MAX_DETECTIONS]>()),
-    ("frame decoder", size_of::<FrameDecoder<MAX_FRAME>>()),
-];
+/// detection buffer; and the server's frame decoder. Generic over the
+/// board's capacities (the parameters of [`App`]).
+pub const fn components<
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+    const S: usize,
+    const MB: usize,
+>() -> [(&'static str, usize); PARTS] {
+    [
+        (
+            "App (all application state)",
+            size_of::<App<N, W, C, M, S, MB>>(),
+        ),
+        ("Searcher", size_of::<FwSearcher<N, W, C, M, S>>()),
+        ("Belief", size_of::<Belief<K, N, C>>()),
+        ("Planner", size_of::<Planner<N, W>>()),
+        ("Clusters", size_of::<Clusters<N, M>>()),
+        ("Grid", size_of::<Grid<N, W>>()),
+        ("Policies (4 methods)", size_of::<Policies<N, M, S>>()),
+        (
+            "BBDPS tensor + Q-map",
+            size_of::<Policies<N, M, S>>() - size_of::<FwNet<M, S>>(),
+        ),
+        ("int8 scratch + accumulators", S + 4 * M),
+        ("detection buffer", size_of::<[Detection; MAX_DETECTIONS]>()),
+        ("frame decoder", size_of::<FrameDecoder<MAX_FRAME>>()),
+    ]
+}
+
+/// The STM32F405: 128 KiB SRAM at 0x2000_0000 (and 64 KiB CCM, unused).
+pub mod f405 {
+    use crate::boards::f405::App;
+    use crate::capacity::{f405 as cap, M};
+    use core::mem::size_of;
+
+    /// SRAM (main RAM): 128 KiB at 0x2000_0000.
+    pub const SRAM: usize = 128 * 1024;
+    /// Core-coupled RAM: 64 KiB at 0x1000_0000 (CPU only, no DMA; QEMU 7.2's
+    /// netduinoplus2 does not model it, so it is not used).
+    pub const CCM: usize = 64 * 1024;
+    /// SRAM the budget keeps free beyond the application state: the server's
+    /// framing buffers (about 5.5 KiB) and the stack (see `memory-budget.md`).
+    pub const SRAM_RESERVE: usize = 12 * 1024;
+    /// The application state (int8 scratch included), one static in SRAM
+    /// built at compile time (`firmware/src/main.rs`).
+    pub const APP_BYTES: usize = size_of::<App>();
+    /// Of which the int8 scratch plus the Q accumulators (one per cluster).
+    pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
+    /// The parts of [`APP_BYTES`] ([`super::components`]).
+    pub const COMPONENTS: [(&str, usize); super::PARTS] = super::components::<
+        { cap::N },
+        { cap::W },
+        { cap::C },
+        M,
+        { cap::SCRATCH },
+        { cap::MAP_BYTES },
+    >();
+
+    const _: () = assert!(
+        APP_BYTES + SRAM_RESERVE <= SRAM,
+        "the f405 application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM \
+         with a 12 KiB stack reserve (firmware/src/capacity.rs)"
+    );
+}
+
+/// The Cortex-M7 class board: 1 MiB SRAM at 0x2000_0000 (the linker script
+/// limits QEMU's 4 MiB to it).
+pub mod m7 {
+    use crate::boards::m7::App;
+    use crate::capacity::{m7 as cap, M};
+    use core::mem::size_of;
+
+    /// SRAM: 1 MiB at 0x2000_0000.
+    pub const SRAM: usize = 1024 * 1024;
+    /// SRAM kept free beyond the application state: the server's framing
+    /// buffers and the stack (at least 16 KiB).
+    pub const SRAM_RESERVE: usize = 16 * 1024;
+    /// The application state, one static in SRAM built at compile time.
+    pub const APP_BYTES: usize = size_of::<App>();
+    /// Of which the int8 scratch plus the Q accumulators (one per cluster).
+    pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
+    /// The parts of [`APP_BYTES`] ([`super::components`]).
+    pub const COMPONENTS: [(&str, usize); super::PARTS] = super::components::<
+        { cap::N },
+        { cap::W },
+        { cap::C },
+        M,
+        { cap::SCRATCH },
+        { cap::MAP_BYTES },
+    >();
+
+    const _: () = assert!(
+        APP_BYTES + SRAM_RESERVE <= SRAM,
+        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 16 KiB \
+         stack reserve: lower capacity::m7::SIDE"
+    );
+}
+
+/// The budget of the board the binary is built for (its feature).
+#[cfg(feature = "board-f405")]
+pub use f405 as selected;
+/// The budget of the board the binary is built for (its feature).
+#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
+pub use m7 as selected;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_parts_nest_inside_the_app() {
-        let size = |name: &str| COMPONENTS.iter().find(|c| c.0 == name).unwrap().1;
+    fn check_nesting(components: &[(&str, usize); PARTS], app: usize, scratch: usize, net: usize) {
+        let size = |name: &str| components.iter().find(|c| c.0 == name).unwrap().1;
+        assert_eq!(size("App (all application state)"), app);
         let searcher = size("Searcher");
-        assert!(searcher < APP_BYTES);
+        assert!(searcher < app);
         let parts = [
             "Belief",
             "Planner",
@@ -76,7 +151,32 @@ mod tests {
             "Policies (4 methods)",
         ];
         assert!(parts.iter().map(|p| size(p)).sum::<usize>() <= searcher);
-        assert!(SCRATCH_BYTES < size_of::<FwNet>());
-        assert!(size("detection buffer") < APP_BYTES - searcher);
+        assert!(scratch < net);
+        assert!(size("detection buffer") < app - searcher);
+    }
+
+    #[test]
+    fn the_parts_nest_inside_the_app_on_both_boards() {
+        check_nesting(
+            &f405::COMPONENTS,
+            f405::APP_BYTES,
+            f405::SCRATCH_BYTES,
+            size_of::<crate::boards::f405::Net>(),
+        );
+        check_nesting(
+            &m7::COMPONENTS,
+            m7::APP_BYTES,
+            m7::SCRATCH_BYTES,
+            size_of::<crate::boards::m7::Net>(),
+        );
+    }
+
+    /// The m7 holds the larger map, and both fit their SRAM with the reserve
+    /// (the `const` assertions say so too; this reads them at run time).
+    #[test]
+    fn each_board_fits_its_sram() {
+        assert!(m7::APP_BYTES > 4 * f405::APP_BYTES);
+        assert!(f405::APP_BYTES + f405::SRAM_RESERVE <= f405::SRAM);
+        assert!(m7::APP_BYTES + m7::SRAM_RESERVE <= m7::SRAM);
     }
 }

@@ -1,24 +1,111 @@
-//! Compiled capacities: the apartment world of the paper (46 × 46 cells at
-//! 0.30 m, 512 candidate cells). Plain constants, at the bottom of the
-//! firmware's module graph: the policy set and the application size their
-//! storage from them, and [`crate::budget`] checks that the result fits the
-//! MCU's RAM.
+//! Compiled capacities, one set per board. Plain constants, at the bottom of
+//! the firmware's module graph: the policy set and the application size their
+//! storage from them, and [`crate::budget`] checks that the result fits each
+//! board's RAM.
+//!
+//! Both sets are always compiled (the host links both boards' applications
+//! for `objsearch eval --brain firmware --board f405|m7`); the board feature
+//! picks the one the MCU binary runs ([`selected`]).
 
 use objsearch_core::nn::scratch_len;
 use objsearch_core::presets;
 
-/// Tracked classes.
+/// Tracked classes (the model's, the same on every board).
 pub const K: usize = presets::K;
-/// Grid cells (46 × 46).
-pub const N: usize = presets::APARTMENT_CELLS;
-/// Bit-set words for `N`.
-pub const W: usize = presets::APARTMENT_WORDS;
-/// Candidate cells.
-pub const C: usize = presets::APARTMENT_CANDIDATES;
-/// Clusters.
+/// Clusters (the same on every board for now).
 pub const M: usize = presets::M;
-/// Largest grid side the DQN runs on (the scratch is sized for a square
-/// grid of this side; smaller maps use less).
-pub const DQN_SIDE: usize = 46;
-/// int8 activation scratch for the larger (5-channel) variant.
-pub const SCRATCH: usize = scratch_len(5, DQN_SIDE, DQN_SIDE);
+
+/// What a board holds, as the host needs to know it before it sends a map
+/// (and as the firmware reports it in `McuMsg::Capacity`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Capacity {
+    /// The board's name (`--board`).
+    pub board: &'static str,
+    /// Grid cells.
+    pub cells: usize,
+    /// Candidate cells (belief slots).
+    pub candidates: usize,
+    /// Clusters.
+    pub clusters: usize,
+    /// int8 activation scratch of the DQN, bytes: a map of `w x h` runs
+    /// BBDPS if `nn::scratch_len(channels, w, h)` fits it.
+    pub dqn_scratch: usize,
+}
+
+/// The STM32F405 (128 KiB SRAM): the paper's apartment, 46 × 46 cells at
+/// 0.30 m with 512 candidate cells.
+pub mod f405 {
+    use super::*;
+    /// Grid cells (46 × 46).
+    pub const N: usize = presets::APARTMENT_CELLS;
+    /// Bit-set words for `N`.
+    pub const W: usize = presets::APARTMENT_WORDS;
+    /// Candidate cells.
+    pub const C: usize = presets::APARTMENT_CANDIDATES;
+    /// Largest grid side the DQN runs on (the scratch is sized for a square
+    /// grid of this side; smaller maps use less).
+    pub const DQN_SIDE: usize = 46;
+    /// int8 activation scratch for the larger (5-channel) variant.
+    pub const SCRATCH: usize = scratch_len(5, DQN_SIDE, DQN_SIDE);
+    /// Bytes of the 2-bit occupancy map at capacity.
+    pub const MAP_BYTES: usize = N.div_ceil(4);
+    /// This board's capacity.
+    pub const CAPACITY: Capacity = Capacity {
+        board: "f405",
+        cells: N,
+        candidates: C,
+        clusters: M,
+        dqn_scratch: SCRATCH,
+    };
+}
+
+/// A 1 MiB-SRAM Cortex-M7 (STM32H743 / i.MX RT1062 class; QEMU's
+/// `mps2-an500`): the largest square grid whose application state fits
+/// 1 MiB with a 16 KiB stack reserve at today's core sizes (about 40 B per
+/// grid cell, DQN scratch included, plus 30 B per candidate cell).
+pub mod m7 {
+    use super::*;
+    /// Side of the largest square map: the one constant to change (to 200
+    /// once the core's memory per cell drops; `crate::budget` fails the
+    /// build if it does not fit).
+    pub const SIDE: usize = 144;
+    /// Grid cells (`SIDE²`).
+    pub const N: usize = SIDE * SIDE;
+    /// Bit-set words for `N`.
+    pub const W: usize = N.div_ceil(32);
+    /// Candidate cells: a quarter of the cells (the built-in worlds and the
+    /// third-party maps have 14–30% candidates, their free cells' borders).
+    pub const C: usize = N / 4;
+    /// Largest grid side the DQN runs on (square, as on the f405).
+    pub const DQN_SIDE: usize = SIDE;
+    /// int8 activation scratch for the larger (5-channel) variant.
+    pub const SCRATCH: usize = scratch_len(5, DQN_SIDE, DQN_SIDE);
+    /// Bytes of the 2-bit occupancy map at capacity.
+    pub const MAP_BYTES: usize = N.div_ceil(4);
+    /// This board's capacity.
+    pub const CAPACITY: Capacity = Capacity {
+        board: "m7",
+        cells: N,
+        candidates: C,
+        clusters: M,
+        dqn_scratch: SCRATCH,
+    };
+}
+
+#[cfg(all(feature = "board-f405", feature = "board-m7"))]
+compile_error!(
+    "objsearch-firmware: enable exactly one board feature, not both `board-f405` and `board-m7` \
+     (for the m7: --no-default-features --features board-m7,semihosting)"
+);
+#[cfg(not(any(feature = "board-f405", feature = "board-m7")))]
+compile_error!(
+    "objsearch-firmware: enable one board feature, `board-f405` (the default) or `board-m7` \
+     (with --no-default-features, add e.g. --features board-f405,semihosting)"
+);
+
+/// The capacities of the board the binary is built for (its feature).
+#[cfg(feature = "board-f405")]
+pub use f405 as selected;
+/// The capacities of the board the binary is built for (its feature).
+#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
+pub use m7 as selected;

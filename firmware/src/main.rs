@@ -1,24 +1,29 @@
-//! The objsearch firmware for an STM32F405 (Cortex-M4F, 168 MHz): the whole
-//! search (belief update, visibility, clusters, planning, int8 BBDPS) served
-//! over USART2 with the wire protocol of `docs/protocol.md`.
+//! The objsearch firmware: the whole search (belief update, visibility,
+//! clusters, planning, int8 BBDPS) served over a serial link with the wire
+//! protocol of `docs/protocol.md`, on the board of the build's feature
+//! (`src/board/`): `board-f405` (STM32F405, Cortex-M4F, USART2; the
+//! default) or `board-m7` (a 1 MiB-SRAM Cortex-M7, UART0 of QEMU's
+//! `mps2-an500`). This file is the application; it sees the board only
+//! through `board::Board` and `board::Parts`.
 //!
 //! Memory: the application state (`App`, int8 scratch included, see
 //! `firmware/src/budget.rs`) is one static in SRAM, built at compile time;
-//! the stack takes the rest of SRAM. CCM is not used: QEMU 7.2's
-//! netduinoplus2 does not model it, and it is not needed. Logging is
-//! defmt over semihosting (QEMU) or RTT (`--no-default-features --features
-//! rtt`). A panic logs and, under semihosting, exits QEMU with status 1.
+//! the stack takes the rest of SRAM. Logging is defmt over semihosting
+//! (QEMU) or RTT (`--no-default-features --features rtt,board-f405`). A
+//! panic logs and, under semihosting, exits QEMU with status 1.
 //!
-//! Run: `qemu-system-arm -machine netduinoplus2 -nographic -icount shift=0
+//! Run (what `objsearch eval --brain qemu --board f405|m7` does):
+//! `qemu-system-arm -machine netduinoplus2 -nographic -icount shift=0
 //! -semihosting-config enable=on,target=native -kernel <elf> -serial null
-//! -serial tcp:127.0.0.1:PORT,server=on,wait=on` (what `objsearch eval
-//! --brain qemu` does).
+//! -serial tcp:127.0.0.1:PORT,server=on,wait=on` for the f405; for the m7
+//! `-machine mps2-an500` and one `-serial tcp:...` (UART0 is the first).
 #![cfg_attr(target_os = "none", no_std, no_main)]
 
 #[cfg(not(target_os = "none"))]
 fn main() {
     eprintln!(
-        "objsearch-firmware runs on the MCU: cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf"
+        "objsearch-firmware runs on the MCU: cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf \
+         (the m7: add --no-default-features --features board-m7,semihosting --target-dir target/m7)"
     );
     std::process::exit(2);
 }
@@ -28,12 +33,12 @@ mod board;
 
 #[cfg(target_os = "none")]
 mod target {
-    use crate::board::{self, clock, stack, Board, BoardConfig};
+    use crate::board::{self, clock, stack, Board, Parts, Selected};
     use cortex_m_rt::entry;
     use embedded_io::Write;
     use objsearch_firmware::app::BlobStatus;
     use objsearch_firmware::blobs::{NAMES, WEIGHTS};
-    use objsearch_firmware::budget::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
+    use objsearch_firmware::budget::selected::{APP_BYTES, COMPONENTS, SCRATCH_BYTES};
     use objsearch_firmware::{App, Platform, Server};
     use static_cell::ConstStaticCell;
 
@@ -70,14 +75,15 @@ mod target {
     #[entry]
     fn main() -> ! {
         let cp = cortex_m::Peripherals::take().unwrap_or_else(|| halt("peripherals taken"));
-        let Board {
+        let Parts {
             mut link,
             mut status,
             mut delay,
             calibration,
-        } = board::init(cp, BoardConfig::DEFAULT);
+        } = board::init::<Selected>(cp);
         defmt::info!(
-            "objsearch firmware: app {=usize} B in SRAM (int8 scratch {=usize} B); clock: {=u64} instructions in {=u64} ticks",
+            "objsearch firmware on {=str}: app {=usize} B in SRAM (int8 scratch {=usize} B); clock: {=u64} instructions in {=u64} ticks",
+            <Selected as Board>::NAME,
             APP_BYTES,
             SCRATCH_BYTES,
             calibration.instructions,

@@ -7,7 +7,7 @@
 //! method switch is a byte write. The decisions are the same as `AnyPolicy`'s
 //! (the HIL parity test in `tests/tests/hil.rs` checks it).
 
-use crate::capacity::{K, M, N, SCRATCH};
+use crate::capacity::K;
 use objsearch_core::nn::{EngineError, Int8Net};
 use objsearch_core::policy::{Bbdps, Bbums, Choice, Context, Method, Pcss, Policy, QNetwork, Rws};
 use objsearch_core::util::rng::Rng;
@@ -39,24 +39,26 @@ impl core::error::Error for NetError {
     }
 }
 
-/// The int8 BBDPS network with its own scratch (sized for the 5-channel
-/// variant on a 46 × 46 grid), timed with the platform clock.
-pub struct FwNet {
+/// The int8 BBDPS network with its own scratch of `S` bytes (the board's
+/// `capacity::*::SCRATCH`, sized for the 5-channel variant on its largest
+/// square grid) and `M` Q accumulators (one per cluster), timed with the
+/// platform clock.
+pub struct FwNet<const M: usize, const S: usize> {
     /// The selected network (`None`: BBDPS is refused at `Config`).
     pub net: Option<Int8Net<'static>>,
-    scratch: [i8; SCRATCH],
+    scratch: [i8; S],
     acc: [i32; M],
     now: fn() -> u64,
     /// Clock ticks of the last forward pass.
     pub last_ticks: u64,
 }
 
-impl FwNet {
+impl<const M: usize, const S: usize> FwNet<M, S> {
     /// An empty network slot.
     pub const fn new(now: fn() -> u64) -> Self {
         Self {
             net: None,
-            scratch: [0; SCRATCH],
+            scratch: [0; S],
             acc: [0; M],
             now,
             last_ticks: 0,
@@ -64,7 +66,7 @@ impl FwNet {
     }
 }
 
-impl QNetwork for FwNet {
+impl<const M: usize, const S: usize> QNetwork for FwNet<M, S> {
     type Error = NetError;
     fn channels(&self) -> usize {
         self.net.map_or(4, |n| n.variant().channels())
@@ -110,18 +112,19 @@ impl QNetwork for FwNet {
 }
 
 /// One of each policy; [`Policies::method`] picks the one that decides.
-pub struct Policies {
+/// Sized by the board: `N` grid cells, `M` clusters, `S` bytes of DQN scratch.
+pub struct Policies<const N: usize, const M: usize, const S: usize> {
     /// The active method.
     pub method: Method,
     /// BBUMS (its default weights, Sec. IV-B c).
     pub bbums: Bbums,
     /// BBDPS with the firmware's int8 network.
-    pub bbdps: Bbdps<FwNet, N>,
+    pub bbdps: Bbdps<FwNet<M, S>, N>,
 }
 
-impl Policies {
+impl<const N: usize, const M: usize, const S: usize> Policies<N, M, S> {
     /// PCSS active; BBDPS over `net`.
-    pub const fn new(net: FwNet) -> Self {
+    pub const fn new(net: FwNet<M, S>) -> Self {
         Self {
             method: Method::Pcss,
             bbums: Bbums::DEFAULT,
@@ -130,7 +133,7 @@ impl Policies {
     }
 }
 
-impl Policy<K> for Policies {
+impl<const N: usize, const M: usize, const S: usize> Policy<K> for Policies<N, M, S> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         match self.method {
             Method::Rws => Rws.choose(ctx, rng),
@@ -154,7 +157,7 @@ mod tests {
 
     #[test]
     fn without_weights_the_network_refuses_with_a_readable_error() {
-        let mut net = FwNet::new(|| 0);
+        let mut net = FwNet::<4, 64>::new(|| 0);
         let mut q = [0.0f32; 16];
         let r = net.q_cells(&[0; 64], 4, 4, &[0, 1], &mut q);
         assert_eq!(r, Err(NetError::NoNetwork));

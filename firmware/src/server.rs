@@ -10,17 +10,45 @@ use crate::app::App;
 use embedded_hal::delay::DelayNs;
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, Write};
-use objsearch_core::wire::{decode_host, encode_frame, ErrorCode, FrameDecoder, McuMsg, MAX_FRAME};
+use objsearch_core::wire::{
+    decode_host, encode_frame, ErrorCode, FrameDecoder, HostMsg, McuMsg, MAX_FRAME,
+};
 
 /// Largest reply payload (`Stats` is the longest, about 45 bytes).
 pub const REPLY_PAYLOAD: usize = 64;
 /// Largest reply frame.
 pub const REPLY_FRAME: usize = REPLY_PAYLOAD + 8;
 
+/// What a [`Server`] serves: one decoded message in, one reply out, and a
+/// reply for a frame the decoder dropped. [`App`] of any board's capacity.
+pub trait Handler {
+    /// Handle one message; returns the reply.
+    fn handle(&mut self, msg: &HostMsg<'_>) -> McuMsg;
+    /// Count a dropped frame and build its reply.
+    fn dropped_frame(&mut self, code: ErrorCode) -> McuMsg;
+}
+
+impl<
+        const N: usize,
+        const W: usize,
+        const C: usize,
+        const M: usize,
+        const S: usize,
+        const MB: usize,
+    > Handler for App<N, W, C, M, S, MB>
+{
+    fn handle(&mut self, msg: &HostMsg<'_>) -> McuMsg {
+        App::handle(self, msg)
+    }
+    fn dropped_frame(&mut self, code: ErrorCode) -> McuMsg {
+        App::dropped_frame(self, code)
+    }
+}
+
 /// The app behind its frame decoder.
-pub struct Server {
+pub struct Server<A> {
     /// The application.
-    pub app: App,
+    pub app: A,
     decoder: FrameDecoder<MAX_FRAME>,
     scratch: [u8; REPLY_PAYLOAD],
     out: [u8; REPLY_FRAME],
@@ -35,9 +63,9 @@ pub struct Served {
     pub replies: usize,
 }
 
-impl Server {
+impl<A> Server<A> {
     /// Wrap an app.
-    pub const fn new(app: App) -> Self {
+    pub const fn new(app: A) -> Self {
         Self {
             app,
             decoder: FrameDecoder::new(),
@@ -45,7 +73,9 @@ impl Server {
             out: [0; REPLY_FRAME],
         }
     }
+}
 
+impl<A: Handler> Server<A> {
     /// Take one byte from the link; at a frame's end, returns the reply frame.
     pub fn push(&mut self, byte: u8) -> Option<&[u8]> {
         let reply = match self.decoder.push(byte)? {

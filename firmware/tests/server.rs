@@ -379,7 +379,7 @@ fn random_messages_of_every_kind_never_panic() {
         _ => lo + (hi - lo) * r.unit(),
     };
     let mut buf = vec![0u8; 17 * DETECTION_BYTES];
-    let mut answered = [0u32; 6];
+    let mut answered = [0u32; 7];
     let mut map_chunks = 0u32;
     for seq in 0..20_000u32 {
         for b in buf.iter_mut() {
@@ -485,6 +485,7 @@ fn random_messages_of_every_kind_never_panic() {
             McuMsg::GaveUp => 3,
             McuMsg::Error(_) => 4,
             McuMsg::Stats(_) => 5,
+            McuMsg::Capacity { .. } => 6,
         };
         answered[k] += 1;
     }

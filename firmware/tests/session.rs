@@ -123,3 +123,63 @@ fn phases_follow_the_protocol() {
     assert_eq!(app.handle(&map(&good)), McuMsg::Ready);
     assert_eq!(app.phase(), Phase::Idle);
 }
+
+/// Each board's app reports the capacity it was compiled for, and a map
+/// one cell over it is refused (`BadMap`) while one at it is taken, chunk by
+/// chunk (the m7's map at capacity needs more than 32 chunks).
+#[test]
+fn each_board_reports_its_capacity_and_holds_a_map_at_it() {
+    use objsearch_core::wire::MAP_CHUNK_BYTES;
+    use objsearch_firmware::boards::{f405, m7};
+    fn check<A: objsearch_firmware::Handler>(app: &mut A, cap: objsearch_firmware::Capacity) {
+        let reply = app.handle(&HostMsg::QueryCapacity);
+        assert_eq!(
+            reply,
+            McuMsg::Capacity {
+                cells: cap.cells as u32,
+                candidates: cap.candidates as u32,
+                clusters: cap.clusters as u16,
+                dqn_scratch: cap.dqn_scratch as u32,
+            },
+            "{}",
+            cap.board
+        );
+        // A square-ish map with all cells unknown (2): `side x side` at
+        // capacity, then one row more.
+        let side = (cap.cells as f64).sqrt() as usize;
+        for (h, fits) in [(cap.cells / side, true), (cap.cells / side + 1, false)] {
+            let n = side * h;
+            let bytes = vec![0xAAu8; n.div_ceil(4)];
+            let chunks = bytes.len().div_ceil(MAP_CHUNK_BYTES);
+            let mut last = McuMsg::Ready;
+            for (i, c) in bytes.chunks(MAP_CHUNK_BYTES).enumerate() {
+                last = app.handle(&HostMsg::MapInit {
+                    width: side as u16,
+                    height: h as u16,
+                    resolution: 0.3,
+                    origin_x: 0.0,
+                    origin_y: 0.0,
+                    chunk: i as u16,
+                    chunks: chunks as u16,
+                    cells: c,
+                });
+                if !fits {
+                    break;
+                }
+                assert_eq!(last, McuMsg::Ready, "{} chunk {i} of {chunks}", cap.board);
+            }
+            let want = if fits {
+                McuMsg::Ready
+            } else {
+                err(ErrorCode::BadMap)
+            };
+            assert_eq!(last, want, "{}: {side} x {h} = {n} cells", cap.board);
+        }
+    }
+    check(
+        &mut *Box::new(f405::App::new(Platform::NONE)),
+        f405::CAPACITY,
+    );
+    check(&mut *Box::new(m7::App::new(Platform::NONE)), m7::CAPACITY);
+    assert!(m7::CAPACITY.cells.div_ceil(4).div_ceil(MAP_CHUNK_BYTES) > 32);
+}

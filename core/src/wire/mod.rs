@@ -23,8 +23,8 @@ pub mod framing;
 pub use framing::{cobs_decode_in_place, cobs_encode, encode_frame, FrameDecoder, FrameError};
 use serde::{Deserialize, Serialize};
 
-/// Protocol version carried by `Hello`.
-pub const PROTOCOL_VERSION: u16 = 2;
+/// Protocol version carried by `Hello` (3: `QueryCapacity` / `Capacity`).
+pub const PROTOCOL_VERSION: u16 = 3;
 /// Bytes per detection in an `Observation`: `u, v, depth` and 80 logits,
 /// little-endian `f32`.
 pub const DETECTION_BYTES: usize = 4 * (3 + NUM_COCO);
@@ -128,6 +128,9 @@ pub enum HostMsg<'a> {
         #[serde(borrow)]
         bytes: &'a [u8],
     },
+    /// Ask what the MCU was compiled to hold; answered with `Capacity`, at
+    /// any time. A host checks a map against it before sending the map.
+    QueryCapacity,
 }
 
 /// Bytes per `Detections` chunk.
@@ -153,6 +156,19 @@ pub enum McuMsg {
     Error(u8),
     /// The MCU's measurements since boot (answer to `QueryStats`).
     Stats(Stats),
+    /// The MCU's compiled capacity (answer to `QueryCapacity`): a larger
+    /// map is refused with `Error(BadMap)`.
+    Capacity {
+        /// Grid cells (width × height).
+        cells: u32,
+        /// Candidate cells (the belief's slots).
+        candidates: u32,
+        /// Clusters.
+        clusters: u16,
+        /// Bytes of int8 DQN activation scratch: BBDPS runs on a `w × h` map
+        /// if `nn::scratch_len(channels, w, h)` fits.
+        dqn_scratch: u32,
+    },
 }
 
 /// Measurements the MCU keeps since boot. Instruction counts come from

@@ -2,11 +2,13 @@
 //! count, and its conversion to instructions.
 //!
 //! Under `qemu-system-arm -icount shift=0` every instruction advances QEMU's
-//! virtual clock by exactly 1 ns and SysTick counts that clock at the SoC's
-//! 168 MHz, so ticks are an exact, deterministic measure of instructions
-//! executed (DWT's cycle counter reads zero in QEMU). [`calibrate`] measures
-//! the ratio once at boot with a loop of known length instead of assuming
-//! it. On hardware the same code counts core cycles.
+//! virtual clock by exactly 1 ns and SysTick counts that clock at the
+//! machine model's rate (168 MHz on `netduinoplus2`: 5.95 instructions per
+//! tick; 25 MHz on `mps2-an500`: 40), so ticks are a deterministic measure
+//! of instructions executed (DWT's cycle counter reads zero in QEMU).
+//! [`calibrate`] measures the ratio once at boot with a loop of known
+//! length instead of assuming it. On hardware the same code counts core
+//! cycles. Shared by every board: SysTick is part of the Cortex-M core.
 
 use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;

@@ -1,77 +1,76 @@
-//! The STM32F405 board: [`init`] brings it up once and hands out what the
-//! serve loop owns (USART2, the status pin, the delay); SysTick counting
-//! and stack painting stay here for the platform's probes.
+//! Board support, one folder per board behind one small interface, as
+//! embassy separates boards from the application: the application
+//! (`src/main.rs`) sees only [`Board`] and [`Parts`], never a register.
 //!
-//! Registers are in [`regs`], the one register file; the drivers can only
-//! be made by [`init`], which takes `cortex_m::Peripherals` by value and so
-//! runs at most once.
+//! - Per board (`f405/`, `m7/`): the serial link (embedded-io `Read +
+//!   Write`), the status pin (embedded-hal `OutputPin`), its registers, its
+//!   linker script (`memory.x`, chosen by `build.rs`) and its clock rate.
+//! - Shared by every Cortex-M board: the SysTick tick counter and its
+//!   instruction calibration ([`clock`]) and stack painting ([`stack`]).
+//!
+//! The board feature (`board-f405`, `board-m7`) picks [`Selected`].
 
 pub mod clock;
-mod pin;
-mod regs;
 pub mod stack;
-pub mod usart;
+
+#[cfg(feature = "board-f405")]
+mod f405;
+#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
+mod m7;
 
 pub use clock::{Calibration, TickDelay};
-pub use pin::StatusPin;
-pub use usart::Usart2;
+use embedded_hal::digital::OutputPin;
+use embedded_io::{Read, Write};
 
-use regs::{modify, RCC_AHB1ENR, RCC_AHB1ENR_GPIOAEN, RCC_APB1ENR, RCC_APB1ENR_USART2EN};
+/// The board this binary is built for.
+#[cfg(feature = "board-f405")]
+pub type Selected = f405::F405;
+/// The board this binary is built for.
+#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
+pub type Selected = m7::M7;
 
-/// How the board is brought up.
-#[derive(Clone, Copy, Debug)]
-pub struct BoardConfig {
-    /// APB1 clock in Hz, USART2's input.
-    pub pclk1: u32,
-    /// USART2 baud rate (8N1).
-    pub baud: u32,
-    /// SysTick ticks per microsecond, for the delay.
-    pub ticks_per_us: u64,
+/// One board: what it is called, how fast its SysTick counts, and how its
+/// serial link and status pin come up.
+pub trait Board {
+    /// The board's name, as `objsearch eval --board` spells it.
+    const NAME: &'static str;
+    /// SysTick ticks per microsecond (the core clock), for the delay. Under
+    /// QEMU this is the machine model's fixed clock; the instruction
+    /// calibration does not depend on it.
+    const TICKS_PER_US: u64;
+    /// The host link.
+    type Link: Read + Write;
+    /// The status pin, high while a reply is being sent.
+    type Status: OutputPin;
+    /// Turn on the peripherals' clocks and start the link and the pin. Only
+    /// [`init`] calls it, once (it takes the core peripherals by value).
+    fn io() -> (Self::Link, Self::Status);
 }
 
-impl BoardConfig {
-    /// After reset the APB1 clock is the 16 MHz HSI (RM0090 §6.2); the link
-    /// runs at 115 200 baud. QEMU's SysTick runs at its model's 168 MHz
-    /// whatever the RCC says (the clock calibration absorbs it).
-    pub const DEFAULT: BoardConfig = BoardConfig {
-        pclk1: 16_000_000,
-        baud: 115_200,
-        ticks_per_us: 168,
-    };
-}
-
-impl Default for BoardConfig {
-    fn default() -> Self {
-        Self::DEFAULT
-    }
-}
-
-/// The board, brought up; the fields in the order the serve loop takes
-/// them.
-pub struct Board {
-    /// USART2, the host link.
-    pub link: Usart2,
+/// A board, brought up; the fields in the order the serve loop takes them.
+pub struct Parts<L, P> {
+    /// The host link.
+    pub link: L,
     /// The status pin.
-    pub status: StatusPin,
+    pub status: P,
     /// A delay on the running clock.
     pub delay: TickDelay,
     /// The clock's boot calibration.
     pub calibration: Calibration,
 }
 
-/// Bring the board up: paint the stack, start and calibrate the SysTick
-/// clock, turn on the GPIOA and USART2 clocks, start USART2 and the status
-/// pin. Taking the core peripherals by value makes this run once.
-pub fn init(cp: cortex_m::Peripherals, cfg: BoardConfig) -> Board {
+/// Bring board `B` up: paint the stack, start and calibrate the SysTick
+/// clock, then the board's link and status pin. Taking the core peripherals
+/// by value makes this run once.
+pub fn init<B: Board>(cp: cortex_m::Peripherals) -> Parts<B::Link, B::Status> {
     stack::paint();
     clock::start(cp.SYST);
     let calibration = clock::calibrate();
-    modify(RCC_AHB1ENR, RCC_AHB1ENR_GPIOAEN, RCC_AHB1ENR_GPIOAEN);
-    modify(RCC_APB1ENR, RCC_APB1ENR_USART2EN, RCC_APB1ENR_USART2EN);
-    Board {
-        link: Usart2::new(cfg.pclk1, cfg.baud),
-        status: StatusPin::new(),
-        delay: TickDelay::new(cfg.ticks_per_us),
+    let (link, status) = B::io();
+    Parts {
+        link,
+        status,
+        delay: TickDelay::new(B::TICKS_PER_US),
         calibration,
     }
 }

@@ -1,10 +1,10 @@
 //! The STM32F405 registers the board uses (RM0090), all in one place, with
 //! the only volatile accesses to them.
 //!
-//! Ownership: RCC's enable bits are set once by [`super::init`]; GPIOA is
+//! Ownership: RCC's enable bits are set once by [`super::F405::io`]; GPIOA is
 //! shared by field (USART2's pins PA2/PA3 in `usart`, the status pin PA5 in
-//! `pin`, each touching only its own bits, and only from `init`, which
-//! runs once); USART2 belongs to [`super::usart::Usart2`], of which `init`
+//! `pin`, each touching only its own bits, and only from `io`, which
+//! runs once); USART2 belongs to [`super::usart::Usart2`], of which `io`
 //! makes the only one.
 
 /// RCC AHB1 peripheral clock enable (RM0090 §7.3.10).

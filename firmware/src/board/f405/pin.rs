@@ -5,7 +5,7 @@ use super::regs::{modify, write, GPIOA_BSRR, GPIOA_MODER};
 use core::convert::Infallible;
 use embedded_hal::digital::{ErrorType, OutputPin};
 
-/// PA5 as a push-pull output, owned: [`super::init`] makes the only one.
+/// PA5 as a push-pull output, owned: [`super::F405::io`] makes the only one.
 pub struct StatusPin {
     _owned: (),
 }

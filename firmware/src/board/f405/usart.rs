@@ -31,7 +31,7 @@ impl embedded_io::Error for UsartError {
     }
 }
 
-/// USART2, owned: [`super::init`] makes the only one.
+/// USART2, owned: [`super::F405::io`] makes the only one.
 pub struct Usart2 {
     _owned: (),
 }

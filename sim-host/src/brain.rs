@@ -1,8 +1,9 @@
 //! Who decides: one [`Brain`] trait for the core in-process ([`Native`]),
-//! and the firmware behind the wire protocol (`docs/protocol.md`), either
-//! linked in-process over a simulated serial link ([`InProcess`], optionally
-//! with faults) or running in QEMU's netduinoplus2 over a loopback TCP serial
-//! port ([`Qemu`]). An episode (`crate::episode`) runs any of them the same
+//! and the firmware of a [`Board`] behind the wire protocol
+//! (`docs/protocol.md`), either linked in-process over a simulated serial
+//! link ([`InProcess`], optionally with faults) or running in QEMU (the
+//! board's machine: `netduinoplus2` or `mps2-an500`) over a loopback TCP
+//! serial port ([`Qemu`]). An episode (`crate::episode`) runs any of them the same
 //! way: start, then one frame in and one decision out per step.
 //!
 //! The host side of the protocol is [`LinkBrain`]: one request, one reply.
@@ -11,6 +12,8 @@
 //! timeout makes it resend the same frame. Every host message is idempotent
 //! on the MCU (observations by their `seq`), so resending is safe.
 
+pub use crate::boards::Board;
+use crate::boards::{check_fits, CapacityError};
 use crate::qnet::HostNet;
 use crate::world::World;
 use crate::{class_map, CLUSTERS, HOST_CANDIDATES, HOST_CELLS, HOST_WORDS, K};
@@ -52,9 +55,17 @@ pub enum BrainError {
         /// The framing error.
         reason: FrameError,
     },
-    /// No firmware ELF at this path.
-    #[error("{}: no firmware ELF; build it with `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`", .0.display())]
-    NoElf(PathBuf),
+    /// No firmware ELF at this path (for this board).
+    #[error("{}: no firmware ELF for board {board}; build it with `{}`", .elf.display(), .board.build_command())]
+    NoElf {
+        /// The path.
+        elf: PathBuf,
+        /// The board it was to run on.
+        board: Board,
+    },
+    /// The map does not fit the board (checked before it is sent).
+    #[error(transparent)]
+    TooLarge(#[from] CapacityError),
     /// The firmware sent no `Ready` after boot (QEMU's log is at the path).
     #[error("the firmware did not announce itself within 30 s (see {})", .0.display())]
     Silent(PathBuf),
@@ -116,6 +127,9 @@ pub struct Setup<'a> {
     pub start: Pose,
     /// CRC-32 of the int8 network BBDPS must use on a remote brain (0: none).
     pub weights_crc: u32,
+    /// Input channels of that network, when BBDPS runs one (a remote brain
+    /// checks the DQN's scratch against its capacity).
+    pub dqn_channels: Option<usize>,
 }
 
 /// Who decides, as an episode sees it: started once per episode, then one
@@ -278,6 +292,9 @@ pub struct LinkBrain<L: Wire> {
     pub chunked: bool,
     /// The MCU's cumulative decision count when this episode started.
     decisions_at_start: u32,
+    /// Who is at the other end, for a capacity error: `the MCU` unless told
+    /// (`board f405`, [`LinkBrain::for_board`]).
+    pub holder: String,
 }
 
 impl<L: Wire> LinkBrain<L> {
@@ -291,6 +308,35 @@ impl<L: Wire> LinkBrain<L> {
             resends: 0,
             chunked: false,
             decisions_at_start: 0,
+            holder: "the MCU".into(),
+        }
+    }
+
+    /// A client over `link` to `board`'s firmware (named in capacity errors).
+    pub fn for_board(link: L, board: Board) -> Self {
+        Self {
+            holder: format!("board {board}"),
+            ..Self::new(link)
+        }
+    }
+
+    /// What the MCU holds (`QueryCapacity`), in the firmware's terms.
+    pub fn capacity(&mut self) -> Result<objsearch_firmware::Capacity, BrainError> {
+        match self.request(&HostMsg::QueryCapacity)? {
+            McuMsg::Capacity {
+                cells,
+                candidates,
+                clusters,
+                dqn_scratch,
+            } => Ok(objsearch_firmware::Capacity {
+                board: "",
+                cells: cells as usize,
+                candidates: candidates as usize,
+                clusters: clusters as usize,
+                dqn_scratch: dqn_scratch as usize,
+            }),
+            McuMsg::Error(c) => Err(BrainError::Mcu(c)),
+            other => Err(BrainError::Unexpected(other)),
         }
     }
 
@@ -377,7 +423,9 @@ pub fn map_bytes(world: &World) -> Vec<u8> {
 }
 
 impl<L: Wire> Brain for LinkBrain<L> {
-    /// Hello, the map in chunks, the target, the configuration, and reset.
+    /// Hello, the capacity check (`QueryCapacity`: a map the MCU cannot hold
+    /// is refused here, in words), the map in chunks, the target, the
+    /// configuration, and reset.
     fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
         let Setup {
             world,
@@ -385,11 +433,14 @@ impl<L: Wire> Brain for LinkBrain<L> {
             search,
             seed,
             weights_crc,
+            dqn_channels,
             ..
         } = *setup;
         self.expect_ready(&HostMsg::Hello {
             version: PROTOCOL_VERSION,
         })?;
+        let cap = self.capacity()?;
+        check_fits(&cap, &self.holder, world, dqn_channels)?;
         let g = &world.grid;
         let cells = map_bytes(world);
         let chunks = cells.len().div_ceil(MAP_CHUNK_BYTES);
@@ -564,12 +615,64 @@ fn corrupt(bytes: &[u8], faults: &Faults, rng: &mut Rng, out: &mut Vec<u8>, coun
     }
 }
 
-/// The firmware application linked into this process, behind a simulated
-/// serial link: every byte the host sends is fed to the firmware's
-/// [`objsearch_firmware::Server`] at once, and its replies queue up for the
-/// host to read. Synchronous, so a timeout is simply an empty queue.
+/// A board's firmware server as [`InProcess`] drives it, whatever its
+/// capacity: bytes in, reply frames out.
+trait LinkedFirmware {
+    fn push(&mut self, byte: u8) -> Option<&[u8]>;
+    fn stats(&self) -> Stats;
+}
+
+impl<
+        const N: usize,
+        const W: usize,
+        const C: usize,
+        const M: usize,
+        const S: usize,
+        const MB: usize,
+    > LinkedFirmware
+    for objsearch_firmware::server::Server<objsearch_firmware::app::App<N, W, C, M, S, MB>>
+{
+    fn push(&mut self, byte: u8) -> Option<&[u8]> {
+        objsearch_firmware::server::Server::push(self, byte)
+    }
+    fn stats(&self) -> Stats {
+        *self.app.stats()
+    }
+}
+
+/// A board's firmware server on the heap (the m7's is about 1 MiB), with
+/// its embedded weights loaded.
+fn linked_firmware<
+    const N: usize,
+    const W: usize,
+    const C: usize,
+    const M: usize,
+    const S: usize,
+    const MB: usize,
+>() -> Result<Box<dyn LinkedFirmware>, BrainError> {
+    use objsearch_firmware::{app::App, server::Server, BlobStatus, Platform};
+    let mut server: Box<Server<App<N, W, C, M, S, MB>>> =
+        Box::new(Server::new(App::new(Platform::NONE)));
+    for s in server
+        .app
+        .load_weights(&objsearch_firmware::blobs::WEIGHTS)
+        .iter()
+        .flatten()
+    {
+        if let BlobStatus::Invalid(e) = s {
+            return Err(BrainError::Weights(*e));
+        }
+    }
+    Ok(server)
+}
+
+/// The firmware application of a [`Board`] linked into this process, behind
+/// a simulated serial link: every byte the host sends is fed to the
+/// firmware's server (`objsearch_firmware::boards::<board>::Server`) at
+/// once, and its replies queue up for the host to read. Synchronous, so a
+/// timeout is simply an empty queue.
 pub struct InProcess {
-    server: Box<objsearch_firmware::Server>,
+    server: Box<dyn LinkedFirmware>,
     rx: VecDeque<u8>,
     faults: Option<(Faults, Rng)>,
     /// Bytes dropped or flipped so far.
@@ -577,21 +680,32 @@ pub struct InProcess {
 }
 
 impl InProcess {
-    /// The firmware with its embedded weights.
+    /// The f405's firmware with its embedded weights.
     pub fn new(faults: Option<Faults>) -> Result<Self, BrainError> {
-        let mut server = Box::new(objsearch_firmware::Server::new(
-            objsearch_firmware::App::new(objsearch_firmware::Platform::NONE),
-        ));
-        for s in server
-            .app
-            .load_weights(&objsearch_firmware::blobs::WEIGHTS)
-            .iter()
-            .flatten()
-        {
-            if let objsearch_firmware::BlobStatus::Invalid(e) = s {
-                return Err(BrainError::Weights(*e));
-            }
-        }
+        Self::on(Board::F405, faults)
+    }
+
+    /// `board`'s firmware with its embedded weights.
+    pub fn on(board: Board, faults: Option<Faults>) -> Result<Self, BrainError> {
+        use objsearch_firmware::capacity::{f405, m7, M};
+        let server = match board {
+            Board::F405 => linked_firmware::<
+                { f405::N },
+                { f405::W },
+                { f405::C },
+                M,
+                { f405::SCRATCH },
+                { f405::MAP_BYTES },
+            >()?,
+            Board::M7 => linked_firmware::<
+                { m7::N },
+                { m7::W },
+                { m7::C },
+                M,
+                { m7::SCRATCH },
+                { m7::MAP_BYTES },
+            >()?,
+        };
         Ok(Self {
             server,
             rx: VecDeque::new(),
@@ -602,7 +716,7 @@ impl InProcess {
 
     /// The firmware's measurements (zero clocks on the host).
     pub fn stats(&self) -> Stats {
-        *self.server.app.stats()
+        self.server.stats()
     }
 }
 
@@ -650,8 +764,8 @@ impl Wire for InProcess {
     }
 }
 
-/// The firmware in `qemu-system-arm -machine netduinoplus2 -icount shift=0`,
-/// its USART2 on a loopback TCP socket (`-serial null -serial tcp:...`).
+/// A board's firmware in `qemu-system-arm -machine <its machine> -icount
+/// shift=0`, its link on a loopback TCP socket ([`Board::serial_args`]).
 pub struct Qemu {
     child: Child,
     stream: TcpStream,
@@ -660,48 +774,52 @@ pub struct Qemu {
     pub log: PathBuf,
 }
 
-/// Where the release firmware ELF is built by
-/// `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`.
+/// Where the f405's release firmware ELF is built by
+/// `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`
+/// (the m7's: [`Board::default_elf`]).
 pub const DEFAULT_ELF: &str = "target/thumbv7em-none-eabihf/release/objsearch-firmware";
 
-/// `qemu-system-arm` for the netduinoplus2 (STM32F405) with `elf` loaded,
-/// counting instructions (`-icount shift=0`) and semihosting on (defmt goes
-/// to QEMU's stdout). The caller adds the two `-serial` ports.
-pub fn qemu_command(elf: &Path) -> Command {
+/// `qemu-system-arm` for `board`'s machine with `elf` loaded, counting
+/// instructions (`-icount shift=0`) and semihosting on (defmt goes to QEMU's
+/// stdout). The caller adds the `-serial` ports ([`Board::serial_args`]).
+pub fn qemu_command(board: Board, elf: &Path) -> Command {
     let mut c = Command::new("qemu-system-arm");
-    c.args([
-        "-machine",
-        "netduinoplus2",
-        "-nographic",
-        "-monitor",
-        "none",
-    ])
-    .args(["-icount", "shift=0"])
-    .args(["-semihosting-config", "enable=on,target=native"])
-    .arg("-kernel")
-    .arg(elf);
+    c.args(["-machine", board.qemu_machine()])
+        .args(["-nographic", "-monitor", "none"])
+        .args(["-icount", "shift=0"])
+        .args(["-semihosting-config", "enable=on,target=native"])
+        .arg("-kernel")
+        .arg(elf);
     c
 }
 
 impl Qemu {
-    /// Start QEMU on `elf`, listening on a free loopback port, and connect.
-    /// `timeout` bounds every read (it must exceed the slowest decision).
-    pub fn start(elf: &Path, log: &Path, timeout: Duration) -> Result<Self, BrainError> {
+    /// Start QEMU with `board`'s machine on `elf`, listening on a free
+    /// loopback port, and connect. `timeout` bounds every read (it must
+    /// exceed the slowest decision).
+    pub fn start(
+        board: Board,
+        elf: &Path,
+        log: &Path,
+        timeout: Duration,
+    ) -> Result<Self, BrainError> {
         let io = |what: &str, source: std::io::Error| BrainError::Io {
             what: what.to_string(),
             source,
         };
         if !elf.exists() {
-            return Err(BrainError::NoElf(elf.to_path_buf()));
+            return Err(BrainError::NoElf {
+                elf: elf.to_path_buf(),
+                board,
+            });
         }
         let port = TcpListener::bind("127.0.0.1:0")
             .and_then(|l| l.local_addr())
             .map_err(|e| io("finding a free port", e))?
             .port();
         let logf = std::fs::File::create(log).map_err(|e| io(&log.display().to_string(), e))?;
-        let child = qemu_command(elf)
-            .args(["-serial", "null", "-serial"])
-            .arg(format!("tcp:127.0.0.1:{port},server=on,wait=on"))
+        let child = qemu_command(board, elf)
+            .args(board.serial_args(&format!("tcp:127.0.0.1:{port},server=on,wait=on")))
             .stdin(Stdio::null())
             .stdout(logf.try_clone().map_err(|e| io("log", e))?)
             .stderr(logf)

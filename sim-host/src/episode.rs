@@ -223,6 +223,8 @@ impl<'w, B: Brain> Episode<'w, B> {
             HostNet::Int8(n) => n.crc(),
             _ => 0,
         };
+        let dqn_channels = (method == Method::Bbdps && weights_crc != 0)
+            .then(|| objsearch_core::policy::QNetwork::channels(&cfg.net));
         let setup = Setup {
             world,
             method,
@@ -230,6 +232,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             seed,
             start,
             weights_crc,
+            dqn_channels,
         };
         let error = brain.start(&setup).err();
         Self {

@@ -14,6 +14,7 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
+use crate::boards::{check_fits, Board, CapacityError};
 use crate::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu};
 use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
 use crate::sensor::viewpoints;
@@ -52,6 +53,10 @@ pub enum EvalError {
     /// in-process firmware refused its embedded weights).
     #[error(transparent)]
     Brain(#[from] BrainError),
+    /// A world does not fit the firmware's board (checked before any
+    /// episode runs).
+    #[error(transparent)]
+    TooLarge(#[from] CapacityError),
     /// A remote brain failed during an episode.
     #[error("{world} {method} episode {episode}: {reason}")]
     Remote {
@@ -215,11 +220,18 @@ pub enum BrainSpec {
     /// The core in-process (parallel episodes).
     #[default]
     Native,
-    /// The firmware application linked in-process, behind a simulated link
-    /// with optional byte faults (episodes in sequence).
-    Firmware(Option<Faults>),
-    /// The firmware ELF in QEMU's netduinoplus2 (episodes in sequence).
+    /// A board's firmware application linked in-process, behind a
+    /// simulated link with optional byte faults (episodes in sequence).
+    Firmware {
+        /// The board (its capacities).
+        board: Board,
+        /// Byte faults on the link.
+        faults: Option<Faults>,
+    },
+    /// A board's firmware ELF in QEMU (episodes in sequence).
     Qemu {
+        /// The board (its QEMU machine and serial port).
+        board: Board,
         /// The ELF.
         elf: PathBuf,
         /// Where QEMU's output (defmt over semihosting) goes.
@@ -266,8 +278,44 @@ pub struct EvalSpec<'a> {
     pub brain: BrainSpec,
 }
 
-/// Run the protocol. `progress` is called once per finished episode.
+impl BrainSpec {
+    /// The firmware's board, for a remote brain.
+    pub fn board(&self) -> Option<Board> {
+        match self {
+            BrainSpec::Native => None,
+            BrainSpec::Firmware { board, .. } | BrainSpec::Qemu { board, .. } => Some(*board),
+        }
+    }
+}
+
+/// Whether every world fits the spec's board, with each method's network
+/// (for BBDPS, the DQN's scratch): the first that does not, in words ("map
+/// willow-full has 36036 cells; board f405 holds 2116"). Always fine for
+/// the native brain.
+pub fn check_capacity(spec: &EvalSpec) -> Result<(), CapacityError> {
+    let Some(board) = spec.brain.board() else {
+        return Ok(());
+    };
+    let holder = format!("board {board}");
+    for (wi, (w, _)) in spec.worlds.iter().enumerate() {
+        for m in spec.methods {
+            let channels = match (m.method, m.nets.get(wi)) {
+                (Method::Bbdps, Some(net)) if !matches!(net, crate::qnet::HostNet::None) => {
+                    Some(objsearch_core::policy::QNetwork::channels(net))
+                }
+                _ => None,
+            };
+            check_fits(&board.capacity(), &holder, w, channels)?;
+        }
+    }
+    Ok(())
+}
+
+/// Run the protocol. `progress` is called once per finished episode. On a
+/// firmware brain every world must fit the board ([`check_capacity`]), or
+/// nothing runs.
 pub fn evaluate(spec: &EvalSpec, progress: &(dyn Fn() + Sync)) -> Result<EvalResult, EvalError> {
+    check_capacity(spec)?;
     let mut starts = Vec::new();
     for (w, t) in spec.worlds {
         starts.push(start_poses(w, *t, spec.episodes, spec.seed, &spec.cfg)?);
@@ -336,8 +384,8 @@ fn run_tasks(
                 .collect();
             Ok((rs, None))
         }
-        BrainSpec::Firmware(faults) => {
-            let mut b = LinkBrain::new(InProcess::new(*faults)?);
+        BrainSpec::Firmware { board, faults } => {
+            let mut b = LinkBrain::for_board(InProcess::on(*board, *faults)?, *board);
             b.chunked = faults.is_some();
             let rs = remote_episodes(spec, tasks, starts, &cfg_of, &mut b, progress)?;
             let mcu = McuReport {
@@ -346,8 +394,8 @@ fn run_tasks(
             };
             Ok((rs, Some(mcu)))
         }
-        BrainSpec::Qemu { elf, log } => {
-            let mut b = LinkBrain::new(Qemu::start(elf, log, QEMU_TIMEOUT)?);
+        BrainSpec::Qemu { board, elf, log } => {
+            let mut b = LinkBrain::for_board(Qemu::start(*board, elf, log, QEMU_TIMEOUT)?, *board);
             let rs = remote_episodes(spec, tasks, starts, &cfg_of, &mut b, progress)?;
             let mcu = McuReport {
                 stats: b.stats()?,

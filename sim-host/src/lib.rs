@@ -10,13 +10,15 @@
 //! - [`sensor`]: the camera and detector simulation;
 //! - [`calibrate`]: temperature fitting and ECE;
 //! - [`episode`]: one episode of one method, decided by any brain;
-//! - [`brain`]: who decides: the core in-process, or the firmware in-process or in QEMU;
+//! - [`boards`]: the firmware's boards (f405, m7): capacity, QEMU machine, ELF, the fit check;
+//! - [`brain`]: who decides: the core in-process, or a board's firmware in-process or in QEMU;
 //! - [`env`], [`replay`], [`train`]: BBDPS's DQN training (environment, replay buffer, loop);
 //! - [`eval`]: the protocol, metrics and tables;
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
 //! - [`render`]: PNG pictures of a step.
 
+pub mod boards;
 pub mod brain;
 pub mod calibrate;
 pub mod env;

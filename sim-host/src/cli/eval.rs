@@ -4,7 +4,8 @@
 use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
 use anyhow::{bail, Context};
 use objsearch_core::nn::Variant;
-use objsearch_sim::brain::{Faults, DEFAULT_ELF};
+use objsearch_sim::boards::Board;
+use objsearch_sim::brain::Faults;
 use objsearch_sim::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec};
 use objsearch_sim::files;
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
@@ -20,9 +21,29 @@ pub enum BrainArg {
     /// The firmware app in-process over a simulated serial link.
     #[value(name = "firmware")]
     Firmware,
-    /// The firmware ELF in qemu-system-arm's netduinoplus2.
+    /// The firmware ELF in qemu-system-arm (the board's machine).
     #[value(name = "qemu")]
     Qemu,
+}
+
+/// The firmware's board, for `--brain firmware|qemu`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BoardArg {
+    /// STM32F405, 128 KiB SRAM (QEMU netduinoplus2).
+    #[value(name = "f405")]
+    F405,
+    /// Cortex-M7, 1 MiB SRAM (QEMU mps2-an500).
+    #[value(name = "m7")]
+    M7,
+}
+
+impl From<BoardArg> for Board {
+    fn from(b: BoardArg) -> Board {
+        match b {
+            BoardArg::F405 => Board::F405,
+            BoardArg::M7 => Board::M7,
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -49,13 +70,20 @@ pub struct EvalArgs {
     #[arg(long, default_value = DEFAULT_DIR)]
     weights: PathBuf,
     /// Who decides: `native` (the core in-process), `firmware` (the
-    /// firmware app in-process over a simulated serial link) or `qemu`
-    /// (the firmware ELF in qemu-system-arm's netduinoplus2).
+    /// board's firmware app in-process over a simulated serial link) or
+    /// `qemu` (the board's firmware ELF in qemu-system-arm).
     #[arg(long, value_enum, default_value_t = BrainArg::Native)]
     brain: BrainArg,
-    /// Firmware ELF for `--brain qemu`.
-    #[arg(long, default_value = DEFAULT_ELF)]
-    elf: PathBuf,
+    /// The firmware's board for `--brain firmware|qemu`: `f405` (128 KiB,
+    /// QEMU netduinoplus2) or `m7` (1 MiB, QEMU mps2-an500). A map larger
+    /// than the board holds is refused before the run.
+    #[arg(long, value_enum, default_value_t = BoardArg::F405)]
+    board: BoardArg,
+    /// Firmware ELF for `--brain qemu` (default: the board's release ELF,
+    /// target/thumbv7em-none-eabihf/release/objsearch-firmware for the f405,
+    /// target/m7/thumbv7em-none-eabihf/release/objsearch-firmware for the m7).
+    #[arg(long)]
+    elf: Option<PathBuf>,
     /// Byte fault rate on the simulated link of `--brain firmware`: each
     /// byte is flipped with this probability and dropped with it (at most
     /// 0.02, `objsearch_sim::brain::MAX_FAULT_RATE`).
@@ -67,15 +95,25 @@ pub struct EvalArgs {
 
 /// The brain to run, checking the fault rate (and making the QEMU log's
 /// directory).
-fn brain_spec(brain: BrainArg, elf: PathBuf, faults: f32, out: &Path) -> anyhow::Result<BrainSpec> {
+fn brain_spec(
+    brain: BrainArg,
+    board: Board,
+    elf: Option<PathBuf>,
+    faults: f32,
+    out: &Path,
+) -> anyhow::Result<BrainSpec> {
     let faults = Faults::symmetric(faults, 1).context("--link-faults")?;
     Ok(match brain {
         BrainArg::Native => BrainSpec::Native,
-        BrainArg::Firmware => BrainSpec::Firmware((faults.flip > 0.0).then_some(faults)),
+        BrainArg::Firmware => BrainSpec::Firmware {
+            board,
+            faults: (faults.flip > 0.0).then_some(faults),
+        },
         BrainArg::Qemu => {
             files::create_dir_all(out)?;
             BrainSpec::Qemu {
-                elf,
+                board,
+                elf: elf.unwrap_or_else(|| board.default_elf()),
                 log: out.join("qemu.log"),
             }
         }
@@ -111,7 +149,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         files::check_writable_file(&a.out.join(f))?;
     }
     let cfg = episode_config(&a.common.calibration)?;
-    let brain = brain_spec(a.brain, a.elf, a.link_faults, &a.out)?;
+    let brain = brain_spec(a.brain, a.board.into(), a.elf, a.link_faults, &a.out)?;
     let ws = load_worlds(&a.worlds, &a.common)?;
     let store = WeightsStore::new(a.weights);
     let methods = methods_or_default(a.methods, &ws, &store)

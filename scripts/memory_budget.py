@@ -1,19 +1,28 @@
 #!/usr/bin/env python3
-"""Measure the firmware's memory from its release ELF and check the budget.
+"""Measure a board's firmware memory from its release ELF and check the budget.
 
-    python3 scripts/memory_budget.py ELF [--stack BYTES] [--check memory-budget.md]
+    python3 scripts/memory_budget.py ELF [--board f405|m7] [--stack BYTES] [--check memory-budget.md]
 
 Prints, as markdown: the ELF's sections (llvm-size -A), flash and RAM by
 component (llvm-nm symbol sizes, grouped by crate/module), the application
 state's parts (the OBJSEARCH_MEMORY symbol the firmware embeds), and totals
-against the STM32F405. `--stack` is the stack high-water mark measured by
-stack painting under QEMU (`objsearch eval --brain qemu` prints it).
-`--check` reads the budget lines of memory-budget.md ("flash budget: N B",
-"RAM budget: N B") and exits 1 if a total exceeds them.
+against the board's memories (`--board`, default f405: the STM32F405's 1 MiB
+flash at 0x0800_0000 and 128 KiB SRAM; m7: 2 MiB flash at 0x0 and 1 MiB
+SRAM, as its linker script says). `--stack` is the stack high-water mark
+measured by stack painting under QEMU (`objsearch eval --brain qemu` prints
+it; the HIL test records it in target/hil-stats-<board>.json). `--check`
+reads the board's budget lines of memory-budget.md ("f405 flash budget: N
+B", "f405 RAM budget: N B") and exits 1 if a total exceeds them.
 """
 import os, re, struct, subprocess, sys
 
-FLASH, SRAM = 1024 * 1024, 128 * 1024
+# Per board: flash base and size, SRAM base and size, and how to name it.
+BOARDS = {
+    "f405": (0x08000000, 1024 * 1024, 0x20000000, 128 * 1024,
+             "the STM32F405 (1 MiB flash, 128 KiB SRAM; CCM unused)"),
+    "m7": (0x00000000, 2 * 1024 * 1024, 0x20000000, 1024 * 1024,
+           "the Cortex-M7 board (2 MiB flash, 1 MiB SRAM)"),
+}
 COMPONENTS = [
     "App (all application state)", "Searcher", "Belief", "Planner", "Clusters", "Grid",
     "Policies (4 methods)", "BBDPS tensor + Q-map", "int8 scratch + accumulators",
@@ -81,7 +90,12 @@ def main():
     args = sys.argv[1:]
     if not args:
         sys.exit(__doc__)
-    elf, stack, check = args[0], None, None
+    elf, stack, check, board = args[0], None, None, "f405"
+    if "--board" in args:
+        board = args[args.index("--board") + 1]
+        if board not in BOARDS:
+            sys.exit(f"--board {board}: one of {', '.join(BOARDS)}")
+    FLASH_BASE, FLASH, SRAM_BASE, SRAM, what = BOARDS[board]
     if "--stack" in args:
         stack = int(args[args.index("--stack") + 1])
     if "--check" in args:
@@ -98,9 +112,11 @@ def main():
     flash_by, ram_by = {}, {}
     for addr, size, kind, name in symbols(elf):
         group = next((g for g, rx in GROUPS if re.search(rx, name)), "other (anonymous constants, …)")
-        if 0x08000000 <= addr < 0x08000000 + FLASH:
+        if size == 0:
+            continue
+        if FLASH_BASE <= addr < FLASH_BASE + FLASH:
             flash_by[group] = flash_by.get(group, 0) + size
-        elif 0x20000000 <= addr < 0x20000000 + SRAM:
+        elif SRAM_BASE <= addr < SRAM_BASE + SRAM:
             ram_by[group] = ram_by.get(group, 0) + size
     print("\nFlash by component (`llvm-nm -S`, symbol sizes; .data's image counted under RAM):\n")
     print("| component | bytes |\n|---|---|")
@@ -116,7 +132,7 @@ def main():
     for n, v in zip(COMPONENTS, sizes):
         print(f"| {n} | {v} |")
     free_stack = SRAM - statics
-    print("\nTotals against the STM32F405 (1 MiB flash, 128 KiB SRAM; CCM unused):\n")
+    print(f"\nTotals against {what}:\n")
     print("| | bytes | of | % |\n|---|---|---|---|")
     print(f"| flash (vectors + .text + .rodata + .data image) | {flash} | {FLASH} | {100 * flash / FLASH:.1f} |")
     print(f"| SRAM statics (.data + .bss + .uninit) | {statics} | {SRAM} | {100 * statics / SRAM:.1f} |")
@@ -128,8 +144,12 @@ def main():
         print(f"| SRAM used (statics + stack high-water) | {ram} | {SRAM} | {100 * ram / SRAM:.1f} |")
     if check:
         text = open(check).read()
-        fb = int(re.search(r"flash budget: (\d+) B", text).group(1))
-        rb = int(re.search(r"RAM budget: (\d+) B", text).group(1))
+        def budget(kind):
+            m = re.search(rf"{board} {kind} budget: (\d+) B", text)
+            if not m:
+                sys.exit(f"{check}: no line \"{board} {kind} budget: N B\"")
+            return int(m.group(1))
+        fb, rb = budget("flash"), budget("RAM")
         bad = []
         if flash > fb:
             bad.append(f"flash {flash} B > budget {fb} B")
@@ -140,8 +160,8 @@ def main():
         elif stack > free_stack:
             bad.append(f"stack high-water {stack} B > stack space {free_stack} B")
         if bad:
-            print("\nBUDGET EXCEEDED: " + "; ".join(bad), file=sys.stderr)
+            print(f"\n{board}: BUDGET EXCEEDED: " + "; ".join(bad), file=sys.stderr)
             sys.exit(1)
-        print(f"\nbudget ok: flash {flash} ≤ {fb} B, RAM {ram} ≤ {rb} B", file=sys.stderr)
+        print(f"\n{board}: budget ok: flash {flash} ≤ {fb} B, RAM {ram} ≤ {rb} B", file=sys.stderr)
 
 main()

@@ -103,9 +103,12 @@ pub mod m7 {
 
     /// SRAM: 1 MiB at 0x2000_0000.
     pub const SRAM: usize = 1024 * 1024;
-    /// SRAM kept free beyond the application state: the server's framing
-    /// buffers and the stack (at least 16 KiB).
-    pub const SRAM_RESERVE: usize = 16 * 1024;
+    /// SRAM kept free beyond the application state for the stack: 48 KiB.
+    /// Measured under QEMU (`memory-budget.md`): 45 KiB, most of it the map
+    /// load's `Grid<N, W>` temporaries (10 KiB each at 20 736 cells:
+    /// `Grid::new`, its `Result`, `Searcher::set_grid`'s argument), which
+    /// grow with the capacity's bit sets.
+    pub const SRAM_RESERVE: usize = 48 * 1024;
     /// The application state, one static in SRAM built at compile time.
     pub const APP_BYTES: usize = size_of::<App>();
     /// Of which the int8 scratch plus the Q accumulators (one per cluster).
@@ -122,7 +125,7 @@ pub mod m7 {
 
     const _: () = assert!(
         APP_BYTES + SRAM_RESERVE <= SRAM,
-        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 16 KiB \
+        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 48 KiB \
          stack reserve: lower capacity::m7::SIDE"
     );
 }

@@ -60,9 +60,11 @@ pub mod f405 {
 }
 
 /// A 1 MiB-SRAM Cortex-M7 (STM32H743 / i.MX RT1062 class; QEMU's
-/// `mps2-an500`): the largest square grid whose application state fits
-/// 1 MiB with a 16 KiB stack reserve at today's core sizes (about 40 B per
-/// grid cell, DQN scratch included, plus 30 B per candidate cell).
+/// `mps2-an500`): the largest even square grid whose application state
+/// fits 1 MiB with the stack's reserve (`crate::budget::m7::SRAM_RESERVE`,
+/// 48 KiB: the measured 45 KiB high-water mark) at today's core sizes
+/// (about 40 B per grid cell, DQN scratch included, plus 30 B per candidate
+/// cell).
 pub mod m7 {
     use super::*;
     /// Side of the largest square map: the one constant to change (to 200

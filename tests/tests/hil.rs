@@ -1,17 +1,24 @@
 //! The firmware decides exactly like the in-process core: every primitive and
 //! every `Found` cell, for all four methods, over the wire protocol. First
 //! with the firmware application linked into the test over a simulated link
-//! (also with 1% byte faults), then in QEMU's netduinoplus2 (the release
-//! firmware ELF; this test builds it if it is missing).
+//! (also with 1% byte faults), then in QEMU on both boards: the f405's ELF
+//! in `netduinoplus2` (office and apartment) and the m7's in `mps2-an500`
+//! (a `maps-large` floor); this test builds the release ELFs if they are
+//! missing. A map larger than a board holds is refused in words.
 
 use objsearch_core::policy::Method;
 use objsearch_core::searcher::Step;
 use objsearch_core::Pose;
+use objsearch_sim::boards::{Board, Quantity};
 use objsearch_sim::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu, MAX_FAULT_RATE};
 use objsearch_sim::episode::{run_episode_on, EpisodeConfig, EpisodeResult, TraceStep};
-use objsearch_sim::eval::{episode_seed, start_poses};
+use objsearch_sim::eval::{
+    episode_seed, evaluate, start_poses, BrainSpec, EvalError, EvalSpec, MethodSpec,
+};
 use objsearch_sim::qnet::{int8_from_bytes, HostNet};
+use objsearch_sim::store::WeightsStore;
 use objsearch_sim::world::{apartment, office, World};
+use objsearch_tests::{load_map, third_party_maps, MapSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -20,11 +27,17 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-fn config(world: &str) -> EpisodeConfig {
+/// The eval configuration for `world`, with its committed int8 network when
+/// `weights/` has one (the built-in worlds; not the ROS maps).
+fn config(world: &World) -> EpisodeConfig {
     let mut c = EpisodeConfig::default();
     c.search.perception.temperature = 1.573;
-    let bytes = std::fs::read(root().join(format!("weights/{world}.bin"))).unwrap();
-    c.net = HostNet::Int8(Arc::new(int8_from_bytes(bytes).unwrap()));
+    let store = WeightsStore::new(root().join("weights"));
+    if store.has_int8(world, objsearch_core::nn::Variant::Paper) {
+        let path = root().join(format!("weights/{}.bin", world.weights_name));
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        c.net = HostNet::Int8(Arc::new(int8_from_bytes(bytes).unwrap()));
+    }
     c
 }
 
@@ -64,7 +77,7 @@ fn run(
 /// Compare `remote` against native on `n` episodes per method; returns the
 /// number of steps compared.
 fn parity(w: &World, n: usize, methods: &[Method], remote: &mut dyn Brain) -> usize {
-    let cfg = config(&w.name);
+    let cfg = config(w);
     let mut steps = 0;
     for &m in methods {
         for (i, ep) in episodes(w, n, &cfg).into_iter().enumerate() {
@@ -130,7 +143,7 @@ fn one_percent_byte_faults_change_no_outcome() {
 #[test]
 fn the_mcu_counts_decisions_per_episode() {
     let w = office();
-    let cfg = config("office");
+    let cfg = config(&w);
     let mut brain = LinkBrain::new(InProcess::new(None).unwrap());
     let mut per_episode = Vec::new();
     for ep in episodes(&w, 3, &cfg) {
@@ -173,7 +186,7 @@ fn fault_rates_up_to_the_limit_finish_and_above_are_refused() {
 #[test]
 fn firmware_refuses_bbdps_without_its_weights() {
     let w = office();
-    let mut cfg = config("office");
+    let mut cfg = config(&w);
     let mut brain = LinkBrain::new(InProcess::new(None).unwrap());
     // A network the firmware does not carry: its CRC matches no blob.
     let mut bytes = std::fs::read(root().join("weights/office.bin")).unwrap();
@@ -205,20 +218,19 @@ fn firmware_refuses_bbdps_without_its_weights() {
     );
 }
 
-/// Build the release firmware into `target_dir` with `features` (a no-op
-/// when it is up to date) and return its ELF.
+/// Build the release firmware into `target_dir` with the default features
+/// off and `features` on (a no-op when it is up to date) and return its ELF.
 fn build_firmware(target_dir: &Path, features: &[&str]) -> PathBuf {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut build = std::process::Command::new(cargo);
     build
         .current_dir(root())
         .args(["build", "-p", "objsearch-firmware", "--release"])
-        .args(["--target", "thumbv7em-none-eabihf"])
+        .args(["--target", "thumbv7em-none-eabihf", "--no-default-features"])
         .arg("--target-dir")
-        .arg(target_dir);
-    if !features.is_empty() {
-        build.arg("--features").arg(features.join(","));
-    }
+        .arg(target_dir)
+        .arg("--features")
+        .arg(features.join(","));
     let st = build
         .status()
         .expect("running cargo build for the firmware");
@@ -226,29 +238,53 @@ fn build_firmware(target_dir: &Path, features: &[&str]) -> PathBuf {
     target_dir.join("thumbv7em-none-eabihf/release/objsearch-firmware")
 }
 
-/// The default release firmware ELF (the one `--brain qemu` runs).
-fn firmware_elf() -> PathBuf {
-    build_firmware(&root().join("target"), &[])
+/// A board's release firmware ELF, where `--brain qemu --board <board>` runs
+/// it (`Board::default_elf`: the f405's in `target/`, the m7's in
+/// `target/m7/`).
+fn firmware_elf(board: Board) -> PathBuf {
+    let target = root().join("target");
+    let dir = match board.target_subdir() {
+        Some(sub) => target.join(sub),
+        None => target.clone(),
+    };
+    let elf = build_firmware(&dir, &board.features().split(',').collect::<Vec<_>>());
+    assert_eq!(elf, board.elf_in(&target));
+    elf
 }
 
-#[test]
-fn qemu_firmware_decides_like_native() {
-    let elf = firmware_elf();
-    let log = std::env::temp_dir().join(format!("objsearch-hil-{}.log", std::process::id()));
-    let qemu = Qemu::start(&elf, &log, Duration::from_secs(60)).unwrap();
-    let mut brain = LinkBrain::new(qemu);
+/// Parity in QEMU on `board` over `runs` (world, methods, episodes each);
+/// writes the firmware's measurements to `target/hil-stats-<board>.json`
+/// (the stack high-water mark for `scripts/memory-budget.sh`, the
+/// instruction counts for the README).
+fn qemu_parity(board: Board, runs: &[(World, Vec<Method>)]) {
+    let elf = firmware_elf(board);
+    let log =
+        std::env::temp_dir().join(format!("objsearch-hil-{board}-{}.log", std::process::id()));
+    let qemu = Qemu::start(board, &elf, &log, Duration::from_secs(60)).unwrap();
+    let mut brain = LinkBrain::for_board(qemu, board);
+    // The MCU reports the capacity it was compiled for: the board's.
+    let cap = brain.capacity().unwrap();
+    assert_eq!(
+        (cap.cells, cap.candidates, cap.clusters, cap.dqn_scratch),
+        {
+            let c = board.capacity();
+            (c.cells, c.candidates, c.clusters, c.dqn_scratch)
+        },
+        "{board}"
+    );
     let t0 = std::time::Instant::now();
     let mut steps = 0;
-    for w in [office(), apartment()] {
-        steps += parity(&w, 1, &Method::ALL, &mut brain);
+    for (w, methods) in runs {
+        steps += parity(w, 1, methods, &mut brain);
     }
     let s = brain.stats().unwrap();
     eprintln!(
-        "{steps} steps in {:.1} s; {s:?}",
+        "{board}: {steps} steps in {:.1} s; {s:?}",
         t0.elapsed().as_secs_f64()
     );
-    // For scripts/memory-budget.sh (the stack high-water mark) and the README.
     let json = serde_json::json!({
+        "board": board.name(),
+        "worlds": runs.iter().map(|(w, _)| w.name.clone()).collect::<Vec<_>>(),
         "steps": s.steps,
         "step_mean": s.step_total / s.steps.max(1) as u64,
         "step_max": s.step_max,
@@ -259,11 +295,12 @@ fn qemu_firmware_decides_like_native() {
         "stack_used": s.stack_used,
     })
     .to_string();
-    std::fs::write(root().join("target/hil-stats.json"), json).unwrap();
+    std::fs::write(root().join(format!("target/hil-stats-{board}.json")), json).unwrap();
     assert_eq!(s.steps as usize, steps);
     assert_eq!(brain.resends, 0);
+    let bbdps = runs.iter().any(|(_, ms)| ms.contains(&Method::Bbdps));
     assert!(
-        s.step_max > 0 && s.decision_max > 0 && s.dqn_max > 0,
+        s.step_max > 0 && s.decision_max > 0 && (s.dqn_max > 0) == bbdps,
         "{s:?}"
     );
     assert!(s.stack_used > 0);
@@ -275,11 +312,129 @@ fn qemu_firmware_decides_like_native() {
     );
 }
 
+/// The f405 in `netduinoplus2`: one episode per method on the office and the
+/// apartment, all four methods.
+#[test]
+fn qemu_firmware_decides_like_native_on_f405() {
+    qemu_parity(
+        Board::F405,
+        &[
+            (office(), Method::ALL.to_vec()),
+            (apartment(), Method::ALL.to_vec()),
+        ],
+    );
+}
+
+/// The `maps-large` floor the m7 runs on: `aws_small_warehouse` (48 x 71
+/// cells at 0.30 m), more than the f405 holds.
+fn warehouse(test: &str) -> Option<World> {
+    let maps = third_party_maps(MapSet::Large, test)?;
+    let yaml = maps
+        .iter()
+        .find(|p| {
+            p.parent().and_then(|d| d.file_name())
+                == Some(std::ffi::OsStr::new("aws_small_warehouse"))
+        })
+        .expect("OBJSEARCH_MAPS_LARGE has aws_small_warehouse/");
+    Some(load_map(yaml, 0))
+}
+
+/// The m7 in `mps2-an500`: one episode per method on a `maps-large` floor
+/// that the f405 cannot hold. RWS, PCSS and BBUMS; BBDPS too if `weights/`
+/// has a network for that map (it has none today, so BBDPS is left out).
+#[test]
+fn qemu_firmware_decides_like_native_on_m7() {
+    let Some(w) = warehouse("qemu_firmware_decides_like_native_on_m7") else {
+        return;
+    };
+    let f405 = Board::F405.capacity();
+    let m7 = Board::M7.capacity();
+    let cells = w.grid.width() as usize * w.grid.height() as usize;
+    assert!(cells > f405.cells && cells <= m7.cells, "{cells}");
+    let mut methods = vec![Method::Rws, Method::Pcss, Method::Bbums];
+    if !matches!(config(&w).net, HostNet::None) {
+        methods.push(Method::Bbdps);
+    }
+    qemu_parity(Board::M7, &[(w, methods)]);
+}
+
+/// A world of `w x h` cells (a walled hall with a tv on the north wall), to
+/// exceed a board's capacity without third-party maps.
+fn hall(w: usize, h: usize) -> World {
+    let mut text = String::new();
+    for r in 0..h {
+        for c in 0..w {
+            let wall = r == 0 || c == 0 || r == h - 1 || c == w - 1;
+            text.push(if wall { '#' } else { '.' });
+        }
+        text.push('\n');
+    }
+    World::from_text("hall", &text, &[("tv", 0, w / 2, 1.2)], &["tv"], "tv").unwrap()
+}
+
+/// `eval --brain firmware --board f405` on a map larger than the f405 holds
+/// stops before any episode with the sizes in words, not an MCU error code;
+/// the m7 runs the same map. The MCU itself refuses it the same way when a
+/// host skips the check (`LinkBrain` asks `QueryCapacity` first).
+#[test]
+fn a_map_larger_than_the_board_is_refused_in_words() {
+    let big = hall(60, 40);
+    let worlds = vec![(big.clone(), big.eval_target)];
+    let methods = [MethodSpec::plain(Method::Pcss)];
+    let spec = |board| EvalSpec {
+        worlds: &worlds,
+        methods: &methods,
+        episodes: 1,
+        seed: 2024,
+        cfg: config(&big),
+        brain: BrainSpec::Firmware {
+            board,
+            faults: None,
+        },
+    };
+    let e = evaluate(&spec(Board::F405), &|| {}).unwrap_err();
+    assert!(
+        matches!(e, EvalError::TooLarge(ref c) if c.quantity == Quantity::Cells),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "map hall has 2400 cells; board f405 holds 2116"
+    );
+    let r = evaluate(&spec(Board::M7), &|| {}).unwrap();
+    assert_eq!(r.worlds[0].methods[0].episodes, 1);
+
+    // Straight to the in-process f405 firmware, past the host's check.
+    let mut brain = LinkBrain::for_board(InProcess::on(Board::F405, None).unwrap(), Board::F405);
+    let cfg = config(&big);
+    let ep = episodes(&big, 1, &cfg)[0];
+    let remote = Box::new(&mut brain as &mut dyn Brain) as Box<dyn Brain>;
+    let (_, err) = run_episode_on(
+        &big,
+        Method::Pcss,
+        big.eval_target,
+        ep.0,
+        ep.1,
+        &cfg,
+        Some(remote),
+        None,
+    );
+    let err = err.expect("the f405 cannot hold 2400 cells");
+    assert!(matches!(err, BrainError::TooLarge(_)), "{err:?}");
+    assert_eq!(
+        err.to_string(),
+        "map hall has 2400 cells; board f405 holds 2116"
+    );
+}
+
 #[test]
 fn a_panic_is_logged_and_exits_qemu_with_status_1() {
     // Its own target directory: the parity test runs the default ELF.
-    let elf = build_firmware(&root().join("target/panic-test"), &["boot-panic-test"]);
-    let mut child = objsearch_sim::brain::qemu_command(&elf)
+    let elf = build_firmware(
+        &root().join("target/panic-test"),
+        &["board-f405", "semihosting", "boot-panic-test"],
+    );
+    let mut child = objsearch_sim::brain::qemu_command(Board::F405, &elf)
         .args(["-serial", "null", "-serial", "null"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())

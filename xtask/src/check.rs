@@ -4,6 +4,14 @@
 use crate::cmd::{cargo, output, run, section, TaskError};
 use crate::setup::Setup;
 
+/// The features of the m7 board's firmware (the default features are the
+/// f405's).
+const M7_FEATURES: [&str; 3] = [
+    "--no-default-features",
+    "--features",
+    "board-m7,semihosting",
+];
+
 /// The project's build rules.
 #[derive(Clone, Debug)]
 pub struct Check {
@@ -48,15 +56,20 @@ impl Check {
             "-D",
             "warnings",
         ]))?;
+        let fw_clippy = [
+            "clippy",
+            "-p",
+            "objsearch-firmware",
+            "--target",
+            t,
+            "--release",
+        ];
+        run(cargo().args(fw_clippy).args(["--", "-D", "warnings"]))?;
+        // The m7 board's code (clippy writes no binary, so the default
+        // target directory is fine).
         run(cargo()
-            .args([
-                "clippy",
-                "-p",
-                "objsearch-firmware",
-                "--target",
-                t,
-                "--release",
-            ])
+            .args(fw_clippy)
+            .args(M7_FEATURES)
             .args(["--", "-D", "warnings"]))?;
 
         section("no_std core for Cortex-M4F");
@@ -68,7 +81,7 @@ impl Check {
         section("core's direct dependencies are only the allowed crates");
         self.core_dependencies()?;
 
-        section("firmware (STM32F405, release ELF; RTT variant too)");
+        section("firmware: both boards' release ELFs (f405, its RTT variant, m7)");
         let fw = [
             "build",
             "-p",
@@ -80,8 +93,14 @@ impl Check {
         run(cargo().args(fw))?;
         run(cargo()
             .args(fw)
-            .args(["--no-default-features", "--features", "rtt"]))?;
-        // The default (semihosting) ELF is the one QEMU runs: build it last.
+            .args(["--no-default-features", "--features", "rtt,board-f405"]))?;
+        // The m7's ELF in its own target directory (`objsearch_sim::boards::
+        // Board::default_elf`), where the f405's cannot overwrite it.
+        run(cargo()
+            .args(fw)
+            .args(M7_FEATURES)
+            .args(["--target-dir", "target/m7"]))?;
+        // The default (f405, semihosting) ELF is the one QEMU runs: build it last.
         run(cargo().args(fw))
     }
 

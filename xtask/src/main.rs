@@ -6,8 +6,8 @@
 //!   then `cargo test --workspace ARGS` (without `--workspace` when ARGS pick a
 //!   package with `-p`).
 //! - `check`: format, lints, the no_std core builds, the core's dependency
-//!   allowlist and the firmware builds.
-//! - `budget`: the firmware memory budget (`scripts/memory-budget.sh`).
+//!   allowlist and both boards' firmware builds (f405, m7).
+//! - `budget`: both boards' firmware memory budgets (`scripts/memory-budget.sh`).
 //! - `fixtures`: redraw the map fixtures in `tests/fixtures/maps/`.
 //! - `setup`: only the set-up.
 //!
@@ -28,10 +28,10 @@ tasks:
   test [ARGS]  set up (rustup target + llvm-tools, qemu-system-arm), then run
                `cargo test --workspace ARGS`; ARGS with -p/--package test only
                those packages, e.g. `cargo xtask test -p objsearch-tests --test maps`
-  check        cargo fmt --check, clippy (host and Cortex-M), no_std core builds,
-               core dependency allowlist, firmware builds
-  budget       firmware memory budget (scripts/memory-budget.sh; SKIP_HIL=1 reuses
-               the stack figure of the last HIL test)
+  check        cargo fmt --check, clippy (host and Cortex-M, both boards), no_std
+               core builds, core dependency allowlist, firmware builds (f405, m7)
+  budget       firmware memory budget of both boards (scripts/memory-budget.sh;
+               SKIP_HIL=1 reuses the stack figures of the last HIL tests)
   fixtures     redraw the map fixtures in tests/fixtures/maps/
   setup        only the set-up of `test`
 
@@ -128,7 +128,7 @@ fn picks_packages(args: &[String]) -> bool {
 /// The memory budget script (needs python3).
 fn budget() -> Result<(), TaskError> {
     setup::Setup::default().all()?;
-    section("memory budget (release ELF + stack high-water mark from the HIL run)");
+    section("memory budget, f405 and m7 (release ELFs + stack high-water marks from the HIL runs)");
     run(command("bash").arg("scripts/memory-budget.sh"))
 }
 

@@ -238,6 +238,31 @@ pub const fn scratch_len(cin: usize, width: usize, height: usize, cells: usize) 
     CM * hw * hh + ring_rows(hh) * hw * CM + 2 * we * C0 + C0 * cells + 4 * width * cin
 }
 
+/// The most scratch ([`scratch_len`]) any grid of at most `max_cells`
+/// cells and at most `max_side` columns and rows needs for `cells`
+/// requested cells: the largest over every width `w ≤ max_side` of the `w
+/// × min(⌊max_cells / w⌋, max_side)` grid (the rows and the dilation ring
+/// grow with the width, the half-resolution buffer with the cells). A board
+/// sizes its scratch with it, so BBDPS runs on every map of that shape the
+/// board holds.
+pub const fn max_scratch_len(cin: usize, max_cells: usize, max_side: usize, cells: usize) -> usize {
+    let mut best = 0;
+    let mut w = 1;
+    while w <= max_side && w <= max_cells {
+        let h = if max_cells / w < max_side {
+            max_cells / w
+        } else {
+            max_side
+        };
+        let len = scratch_len(cin, w, h, cells);
+        if len > best {
+            best = len;
+        }
+        w += 1;
+    }
+    best
+}
+
 /// Bytes of scratch [`crate::nn::Int8Net::forward_reference`] needs: layer
 /// 0's output (8 planes on the even canvas) and two half-resolution
 /// 12-plane buffers.

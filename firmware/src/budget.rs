@@ -173,13 +173,4 @@ mod tests {
             size_of::<crate::boards::m7::Net>(),
         );
     }
-
-    /// The m7 holds the larger map, and both fit their SRAM with the reserve
-    /// (the `const` assertions say so too; this reads them at run time).
-    #[test]
-    fn each_board_fits_its_sram() {
-        assert!(m7::APP_BYTES > 4 * f405::APP_BYTES);
-        assert!(f405::APP_BYTES + f405::SRAM_RESERVE <= f405::SRAM);
-        assert!(m7::APP_BYTES + m7::SRAM_RESERVE <= m7::SRAM);
-    }
 }

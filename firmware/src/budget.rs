@@ -69,9 +69,10 @@ pub mod f405 {
     /// Core-coupled RAM: 64 KiB at 0x1000_0000 (CPU only, no DMA; QEMU 7.2's
     /// netduinoplus2 does not model it, so it is not used).
     pub const CCM: usize = 64 * 1024;
-    /// SRAM the budget keeps free beyond the application state: the server's
-    /// framing buffers (about 5.5 KiB) and the stack (see `memory-budget.md`).
-    pub const SRAM_RESERVE: usize = 12 * 1024;
+    /// SRAM the budget keeps free beyond the application state for the
+    /// stack: 14 KiB (measured under QEMU at 64 × 64: 13 376 B; see
+    /// `memory-budget.md`).
+    pub const SRAM_RESERVE: usize = 14 * 1024;
     /// The application state (int8 scratch included), one static in SRAM
     /// built at compile time (`firmware/src/main.rs`).
     pub const APP_BYTES: usize = size_of::<App>();
@@ -90,7 +91,7 @@ pub mod f405 {
     const _: () = assert!(
         APP_BYTES + SRAM_RESERVE <= SRAM,
         "the f405 application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM \
-         with a 12 KiB stack reserve (firmware/src/capacity.rs)"
+         with a 14 KiB stack reserve (firmware/src/capacity.rs)"
     );
 }
 
@@ -103,12 +104,12 @@ pub mod m7 {
 
     /// SRAM: 1 MiB at 0x2000_0000.
     pub const SRAM: usize = 1024 * 1024;
-    /// SRAM kept free beyond the application state for the stack: 48 KiB.
-    /// Measured under QEMU (`memory-budget.md`): 45 KiB, most of it the map
-    /// load's `Grid<N, W>` temporaries (10 KiB each at 20 736 cells:
-    /// `Grid::new`, its `Result`, `Searcher::set_grid`'s argument), which
-    /// grow with the capacity's bit sets.
-    pub const SRAM_RESERVE: usize = 48 * 1024;
+    /// SRAM kept free beyond the application state for the stack: 96 KiB.
+    /// Measured under QEMU (`memory-budget.md`): 87 212 B at 200 × 200, most
+    /// of it the map load's `Grid<N, W>` temporaries (20 KiB each at 40 000
+    /// cells: `Grid::new`, its `Result`, `Searcher::set_grid`'s argument),
+    /// which grow with the capacity's bit sets.
+    pub const SRAM_RESERVE: usize = 96 * 1024;
     /// The application state, one static in SRAM built at compile time.
     pub const APP_BYTES: usize = size_of::<App>();
     /// Of which the int8 scratch plus the Q accumulators (one per cluster).
@@ -125,7 +126,7 @@ pub mod m7 {
 
     const _: () = assert!(
         APP_BYTES + SRAM_RESERVE <= SRAM,
-        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 48 KiB \
+        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 96 KiB \
          stack reserve: lower capacity::m7::SIDE"
     );
 }

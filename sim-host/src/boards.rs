@@ -137,7 +137,7 @@ impl Quantity {
 }
 
 /// A map larger than what a board (or an MCU) holds, said in words before
-/// anything is sent: "map has 3408 cells; board f405 holds 2116".
+/// anything is sent: "map has 5562 cells; board f405 holds 4096".
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("map {map} has {needs} {}; {holder} holds {holds}", .quantity.words())]
 pub struct CapacityError {
@@ -170,7 +170,11 @@ pub fn check_fits(
         (Quantity::Candidates, g.candidates().count(), cap.candidates),
     ];
     if let Some(ch) = dqn_channels {
-        needs.push((Quantity::DqnScratch, scratch_len(ch, w, h, cap.clusters), cap.dqn_scratch));
+        needs.push((
+            Quantity::DqnScratch,
+            scratch_len(ch, w, h, cap.clusters),
+            cap.dqn_scratch,
+        ));
     }
     match needs.into_iter().find(|&(_, n, holds)| n > holds) {
         None => Ok(()),

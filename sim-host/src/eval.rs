@@ -290,7 +290,7 @@ impl BrainSpec {
 
 /// Whether every world fits the spec's board, with each method's network
 /// (for BBDPS, the DQN's scratch): the first that does not, in words ("map
-/// willow-full has 36036 cells; board f405 holds 2116"). Always fine for
+/// willow-full has 36036 cells; board f405 holds 4096"). Always fine for
 /// the native brain.
 pub fn check_capacity(spec: &EvalSpec) -> Result<(), CapacityError> {
     let Some(board) = spec.brain.board() else {

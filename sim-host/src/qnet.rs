@@ -409,11 +409,12 @@ pub enum HostNet {
     Int8(std::sync::Arc<Int8Net<'static>>),
     /// The float network, keeping every input it is asked about with the
     /// cells asked for (`quant-check`'s decision states).
-    Recording(
-        std::sync::Arc<FloatNet>,
-        std::sync::Arc<std::sync::Mutex<Vec<(Vec<u8>, Vec<u16>)>>>,
-    ),
+    Recording(std::sync::Arc<FloatNet>, InputLog),
 }
+
+/// Inputs a [`HostNet::Recording`] was asked about: (channel-major planes,
+/// the cells asked for), in order.
+pub type InputLog = std::sync::Arc<std::sync::Mutex<Vec<(Vec<u8>, Vec<u16>)>>>;
 
 /// The whole input tensor as channel-major planes (what [`FloatNet::forward`]
 /// reads), from the rows BBDPS hands its network.

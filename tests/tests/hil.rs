@@ -341,12 +341,17 @@ fn large_map(test: &str, folder: &str) -> Option<World> {
 /// README's `eval --brain firmware --board m7` command).
 #[test]
 fn m7_in_process_decides_like_native_on_willow_full() {
-    let Some(w) = large_map("m7_in_process_decides_like_native_on_willow_full", "willow_full")
-    else {
+    let Some(w) = large_map(
+        "m7_in_process_decides_like_native_on_willow_full",
+        "willow_full",
+    ) else {
         return;
     };
     let cells = w.grid.width() as usize * w.grid.height() as usize;
-    assert!(cells > 36_000 && cells <= Board::M7.capacity().cells, "{cells}");
+    assert!(
+        cells > 36_000 && cells <= Board::M7.capacity().cells,
+        "{cells}"
+    );
     let mut brain = LinkBrain::for_board(InProcess::on(Board::M7, None).unwrap(), Board::M7);
     let steps = parity(&w, 2, &[Method::Bbums], &mut brain);
     assert!(steps > 1000, "{steps}");
@@ -394,7 +399,7 @@ fn hall(w: usize, h: usize) -> World {
 /// host skips the check (`LinkBrain` asks `QueryCapacity` first).
 #[test]
 fn a_map_larger_than_the_board_is_refused_in_words() {
-    let big = hall(60, 40);
+    let big = hall(80, 60);
     let worlds = vec![(big.clone(), big.eval_target)];
     let methods = [MethodSpec::plain(Method::Pcss)];
     let spec = |board| EvalSpec {
@@ -415,7 +420,7 @@ fn a_map_larger_than_the_board_is_refused_in_words() {
     );
     assert_eq!(
         e.to_string(),
-        "map hall has 2400 cells; board f405 holds 2116"
+        "map hall has 4800 cells; board f405 holds 4096"
     );
     let r = evaluate(&spec(Board::M7), &|| {}).unwrap();
     assert_eq!(r.worlds[0].methods[0].episodes, 1);
@@ -435,11 +440,11 @@ fn a_map_larger_than_the_board_is_refused_in_words() {
         Some(remote),
         None,
     );
-    let err = err.expect("the f405 cannot hold 2400 cells");
+    let err = err.expect("the f405 cannot hold 4800 cells");
     assert!(matches!(err, BrainError::TooLarge(_)), "{err:?}");
     assert_eq!(
         err.to_string(),
-        "map hall has 2400 cells; board f405 holds 2116"
+        "map hall has 4800 cells; board f405 holds 4096"
     );
 }
 

@@ -401,7 +401,7 @@ mod tests {
         for r in 0..10 {
             for c in 0..10 {
                 x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
-                let state = if (x >> 16) % 4 == 0 {
+                let state = if (x >> 16).is_multiple_of(4) {
                     CellState::Occupied
                 } else {
                     CellState::Free

@@ -45,6 +45,9 @@ pub struct ClusterConfig {
     pub k0: u16,
     /// Lloyd iteration bound. Default 20.
     pub max_iterations: u8,
+    /// How a level is refined. Default [`Refinement::Rebuild`] (the
+    /// paper's k-means per level).
+    pub refinement: Refinement,
     /// Most clusters at any level (also bounded by the compiled capacity
     /// `M`): the paper's schedule `k_ℓ = min(2^ℓ k0, |F|)` stops at
     /// `min(max_clusters, M, |F|)`. Default 128 ([`MAX_CLUSTERS`]); see
@@ -60,6 +63,7 @@ impl ClusterConfig {
         k0: 8,
         max_iterations: 20,
         max_clusters: MAX_CLUSTERS as u16,
+        refinement: Refinement::Rebuild,
     };
 }
 
@@ -67,6 +71,21 @@ impl Default for ClusterConfig {
     fn default() -> Self {
         Self::DEFAULT
     }
+}
+
+/// How [`Clusters::refine_if_exhausted`] builds the next level.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Refinement {
+    /// k-means over all of `F` again with `2^ℓ k0` farthest-point seeds
+    /// (the paper's schedule as written): `O(k |F|)` per refinement, 23 M
+    /// instructions in one decision on the apartment at `k = 128`.
+    Rebuild,
+    /// Split every cluster in two ([`Clusters::split`]): `O(|F|)` per
+    /// iteration whatever `k` is, no per-cell scratch; nested levels. It
+    /// meets issue 11's bound on a refinement's cost but loses success on
+    /// some floors (README, "Clusters at scale"), so it is not the default.
+    Split,
 }
 
 /// Why clusters could not be built.
@@ -167,7 +186,17 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         }
         self.cfg = cfg;
         let cap = f.min(M).min(cfg.max_clusters as usize);
-        let k = (cfg.k0 as usize).min(cap).max(1);
+        // Rebuild: level `level` directly, `k_ℓ = min(2^ℓ k0, cap)`. Split:
+        // level 0 here, finer levels by splitting below.
+        let start_level = match cfg.refinement {
+            Refinement::Rebuild => level,
+            Refinement::Split => 0,
+        };
+        let k = (cfg.k0 as usize)
+            .checked_shl(start_level as u32)
+            .unwrap_or(usize::MAX)
+            .min(cap)
+            .max(1);
 
         // Seeding: farthest-point, in 1/16-cell fixed point.
         let mut centers = [(0i32, 0i32); M];
@@ -248,10 +277,10 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                 break;
             }
         }
-        self.level = 0;
+        self.level = start_level;
         self.last_level = k >= cap;
         self.snap(grid, &centers, k);
-        // Finer levels split these clusters (`split`).
+        // With `Split`, finer levels split these clusters.
         while self.level < level && !self.last_level {
             self.split(grid);
         }
@@ -271,7 +300,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// seeding is `O(k |F|)`: 23 M instructions in one decision on the
     /// apartment at `k = 128`). The first half keeps the parent's index; the
     /// second gets the next free one.
-    fn split(&mut self, grid: GridRef<'_>) {
+    pub fn split(&mut self, grid: GridRef<'_>) {
         let k = self.count as usize;
         let cap = grid
             .reachable_count()
@@ -506,11 +535,18 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             self.visited = [false; M];
             return Ok(true);
         }
-        let _ = scratch;
-        if grid.len() > N {
-            return Err(ClusterError::ScratchTooSmall);
+        match self.cfg.refinement {
+            Refinement::Rebuild => {
+                let next = self.level.saturating_add(1);
+                self.build(grid, self.cfg, next, scratch)?;
+            }
+            Refinement::Split => {
+                if grid.len() > N {
+                    return Err(ClusterError::ScratchTooSmall);
+                }
+                self.split(grid);
+            }
         }
-        self.split(grid);
         Ok(true)
     }
 }
@@ -682,6 +718,16 @@ fn nearest_member(
     best.0
 }
 
+/// The mean of a cluster's (x sum, y sum, count) in 1/16-cell fixed point,
+/// at the cell centre (`+ 8`), as `build`'s Lloyd computes it.
+fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
+    let n = n.max(1) as u64;
+    (
+        (sx as u64 * 16 / n) as i32 + 8,
+        (sy as u64 * 16 / n) as i32 + 8,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -770,6 +816,7 @@ mod tests {
             let cfg = ClusterConfig {
                 k0: 3,
                 max_clusters: cap,
+                refinement: Refinement::Split,
                 ..ClusterConfig::DEFAULT
             };
             cl.build(g.view(), cfg, 0, &mut s).unwrap();
@@ -845,14 +892,4 @@ mod tests {
         assert!(cl.is_last_level());
         assert_eq!(cl.admissible_count(), 32);
     }
-}
-
-/// The mean of a cluster's (x sum, y sum, count) in 1/16-cell fixed point,
-/// at the cell centre (`+ 8`), as `build`'s Lloyd computes it.
-fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
-    let n = n.max(1) as u64;
-    (
-        (sx as u64 * 16 / n) as i32 + 8,
-        (sy as u64 * 16 / n) as i32 + 8,
-    )
 }

@@ -80,8 +80,8 @@ impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for Bbdps<Q, M> {
                 .net
                 .q_cells(
                     t,
-                    ctx.grid.width() as u16,
-                    ctx.grid.height() as u16,
+                    ctx.grid.width(),
+                    ctx.grid.height(),
                     &self.cells[..nc],
                     &mut self.q[..nc],
                 )

@@ -70,6 +70,11 @@ pub struct Common {
     #[arg(long, default_value_t = objsearch_core::map::cluster::MAX_CLUSTERS as u16,
           value_parser = clap::value_parser!(u16).range(1..=objsearch_sim::CLUSTERS as i64))]
     pub clusters: u16,
+    /// How a refinement builds the next cluster level: `rebuild` (k-means
+    /// over all free cells again, the paper's) or `split` (each cluster in
+    /// two, linear in the free cells).
+    #[arg(long, default_value = "rebuild", value_parser = ["rebuild", "split"])]
+    pub refine: String,
 }
 
 impl Common {
@@ -284,6 +289,10 @@ pub fn episode_config(common: &Common) -> anyhow::Result<EpisodeConfig> {
     let calibration = &common.calibration;
     let mut cfg = EpisodeConfig::default();
     cfg.search.cluster.max_clusters = common.clusters;
+    cfg.search.cluster.refinement = match common.refine.as_str() {
+        "split" => objsearch_core::map::cluster::Refinement::Split,
+        _ => objsearch_core::map::cluster::Refinement::Rebuild,
+    };
     match Calibration::load(calibration)? {
         Some(c) => cfg.search.perception.temperature = c.temperature,
         None => eprintln!(

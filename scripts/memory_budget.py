@@ -25,7 +25,7 @@ BOARDS = {
 }
 COMPONENTS = [
     "App (all application state)", "Searcher", "Belief", "Planner", "Clusters", "Grid",
-    "Policies (4 methods)", "BBDPS tensor + Q-map", "int8 scratch + accumulators",
+    "Policies (4 methods)", "BBDPS and BBUMS per-cluster arrays", "int8 scratch + accumulators",
     "detection buffer", "frame decoder",
 ]
 GROUPS = [

@@ -359,19 +359,23 @@ fn m7_in_process_decides_like_native_on_willow_full() {
 }
 
 /// The m7 in `mps2-an500`: one episode per method on a `maps-large` floor
-/// that the f405 cannot hold (nav2_depot). RWS, PCSS and BBUMS; BBDPS too if `weights/`
+/// (aws_small_warehouse). RWS, PCSS and BBUMS; BBDPS too if `weights/`
 /// has a network for that map (it has none today, so BBDPS is left out).
 #[test]
 fn qemu_firmware_decides_like_native_on_m7() {
-    // nav2_depot, 103 x 54 cells at 0.30 m: more than the f405 holds, and
-    // small enough for CI's time (willow_full runs in process, above).
-    let Some(w) = large_map("qemu_firmware_decides_like_native_on_m7", "nav2_depot") else {
+    // aws_small_warehouse (49 x 72 cells at 0.30 m): its first episodes are
+    // short, which keeps CI's time (nav2_depot, which only the m7 holds,
+    // took six minutes here; the m7's application at 36 036 cells is
+    // checked in process on willow_full, above).
+    let Some(w) = large_map(
+        "qemu_firmware_decides_like_native_on_m7",
+        "aws_small_warehouse",
+    ) else {
         return;
     };
-    let f405 = Board::F405.capacity();
     let m7 = Board::M7.capacity();
     let cells = w.grid.width() as usize * w.grid.height() as usize;
-    assert!(cells > f405.cells && cells <= m7.cells, "{cells}");
+    assert!(cells <= m7.cells, "{cells}");
     let mut methods = vec![Method::Rws, Method::Pcss, Method::Bbums];
     if !matches!(config(&w).net, HostNet::None) {
         methods.push(Method::Bbdps);

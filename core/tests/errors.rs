@@ -38,7 +38,7 @@ fn every_error_has_a_message() {
         Box::new(CalibrationError::BadTemperature),
         Box::new(ProjectionError::BadDepth),
         Box::new(ClassMapError::Duplicate(62)),
-        Box::new(TensorError::BufferTooSmall),
+        Box::new(TensorError::BadChannels),
         Box::new(FrameError::BadCrc),
         Box::new(ErrorCode::BadMap),
         Box::new(DropReason::OffMap),

@@ -44,7 +44,7 @@ pub type FwSearcher<
     const C: usize,
     const M: usize,
     const S: usize,
-> = Searcher<Policies<N, M, S>, K, N, W, C, M>;
+> = Searcher<Policies<M, S>, K, N, W, C, M>;
 
 /// Most `MapInit` chunks of any map: 256 chunks of [`MAP_CHUNK_BYTES`] are
 /// 65 536 cells, the most a `u16` cell index names.

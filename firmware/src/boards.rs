@@ -21,7 +21,7 @@ pub mod f405 {
     pub type Searcher =
         crate::app::FwSearcher<{ cap::N }, { cap::W }, { cap::C }, M, { cap::SCRATCH }>;
     /// Its policy set.
-    pub type Policies = crate::policies::Policies<{ cap::N }, M, { cap::SCRATCH }>;
+    pub type Policies = crate::policies::Policies<M, { cap::SCRATCH }>;
     /// Its int8 network slot.
     pub type Net = crate::policies::FwNet<M, { cap::SCRATCH }>;
     /// The application behind its frame decoder.
@@ -45,7 +45,7 @@ pub mod m7 {
     pub type Searcher =
         crate::app::FwSearcher<{ cap::N }, { cap::W }, { cap::C }, M, { cap::SCRATCH }>;
     /// Its policy set.
-    pub type Policies = crate::policies::Policies<{ cap::N }, M, { cap::SCRATCH }>;
+    pub type Policies = crate::policies::Policies<M, { cap::SCRATCH }>;
     /// Its int8 network slot.
     pub type Net = crate::policies::FwNet<M, { cap::SCRATCH }>;
     /// The application behind its frame decoder.

@@ -47,10 +47,10 @@ pub const fn components<
         ("Planner", size_of::<Planner<N, W>>()),
         ("Clusters", size_of::<Clusters<N, M>>()),
         ("Grid", size_of::<Grid<N, W>>()),
-        ("Policies (4 methods)", size_of::<Policies<N, M, S>>()),
+        ("Policies (4 methods)", size_of::<Policies<M, S>>()),
         (
             "BBDPS and BBUMS per-cluster arrays",
-            size_of::<Policies<N, M, S>>() - size_of::<FwNet<M, S>>(),
+            size_of::<Policies<M, S>>() - size_of::<FwNet<M, S>>(),
         ),
         ("int8 scratch + accumulators", S + 4 * M),
         ("detection buffer", size_of::<[Detection; MAX_DETECTIONS]>()),

@@ -97,8 +97,8 @@ impl<const M: usize, const S: usize> QNetwork for FwNet<M, S> {
 }
 
 /// One of each policy; [`Policies::method`] picks the one that decides.
-/// Sized by the board: `N` grid cells, `M` clusters, `S` bytes of DQN scratch.
-pub struct Policies<const N: usize, const M: usize, const S: usize> {
+/// Sized by the board: `M` clusters, `S` bytes of DQN scratch.
+pub struct Policies<const M: usize, const S: usize> {
     /// The active method.
     pub method: Method,
     /// BBUMS (its default weights, Sec. IV-B c).
@@ -107,7 +107,7 @@ pub struct Policies<const N: usize, const M: usize, const S: usize> {
     pub bbdps: Bbdps<FwNet<M, S>, M>,
 }
 
-impl<const N: usize, const M: usize, const S: usize> Policies<N, M, S> {
+impl<const M: usize, const S: usize> Policies<M, S> {
     /// PCSS active; BBDPS over `net`.
     pub const fn new(net: FwNet<M, S>) -> Self {
         Self {
@@ -118,7 +118,7 @@ impl<const N: usize, const M: usize, const S: usize> Policies<N, M, S> {
     }
 }
 
-impl<const N: usize, const M: usize, const S: usize> Policy<K> for Policies<N, M, S> {
+impl<const M: usize, const S: usize> Policy<K> for Policies<M, S> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         match self.method {
             Method::Rws => Rws.choose(ctx, rng),

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The cluster-cap study of issue 11.5: RWS, PCSS and BBUMS on willow_full,
-# 100 episodes per method, two seeds, at --clusters 128, 256 and 512.
+# 100 episodes per method, two seeds, at --clusters 128, 256 and 512, with
+# the split refinement (the default when the study was run).
 #   bash results/cluster-cap/run.sh   (from the repository root; needs OBJSEARCH_MAPS_LARGE)
 set -euo pipefail
 maps="${OBJSEARCH_MAPS_LARGE:-../shared/maps-large}"
@@ -11,6 +12,6 @@ for cap in 128 256 512; do
     out="results/cluster-cap/cap$cap-seed$seed"
     /usr/bin/time -f "%e s wall" "$bin" eval --world "$maps/willow_full/willow-full.yaml" \
       --method rws --method pcss --method bbums --episodes 100 --seed "$seed" \
-      --clusters "$cap" --out "$out" > "$out.txt" 2> "$out.time"
+      --clusters "$cap" --refine split --out "$out" > "$out.txt" 2> "$out.time"
   done
 done

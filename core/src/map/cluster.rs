@@ -244,12 +244,13 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                     changed = true;
                 }
             }
-            let mut sum = [(0i64, 0i64, 0u32); M];
+            // Coordinate sums fit u32 (see `split`).
+            let mut sum = [(0u32, 0u32, 0u32); M];
             for i in grid.reachable().iter() {
                 let (c, r) = grid.coords(i);
                 let s = &mut sum[self.label[i] as usize];
-                s.0 += c as i64;
-                s.1 += r as i64;
+                s.0 += c as u32;
+                s.1 += r as u32;
                 s.2 += 1;
             }
             // Drop empty clusters, keeping the order of the rest.
@@ -258,11 +259,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             for m in 0..k {
                 if sum[m].2 > 0 {
                     remap[m] = kept as u16;
-                    let n = sum[m].2 as i64;
-                    centers[kept] = (
-                        (sum[m].0 * 16 / n) as i32 + 8,
-                        (sum[m].1 * 16 / n) as i32 + 8,
-                    );
+                    centers[kept] = self::mean(sum[m]);
                     kept += 1;
                 }
             }
@@ -719,7 +716,7 @@ fn nearest_member(
 }
 
 /// The mean of a cluster's (x sum, y sum, count) in 1/16-cell fixed point,
-/// at the cell centre (`+ 8`), as `build`'s Lloyd computes it.
+/// at the cell centre (`+ 8`): the centre update of both Lloyd loops.
 fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
     let n = n.max(1) as u64;
     (

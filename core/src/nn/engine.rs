@@ -862,6 +862,9 @@ mod tests {
         assert!(macs(4, 46, 46) <= 5_000_000, "{}", macs(4, 46, 46));
         assert!(macs(5, 46, 46) <= 5_000_000, "{}", macs(5, 46, 46));
         assert!(total_weights(5) <= 32 * 1024);
+        // memory-budget.md's scratch row: 46 × 46, 128 centroids.
+        assert_eq!(scratch_len(4, 46, 46, 128), 13_536);
+        assert_eq!(scratch_len(5, 46, 46, 128), 13_720);
     }
 
     #[test]

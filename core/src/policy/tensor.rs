@@ -14,7 +14,7 @@
 //! Each value is stored as `round(x · 255)`, the form the network consumes
 //! (see [`crate::nn`]). [`TensorRows`] produces the tensor a row at a time
 //! (what BBDPS hands its network, so the MCU never stores it whole);
-//! [`write_tensor_u8`] writes it whole, for the host.
+//! a host that wants it whole reads every row (`nn::read_planes`).
 
 use crate::belief::BeliefRef;
 use crate::map::cluster::ClustersRef;
@@ -36,40 +36,25 @@ pub fn to_u8(x: f32) -> u8 {
     }
 }
 
-/// Why a tensor could not be written.
+/// Why a tensor could not be made.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum TensorError {
-    /// The output buffer is shorter than `CHANNELS × cells`.
-    BufferTooSmall,
+    /// The network asks for a channel count other than 4 or 5.
+    BadChannels,
 }
 
 impl core::fmt::Display for TensorError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {
-            TensorError::BufferTooSmall => "the tensor buffer is shorter than channels x cells, or the channel count is not 4 or 5",
+            TensorError::BadChannels => "the network asks for a channel count other than 4 or 5",
         })
     }
 }
 
 impl core::error::Error for TensorError {}
 
-/// Write `T_t` as bytes into `out`: `channels` planes (4, or 5 with the
-/// geodesic-distance plane from `robot_field`, the distance field from the
-/// robot's cell) of `grid.len()` bytes each.
-pub fn write_tensor_u8<const K: usize>(
-    grid: GridRef<'_>,
-    belief: BeliefRef<'_, K>,
-    robot_field: FieldRef<'_>,
-    target: usize,
-    robot_cell: CellId,
-    channels: usize,
-    out: &mut [u8],
-) -> Result<(), TensorError> {
-    TensorRows::new(grid, belief, robot_field, target, robot_cell, channels)?.write_planes(out)
-}
-
-/// `T_t` as rows: the values [`write_tensor_u8`] stores, produced a row at
+/// `T_t` as rows: the byte values of the planes above, produced a row at
 /// a time for the int8 engine ([`crate::nn::InputRows`]), so that BBDPS
 /// on the MCU never holds the `C × N`-byte tensor. The geodesic plane's
 /// normaliser (the largest reachable distance) is found once, at
@@ -97,7 +82,7 @@ impl<'a, const K: usize> TensorRows<'a, K> {
         channels: usize,
     ) -> Result<Self, TensorError> {
         if !(channels == 4 || channels == 5) {
-            return Err(TensorError::BufferTooSmall);
+            return Err(TensorError::BadChannels);
         }
         let mut max_distance = 0u32;
         if channels == 5 {
@@ -155,21 +140,6 @@ impl<'a, const K: usize> TensorRows<'a, K> {
             };
         }
         v
-    }
-    /// Write the whole tensor, channel-major (`channels` planes of
-    /// `grid.len()` bytes), as [`write_tensor_u8`] does.
-    pub fn write_planes(&self, out: &mut [u8]) -> Result<(), TensorError> {
-        let n = self.grid.len();
-        if out.len() < self.channels * n {
-            return Err(TensorError::BufferTooSmall);
-        }
-        for i in 0..n {
-            let v = self.cell(i);
-            for ch in 0..self.channels {
-                out[ch * n + i] = v[ch];
-            }
-        }
-        Ok(())
     }
 }
 

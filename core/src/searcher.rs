@@ -203,13 +203,11 @@ pub struct Searcher<
     belief: Belief<K, W, C>,
     clusters: Clusters<N, M>,
     planner: Planner<N, W>,
-    /// The one distance field, in three roles in turn: the clusters'
-    /// seeding scratch during a refinement; the field from the robot's cell
-    /// while a decision is made (centroid distances, the policies' inputs);
-    /// then, once the goal is chosen, the field from the goal, which is the
-    /// path the robot follows until the next decision. The roles never
-    /// overlap (a refinement and a decision happen only without a goal), so
-    /// one `4 N`-byte field serves all three.
+    /// The one distance field, in two roles in turn: the field from the
+    /// robot's cell while a decision is made (centroid distances, the
+    /// policies' inputs); then, once the goal is chosen, the field from the
+    /// goal, which is the path the robot follows until the next decision.
+    /// The roles never overlap, so one `4 N`-byte field serves both.
     field: DistanceField<N>,
     /// Path distance from the robot to each cluster's centroid.
     centroid_distance: [u32; M],
@@ -297,7 +295,7 @@ where
             .reset(self.grid.view())
             .map_err(SearchError::Belief)?;
         self.clusters
-            .build(self.grid.view(), cfg.cluster, 0, self.field.as_scratch())
+            .build(self.grid.view(), cfg.cluster, 0)
             .map_err(SearchError::Cluster)?;
         self.planner.prepare(
             self.grid.view(),
@@ -388,6 +386,11 @@ where
             self.finished = true;
             return Ok(Some(Step::GaveUp));
         }
+        // Build the next cluster level a little further (Sec. III-C b's
+        // refinement, spread over the steps; `ClusterConfig::ahead`).
+        if let Some(ahead) = self.cfg.cluster.ahead {
+            self.clusters.work_ahead(self.grid.view(), ahead.per_step);
+        }
         self.observed = Some(cell);
         Ok(None)
     }
@@ -442,11 +445,18 @@ where
         }
         // Bounded: each failed attempt marks one cluster visited; refinement
         // happens at most once per level and the last level resets once.
+        let mut worked_ahead = false;
         for _ in 0..(2 * M + 4) {
             if self.goal.is_none() {
+                // Once per call, before a decision: more of the next level.
+                if let (Some(ahead), false) = (self.cfg.cluster.ahead, worked_ahead) {
+                    self.clusters
+                        .work_ahead(self.grid.view(), ahead.per_decision);
+                    worked_ahead = true;
+                }
                 if self.clusters.admissible_count() == 0 {
                     self.clusters
-                        .refine_if_exhausted(self.grid.view(), self.field.as_scratch())
+                        .refine_if_exhausted(self.grid.view())
                         .map_err(SearchError::Cluster)?;
                 }
                 // A fresh level may put a centroid under the robot.
@@ -652,8 +662,7 @@ where
         &self.planner
     }
     /// The distance field: from the current goal while one is followed
-    /// (the path), from the robot's cell after a decision without a goal,
-    /// no source after a refinement lent it as scratch.
+    /// (the path), from the robot's cell after a decision without a goal.
     pub fn field(&self) -> &DistanceField<N> {
         &self.field
     }

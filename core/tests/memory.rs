@@ -19,11 +19,16 @@ const fn grid_bytes(w: usize) -> usize {
 const fn belief_bytes(w: usize, c: usize, k: usize) -> usize {
     (4 * w + 2 * w + 2 * c + 4 * (k + 1) * c + 2).next_multiple_of(4)
 }
-/// Clusters: label per cell (u16), centroid per cluster (u16), visited flag
-/// per cluster, count, level, flags, config (k0, iterations, cap).
+/// Clusters: two label planes (u8 per cell: the current level's and the
+/// next level's, built ahead), centroid (u16) and visited flag per cluster,
+/// and the level build's per-cluster state: centre (2 × i32), coordinate
+/// sums and count (3 × u32), sort order (u16). Plus a header (count, level,
+/// flags, config, the build's cursor and sums) of less than
+/// [`CLUSTER_HEADER`] bytes.
 const fn cluster_bytes(n: usize, m: usize) -> usize {
-    (2 * n + 2 * m + m + 2 + 1 + 1 + 6).next_multiple_of(2)
+    2 * n + (2 + 1) * m + (8 + 12 + 2) * m
 }
+const CLUSTER_HEADER: usize = 128;
 /// Planner: traversable bits, the bucket queue's next and previous links
 /// (u16) per cell, plus a 9-byte header (size, inflation); the allowed
 /// moves are derived, not stored. The distance field is the caller's
@@ -47,7 +52,11 @@ fn check<const N: usize, const W: usize, const C: usize>(name: &str) {
     println!("{name}: grid {g}, belief {b}, clusters {cl}, planner {p}, searcher(PCSS) {s}, AnyPolicy {any}");
     assert_eq!(g, grid_bytes(W), "grid");
     assert_eq!(b, belief_bytes(W, C, K), "belief");
-    assert_eq!(cl, cluster_bytes(N, M), "clusters");
+    assert!(
+        cl >= cluster_bytes(N, M) && cl < cluster_bytes(N, M) + CLUSTER_HEADER,
+        "clusters {cl} vs {}",
+        cluster_bytes(N, M)
+    );
     assert_eq!(p, planner_bytes(N, W), "planner");
     assert_eq!(size_of::<DistanceField<N>>(), field_bytes(N), "field");
     // Searcher = parts + its one distance field + centroid distances (4 M)

@@ -290,7 +290,6 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
     let mut belief = objsearch_core::Belief::<2, N, C>::new();
     belief.reset(g.view()).unwrap();
     let mut clusters = objsearch_core::map::cluster::Clusters::<N, M>::new();
-    let mut scratch = [0u32; N];
     clusters
         .build(
             g.view(),
@@ -299,7 +298,6 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
                 ..ClusterConfig::DEFAULT
             },
             0,
-            &mut scratch,
         )
         .unwrap();
     assert_eq!(clusters.len(), 2);

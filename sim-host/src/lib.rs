@@ -56,9 +56,10 @@ pub const THREAD_STACK: usize = 64 << 20;
 
 /// Tracked classes `K`.
 pub const K: usize = 6;
-/// Cluster capacity `M`: room for the cap study's 512 (`--clusters`); the
-/// cap in use is `ClusterConfig::max_clusters`, 128 by default.
-pub const CLUSTERS: usize = 512;
+/// Cluster capacity `M`: 254, the most `u8` labels name (255 marks cells
+/// outside `F`); the cap in use is `ClusterConfig::max_clusters`
+/// (`--clusters`), 128 by default.
+pub const CLUSTERS: usize = 254;
 
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;

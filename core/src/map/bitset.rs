@@ -87,6 +87,32 @@ impl<'a> Bits<'a> {
         self.0.iter().map(|w| w.count_ones() as usize).sum()
     }
 
+    /// Set bits at or after `start`, in increasing order.
+    pub fn iter_from(self, start: usize) -> impl Iterator<Item = usize> + 'a {
+        let first = start / 32;
+        let head = if start % 32 == 0 {
+            !0u32
+        } else {
+            !0u32 << (start % 32)
+        };
+        self.0
+            .iter()
+            .enumerate()
+            .skip(first)
+            .flat_map(move |(wi, &w)| {
+                let mut rest = if wi == first { w & head } else { w };
+                core::iter::from_fn(move || {
+                    if rest == 0 {
+                        None
+                    } else {
+                        let b = rest.trailing_zeros() as usize;
+                        rest &= rest - 1;
+                        Some(wi * 32 + b)
+                    }
+                })
+            })
+    }
+
     /// Set bits in increasing order.
     pub fn iter(self) -> impl Iterator<Item = usize> + 'a {
         self.0.iter().enumerate().flat_map(|(wi, &w)| {

@@ -53,6 +53,22 @@ pub struct ClusterConfig {
     /// `min(max_clusters, M, |F|)`. Default 128 ([`MAX_CLUSTERS`]); see
     /// the README's cluster-cap study for larger floors.
     pub max_clusters: u16,
+    /// Build each next level ahead of need, spread over the calls of the
+    /// level before ([`AheadBudget`]); `None` (the default) builds it in
+    /// the call that exhausts the level, as the paper does. The levels are
+    /// the same either way. Only with [`Refinement::Rebuild`].
+    pub ahead: Option<AheadBudget>,
+}
+
+/// Work-ahead budgets, in work units (one squared distance each; see
+/// [`Clusters::work_ahead`]) per call of the [`crate::searcher::Searcher`].
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct AheadBudget {
+    /// Per step (in `Searcher::observe`, after the belief update).
+    pub per_step: u32,
+    /// Per decision (in `Searcher::act`, before a new goal is chosen).
+    pub per_decision: u32,
 }
 
 impl ClusterConfig {
@@ -64,6 +80,7 @@ impl ClusterConfig {
         max_iterations: 20,
         max_clusters: MAX_CLUSTERS as u16,
         refinement: Refinement::Rebuild,
+        ahead: None,
     };
 }
 
@@ -94,10 +111,10 @@ pub enum Refinement {
 pub enum ClusterError {
     /// `F` is empty.
     NoFreeCells,
-    /// `k0` or `max_clusters` is zero, or `M` is 0 or 65 535 or more.
+    /// `k0` or `max_clusters` is zero, or `M` is 0 or 255 or more.
     BadConfig,
-    /// The scratch slice is shorter than the grid.
-    ScratchTooSmall,
+    /// The grid has more cells than the compiled capacity `N`.
+    GridTooLarge,
 }
 
 impl core::fmt::Display for ClusterError {
@@ -105,9 +122,9 @@ impl core::fmt::Display for ClusterError {
         f.write_str(match self {
             ClusterError::NoFreeCells => "the reachable free set F is empty",
             ClusterError::BadConfig => {
-                "k0 or max_clusters is zero, or the cluster capacity is 0 or 65535 or more"
+                "k0 or max_clusters is zero, or the cluster capacity is 0 or 255 or more"
             }
-            ClusterError::ScratchTooSmall => "the scratch slice is shorter than the grid",
+            ClusterError::GridTooLarge => "the grid has more cells than the cluster capacity",
         })
     }
 }
@@ -130,17 +147,96 @@ impl ClusterId {
     }
 }
 
+/// Label of a cell outside `F` in the `u8` label planes.
+const NONE8: u8 = u8::MAX;
+
 /// The partition of `F` at the current level, for an `N`-cell grid and at most
-/// `M` clusters.
+/// `M` clusters (`M ≤ 254`: labels are `u8`, 255 marks cells outside `F`).
+///
+/// **Two label planes.** `plane[cur]` holds the current level's labels; the
+/// other holds the next level while it is built ahead of need
+/// ([`Clusters::work_ahead`]), so that a refinement is spread over the
+/// steps and decisions of the level before it instead of landing in one
+/// decision. The two `u8` planes take the bytes one `u16` plane would.
 #[derive(Clone, Debug)]
 pub struct Clusters<const N: usize, const M: usize> {
-    label: [u16; N],
+    plane: [[u8; N]; 2],
+    cur: usize,
     centroid: [u16; M],
     visited: [bool; M],
     count: u16,
     level: u8,
     last_level: bool,
     cfg: ClusterConfig,
+    job: Job<M>,
+    late: u16,
+}
+
+/// Where the build of a level stands: the passes over `F` of the
+/// paper's k-means (farthest-point seeding, Lloyd, snapping), each
+/// resumable at any cell.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Phase {
+    /// No level being built.
+    Idle,
+    /// Summing the coordinates of `F` (its mean places the first seed).
+    Mean,
+    /// Finding the cell of `F` nearest that mean: the first seed.
+    First,
+    /// Folding seed `s` into each cell's nearest-seed label and finding
+    /// the cell farthest from all seeds so far: seed `s + 1`.
+    Seed(u16),
+    /// Lloyd iteration `t`: assign each cell its nearest centre, sum the
+    /// new clusters.
+    Assign(u8),
+    /// After iteration `t` dropped empty clusters: renumber the labels.
+    Remap(u8),
+    /// Each cluster's member nearest its mean: the centroids.
+    Snap,
+    /// Built; [`Clusters::install`] makes it the current level.
+    Ready,
+}
+
+/// The state of a level's build between calls (`M`-sized, no per-cell
+/// scratch: the seeding distances are recomputed from each cell's
+/// nearest seed, which the spare label plane holds).
+#[derive(Clone, Copy, Debug)]
+struct Job<const M: usize> {
+    phase: Phase,
+    /// The next cell index of the current pass.
+    cursor: usize,
+    level: u8,
+    k: usize,
+    /// Seeds, then Lloyd centres (1/16-cell fixed point).
+    centers: [(i32, i32); M],
+    /// Per-cluster coordinate sums and counts in `Assign`; the best member
+    /// `(cell, squared distance, _)` in `Snap`.
+    sums: [(u32, u32, u32); M],
+    /// Centres sorted by x in `Assign`; the renumbering in `Remap`.
+    order: [u16; M],
+    /// Coordinate sums of `F` in `Mean`; then its mean (fixed point).
+    mean: (i64, i64),
+    /// Best cell so far `(cell, squared distance)` in `First` and `Seed`.
+    best: (usize, u32),
+    /// The first seed's cell (the farthest-point search's start).
+    first: usize,
+    changed: bool,
+}
+
+impl<const M: usize> Job<M> {
+    const IDLE: Self = Self {
+        phase: Phase::Idle,
+        cursor: 0,
+        level: 0,
+        k: 0,
+        centers: [(0, 0); M],
+        sums: [(0, 0, 0); M],
+        order: [0; M],
+        mean: (0, 0),
+        best: (0, 0),
+        first: 0,
+        changed: false,
+    };
 }
 
 impl<const N: usize, const M: usize> Default for Clusters<N, M> {
@@ -153,135 +249,289 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// No clusters yet. Call [`Clusters::build`].
     pub const fn new() -> Self {
         Self {
-            label: [NO_CLUSTER; N],
+            plane: [[NONE8; N]; 2],
+            cur: 0,
             centroid: [0; M],
             visited: [false; M],
             count: 0,
             level: 0,
             last_level: false,
             cfg: ClusterConfig::DEFAULT,
+            job: Job::IDLE,
+            late: 0,
         }
     }
 
-    /// Partition `F` at level `level` (0 = coarsest): level 0 by a global
-    /// Lloyd over `k0` farthest-point seeds, each finer level by splitting
-    /// the clusters of the one before ([`Clusters::refine_if_exhausted`]).
-    /// `scratch` holds one `u32` per cell for the seeding distances.
+    /// Partition `F` at level `level` (0 = coarsest), now: with
+    /// [`Refinement::Rebuild`] the paper's k-means with `k_ℓ` seeds, with
+    /// [`Refinement::Split`] level 0 and then splits. With a work-ahead
+    /// budget ([`ClusterConfig::ahead`]) the build of level `ℓ + 1` starts.
     pub fn build(
         &mut self,
         grid: GridRef<'_>,
         cfg: ClusterConfig,
         level: u8,
-        scratch: &mut [u32],
     ) -> Result<(), ClusterError> {
-        if cfg.k0 == 0 || cfg.max_clusters == 0 || M == 0 || M >= NO_CLUSTER as usize {
+        if cfg.k0 == 0 || cfg.max_clusters == 0 || M == 0 || M >= NONE8 as usize {
             return Err(ClusterError::BadConfig);
         }
-        if scratch.len() < grid.len() || grid.len() > N {
-            return Err(ClusterError::ScratchTooSmall);
+        if grid.len() > N {
+            return Err(ClusterError::GridTooLarge);
         }
-        let f = grid.reachable_count();
-        if f == 0 {
+        if grid.reachable_count() == 0 {
             return Err(ClusterError::NoFreeCells);
         }
         self.cfg = cfg;
-        let cap = f.min(M).min(cfg.max_clusters as usize);
-        // Rebuild: level `level` directly, `k_ℓ = min(2^ℓ k0, cap)`. Split:
-        // level 0 here, finer levels by splitting below.
+        self.late = 0;
+        // Cells outside `F` are `NONE8` in both planes for the episode (`F`
+        // changes only here); the passes write only cells of `F`.
+        for plane in self.plane.iter_mut() {
+            plane.iter_mut().for_each(|l| *l = NONE8);
+        }
         let start_level = match cfg.refinement {
             Refinement::Rebuild => level,
             Refinement::Split => 0,
         };
-        let k = (cfg.k0 as usize)
-            .checked_shl(start_level as u32)
-            .unwrap_or(usize::MAX)
-            .min(cap)
-            .max(1);
-
-        // Seeding: farthest-point, in 1/16-cell fixed point.
-        let mut centers = [(0i32, 0i32); M];
-        let (mut sx, mut sy) = (0i64, 0i64);
-        for i in grid.reachable().iter() {
-            let (c, r) = grid.coords(i);
-            sx += c as i64;
-            sy += r as i64;
-        }
-        let mean = (
-            (sx * 16 / f as i64) as i32 + 8,
-            (sy * 16 / f as i64) as i32 + 8,
-        );
-        let first = nearest_member(grid, None, mean, &self.label, 0);
-        let fp = fixed(grid.coords(first));
-        centers[0] = fp;
-        for i in grid.reachable().iter() {
-            scratch[i] = dist2(fixed(grid.coords(i)), fp);
-        }
-        for slot in centers.iter_mut().take(k).skip(1) {
-            let mut best = (first, 0u32);
-            for i in grid.reachable().iter() {
-                if scratch[i] > best.1 {
-                    best = (i, scratch[i]);
-                }
-            }
-            let p = fixed(grid.coords(best.0));
-            *slot = p;
-            for i in grid.reachable().iter() {
-                scratch[i] = scratch[i].min(dist2(fixed(grid.coords(i)), p));
-            }
-        }
-
-        // Lloyd iterations.
-        self.label.iter_mut().for_each(|l| *l = NO_CLUSTER);
-        let mut k = k;
-        let mut order = [0u16; M];
-        for _ in 0..cfg.max_iterations.max(1) {
-            let mut changed = false;
-            sort_by_x(&centers[..k], &mut order[..k]);
-            for i in grid.reachable().iter() {
-                let best = nearest_center(fixed(grid.coords(i)), &centers[..k], &order[..k]);
-                if self.label[i] != best {
-                    self.label[i] = best;
-                    changed = true;
-                }
-            }
-            // Coordinate sums fit u32 (see `split`).
-            let mut sum = [(0u32, 0u32, 0u32); M];
-            for i in grid.reachable().iter() {
-                let (c, r) = grid.coords(i);
-                let s = &mut sum[self.label[i] as usize];
-                s.0 += c as u32;
-                s.1 += r as u32;
-                s.2 += 1;
-            }
-            // Drop empty clusters, keeping the order of the rest.
-            let mut remap = [NO_CLUSTER; M];
-            let mut kept = 0usize;
-            for m in 0..k {
-                if sum[m].2 > 0 {
-                    remap[m] = kept as u16;
-                    centers[kept] = self::mean(sum[m]);
-                    kept += 1;
-                }
-            }
-            if kept != k {
-                for i in grid.reachable().iter() {
-                    self.label[i] = remap[self.label[i] as usize];
-                }
-                k = kept;
-                changed = true;
-            }
-            if !changed {
-                break;
-            }
-        }
-        self.level = start_level;
-        self.last_level = k >= cap;
-        self.snap(grid, &centers, k);
+        self.start(grid, start_level);
+        self.advance(grid, u32::MAX);
+        self.install(grid);
         // With `Split`, finer levels split these clusters.
         while self.level < level && !self.last_level {
             self.split(grid);
         }
         Ok(())
+    }
+
+    /// The most clusters a level can have: `min(|F|, M, max_clusters)`.
+    fn cap(&self, grid: GridRef<'_>) -> usize {
+        grid.reachable_count()
+            .min(M)
+            .min(self.cfg.max_clusters as usize)
+    }
+
+    /// Begin building level `level` (`k_ℓ = min(2^ℓ k0, cap)` seeds) into
+    /// the spare plane.
+    fn start(&mut self, grid: GridRef<'_>, level: u8) {
+        let k = (self.cfg.k0 as usize)
+            .checked_shl(level as u32)
+            .unwrap_or(usize::MAX)
+            .min(self.cap(grid))
+            .max(1);
+        self.job = Job {
+            phase: Phase::Mean,
+            level,
+            k,
+            ..Job::IDLE
+        };
+    }
+
+    /// Build the level under way further, by about `budget` work units
+    /// (one per squared distance evaluated: a seeding visit costs 2, a
+    /// Lloyd assignment 1 plus the centres it compares). Returns whether
+    /// the level is ready (or none is being built). The result does not
+    /// depend on how the work is divided between calls.
+    fn advance(&mut self, grid: GridRef<'_>, budget: u32) -> bool {
+        let mut spent = 0u32;
+        let spare = 1 - self.cur;
+        loop {
+            let phase = self.job.phase;
+            if matches!(phase, Phase::Idle | Phase::Ready) {
+                return true;
+            }
+            if spent >= budget {
+                return false;
+            }
+            let job = &mut self.job;
+            let next = &mut self.plane[spare][..grid.len()];
+            let k = job.k;
+            if job.cursor == 0 {
+                // Set-up at the start of a pass.
+                match phase {
+                    Phase::First => job.best = (0, u32::MAX),
+                    Phase::Seed(_) => job.best = (job.first, 0),
+                    Phase::Assign(t) => {
+                        sort_by_x(&job.centers[..k], &mut job.order[..k]);
+                        job.sums = [(0, 0, 0); M];
+                        // The first assignment always counts as a change
+                        // (the labels held nearest seeds, not clusters).
+                        job.changed = t == 0;
+                    }
+                    Phase::Snap => job.sums = [(0, u32::MAX, 0); M],
+                    _ => {}
+                }
+            }
+            let mut done = true;
+            for i in grid.reachable().iter_from(job.cursor) {
+                if spent >= budget {
+                    job.cursor = i;
+                    done = false;
+                    break;
+                }
+                let (c, r) = grid.coords(i);
+                let p = fixed((c, r));
+                match phase {
+                    Phase::Mean => {
+                        job.mean.0 += c as i64;
+                        job.mean.1 += r as i64;
+                        spent += 1;
+                    }
+                    Phase::First => {
+                        let m = (job.mean.0 as i32, job.mean.1 as i32);
+                        let d = dist2(p, m);
+                        if d < job.best.1 {
+                            job.best = (i, d);
+                        }
+                        spent += 1;
+                    }
+                    Phase::Seed(s) => {
+                        let d_new = dist2(p, job.centers[s as usize]);
+                        let d = if s == 0 {
+                            next[i] = 0;
+                            d_new
+                        } else {
+                            let d_old = dist2(p, job.centers[next[i] as usize]);
+                            if d_new < d_old {
+                                next[i] = s as u8;
+                                d_new
+                            } else {
+                                d_old
+                            }
+                        };
+                        if d > job.best.1 {
+                            job.best = (i, d);
+                        }
+                        spent += 2;
+                    }
+                    Phase::Assign(_) => {
+                        let (best, offered) = nearest_center(p, &job.centers[..k], &job.order[..k]);
+                        if next[i] != best as u8 {
+                            next[i] = best as u8;
+                            job.changed = true;
+                        }
+                        let a = &mut job.sums[best as usize];
+                        a.0 += c as u32;
+                        a.1 += r as u32;
+                        a.2 += 1;
+                        spent += 1 + offered;
+                    }
+                    Phase::Remap(_) => {
+                        next[i] = job.order[next[i] as usize] as u8;
+                        spent += 1;
+                    }
+                    Phase::Snap => {
+                        let m = next[i] as usize;
+                        let d = dist2(p, job.centers[m]);
+                        if d < job.sums[m].1 {
+                            job.sums[m] = (i as u32, d, 0);
+                        }
+                        spent += 1;
+                    }
+                    Phase::Idle | Phase::Ready => {}
+                }
+            }
+            if !done {
+                return false;
+            }
+            // End of a pass: the next phase.
+            job.cursor = 0;
+            job.phase = match phase {
+                Phase::Mean => {
+                    let f = grid.reachable_count().max(1) as i64;
+                    job.mean = (job.mean.0 * 16 / f + 8, job.mean.1 * 16 / f + 8);
+                    Phase::First
+                }
+                Phase::First => {
+                    job.first = job.best.0;
+                    job.centers[0] = fixed(grid.coords(job.first));
+                    // The farthest-point search starts from the first seed
+                    // at distance 0 (lowest index on ties).
+                    if k > 1 {
+                        Phase::Seed(0)
+                    } else {
+                        Phase::Assign(0)
+                    }
+                }
+                Phase::Seed(s) => {
+                    let s = s as usize + 1;
+                    job.centers[s] = fixed(grid.coords(job.best.0));
+                    if s + 1 < k {
+                        Phase::Seed(s as u16)
+                    } else {
+                        Phase::Assign(0)
+                    }
+                }
+                Phase::Assign(t) => {
+                    // Drop empty clusters, keeping the order of the rest.
+                    let mut kept = 0usize;
+                    for m in 0..k {
+                        if job.sums[m].2 > 0 {
+                            job.order[m] = kept as u16;
+                            job.centers[kept] = mean(job.sums[m]);
+                            kept += 1;
+                        } else {
+                            job.order[m] = NO_CLUSTER;
+                        }
+                    }
+                    if kept != k {
+                        job.k = kept;
+                        job.changed = true;
+                        Phase::Remap(t)
+                    } else if !job.changed || t + 1 >= self.cfg.max_iterations.max(1) {
+                        Phase::Snap
+                    } else {
+                        Phase::Assign(t + 1)
+                    }
+                }
+                Phase::Remap(t) => {
+                    if t + 1 >= self.cfg.max_iterations.max(1) {
+                        Phase::Snap
+                    } else {
+                        Phase::Assign(t + 1)
+                    }
+                }
+                Phase::Snap => Phase::Ready,
+                Phase::Idle | Phase::Ready => phase,
+            };
+        }
+    }
+
+    /// Make the built level the current one: swap the planes, take its
+    /// centroids, every cluster unvisited.
+    fn install(&mut self, grid: GridRef<'_>) {
+        let job = &self.job;
+        self.cur = 1 - self.cur;
+        self.count = job.k as u16;
+        for m in 0..job.k {
+            self.centroid[m] = job.sums[m].0 as u16;
+            self.visited[m] = false;
+        }
+        self.level = job.level;
+        self.last_level = job.k >= self.cap(grid);
+        self.job.phase = Phase::Idle;
+        if self.cfg.ahead.is_some()
+            && !self.last_level
+            && self.cfg.refinement == Refinement::Rebuild
+        {
+            self.start(grid, self.level.saturating_add(1));
+        }
+    }
+
+    /// Build the next level ahead of need by about `budget` work units
+    /// (see [`AheadBudget`]); a no-op without a level under way. Returns
+    /// whether the next level is ready (or none is being built).
+    pub fn work_ahead(&mut self, grid: GridRef<'_>, budget: u32) -> bool {
+        if grid.len() > N {
+            return true;
+        }
+        self.advance(grid, budget)
+    }
+
+    /// Refinements this episode whose level was not ready when the one
+    /// before was exhausted, so the rest of the build ran in that call
+    /// (0 when the work-ahead budgets suffice; always 0 without them, when
+    /// every refinement is built in the call that needs it).
+    pub fn late_refinements(&self) -> u16 {
+        self.late
     }
 
     /// Refine to the next level by splitting clusters in two: every cluster
@@ -299,16 +549,14 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// second gets the next free one.
     pub fn split(&mut self, grid: GridRef<'_>) {
         let k = self.count as usize;
-        let cap = grid
-            .reachable_count()
-            .min(M)
-            .min(self.cfg.max_clusters as usize);
+        let cap = self.cap(grid);
+        let cur = self.cur;
         self.level = self.level.saturating_add(1);
         // Members and coordinate sums per cluster (a sum of x over at most
         // N ≤ 65 536 cells of a grid w wide is below N·w/2 ≤ 2^31).
         let mut sum = [(0u32, 0u32, 0u32); M];
         for i in grid.reachable().iter() {
-            let l = self.label[i] as usize;
+            let l = self.plane[cur][i] as usize;
             if l < k {
                 let (c, r) = grid.coords(i);
                 sum[l].0 += c as u32;
@@ -349,7 +597,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             // positive distance, so `far` is a member.
             let mut far = [(0u32, 0u32); M];
             for i in grid.reachable().iter() {
-                let m = self.label[i] as usize;
+                let m = self.plane[cur][i] as usize;
                 if m < k && second[m] != NO_CLUSTER {
                     let d = dist2(fixed(grid.coords(i)), from[m]);
                     if d > far[m].1 {
@@ -375,7 +623,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             let mut changed = false;
             sum = [(0, 0, 0); M];
             for i in grid.reachable().iter() {
-                let l = self.label[i];
+                let l = self.plane[cur][i] as u16;
                 let m = if (l as usize) < k {
                     l
                 } else {
@@ -390,7 +638,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                     m as u16
                 };
                 if l2 != l {
-                    self.label[i] = l2;
+                    self.plane[cur][i] = l2 as u8;
                     changed = true;
                 }
                 let (c, r) = grid.coords(i);
@@ -421,7 +669,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         }
         if kept != total {
             for i in grid.reachable().iter() {
-                self.label[i] = remap[self.label[i] as usize];
+                self.plane[cur][i] = remap[self.plane[cur][i] as usize] as u8;
             }
         }
         self.last_level = kept >= cap;
@@ -435,7 +683,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         self.count = k as u16;
         let mut snap = [(0usize, u32::MAX); M];
         for i in grid.reachable().iter() {
-            let m = self.label[i] as usize;
+            let m = self.plane[self.cur][i] as usize;
             if m < k {
                 let d = dist2(fixed(grid.coords(i)), centers[m]);
                 if d < snap[m].1 {
@@ -453,7 +701,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     pub fn view(&self) -> ClustersRef<'_> {
         let n = self.count as usize;
         ClustersRef {
-            label: &self.label,
+            label: &self.plane[self.cur],
             centroid: &self.centroid[..n],
             visited: &self.visited[..n],
             level: self.level,
@@ -520,11 +768,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
 
     /// If every centroid is visited, refine to the next level (or, at the last
     /// level, clear the visited marks). Returns whether anything changed.
-    pub fn refine_if_exhausted(
-        &mut self,
-        grid: GridRef<'_>,
-        scratch: &mut [u32],
-    ) -> Result<bool, ClusterError> {
+    pub fn refine_if_exhausted(&mut self, grid: GridRef<'_>) -> Result<bool, ClusterError> {
         if self.admissible_count() > 0 {
             return Ok(false);
         }
@@ -532,17 +776,22 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             self.visited = [false; M];
             return Ok(true);
         }
+        if grid.len() > N {
+            return Err(ClusterError::GridTooLarge);
+        }
         match self.cfg.refinement {
             Refinement::Rebuild => {
                 let next = self.level.saturating_add(1);
-                self.build(grid, self.cfg, next, scratch)?;
-            }
-            Refinement::Split => {
-                if grid.len() > N {
-                    return Err(ClusterError::ScratchTooSmall);
+                if self.job.phase == Phase::Idle || self.job.level != next {
+                    self.start(grid, next);
                 }
-                self.split(grid);
+                if self.job.phase != Phase::Ready && self.cfg.ahead.is_some() {
+                    self.late = self.late.saturating_add(1);
+                }
+                self.advance(grid, u32::MAX);
+                self.install(grid);
             }
+            Refinement::Split => self.split(grid),
         }
         Ok(true)
     }
@@ -552,7 +801,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
 /// admissible mask of the current level.
 #[derive(Clone, Copy, Debug)]
 pub struct ClustersRef<'a> {
-    label: &'a [u16],
+    label: &'a [u8],
     centroid: &'a [u16],
     visited: &'a [bool],
     level: u8,
@@ -583,7 +832,10 @@ impl<'a> ClustersRef<'a> {
     }
     /// Cluster label of a cell, or [`NO_CLUSTER`].
     pub fn label(&self, cell: usize) -> u16 {
-        self.label.get(cell).copied().unwrap_or(NO_CLUSTER)
+        match self.label.get(cell) {
+            Some(&l) if l != NONE8 => l as u16,
+            _ => NO_CLUSTER,
+        }
     }
     /// The snapped centroid cell of cluster `m`.
     pub fn centroid(&self, m: usize) -> Option<usize> {
@@ -642,8 +894,9 @@ fn key(centers: &[(i32, i32)], m: u16) -> (i32, u16) {
 /// index), as a scan of all centres would find it, but visiting centres
 /// outward from `p`'s x in `order` (sorted by x) and stopping each side once
 /// the x distance alone exceeds the best squared distance: a centre further
-/// out in x cannot be nearer, nor tie.
-fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> u16 {
+/// out in x cannot be nearer, nor tie. Also returns how many centres it
+/// compared (the work it did).
+fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> (u16, u32) {
     let k = order.len();
     // First position whose centre has x ≥ p.x.
     let (mut lo, mut hi) = (0usize, k);
@@ -658,8 +911,10 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> u16 {
     let mut best = (u32::MAX, u16::MAX);
     let (mut left, mut right) = (lo, lo);
     let (mut left_open, mut right_open) = (left > 0, right < k);
+    let mut offered = 0u32;
     while left_open || right_open {
         if right_open {
+            offered += 1;
             right_open = offer(p, centers, order[right], &mut best);
             if right_open {
                 right += 1;
@@ -667,6 +922,7 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> u16 {
             }
         }
         if left_open {
+            offered += 1;
             left_open = offer(p, centers, order[left - 1], &mut best);
             if left_open {
                 left -= 1;
@@ -674,7 +930,7 @@ fn nearest_center(p: (i32, i32), centers: &[(i32, i32)], order: &[u16]) -> u16 {
             }
         }
     }
-    best.1
+    (best.1, offered)
 }
 
 /// Offer centre `m` to `best` (squared distance, index) in the outward
@@ -691,28 +947,6 @@ fn offer(p: (i32, i32), centers: &[(i32, i32)], m: u16, best: &mut (u32, u16)) -
         *best = (d, m);
     }
     true
-}
-
-/// The cell of `F` (restricted to cluster `only` if given) nearest fixed-point
-/// `p`; lowest index on ties. Returns `fallback` if there is none.
-fn nearest_member(
-    grid: GridRef<'_>,
-    only: Option<u16>,
-    p: (i32, i32),
-    label: &[u16],
-    fallback: usize,
-) -> usize {
-    let mut best = (fallback, u32::MAX);
-    for i in grid.reachable().iter() {
-        if only.is_some_and(|m| label[i] != m) {
-            continue;
-        }
-        let d = dist2(fixed(grid.coords(i)), p);
-        if d < best.1 {
-            best = (i, d);
-        }
-    }
-    best.0
 }
 
 /// The mean of a cluster's (x sum, y sum, count) in 1/16-cell fixed point,
@@ -771,7 +1005,7 @@ mod tests {
                     want = (d, m as u16);
                 }
             }
-            prop_assert_eq!(nearest_center(p, centers, order), want.1);
+            prop_assert_eq!(nearest_center(p, centers, order).0, want.1);
         }
     }
 
@@ -782,10 +1016,9 @@ mod tests {
             let g = grid(&walls);
             let mut a = Clusters::<400, 64>::new();
             let mut b = Clusters::<400, 64>::new();
-            let mut s = [0u32; 400];
-            a.build(g.view(), ClusterConfig::default(), level, &mut s).unwrap();
-            b.build(g.view(), ClusterConfig::default(), level, &mut s).unwrap();
-            prop_assert_eq!(&a.label[..], &b.label[..]);
+            a.build(g.view(), ClusterConfig::default(), level).unwrap();
+            b.build(g.view(), ClusterConfig::default(), level).unwrap();
+            prop_assert_eq!(&a.plane[a.cur][..], &b.plane[b.cur][..]);
             prop_assert_eq!(&a.centroid[..a.len()], &b.centroid[..b.len()]);
             let f = g.reachable_count();
             let want = (8usize << level).min(f).min(64);
@@ -802,6 +1035,54 @@ mod tests {
         }
     }
 
+    proptest! {
+        /// A level built ahead, in any division of the work (budgets of a
+        /// few units to thousands, between any visits), is the level built
+        /// in one call: same labels, same centroids, at every level.
+        #[test]
+        fn work_ahead_builds_the_same_levels(
+            walls in proptest::collection::vec(proptest::bool::weighted(0.2), 400),
+            budgets in proptest::collection::vec(1u32..3000, 1..40),
+            k0 in 1u16..6,
+        ) {
+            let g = grid(&walls);
+            let base = ClusterConfig { k0, max_clusters: 40, ..ClusterConfig::DEFAULT };
+            let ahead = ClusterConfig {
+                ahead: Some(AheadBudget { per_step: 1, per_decision: 1 }),
+                ..base
+            };
+            let mut a = Clusters::<400, 64>::new();
+            let mut b = Clusters::<400, 64>::new();
+            a.build(g.view(), base, 0).unwrap();
+            b.build(g.view(), ahead, 0).unwrap();
+            for round in 0..6 {
+                for cell in 0..400 {
+                    prop_assert_eq!(a.label(cell), b.label(cell));
+                }
+                prop_assert_eq!(&a.centroid[..a.len()], &b.centroid[..b.len()]);
+                prop_assert_eq!((a.level(), a.is_last_level()), (b.level(), b.is_last_level()));
+                // Some work ahead, in pieces; on odd rounds not enough, so
+                // the refinement finishes the build (and counts it late).
+                let pieces = if round % 2 == 0 { budgets.len() } else { 1 };
+                let mut ready = false;
+                for &w in budgets.iter().take(pieces) {
+                    ready = b.work_ahead(g.view(), w);
+                }
+                for m in 0..a.len() {
+                    a.mark_visited(m);
+                    b.mark_visited(m);
+                }
+                let late = b.late_refinements();
+                a.refine_if_exhausted(g.view()).unwrap();
+                b.refine_if_exhausted(g.view()).unwrap();
+                if ready {
+                    prop_assert_eq!(b.late_refinements(), late);
+                }
+                prop_assert_eq!(a.late_refinements(), 0);
+            }
+        }
+    }
+
     #[test]
     fn refinement_splits_each_cluster_within_the_cap() {
         // Walls in a ring pattern so that clusters have uneven sizes.
@@ -809,14 +1090,13 @@ mod tests {
         let g = grid(&walls);
         for cap in [5u16, 12, 32] {
             let mut cl = Clusters::<400, 32>::new();
-            let mut s = [0u32; 400];
             let cfg = ClusterConfig {
                 k0: 3,
                 max_clusters: cap,
                 refinement: Refinement::Split,
                 ..ClusterConfig::DEFAULT
             };
-            cl.build(g.view(), cfg, 0, &mut s).unwrap();
+            cl.build(g.view(), cfg, 0).unwrap();
             let mut last = cl.len();
             for _ in 0..6 {
                 let before: [u16; 400] = core::array::from_fn(|i| cl.label(i));
@@ -825,7 +1105,7 @@ mod tests {
                 for m in 0..cl.len() {
                     cl.mark_visited(m);
                 }
-                cl.refine_if_exhausted(g.view(), &mut s).unwrap();
+                cl.refine_if_exhausted(g.view()).unwrap();
                 if cl.len() == last {
                     // The last level resets instead: same clusters.
                     assert!(cl.is_last_level());
@@ -864,7 +1144,6 @@ mod tests {
     fn refinement_doubles_and_last_level_resets() {
         let g = grid(&[false; 400]);
         let mut cl = Clusters::<400, 32>::new();
-        let mut s = [0u32; 400];
         cl.build(
             g.view(),
             ClusterConfig {
@@ -872,17 +1151,16 @@ mod tests {
                 ..ClusterConfig::DEFAULT
             },
             0,
-            &mut s,
         )
         .unwrap();
         assert_eq!(cl.len(), 4);
         let mut sizes = heapless::Vec::<usize, 8>::new();
         for _ in 0..6 {
             for m in 0..cl.len() {
-                assert!(!cl.refine_if_exhausted(g.view(), &mut s).unwrap());
+                assert!(!cl.refine_if_exhausted(g.view()).unwrap());
                 cl.mark_visited(m);
             }
-            assert!(cl.refine_if_exhausted(g.view(), &mut s).unwrap());
+            assert!(cl.refine_if_exhausted(g.view()).unwrap());
             sizes.push(cl.len()).unwrap();
         }
         assert_eq!(sizes.as_slice(), &[8, 16, 32, 32, 32, 32]);

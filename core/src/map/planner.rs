@@ -420,8 +420,6 @@ pub struct DistanceField<const N: usize> {
     source: Option<usize>,
     /// Largest exact distance ([`UNREACHED`]: the whole field is exact).
     limit: u32,
-    /// Lent as scratch since the last clear (values are not all unreached).
-    scratched: bool,
 }
 
 impl<const N: usize> Default for DistanceField<N> {
@@ -437,20 +435,18 @@ impl<const N: usize> DistanceField<N> {
             dist: [UNREACHED; N],
             source: None,
             limit: UNREACHED,
-            scratched: false,
         }
     }
     /// Every cell unreached, no source (in place: no `[u32; N]` temporary).
     pub fn clear(&mut self) {
         // Nothing to do if nothing was written since the last clear: a
         // policy without goals (RWS) clears the robot's field every step.
-        if self.source.is_none() && !self.scratched {
+        if self.source.is_none() {
             return;
         }
         self.dist.iter_mut().for_each(|d| *d = UNREACHED);
         self.source = None;
         self.limit = UNREACHED;
-        self.scratched = false;
     }
     /// The read-only view.
     pub fn view(&self) -> FieldRef<'_> {
@@ -467,14 +463,6 @@ impl<const N: usize> DistanceField<N> {
             source: &mut self.source,
             limit: &mut self.limit,
         }
-    }
-    /// Lend the storage as scratch (cluster seeding); the field is then
-    /// invalid (no source) until computed again.
-    pub fn as_scratch(&mut self) -> &mut [u32] {
-        self.source = None;
-        self.limit = UNREACHED;
-        self.scratched = true;
-        &mut self.dist
     }
     /// See [`FieldRef::source`].
     pub fn source(&self) -> Option<usize> {

@@ -290,7 +290,9 @@ where
             Some(p) => Some(check_pose(self.grid.view(), &p).map_err(SearchError::Update)?),
             None => None,
         };
-        self.grid.derive(start_cell).map_err(SearchError::Grid)?;
+        self.grid
+            .derive_in(start_cell, self.planner.scratch_u16())
+            .map_err(SearchError::Grid)?;
         self.belief
             .reset(self.grid.view())
             .map_err(SearchError::Belief)?;
@@ -622,6 +624,24 @@ where
             epsilon: self.cfg.epsilon,
         };
         self.policy.choose(&ctx, &mut self.rng)
+    }
+
+    /// Start a new map in place ([`Grid::renew`]) and lend the grid to
+    /// fill its cells: no `Grid` temporary (a board's stack may not hold
+    /// one). The searcher is not ready until the next successful
+    /// [`Searcher::reset`], which derives `F` from what was filled in.
+    pub fn load_grid(
+        &mut self,
+        width: u16,
+        height: u16,
+        resolution: f32,
+        origin: (f32, f32),
+    ) -> Result<&mut Grid<N, W>, crate::map::grid::GridError> {
+        self.ready = false;
+        self.finished = false;
+        self.observed = None;
+        self.grid.renew(width, height, resolution, origin)?;
+        Ok(&mut self.grid)
     }
 
     /// Replace the grid (a new map). The searcher is not ready until the

@@ -523,8 +523,12 @@ impl<
                 map: false,
                 ..setup
             });
-            let mut grid =
-                Grid::new(width, height, resolution, origin).map_err(|_| ErrorCode::BadMap)?;
+            // In place: a `Grid` temporary is 2 KiB on the f405 and 20 KiB
+            // on the m7, and building one took three (`memory-budget.md`).
+            let grid = self
+                .searcher
+                .load_grid(width, height, resolution, origin)
+                .map_err(|_| ErrorCode::BadMap)?;
             for i in 0..n {
                 let state = match (m.cells[i / 4] >> (2 * (i % 4))) & 3 {
                     0 => CellState::Free,
@@ -534,7 +538,6 @@ impl<
                 };
                 grid.set_index(i, state);
             }
-            self.searcher.set_grid(grid);
             self.enter(Setup { map: true, ..setup });
         }
         Ok(McuMsg::Ready)
@@ -578,6 +581,9 @@ impl<
             return Err(ErrorCode::BadConfig);
         }
         let mut cfg = SearchConfig::default();
+        // The next cluster level is built ahead over steps and decisions,
+        // so that no one call pays for a whole refinement (same levels).
+        cfg.cluster.ahead = Some(crate::capacity::ahead_for(N));
         cfg.perception.temperature = temperature;
         cfg.perception.evidence.eta = eta;
         cfg.perception.evidence.lambda = lambda;

@@ -69,13 +69,18 @@ pub mod f405 {
     /// Core-coupled RAM: 64 KiB at 0x1000_0000 (CPU only, no DMA; QEMU 7.2's
     /// netduinoplus2 does not model it, so it is not used).
     pub const CCM: usize = 64 * 1024;
-    /// SRAM the budget keeps free beyond the application state for the
-    /// stack: 14 KiB (measured under QEMU at 64 × 64: 13 376 B; see
+    /// SRAM the budget keeps free beyond the whole static for the stack:
+    /// 12.5 KiB (measured under QEMU at 64 × 64: 12 484 B, after the grid's
+    /// flood fill moved its `2 N`-byte queue into the planner's links and a
+    /// level build stopped making a `Job` temporary; see
     /// `memory-budget.md`).
-    pub const SRAM_RESERVE: usize = 14 * 1024;
+    pub const SRAM_RESERVE: usize = 12 * 1024 + 512;
     /// The application state (int8 scratch included), one static in SRAM
     /// built at compile time (`firmware/src/main.rs`).
     pub const APP_BYTES: usize = size_of::<App>();
+    /// The whole static: the application and the server's frame buffers
+    /// (`crate::boards::f405::Server`, what `firmware/src/main.rs` holds).
+    pub const SERVER_BYTES: usize = size_of::<crate::boards::f405::Server>();
     /// Of which the int8 scratch plus the Q accumulators (one per cluster).
     pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
     /// The parts of [`APP_BYTES`] ([`super::components`]).
@@ -88,10 +93,13 @@ pub mod f405 {
         { cap::MAP_BYTES },
     >();
 
+    // On the board's target only: the host links this crate too (in-process
+    // firmware), and there `usize` is 8 bytes.
+    #[cfg(target_arch = "arm")]
     const _: () = assert!(
-        APP_BYTES + SRAM_RESERVE <= SRAM,
+        SERVER_BYTES + SRAM_RESERVE <= SRAM,
         "the f405 application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM \
-         with a 14 KiB stack reserve (firmware/src/capacity.rs)"
+         with its stack reserve (firmware/src/capacity.rs, SRAM_RESERVE here)"
     );
 }
 
@@ -112,6 +120,9 @@ pub mod m7 {
     pub const SRAM_RESERVE: usize = 96 * 1024;
     /// The application state, one static in SRAM built at compile time.
     pub const APP_BYTES: usize = size_of::<App>();
+    /// The whole static: the application and the server's frame buffers
+    /// (`crate::boards::m7::Server`, what `firmware/src/main.rs` holds).
+    pub const SERVER_BYTES: usize = size_of::<crate::boards::m7::Server>();
     /// Of which the int8 scratch plus the Q accumulators (one per cluster).
     pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
     /// The parts of [`APP_BYTES`] ([`super::components`]).
@@ -124,9 +135,12 @@ pub mod m7 {
         { cap::MAP_BYTES },
     >();
 
+    // On the board's target only: the host links this crate too (in-process
+    // firmware), and there `usize` is 8 bytes.
+    #[cfg(target_arch = "arm")]
     const _: () = assert!(
-        APP_BYTES + SRAM_RESERVE <= SRAM,
-        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with a 96 KiB \
+        SERVER_BYTES + SRAM_RESERVE <= SRAM,
+        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with its \
          stack reserve: lower capacity::m7::SIDE"
     );
 }

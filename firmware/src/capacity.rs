@@ -7,6 +7,7 @@
 //! for `objsearch eval --brain firmware --board f405|m7`); the board feature
 //! picks the one the MCU binary runs ([`selected`]).
 
+use objsearch_core::map::cluster::AheadBudget;
 use objsearch_core::nn::max_scratch_len;
 use objsearch_core::presets;
 
@@ -52,6 +53,14 @@ pub mod f405 {
     pub const SCRATCH: usize = max_scratch_len(5, N, DQN_SIDE, M);
     /// Bytes of the 2-bit occupancy map at capacity.
     pub const MAP_BYTES: usize = N.div_ceil(4);
+    /// The next cluster level is built ahead, this many work units per step
+    /// and per decision: no refinement of the built-in worlds' 800 eval
+    /// episodes is late (`eval --ahead 600,20000`; 3 are at 400 per step),
+    /// and the instruction counts are in the README ("Clusters at scale").
+    pub const AHEAD: AheadBudget = AheadBudget {
+        per_step: 600,
+        per_decision: 20_000,
+    };
     /// This board's capacity.
     pub const CAPACITY: Capacity = Capacity {
         board: "f405",
@@ -85,6 +94,17 @@ pub mod m7 {
     pub const SCRATCH: usize = max_scratch_len(5, N, DQN_SIDE, M);
     /// Bytes of the 2-bit occupancy map at capacity.
     pub const MAP_BYTES: usize = N.div_ceil(4);
+    /// The next cluster level is built ahead, this many work units per step
+    /// and per decision: on willow_full (|F| = 31 426) a level's k-means is
+    /// up to about 20 M units and level 0 lasts about 8 decisions, so most
+    /// of it lands in decisions; no refinement of 60 willow_full or 60
+    /// nav2_warehouse episodes is late (`eval --ahead 400,1000000`; 114 of
+    /// willow_full's are at 500 000 per decision). README, "Clusters at
+    /// scale".
+    pub const AHEAD: AheadBudget = AheadBudget {
+        per_step: 400,
+        per_decision: 1_000_000,
+    };
     /// This board's capacity.
     pub const CAPACITY: Capacity = Capacity {
         board: "m7",
@@ -105,6 +125,17 @@ compile_error!(
     "objsearch-firmware: enable one board feature, `board-f405` (the default) or `board-m7` \
      (with --no-default-features, add e.g. --features board-f405,semihosting)"
 );
+
+/// The work-ahead budget for an application of `cells` grid cells: the
+/// f405's if it fits the f405, else the m7's (an application's capacity
+/// names its board; the host links both).
+pub const fn ahead_for(cells: usize) -> AheadBudget {
+    if cells <= f405::N {
+        f405::AHEAD
+    } else {
+        m7::AHEAD
+    }
+}
 
 /// The capacities of the board the binary is built for (its feature).
 #[cfg(feature = "board-f405")]

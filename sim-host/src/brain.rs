@@ -154,6 +154,11 @@ pub trait Brain {
     fn decisions(&mut self) -> Result<u32, BrainError> {
         Ok(self.counters().map_or(0, |c| c.decisions))
     }
+    /// Cluster refinements this episode whose level was not built ahead in
+    /// time (`Clusters::late_refinements`), if the brain shares it.
+    fn late_refinements(&self) -> u16 {
+        0
+    }
 }
 
 impl<T: Brain + ?Sized> Brain for &mut T {
@@ -172,6 +177,9 @@ impl<T: Brain + ?Sized> Brain for &mut T {
     fn decisions(&mut self) -> Result<u32, BrainError> {
         (**self).decisions()
     }
+    fn late_refinements(&self) -> u16 {
+        (**self).late_refinements()
+    }
 }
 
 impl<T: Brain + ?Sized> Brain for Box<T> {
@@ -189,6 +197,9 @@ impl<T: Brain + ?Sized> Brain for Box<T> {
     }
     fn decisions(&mut self) -> Result<u32, BrainError> {
         (**self).decisions()
+    }
+    fn late_refinements(&self) -> u16 {
+        (**self).late_refinements()
     }
 }
 
@@ -253,6 +264,10 @@ impl<Q: QNetwork + Clone> Brain for Native<Q> {
 
     fn goal(&self) -> Option<Goal> {
         self.searcher.goal()
+    }
+
+    fn late_refinements(&self) -> u16 {
+        self.searcher.clusters().late_refinements()
     }
 }
 

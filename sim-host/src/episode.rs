@@ -89,6 +89,10 @@ pub struct EpisodeResult {
     /// Wall time, seconds (not part of determinism checks).
     #[serde(skip)]
     pub wall: f64,
+    /// Cluster refinements not built ahead in time (with `--ahead`; not
+    /// in the CSV).
+    #[serde(skip)]
+    pub late_refinements: u16,
 }
 
 impl EpisodeResult {
@@ -370,6 +374,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             spl,
             dropped: counters.map_or(0, |c| c.dropped.total()),
             wall: self.t0.elapsed().as_secs_f64(),
+            late_refinements: self.brain.late_refinements(),
         }
     }
 

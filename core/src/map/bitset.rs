@@ -48,7 +48,7 @@ impl<const W: usize> BitSet<W> {
 
     /// Clear every bit.
     pub fn clear(&mut self) {
-        self.words = [0; W];
+        self.words.fill(0);
     }
 
     /// Number of set bits.

@@ -60,7 +60,7 @@ pub struct ClusterConfig {
     pub ahead: Option<AheadBudget>,
 }
 
-/// Work-ahead budgets, in work units (one squared distance each; see
+/// Work-ahead budgets, in work units (about 20 Cortex-M instructions each; see
 /// [`Clusters::work_ahead`]) per call of the [`crate::searcher::Searcher`].
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -146,6 +146,10 @@ impl ClusterId {
         self.0 as usize
     }
 }
+
+/// Work units of one cell visited by a pass of the level build (the
+/// iteration, its coordinates and one squared distance).
+const VISIT: u32 = 2;
 
 /// Label of a cell outside `F` in the `u8` label planes.
 const NONE8: u8 = u8::MAX;
@@ -317,17 +321,17 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             .unwrap_or(usize::MAX)
             .min(self.cap(grid))
             .max(1);
-        self.job = Job {
-            phase: Phase::Mean,
-            level,
-            k,
-            ..Job::IDLE
-        };
+        // Field by field: a `Job` temporary would be ~2.9 KiB of stack on
+        // a board. The per-cluster arrays are set by the passes.
+        let job = &mut self.job;
+        (job.phase, job.cursor, job.level, job.k) = (Phase::Mean, 0, level, k);
+        (job.mean, job.best, job.first, job.changed) = ((0, 0), (0, 0), 0, false);
     }
 
     /// Build the level under way further, by about `budget` work units
-    /// (one per squared distance evaluated: a seeding visit costs 2, a
-    /// Lloyd assignment 1 plus the centres it compares). Returns whether
+    /// (about 20 Cortex-M instructions each: a cell visited costs 2, each
+    /// further squared distance 1, so a seeding visit costs 3 and a Lloyd
+    /// assignment 3 plus the centres it compares). Returns whether
     /// the level is ready (or none is being built). The result does not
     /// depend on how the work is divided between calls.
     fn advance(&mut self, grid: GridRef<'_>, budget: u32) -> bool {
@@ -373,7 +377,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                     Phase::Mean => {
                         job.mean.0 += c as i64;
                         job.mean.1 += r as i64;
-                        spent += 1;
+                        spent += VISIT;
                     }
                     Phase::First => {
                         let m = (job.mean.0 as i32, job.mean.1 as i32);
@@ -381,7 +385,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         if d < job.best.1 {
                             job.best = (i, d);
                         }
-                        spent += 1;
+                        spent += VISIT;
                     }
                     Phase::Seed(s) => {
                         let d_new = dist2(p, job.centers[s as usize]);
@@ -400,7 +404,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         if d > job.best.1 {
                             job.best = (i, d);
                         }
-                        spent += 2;
+                        spent += VISIT + 1;
                     }
                     Phase::Assign(_) => {
                         let (best, offered) = nearest_center(p, &job.centers[..k], &job.order[..k]);
@@ -412,11 +416,11 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         a.0 += c as u32;
                         a.1 += r as u32;
                         a.2 += 1;
-                        spent += 1 + offered;
+                        spent += VISIT + 1 + offered;
                     }
                     Phase::Remap(_) => {
                         next[i] = job.order[next[i] as usize] as u8;
-                        spent += 1;
+                        spent += VISIT;
                     }
                     Phase::Snap => {
                         let m = next[i] as usize;
@@ -424,7 +428,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         if d < job.sums[m].1 {
                             job.sums[m] = (i as u32, d, 0);
                         }
-                        spent += 1;
+                        spent += VISIT;
                     }
                     Phase::Idle | Phase::Ready => {}
                 }
@@ -547,6 +551,9 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// seeding is `O(k |F|)`: 23 M instructions in one decision on the
     /// apartment at `k = 128`). The first half keeps the parent's index; the
     /// second gets the next free one.
+    // Not inlined: its ~5.6 KiB of per-cluster arrays would otherwise be in
+    // the frame of every caller of a refinement, used or not.
+    #[inline(never)]
     pub fn split(&mut self, grid: GridRef<'_>) {
         let k = self.count as usize;
         let cap = self.cap(grid);

@@ -79,6 +79,8 @@ pub enum GridError {
     StartNotFree,
     /// There is no free cell at all.
     NoFreeCell,
+    /// The queue given to [`Grid::derive_in`] is shorter than the grid.
+    QueueTooSmall,
 }
 
 impl core::fmt::Display for GridError {
@@ -97,6 +99,9 @@ impl core::fmt::Display for GridError {
             GridError::OutOfBounds => f.write_str("cell coordinates outside the grid"),
             GridError::StartNotFree => f.write_str("the start cell is not free"),
             GridError::NoFreeCell => f.write_str("the map has no free cell"),
+            GridError::QueueTooSmall => {
+                f.write_str("the flood-fill queue is shorter than the grid")
+            }
         }
     }
 }
@@ -156,6 +161,29 @@ impl<const N: usize, const W: usize> Grid<N, W> {
         resolution: f32,
         origin: (f32, f32),
     ) -> Result<Self, GridError> {
+        if let Err(e) = Self::check(width, height, resolution, origin) {
+            return Err(e);
+        }
+        Ok(Self {
+            width,
+            height,
+            resolution,
+            origin_x: origin.0,
+            origin_y: origin.1,
+            occupied: BitSet::new(),
+            unknown: BitSet::new(),
+            reachable: BitSet::new(),
+            candidate: BitSet::new(),
+        })
+    }
+
+    /// The checks of [`Grid::new`] and [`Grid::renew`].
+    const fn check(
+        width: u16,
+        height: u16,
+        resolution: f32,
+        origin: (f32, f32),
+    ) -> Result<(), GridError> {
         // Cells are named by `u16` indices: at most 65 536 of them.
         if W != words_for(N) || N > MAX_CELLS {
             return Err(GridError::CapacityMismatch);
@@ -176,17 +204,28 @@ impl<const N: usize, const W: usize> Grid<N, W> {
         if !(origin.0.is_finite() && origin.1.is_finite()) {
             return Err(GridError::BadOrigin);
         }
-        Ok(Self {
-            width,
-            height,
-            resolution,
-            origin_x: origin.0,
-            origin_y: origin.1,
-            occupied: BitSet::new(),
-            unknown: BitSet::new(),
-            reachable: BitSet::new(),
-            candidate: BitSet::new(),
-        })
+        Ok(())
+    }
+
+    /// [`Grid::new`] in place: the same checks, then every cell free and
+    /// nothing derived. On an error the grid is unchanged. For a board
+    /// that cannot afford a second `Grid` on its stack (`Grid::new` and
+    /// its `Result` are one temporary each).
+    pub fn renew(
+        &mut self,
+        width: u16,
+        height: u16,
+        resolution: f32,
+        origin: (f32, f32),
+    ) -> Result<(), GridError> {
+        Self::check(width, height, resolution, origin)?;
+        (self.width, self.height, self.resolution) = (width, height, resolution);
+        (self.origin_x, self.origin_y) = origin;
+        self.occupied.clear();
+        self.unknown.clear();
+        self.reachable.clear();
+        self.candidate.clear();
+        Ok(())
     }
 
     /// The map digest ([`GridRef::digest`]).
@@ -303,7 +342,19 @@ impl<const N: usize, const W: usize> Grid<N, W> {
     /// `start`: the component of this free cell, or the largest free component
     /// if `None` (ties: the one containing the lowest cell index).
     pub fn derive(&mut self, start: Option<usize>) -> Result<(), GridError> {
+        let mut queue = [0u16; N];
+        self.derive_in(start, &mut queue)
+    }
+
+    /// [`Grid::derive`] with a caller's flood-fill queue (at least one
+    /// `u16` per grid cell): on a board, storage that is free at this
+    /// moment (the searcher lends the planner's links), where `derive`
+    /// would put `2 N` bytes on the stack.
+    pub fn derive_in(&mut self, start: Option<usize>, queue: &mut [u16]) -> Result<(), GridError> {
         let len = self.len();
+        if queue.len() < len {
+            return Err(GridError::QueueTooSmall);
+        }
         let seed = match start {
             Some(s) => {
                 if !self.is_free(s) {
@@ -312,12 +363,13 @@ impl<const N: usize, const W: usize> Grid<N, W> {
                 s
             }
             None => {
-                let mut seen = BitSet::<W>::new();
-                let mut queue = [0u16; N];
+                // `reachable` is rebuilt below: here it marks the cells seen.
+                let mut seen = core::mem::take(&mut self.reachable);
+                seen.clear();
                 let mut best: Option<(usize, usize)> = None;
                 for i in 0..len {
                     if self.is_free(i) && !seen.get(i) {
-                        let size = self.flood(i, &mut seen, &mut queue);
+                        let size = self.flood(i, &mut seen, queue);
                         if best.is_none_or(|(_, s)| size > s) {
                             best = Some((i, size));
                         }
@@ -326,9 +378,9 @@ impl<const N: usize, const W: usize> Grid<N, W> {
                 best.ok_or(GridError::NoFreeCell)?.0
             }
         };
-        let mut reach = BitSet::<W>::new();
-        let mut queue = [0u16; N];
-        self.flood(seed, &mut reach, &mut queue);
+        let mut reach = core::mem::take(&mut self.reachable);
+        reach.clear();
+        self.flood(seed, &mut reach, queue);
         self.reachable = reach;
         self.candidate.clear();
         for i in self.reachable.iter() {
@@ -346,7 +398,7 @@ impl<const N: usize, const W: usize> Grid<N, W> {
 
     /// 4-connected flood fill of free cells from `seed` into `mark`; returns
     /// the component size. `queue` needs room for every cell.
-    fn flood(&self, seed: usize, mark: &mut BitSet<W>, queue: &mut [u16; N]) -> usize {
+    fn flood(&self, seed: usize, mark: &mut BitSet<W>, queue: &mut [u16]) -> usize {
         let (mut head, mut tail) = (0usize, 0usize);
         mark.set(seed, true);
         queue[tail] = seed as u16;
@@ -357,7 +409,7 @@ impl<const N: usize, const W: usize> Grid<N, W> {
             let (c, r) = self.coords(i);
             for (dc, dr) in [(1, 0), (0, 1), (-1, 0), (0, -1)] {
                 if let Some(j) = self.index(c + dc, r + dr) {
-                    if self.is_free(j) && !mark.get(j) && tail < N {
+                    if self.is_free(j) && !mark.get(j) && tail < queue.len() {
                         mark.set(j, true);
                         queue[tail] = j as u16;
                         tail += 1;

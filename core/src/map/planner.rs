@@ -146,6 +146,14 @@ impl<const N: usize, const W: usize> Default for Planner<N, W> {
 }
 
 impl<const N: usize, const W: usize> Planner<N, W> {
+    /// Lend one of the bucket-list link arrays (`N` × `u16`) as scratch,
+    /// e.g. [`crate::map::grid::Grid::derive_in`]'s flood-fill queue. A
+    /// computation links every cell it queues before reading its links, so
+    /// whatever is left there does not matter.
+    pub fn scratch_u16(&mut self) -> &mut [u16] {
+        &mut self.link[0]
+    }
+
     /// A planner with nothing traversable. Call [`Planner::prepare`].
     pub const fn new() -> Self {
         Self {

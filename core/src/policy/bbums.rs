@@ -95,6 +95,9 @@ impl<const M: usize> Bbums<M> {
             let (c, r) = ctx.grid.coords(cell);
             let mut seen = [NO_CLUSTER; 8];
             let mut n_seen = 0;
+            // The cell's entropy and posterior, once (eight `logf`s), when
+            // its first bordering cluster is found.
+            let mut hp: Option<(f32, f32)> = None;
             for (dc, dr) in NEIGHBOURS8 {
                 let Some(j) = ctx.grid.index(c + dc, r + dr) else {
                     continue;
@@ -107,8 +110,10 @@ impl<const M: usize> Bbums<M> {
                 n_seen += 1;
                 let m = m as usize;
                 if m < M {
-                    self.entropy[m] += beta.entropy();
-                    self.posterior[m] = self.posterior[m].max(beta.posterior(ctx.target));
+                    let (h, p) =
+                        *hp.get_or_insert_with(|| (beta.entropy(), beta.posterior(ctx.target)));
+                    self.entropy[m] += h;
+                    self.posterior[m] = self.posterior[m].max(p);
                     self.count[m] = self.count[m].saturating_add(1);
                 }
             }

@@ -12,7 +12,7 @@
 
 use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
-use cortex_m::peripheral::SYST;
+use cortex_m::peripheral::{SCB, SYST};
 use cortex_m_rt::exception;
 use embedded_hal::delay::DelayNs;
 
@@ -44,9 +44,16 @@ pub fn now() -> u64 {
     loop {
         let w1 = WRAPS.load(Ordering::Relaxed);
         let cvr = SYST::get_current();
+        let pending = SCB::is_pendst_pending();
         let w2 = WRAPS.load(Ordering::Relaxed);
         if w1 == w2 {
-            return ((w1 as u64) << 24) | (RELOAD - cvr) as u64;
+            // A wrap whose interrupt has not run yet is not in `WRAPS`. It
+            // came before `cvr` was read if the counter has just reloaded
+            // (upper half); otherwise `cvr` is from just before it. Without
+            // this, `now` could step back 2^24 ticks and a timed call read
+            // as 2^64 - x.
+            let w = w1 as u64 + (pending && cvr > RELOAD / 2) as u64;
+            return (w << 24) | (RELOAD - cvr) as u64;
         }
     }
 }

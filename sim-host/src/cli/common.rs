@@ -66,7 +66,7 @@ pub struct Common {
     #[arg(long, default_value = "0.30")]
     pub resolution: f64,
     /// Most clusters at any refinement level (`ClusterConfig::max_clusters`;
-    /// the host holds up to 512).
+    /// the host holds up to 254).
     #[arg(long, default_value_t = objsearch_core::map::cluster::MAX_CLUSTERS as u16,
           value_parser = clap::value_parser!(u16).range(1..=objsearch_sim::CLUSTERS as i64))]
     pub clusters: u16,
@@ -75,6 +75,28 @@ pub struct Common {
     /// two, linear in the free cells).
     #[arg(long, default_value = "rebuild", value_parser = ["rebuild", "split"])]
     pub refine: String,
+    /// Build each next cluster level ahead of need, `STEP,DECISION` work
+    /// units per call (`ClusterConfig::ahead`; the firmware's boards use
+    /// `objsearch_firmware::capacity::AHEAD`); the levels are the same, and
+    /// `eval` reports the refinements whose level was not ready in time.
+    #[arg(long, value_parser = parse_ahead)]
+    pub ahead: Option<objsearch_core::map::cluster::AheadBudget>,
+}
+
+/// `STEP,DECISION` work units for `--ahead`.
+fn parse_ahead(s: &str) -> Result<objsearch_core::map::cluster::AheadBudget, String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("--ahead {s:?}: expected STEP,DECISION (two integers)"))?;
+    let n = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("--ahead {s:?}: {x:?} is not a work-unit count ({e})"))
+    };
+    Ok(objsearch_core::map::cluster::AheadBudget {
+        per_step: n(a)?,
+        per_decision: n(b)?,
+    })
 }
 
 impl Common {
@@ -289,6 +311,7 @@ pub fn episode_config(common: &Common) -> anyhow::Result<EpisodeConfig> {
     let calibration = &common.calibration;
     let mut cfg = EpisodeConfig::default();
     cfg.search.cluster.max_clusters = common.clusters;
+    cfg.search.cluster.ahead = common.ahead;
     cfg.search.cluster.refinement = match common.refine.as_str() {
         "split" => objsearch_core::map::cluster::Refinement::Split,
         _ => objsearch_core::map::cluster::Refinement::Rebuild,

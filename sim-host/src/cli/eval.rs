@@ -181,6 +181,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         a.seed,
         r.temperature
     );
+    if let Some(ahead) = a.common.ahead {
+        let late: u32 = r.episodes.iter().map(|e| e.3.late_refinements as u32).sum();
+        let eps = r
+            .episodes
+            .iter()
+            .filter(|e| e.3.late_refinements > 0)
+            .count();
+        println!(
+            "cluster levels built ahead ({} units per step, {} per decision): {late} refinements late, in {eps} episodes",
+            ahead.per_step, ahead.per_decision
+        );
+    }
     if let Some(m) = &r.mcu {
         println!("\n{}", mcu_table(m));
     }

@@ -2,7 +2,7 @@
 
 use crate::nn::arch::*;
 use crate::nn::format::{le_i32, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord};
-use crate::nn::kernels::{dot3s, pack, rows6};
+use crate::nn::kernels::{dot3x2, dot3x3, pack, word_at};
 
 /// Why a forward pass could not run.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -271,11 +271,11 @@ impl<'a> Int8Net<'a> {
             }
         }
         let hs = (hh, hw);
-        conv_in_place::<{ C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
+        conv_in_place::<{ C0 / 4 }, { 6 * C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
         for (i, out) in q.iter_mut().enumerate().take(ncells) {
             let cell = cell_at(i);
             let (r, c) = (cell / width, cell % width);
@@ -488,11 +488,22 @@ impl<const W: usize> Mask<W> {
 }
 
 /// Bias, requantisation multiplier and shift per output channel.
+///
+/// Every shift of the committed networks is at least 33, and then
+/// `(acc · m + 2^(s−1)) >> s` equals `(hi + 2^(s−33)) >> (s − 32)` with `hi
+/// = (acc · m) >> 32` (the product's high word, one `SMULL`): the low word
+/// and the rounding bit below it cannot carry into the quotient. A layer
+/// with a smaller shift takes [`requantize`] itself.
 struct Requant {
     cout: usize,
     bias: [i32; CM],
     mult: [i32; CM],
     shift: [u8; CM],
+    /// `2^(s−33)` and `s − 32` per output, for the high-word form.
+    add: [i32; CM],
+    sh: [u32; CM],
+    /// Every shift is at least 33.
+    fast: bool,
 }
 
 impl Requant {
@@ -503,28 +514,60 @@ impl Requant {
             bias: [0; CM],
             mult: [0; CM],
             shift: [0; CM],
+            add: [0; CM],
+            sh: [0; CM],
+            fast: true,
         };
         for o in 0..cout {
             r.bias[o] = le_i32(l.bias, o);
             r.mult[o] = le_i32(l.multiplier, o);
-            r.shift[o] = l.shift[o];
+            let s = l.shift[o];
+            r.shift[o] = s;
+            if (33..=62).contains(&s) {
+                r.add[o] = 1 << (s - 33);
+                r.sh[o] = s as u32 - 32;
+            } else {
+                r.fast = false;
+            }
         }
         r
     }
 
-    #[inline]
+    #[inline(always)]
     fn out(&self, o: usize, acc: i32) -> i8 {
-        requantize(acc, self.mult[o], self.shift[o], 0, 127)
+        if self.fast {
+            let hi = ((acc as i64 * self.mult[o] as i64) >> 32) as i32;
+            ((hi + self.add[o]) >> self.sh[o]).clamp(0, 127) as i8
+        } else {
+            requantize(acc, self.mult[o], self.shift[o], 0, 127)
+        }
     }
 }
 
-/// Layer 0's weights, packed for its kernel: for 4 input channels one
-/// input word per tap split into two lane words (bytes 0, 2 and 1, 3, as in
-/// [`conv_in_place`]), 18 words per output; for 5 channels three i16
-/// channel pairs per tap, 27 words per output.
+/// Lane word of channels `(lo, hi)` of tap `t` of output `o` of a 3×3 layer
+/// with `cin` inputs (channels at or past `cin` read as zero weights).
+fn lane_weight(l: &LayerRecord<'_>, cin: usize, o: usize, t: usize, lo: usize, hi: usize) -> u32 {
+    let wt = |ci: usize| -> i16 {
+        if ci < cin {
+            l.weights[(o * cin + ci) * 9 + t] as i8 as i16
+        } else {
+            0
+        }
+    };
+    pack(wt(lo), wt(hi))
+}
+
+/// Most lane words of a layer-0 column (five channels: three pairs per tap).
+const L0_WORDS: usize = 27;
+
+/// Layer 0's weights, packed for [`dot3x3`] / [`dot3x2`]: the column of a
+/// pixel is, per tap, for 4 input channels one input word split into two
+/// lane words (bytes 0, 2 and 1, 3, as in [`conv_in_place`]), for 5
+/// channels three i16 channel pairs; outputs 0–2 and 3–5 are triples,
+/// 6–7 a pair, each interleaved by groups of three column words.
 struct Layer0 {
     cin: usize,
-    w: [[u32; 27]; CM],
+    w: [u32; C0 * L0_WORDS],
     rq: Requant,
     /// Each output's value over an all-zero neighbourhood (its bias).
     at_bias: [i8; CM],
@@ -533,24 +576,25 @@ struct Layer0 {
 impl Layer0 {
     fn new(l: &LayerRecord<'_>, cin: usize) -> Self {
         let rq = Requant::new(l);
-        let wt = |o: usize, ci: usize, t: usize| -> i16 {
-            if ci < cin {
-                l.weights[(o * cin + ci) * 9 + t] as i8 as i16
-            } else {
-                0
-            }
-        };
-        let mut w = [[0u32; 27]; CM];
-        for (o, wo) in w.iter_mut().enumerate().take(rq.cout) {
-            for t in 0..9 {
-                if cin == 4 {
-                    wo[2 * t] = pack(wt(o, 0, t), wt(o, 2, t));
-                    wo[2 * t + 1] = pack(wt(o, 1, t), wt(o, 3, t));
+        let words = if cin == 4 { 18 } else { 27 };
+        let g = words / 3;
+        let mut w = [0u32; C0 * L0_WORDS];
+        for o in 0..C0.min(rq.cout) {
+            for cw in 0..words {
+                let word = if cin == 4 {
+                    let (t, hi) = (cw / 2, cw % 2);
+                    lane_weight(l, cin, o, t, hi, 2 + hi)
                 } else {
-                    for p in 0..3 {
-                        wo[3 * t + p] = pack(wt(o, 2 * p, t), wt(o, 2 * p + 1, t));
-                    }
-                }
+                    let (t, p) = (cw / 3, cw % 3);
+                    lane_weight(l, cin, o, t, 2 * p, 2 * p + 1)
+                };
+                // Triples at 0 and 9G, the pair at 18G.
+                let (base, k, per) = if o < 6 {
+                    ((o / 3) * 9 * g, o % 3, 9)
+                } else {
+                    (18 * g, o - 6, 6)
+                };
+                w[base + per * (cw / 3) + 3 * k + cw % 3] = word;
             }
         }
         let mut at_bias = [0i8; CM];
@@ -571,11 +615,11 @@ impl Layer0 {
     /// for which `need(x)` is false are skipped. `out`: `ow · C0` bytes.
     ///
     /// Per output pixel the nine taps' values are gathered into a column of
-    /// i16 pairs (`im2col`, zeros outside the input), and every output
-    /// channel is a dot product of that column with its weight pairs
-    /// ([`crate::nn::kernels::dot3s`]); a neighbourhood of zeros (free
-    /// space away from walls and candidates) is its bias. Integer sums do
-    /// not depend on order, so the outputs equal the reference's.
+    /// i16 pairs (`im2col`, zeros outside the input), and the outputs are
+    /// dot products of that column with their weight pairs, three at a
+    /// time ([`dot3x3`]); a neighbourhood of zeros (free space away from
+    /// walls and candidates) is its bias. Integer sums do not depend on
+    /// order, so the outputs equal the reference's.
     fn row(
         &self,
         rows: [Option<&[i8]>; 3],
@@ -584,32 +628,47 @@ impl Layer0 {
         need: impl Fn(usize) -> bool,
         out: &mut [i8],
     ) {
+        if self.cin == 4 {
+            self.row_g::<6>(rows, iw, ow, need, out)
+        } else {
+            self.row_g::<9>(rows, iw, ow, need, out)
+        }
+    }
+
+    fn row_g<const G: usize>(
+        &self,
+        rows: [Option<&[i8]>; 3],
+        iw: usize,
+        ow: usize,
+        need: impl Fn(usize) -> bool,
+        out: &mut [i8],
+    ) {
         const LO: u32 = 0x00FF_00FF;
-        let cout = self.rq.cout;
         let cin = self.cin;
-        let words = if cin == 4 { 18 } else { 27 };
-        let mut col = [0u32; 27];
+        let rq = &self.rq;
+        let mut col = [0u32; L0_WORDS];
+        let (w0, rest) = self.w.split_at(9 * G);
+        let (w1, w2) = rest.split_at(9 * G);
         for c in 0..ow {
             if !need(c) {
                 continue;
             }
+            let mut any = 0u32;
             for (ky, row) in rows.iter().enumerate() {
                 for kx in 0..3 {
                     let t = ky * 3 + kx;
                     let px = row.zip((c + kx).checked_sub(1).filter(|&v| v < iw));
                     if cin == 4 {
                         let x = match px {
-                            Some((row, cc)) => {
-                                let b = &row[cc * 4..cc * 4 + 4];
-                                u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
-                            }
+                            Some((row, cc)) => word_at(row, cc * 4),
                             None => 0,
                         };
+                        any |= x;
                         col[2 * t] = x & LO;
                         col[2 * t + 1] = (x >> 8) & LO;
                     } else {
                         for p in 0..3 {
-                            col[3 * t + p] = match px {
+                            let v = match px {
                                 Some((row, cc)) => {
                                     let at = |ci: usize| {
                                         if ci < cin {
@@ -622,18 +681,24 @@ impl Layer0 {
                                 }
                                 None => 0,
                             };
+                            any |= v;
+                            col[3 * t + p] = v;
                         }
                     }
                 }
             }
-            let px = c * cout;
-            if col[..words].iter().all(|&x| x == 0) {
-                out[px..px + cout].copy_from_slice(&self.at_bias[..cout]);
+            let px = c * C0;
+            let o = &mut out[px..px + C0];
+            if any == 0 {
+                o.copy_from_slice(&self.at_bias[..C0]);
                 continue;
             }
-            for (o, wo) in self.w.iter().enumerate().take(cout) {
-                let acc = dot3s(&col[..words], &wo[..words], self.rq.bias[o]);
-                out[px + o] = self.rq.out(o, acc);
+            let b = &rq.bias;
+            let [a0, a1, a2] = dot3x3::<G>(&col, w0, [b[0], b[1], b[2]]);
+            let [a3, a4, a5] = dot3x3::<G>(&col, w1, [b[3], b[4], b[5]]);
+            let [a6, a7] = dot3x2::<G>(&col, w2, [b[6], b[7]]);
+            for (k, a) in [a0, a1, a2, a3, a4, a5, a6, a7].into_iter().enumerate() {
+                o[k] = rq.out(k, a);
             }
         }
     }
@@ -643,15 +708,17 @@ impl Layer0 {
 /// requantisation, in place over the half-resolution buffer `t` (`CM`
 /// bytes per pixel, of which the input uses the first `4·Q`), with `ring`
 /// ([`ring_rows`] rows) holding the input rows already overwritten. Layers
-/// 1–5. Outputs not in `need` are skipped (they keep the input's bytes,
-/// which no later layer reads).
+/// 1–5 (`G = 6·Q` groups of three column words). Outputs not in `need` are
+/// skipped (they keep the input's bytes, which no later layer reads).
 ///
 /// Activations are ReLU outputs in `[0, 127]`, so a word's four bytes split
 /// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x &
-/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). The weights are
-/// packed in the same lane order; each output is then a dot product over the
-/// valid taps' `2·Q` lane words, tap by tap ([`crate::nn::kernels::rows6`]).
-fn conv_in_place<const Q: usize>(
+/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). A pixel's
+/// column is its nine taps' `2·Q` lane words (zeros for a tap off the
+/// grid), and the weights are packed in the same lane order, three outputs
+/// interleaved by groups of three words; each triple of outputs is one
+/// unrolled kernel call ([`dot3x3`]).
+fn conv_in_place<const Q: usize, const G: usize>(
     t: &mut [i8],
     ring: &mut [i8],
     (hh, hw): (usize, usize),
@@ -660,27 +727,33 @@ fn conv_in_place<const Q: usize>(
     need: Option<&HalfMask>,
 ) {
     const LO: u32 = 0x00FF_00FF;
+    const { assert!(G == 6 * Q && CM % 3 == 0) };
     let cin = 4 * Q;
     let rq = Requant::new(l);
     let cout = rq.cout;
-    let wt =
-        |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * cin + ci) * 9 + t] as i8 as i16 };
-    // [tap][o][2q]: lanes (4q, 4q+2), then (4q+1, 4q+3); words past 2Q are
-    // zero (layer 1 has 8 channels, 4 words of 6).
-    let mut wp = [[[0u32; 6]; CM]; 9];
-    for (tap, wtap) in wp.iter_mut().enumerate() {
-        for (o, wo) in wtap.iter_mut().enumerate().take(cout) {
-            for q in 0..Q {
-                wo[2 * q] = pack(wt(o, 4 * q, tap), wt(o, 4 * q + 2, tap));
-                wo[2 * q + 1] = pack(wt(o, 4 * q + 1, tap), wt(o, 4 * q + 3, tap));
+    // wp[(o / 3) · 9G + 9g + 3(o % 3) + j] pairs with column word 3g + j,
+    // which is lane word (3g + j) mod 2Q of tap (3g + j) / 2Q.
+    let mut wp = [0u32; CM * 54];
+    for (o, wo) in l.weights.chunks_exact(cin * 9).enumerate().take(cout) {
+        let base = (o / 3) * 9 * G + 3 * (o % 3);
+        let (mut g, mut j) = (0, 0);
+        for tap in 0..9 {
+            for ch in (0..cin).step_by(4) {
+                for hi in 0..2 {
+                    let w = |c: usize| wo[(ch + hi + c) * 9 + tap] as i8 as i16;
+                    wp[base + 9 * g + j] = pack(w(0), w(2));
+                    j += 1;
+                    if j == 3 {
+                        (g, j) = (g + 1, 0);
+                    }
+                }
             }
         }
     }
+    let triples = cout.div_ceil(3);
     let rb = hw * CM;
     let slots = d + 1;
-    let mut col = [[0u32; 6]; 9];
-    let mut taps = [0usize; 9];
-    let mut acc = [0i32; CM];
+    let mut col = [0u32; 54];
     for r in 0..hh {
         let slot = r % slots;
         ring[slot * rb..(slot + 1) * rb].copy_from_slice(&t[r * rb..(r + 1) * rb]);
@@ -697,38 +770,36 @@ fn conv_in_place<const Q: usize>(
             if need.is_some_and(|m| !m.get(r * hw + c)) {
                 continue;
             }
-            let mut nt = 0;
             for (ky, row) in rows.iter().enumerate() {
-                let Some(row) = row else {
-                    continue;
-                };
                 for kx in 0..3 {
-                    let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < hw) else {
-                        continue;
-                    };
-                    let src = &row[cc * CM..cc * CM + cin];
-                    for (q, x) in src.chunks_exact(4).enumerate() {
-                        let x =
-                            u32::from_le_bytes([x[0] as u8, x[1] as u8, x[2] as u8, x[3] as u8]);
-                        col[nt][2 * q] = x & LO;
-                        col[nt][2 * q + 1] = (x >> 8) & LO;
+                    let dst = &mut col[(ky * 3 + kx) * 2 * Q..(ky * 3 + kx + 1) * 2 * Q];
+                    let cc = (c + kx * d).checked_sub(d).filter(|&v| v < hw);
+                    match row.zip(cc) {
+                        Some((row, cc)) => {
+                            for q in 0..Q {
+                                let x = word_at(row, cc * CM + 4 * q);
+                                dst[2 * q] = x & LO;
+                                dst[2 * q + 1] = (x >> 8) & LO;
+                            }
+                        }
+                        None => dst.iter_mut().for_each(|x| *x = 0),
                     }
-                    taps[nt] = ky * 3 + kx;
-                    nt += 1;
                 }
             }
-            acc[..cout].copy_from_slice(&rq.bias[..cout]);
-            for (k, &tap) in taps.iter().enumerate().take(nt) {
-                rows6(&col[k], wp[tap.min(8)].as_flattened(), &mut acc[..cout]);
-            }
             let px = c * CM;
-            for o in 0..cout {
-                out[px + o] = rq.out(o, acc[o]);
+            for tr in 0..triples {
+                let o = 3 * tr;
+                let b = &rq.bias;
+                let acc = dot3x3::<G>(&col, &wp[tr * 9 * G..(tr + 1) * 9 * G], [b[o], b[o + 1], b[o + 2]]);
+                for (k, a) in acc.into_iter().enumerate() {
+                    if o + k < cout {
+                        out[px + o + k] = rq.out(o + k, a);
+                    }
+                }
             }
         }
     }
 }
-
 /// 3×3 convolution with zero padding, dilation `d`, ReLU and
 /// requantisation. The input planes are `ih × iw`; the output planes `oh ×
 /// ow` may be larger (layer 0 writes the even canvas from the unpadded input

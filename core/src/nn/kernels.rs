@@ -144,6 +144,131 @@ pub fn rows6(col: &[u32; 6], w: &[u32], acc: &mut [i32]) {
     }
 }
 
+/// The little-endian word of `bytes[i..i + 4]` (one unaligned `LDR` on
+/// ARMv7-M; the bytes are read as their bit patterns).
+#[inline(always)]
+pub fn word_at(bytes: &[i8], i: usize) -> u32 {
+    let b = &bytes[i..i + 4];
+    // SAFETY: `b` holds 4 bytes (the slice above is bounds-checked), and
+    // `read_unaligned` has no alignment requirement.
+    u32::from_le(unsafe { core::ptr::read_unaligned(b.as_ptr() as *const u32) })
+}
+
+/// Three dot products over one column: `acc[k] + Σ_i col[i]·w[…]` for
+/// `k < 3`, with `col` of `3·G` lane words and `w` the three outputs'
+/// weights interleaved by groups of three words (`w[9g + 3k + j]` pairs
+/// with `col[3g + j]`). Fully unrolled: per group one `LDM` of the column
+/// and, per output, one `LDM` of weights and three `SMLAD`s, 13
+/// instructions for 9 `SMLAD`s.
+#[inline(always)]
+pub fn dot3x3<const G: usize>(col: &[u32], w: &[u32], acc: [i32; 3]) -> [i32; 3] {
+    assert!(col.len() >= 3 * G && w.len() >= 9 * G);
+    #[cfg(all(feature = "arm-dsp", target_arch = "arm"))]
+    {
+        let [mut a, mut b, mut c] = acc;
+        if G == 0 {
+            return acc;
+        }
+        // SAFETY: reads 3G words of `col` and 9G of `w` (both checked
+        // above), through pointers the asm advances and discards; writes
+        // only the declared registers. LDM needs word alignment, which `&[u32]`
+        // guarantees.
+        unsafe {
+            core::arch::asm!(
+                ".rept {g}",
+                "ldm {cp}!, {{r2, r3, r4}}",
+                "ldm {wp}!, {{r5, r8, r9}}",
+                "smlad {a}, r2, r5, {a}",
+                "smlad {a}, r3, r8, {a}",
+                "smlad {a}, r4, r9, {a}",
+                "ldm {wp}!, {{r5, r8, r9}}",
+                "smlad {b}, r2, r5, {b}",
+                "smlad {b}, r3, r8, {b}",
+                "smlad {b}, r4, r9, {b}",
+                "ldm {wp}!, {{r5, r8, r9}}",
+                "smlad {c}, r2, r5, {c}",
+                "smlad {c}, r3, r8, {c}",
+                "smlad {c}, r4, r9, {c}",
+                ".endr",
+                g = const G,
+                cp = inout(reg) col.as_ptr() => _,
+                wp = inout(reg) w.as_ptr() => _,
+                a = inout(reg) a,
+                b = inout(reg) b,
+                c = inout(reg) c,
+                out("r2") _, out("r3") _, out("r4") _,
+                out("r5") _, out("r8") _, out("r9") _,
+                options(readonly, nostack),
+            );
+        }
+        [a, b, c]
+    }
+    #[cfg(not(all(feature = "arm-dsp", target_arch = "arm")))]
+    {
+        let mut acc = acc;
+        for g in 0..G {
+            for (k, a) in acc.iter_mut().enumerate() {
+                for j in 0..3 {
+                    *a = smlad_portable(col[3 * g + j], w[9 * g + 3 * k + j], *a);
+                }
+            }
+        }
+        acc
+    }
+}
+
+/// As [`dot3x3`] for two outputs: `w[6g + 3k + j]` pairs with `col[3g + j]`
+/// (10 instructions for 6 `SMLAD`s per group).
+#[inline(always)]
+pub fn dot3x2<const G: usize>(col: &[u32], w: &[u32], acc: [i32; 2]) -> [i32; 2] {
+    assert!(col.len() >= 3 * G && w.len() >= 6 * G);
+    #[cfg(all(feature = "arm-dsp", target_arch = "arm"))]
+    {
+        let [mut a, mut b] = acc;
+        if G == 0 {
+            return acc;
+        }
+        // SAFETY: as in `dot3x3`: 3G words of `col`, 6G of `w`, registers
+        // declared.
+        unsafe {
+            core::arch::asm!(
+                ".rept {g}",
+                "ldm {cp}!, {{r2, r3, r4}}",
+                "ldm {wp}!, {{r5, r8, r9}}",
+                "smlad {a}, r2, r5, {a}",
+                "smlad {a}, r3, r8, {a}",
+                "smlad {a}, r4, r9, {a}",
+                "ldm {wp}!, {{r5, r8, r9}}",
+                "smlad {b}, r2, r5, {b}",
+                "smlad {b}, r3, r8, {b}",
+                "smlad {b}, r4, r9, {b}",
+                ".endr",
+                g = const G,
+                cp = inout(reg) col.as_ptr() => _,
+                wp = inout(reg) w.as_ptr() => _,
+                a = inout(reg) a,
+                b = inout(reg) b,
+                out("r2") _, out("r3") _, out("r4") _,
+                out("r5") _, out("r8") _, out("r9") _,
+                options(readonly, nostack),
+            );
+        }
+        [a, b]
+    }
+    #[cfg(not(all(feature = "arm-dsp", target_arch = "arm")))]
+    {
+        let mut acc = acc;
+        for g in 0..G {
+            for (k, a) in acc.iter_mut().enumerate() {
+                for j in 0..3 {
+                    *a = smlad_portable(col[3 * g + j], w[6 * g + 3 * k + j], *a);
+                }
+            }
+        }
+        acc
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -176,6 +301,28 @@ mod tests {
                 s = smlad_portable(col[i], b[6 * r + i], s);
             }
             assert_eq!(*got, s);
+        }
+        // dot3x3 / dot3x2 against the definition: group g, output k.
+        let w: [u32; 18] = core::array::from_fn(|i| pack(i as i16 * 7 - 60, 33 - 5 * i as i16));
+        let got = dot3x3::<2>(&a[..6], &w, [1, -2, 3]);
+        let got2 = dot3x2::<3>(&a, &w, [4, 5]);
+        for k in 0..3 {
+            let mut s = [1, -2, 3][k];
+            for g in 0..2 {
+                for j in 0..3 {
+                    s = smlad_portable(a[3 * g + j], w[9 * g + 3 * k + j], s);
+                }
+            }
+            assert_eq!(got[k], s);
+        }
+        for k in 0..2 {
+            let mut s = [4, 5][k];
+            for g in 0..3 {
+                for j in 0..3 {
+                    s = smlad_portable(a[3 * g + j], w[6 * g + 3 * k + j], s);
+                }
+            }
+            assert_eq!(got2[k], s);
         }
     }
 }

@@ -16,7 +16,7 @@
 //! (what BBDPS hands its network, so the MCU never stores it whole);
 //! a host that wants it whole reads every row (`nn::read_planes`).
 
-use crate::belief::BeliefRef;
+use crate::belief::{BeliefRef, Dirichlet};
 use crate::map::cluster::ClustersRef;
 use crate::map::grid::{CellId, GridRef};
 use crate::map::planner::{FieldRef, UNREACHED};
@@ -118,13 +118,25 @@ impl<'a, const K: usize> TensorRows<'a, K> {
     /// The `channels` values of cell `i`, as bytes.
     #[inline]
     pub fn cell(&self, i: usize) -> [u8; 5] {
-        let (p, h) = match self.belief.at(i) {
-            Some(b) => (b.posterior(self.target), b.entropy()),
-            None => (0.0, 0.0),
+        let ph = match self.belief.at(i) {
+            Some(b) => self.belief_bytes(b),
+            None => [0, 0],
         };
+        self.cell_with(i, ph)
+    }
+
+    /// The `π̂^(κ)` and `H` bytes of a cell with belief `b`.
+    #[inline]
+    fn belief_bytes(&self, b: &Dirichlet<K>) -> [u8; 2] {
+        [to_u8(b.posterior(self.target)), to_u8(b.entropy())]
+    }
+
+    /// Cell `i`'s values, given its `π̂^(κ)` and `H` bytes.
+    #[inline]
+    fn cell_with(&self, i: usize, [p, h]: [u8; 2]) -> [u8; 5] {
         let mut v = [
-            to_u8(p),
-            to_u8(h),
+            p,
+            h,
             if self.grid.is_free(i) { 0 } else { 255 },
             if i == self.robot_cell.index() { 255 } else { 0 },
             0,
@@ -144,16 +156,44 @@ impl<'a, const K: usize> TensorRows<'a, K> {
 }
 
 impl<const K: usize> InputRows for TensorRows<'_, K> {
+    /// The belief bytes (a posterior mean and seven logarithms) are the
+    /// costly part of a cell; the cells a row reads often carry identical
+    /// `β` (the untouched prior), so the last distinct `β` and its bytes are
+    /// kept and reused for a bit-identical `β` (the bytes are a function of
+    /// `β` and the target alone).
     fn row(&self, y: usize, out: &mut [i8]) {
         let w = self.grid.width() as usize;
         let ch = self.channels;
+        let mut last: Option<(&Dirichlet<K>, [u8; 2])> = None;
         for (x, px) in out.chunks_exact_mut(ch).enumerate().take(w) {
-            let v = self.cell(y * w + x);
+            let i = y * w + x;
+            let ph = match self.belief.at(i) {
+                None => [0, 0],
+                Some(b) => match last {
+                    Some((l, ph)) if same_bits(l, b) => ph,
+                    _ => {
+                        let ph = self.belief_bytes(b);
+                        last = Some((b, ph));
+                        ph
+                    }
+                },
+            };
+            let v = self.cell_with(i, ph);
             for (b, &val) in px.iter_mut().zip(v.iter()) {
                 *b = val as i8;
             }
         }
     }
+}
+
+/// Whether two beliefs have the same bits (so every function of them agrees).
+#[inline]
+fn same_bits<const K: usize>(a: &Dirichlet<K>, b: &Dirichlet<K>) -> bool {
+    a.background.to_bits() == b.background.to_bits()
+        && a.classes
+            .iter()
+            .zip(&b.classes)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// Write the admissible mask over the grid's cells: `true` at the centroid

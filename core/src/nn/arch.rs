@@ -227,15 +227,34 @@ pub const fn ring_rows(half_height: usize) -> usize {
 /// Bytes of scratch the int8 engine ([`crate::nn::Int8Net::forward_rows`])
 /// needs for a `width × height` grid and `cells` requested cells: the
 /// half-resolution buffer (`12` bytes per pixel of the even canvas halved,
-/// about 3 bytes per grid cell), the dilation ring ([`ring_rows`] rows of
-/// it), layer 0's two output rows, layer 0's output at the cells (8 bytes
-/// each) and four input rows. About `3 N + 204 ⌈w/2⌉ + 8 cells` bytes: the
-/// in-place trunk replaced one that held layer 0's output and two
-/// half-resolution buffers (`14 N`).
+/// about 3 bytes per grid cell), one region that layer 0 uses first and
+/// the dilation ring of layers 1–5 afterwards ([`shared_len`]), and layer
+/// 0's output at the cells (8 bytes each). About `3 N + 204 ⌈w/2⌉ + 8
+/// cells` bytes: the in-place trunk replaced one that held layer 0's output
+/// and two half-resolution buffers (`14 N`).
 pub const fn scratch_len(cin: usize, width: usize, height: usize, cells: usize) -> usize {
     let (we, he) = canvas(width, height);
     let (hw, hh) = (we / 2, he / 2);
-    CM * hw * hh + ring_rows(hh) * hw * CM + 2 * we * C0 + C0 * cells + 4 * width * cin
+    CM * hw * hh + shared_len(cin, width, height) + C0 * cells
+}
+
+/// The part of [`scratch_len`] that layer 0 and the dilation ring share:
+/// the larger of the ring ([`ring_rows`] half-resolution rows) and layer
+/// 0's buffers (one input row, its two output rows, four rows of input lane
+/// words with a nonzero flag per pixel, three of them input rows and one
+/// of zeros, 3 pixels of padding each, and 3 bytes for word alignment).
+pub const fn shared_len(cin: usize, width: usize, height: usize) -> usize {
+    let (we, he) = canvas(width, height);
+    let (hw, hh) = (we / 2, he / 2);
+    let ring = ring_rows(hh) * hw * CM;
+    let lanes = if cin <= 4 { 2 } else { 3 };
+    let px = width + 3;
+    let layer0 = width * cin + 2 * we * C0 + 4 * px + 3 + 4 * 4 * px * lanes;
+    if ring > layer0 {
+        ring
+    } else {
+        layer0
+    }
 }
 
 /// The most scratch ([`scratch_len`]) any grid of at most `max_cells`

@@ -2,7 +2,7 @@
 
 use crate::nn::arch::*;
 use crate::nn::format::{le_i32, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord};
-use crate::nn::kernels::{dot3x2, dot3x3, pack, word_at};
+use crate::nn::kernels::{dot3x2, dot3x3, pack, word_at, words_mut};
 
 /// Why a forward pass could not run.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -166,7 +166,6 @@ impl<'a> Int8Net<'a> {
         }
         let cell_at = |i: usize| cells.map_or(i, |c| c[i] as usize);
         let (we, he) = canvas(width, height);
-        let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
         let half = hw * hh;
         let l = &self.rec.layers;
@@ -180,65 +179,79 @@ impl<'a> Int8Net<'a> {
         let mut pooled = HalfMask::EMPTY;
         let mut m0 = FullMask::EMPTY;
         let sparse = match cells {
-            Some(cells) if half <= HalfMask::BITS && full <= FullMask::BITS => {
+            Some(cells) if we <= 64 && he <= 64 => {
                 for &cell in cells {
                     let (r, c) = (cell as usize / width, cell as usize % width);
-                    masks[5].set((r / 2) * hw + c / 2);
+                    masks[5].set(r / 2, c / 2);
                 }
                 for k in (1..5).rev() {
                     masks[k] = masks[k + 1].dilate(hh, hw, DILATIONS[k]);
                 }
                 pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
-                for p in 0..half {
-                    if pooled.get(p) {
-                        let (r, c) = (p / hw, p % hw);
-                        for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                            m0.set((2 * r + dr) * we + 2 * c + dc);
-                        }
+                for r in 0..hh {
+                    // Each pooled pixel c covers canvas columns 2c and 2c + 1.
+                    let mut bits = pooled.0[r];
+                    let mut wide = 0u64;
+                    while bits != 0 {
+                        let c = bits.trailing_zeros();
+                        bits &= bits - 1;
+                        wide |= 3 << (2 * c);
                     }
+                    m0.0[2 * r] |= wide;
+                    m0.0[2 * r + 1] |= wide;
                 }
                 for &cell in cells {
                     let (r, c) = (cell as usize / width, cell as usize % width);
-                    m0.set(r * we + c);
+                    m0.set(r, c);
                 }
                 true
             }
             _ => false,
         };
         let need = |k: usize| sparse.then_some(&masks[k]);
-        // Scratch: T, the dilation ring, layer 0's two rows, layer 0 at the
-        // cells, the input ring.
+        // Scratch: T, then the region that is layer 0's (input row, split
+        // rows, flags, two output rows) and afterwards the dilation ring's,
+        // then layer 0 at the cells.
         let (t, rest) = scratch.split_at_mut(CM * half);
-        let (ring, rest) = rest.split_at_mut(ring_rows(hh) * hw * CM);
-        let (l0rows, rest) = rest.split_at_mut(2 * we * C0);
-        let (l0_at, rest) = rest.split_at_mut(C0 * ncells);
-        let row_in = width * cin;
-        let inring = &mut rest[..4 * row_in];
+        let (shared, rest) = rest.split_at_mut(shared_len(cin, width, height));
+        let l0_at = &mut rest[..C0 * ncells];
         let layer0 = Layer0::new(&l[0], cin);
+        let lanes = layer0.lanes();
+        let px = width + 3;
+        let (raw, rest) = shared.split_at_mut(width * cin);
+        let (l0rows, rest) = rest.split_at_mut(2 * we * C0);
+        let (flags, rest) = rest.split_at_mut(4 * px);
+        let split = &mut words_mut(rest)[..4 * px * lanes];
+        // Slots 0–2 hold input rows y mod 3; slot 3 stays zero (rows off
+        // the grid); the padding pixels of every slot stay zero.
+        split.iter_mut().for_each(|x| *x = 0);
+        flags.iter_mut().for_each(|x| *x = 0);
+        let rw = px * lanes;
         let mut produced = 0;
         for r in 0..hh {
-            // Input rows 2r − 1 … 2r + 2 (those on the grid), slot y mod 4.
-            while produced < height && produced <= 2 * r + 2 {
-                let s = produced % 4;
-                input.row(produced, &mut inring[s * row_in..(s + 1) * row_in]);
-                produced += 1;
-            }
             for dy in 0..2 {
                 let y = 2 * r + dy;
-                let ring_row = |yy: Option<usize>| {
-                    yy.filter(|&v| v < height)
-                        .map(|v| &inring[(v % 4) * row_in..(v % 4 + 1) * row_in])
-                };
-                let rows = [
-                    ring_row(y.checked_sub(1)),
-                    ring_row(Some(y)),
-                    ring_row(Some(y + 1)),
-                ];
+                // Input rows y − 1 … y + 1 (those on the grid), slot y mod 3.
+                while produced < height && produced <= y + 1 {
+                    let s = produced % 3;
+                    input.row(produced, raw);
+                    layer0.split_row(
+                        raw,
+                        width,
+                        &mut split[s * rw..(s + 1) * rw],
+                        &mut flags[s * px..(s + 1) * px],
+                    );
+                    produced += 1;
+                }
+                let slot = |yy: Option<usize>| yy.filter(|&v| v < height).map_or(3, |v| v % 3);
+                let s = [slot(y.checked_sub(1)), slot(Some(y)), slot(Some(y + 1))];
+                let rows = s.map(|s| &split[s * rw..(s + 1) * rw]);
+                let fl = s.map(|s| &flags[s * px..(s + 1) * px]);
                 let out = &mut l0rows[dy * we * C0..(dy + 1) * we * C0];
-                layer0.row(rows, width, we, |x| !sparse || m0.get(y * we + x), out);
+                layer0.row(rows, fl, we, |x| !sparse || m0.get(y, x), out);
             }
             for c in 0..hw {
-                if sparse && !pooled.get(r * hw + c) {
+                if sparse && !pooled.get(r, c) {
                     continue;
                 }
                 let p = |dy: usize, dx: usize| (dy * we + 2 * c + dx) * C0;
@@ -270,6 +283,7 @@ impl<'a> Int8Net<'a> {
                 }
             }
         }
+        let ring = shared;
         let hs = (hh, hw);
         conv_in_place::<{ C0 / 4 }, { 6 * C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
         conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
@@ -439,51 +453,65 @@ impl InputRows for Planes<'_> {
     }
 }
 
-/// A bit per pixel of a layer's output, `32·W` pixels at most (larger
-/// grids run densely).
+/// A bit per pixel of a layer's output, one word per row (bit `c` of
+/// word `r`): `B` columns (the word's bits) and `R` rows at most; larger
+/// grids run densely.
 #[derive(Clone, Copy)]
-struct Mask<const W: usize>([u32; W]);
+struct Mask<T, const R: usize>([T; R]);
 
-/// Half-resolution layers: up to 1024 pixels (a 64 × 64 grid).
-type HalfMask = Mask<32>;
-/// Layer 0 on the canvas: up to 4096 pixels (a 64 × 64 grid).
-type FullMask = Mask<128>;
+/// Half-resolution layers: up to 32 × 32 pixels (a 64 × 64 grid).
+type HalfMask = Mask<u32, 32>;
+/// Layer 0 on the canvas: up to 64 × 64 pixels.
+type FullMask = Mask<u64, 64>;
 
-impl<const W: usize> Mask<W> {
-    const BITS: usize = 32 * W;
-    const EMPTY: Self = Mask([0; W]);
+impl HalfMask {
+    const EMPTY: Self = Mask([0; 32]);
 
-    fn get(&self, i: usize) -> bool {
-        self.0.get(i / 32).is_some_and(|w| w & (1 << (i % 32)) != 0)
+    #[inline]
+    fn get(&self, r: usize, c: usize) -> bool {
+        self.0.get(r).is_some_and(|w| c < 32 && w & (1 << c) != 0)
     }
 
-    fn set(&mut self, i: usize) {
-        if let Some(w) = self.0.get_mut(i / 32) {
-            *w |= 1 << (i % 32);
+    fn set(&mut self, r: usize, c: usize) {
+        if let (Some(w), true) = (self.0.get_mut(r), c < 32) {
+            *w |= 1 << c;
         }
     }
 
-    /// The pixels a 3×3 convolution with dilation `d` reads to produce the
-    /// pixels of `self` on an `h × w` layer.
+    /// The pixels a 3×3 convolution with dilation `d` (below 32) reads to
+    /// produce the pixels of `self` on an `h × w` layer: each row's bits and
+    /// their shifts by `±d` columns, at rows `r − d`, `r`, `r + d`.
     fn dilate(&self, h: usize, w: usize, d: usize) -> Self {
+        let cols = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
         let mut out = Self::EMPTY;
-        for p in 0..h * w {
-            if !self.get(p) {
+        for r in 0..h.min(32) {
+            let x = self.0[r];
+            if x == 0 {
                 continue;
             }
-            let (r, c) = (p / w, p % w);
-            for ky in 0..3 {
-                let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < h) else {
-                    continue;
-                };
-                for kx in 0..3 {
-                    if let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < w) {
-                        out.set(rr * w + cc);
-                    }
+            let s = (x | x << d | x >> d) & cols;
+            for rr in [r.checked_sub(d), Some(r), Some(r + d)].into_iter().flatten() {
+                if rr < h.min(32) {
+                    out.0[rr] |= s;
                 }
             }
         }
         out
+    }
+}
+
+impl FullMask {
+    const EMPTY: Self = Mask([0; 64]);
+
+    #[inline]
+    fn get(&self, r: usize, c: usize) -> bool {
+        self.0.get(r).is_some_and(|w| c < 64 && w & (1 << c) != 0)
+    }
+
+    fn set(&mut self, r: usize, c: usize) {
+        if let (Some(w), true) = (self.0.get_mut(r), c < 64) {
+            *w |= 1 << c;
+        }
     }
 }
 
@@ -609,89 +637,106 @@ impl Layer0 {
         }
     }
 
+    /// Lane words per input pixel: one input word split into two for 4
+    /// channels, three channel pairs for 5.
+    fn lanes(&self) -> usize {
+        if self.cin == 4 {
+            2
+        } else {
+            3
+        }
+    }
+
+    /// Input row `raw` (pixel-major bytes, `iw` pixels) as lane words:
+    /// pixel `x` at words `(x + 1)·L … (x + 2)·L` of `split` (`L =`
+    /// [`Layer0::lanes`]), and `flags[x + 1]` nonzero if any of its bytes is.
+    /// The padding pixels (`0` and past `iw`) are left as they are (zero).
+    fn split_row(&self, raw: &[i8], iw: usize, split: &mut [u32], flags: &mut [i8]) {
+        const LO: u32 = 0x00FF_00FF;
+        if self.cin == 4 {
+            for x in 0..iw {
+                let v = word_at(raw, 4 * x);
+                split[2 * x + 2] = v & LO;
+                split[2 * x + 3] = (v >> 8) & LO;
+                flags[x + 1] = (v != 0) as i8;
+            }
+        } else {
+            let cin = self.cin;
+            for x in 0..iw {
+                let b = |ci: usize| {
+                    if ci < cin {
+                        raw[x * cin + ci] as u8 as i16
+                    } else {
+                        0
+                    }
+                };
+                let (a, c, e) = (pack(b(0), b(1)), pack(b(2), b(3)), pack(b(4), b(5)));
+                split[3 * x + 3] = a;
+                split[3 * x + 4] = c;
+                split[3 * x + 5] = e;
+                flags[x + 1] = (a | c | e != 0) as i8;
+            }
+        }
+    }
+
     /// One output row of layer 0 (3×3, dilation 1, zero padding, ReLU):
-    /// `rows` are the input rows above, at and below (pixel-major, `None`
-    /// off the grid), `iw` the grid's width, `ow` the canvas width; outputs
-    /// for which `need(x)` is false are skipped. `out`: `ow · C0` bytes.
+    /// `rows` are the input rows above, at and below as lane words
+    /// ([`Layer0::split_row`]; an all-zero row off the grid) with their
+    /// flags, `ow` the canvas width; outputs for which `need(x)` is false are
+    /// skipped. `out`: `ow · C0` bytes.
     ///
-    /// Per output pixel the nine taps' values are gathered into a column of
-    /// i16 pairs (`im2col`, zeros outside the input), and the outputs are
-    /// dot products of that column with their weight pairs, three at a
-    /// time ([`dot3x3`]); a neighbourhood of zeros (free space away from
-    /// walls and candidates) is its bias. Integer sums do not depend on
-    /// order, so the outputs equal the reference's.
+    /// Output pixel `x` reads lane words `x·L … (x + 3)·L` of each row, so
+    /// its column is three copies; the outputs are dot products of that
+    /// column with their weight pairs, three at a time ([`dot3x3`]), and a
+    /// neighbourhood of zeros (free space away from walls and candidates)
+    /// is its bias. Integer sums do not depend on order, so the outputs
+    /// equal the reference's.
     fn row(
         &self,
-        rows: [Option<&[i8]>; 3],
-        iw: usize,
+        rows: [&[u32]; 3],
+        flags: [&[i8]; 3],
         ow: usize,
         need: impl Fn(usize) -> bool,
         out: &mut [i8],
     ) {
         if self.cin == 4 {
-            self.row_g::<6>(rows, iw, ow, need, out)
+            self.row_g::<2, 6>(rows, flags, ow, need, out)
         } else {
-            self.row_g::<9>(rows, iw, ow, need, out)
+            self.row_g::<3, 9>(rows, flags, ow, need, out)
         }
     }
 
-    fn row_g<const G: usize>(
+    fn row_g<const L: usize, const G: usize>(
         &self,
-        rows: [Option<&[i8]>; 3],
-        iw: usize,
+        rows: [&[u32]; 3],
+        flags: [&[i8]; 3],
         ow: usize,
         need: impl Fn(usize) -> bool,
         out: &mut [i8],
     ) {
-        const LO: u32 = 0x00FF_00FF;
-        let cin = self.cin;
+        const { assert!(G == 3 * L) };
         let rq = &self.rq;
         let mut col = [0u32; L0_WORDS];
         let (w0, rest) = self.w.split_at(9 * G);
         let (w1, w2) = rest.split_at(9 * G);
+        let [f0, f1, f2] = flags;
+        let v = |p: usize| f0[p] | f1[p] | f2[p];
+        let (mut va, mut vb) = (v(0), v(1));
         for c in 0..ow {
+            let vc = v(c + 2);
+            let any = va | vb | vc;
+            (va, vb) = (vb, vc);
             if !need(c) {
                 continue;
-            }
-            let mut any = 0u32;
-            for (ky, row) in rows.iter().enumerate() {
-                for kx in 0..3 {
-                    let t = ky * 3 + kx;
-                    let px = row.zip((c + kx).checked_sub(1).filter(|&v| v < iw));
-                    if cin == 4 {
-                        let x = match px {
-                            Some((row, cc)) => word_at(row, cc * 4),
-                            None => 0,
-                        };
-                        any |= x;
-                        col[2 * t] = x & LO;
-                        col[2 * t + 1] = (x >> 8) & LO;
-                    } else {
-                        for p in 0..3 {
-                            let v = match px {
-                                Some((row, cc)) => {
-                                    let at = |ci: usize| {
-                                        if ci < cin {
-                                            row[cc * cin + ci] as u8 as i16
-                                        } else {
-                                            0
-                                        }
-                                    };
-                                    pack(at(2 * p), at(2 * p + 1))
-                                }
-                                None => 0,
-                            };
-                            any |= v;
-                            col[3 * t + p] = v;
-                        }
-                    }
-                }
             }
             let px = c * C0;
             let o = &mut out[px..px + C0];
             if any == 0 {
                 o.copy_from_slice(&self.at_bias[..C0]);
                 continue;
+            }
+            for (ky, row) in rows.iter().enumerate() {
+                col[ky * G..(ky + 1) * G].copy_from_slice(&row[c * L..c * L + G]);
             }
             let b = &rq.bias;
             let [a0, a1, a2] = dot3x3::<G>(&col, w0, [b[0], b[1], b[2]]);
@@ -767,7 +812,7 @@ fn conv_in_place<const Q: usize, const G: usize>(
         let below = (r + d < hh).then(|| &tail[(d - 1) * rb..d * rb]);
         let rows = [above, mid, below];
         for c in 0..hw {
-            if need.is_some_and(|m| !m.get(r * hw + c)) {
+            if need.is_some_and(|m| !m.get(r, c)) {
                 continue;
             }
             for (ky, row) in rows.iter().enumerate() {
@@ -933,9 +978,12 @@ mod tests {
         assert!(macs(4, 46, 46) <= 5_000_000, "{}", macs(4, 46, 46));
         assert!(macs(5, 46, 46) <= 5_000_000, "{}", macs(5, 46, 46));
         assert!(total_weights(5) <= 32 * 1024);
-        // memory-budget.md's scratch row: 46 × 46, 128 centroids.
-        assert_eq!(scratch_len(4, 46, 46, 128), 13_536);
-        assert_eq!(scratch_len(5, 46, 46, 128), 13_720);
+        // memory-budget.md's scratch row: 46 × 46, 128 centroids (layer 0's
+        // buffers fit in the dilation ring, so both variants need the same).
+        assert_eq!(scratch_len(4, 46, 46, 128), 12_064);
+        assert_eq!(scratch_len(5, 46, 46, 128), 12_064);
+        // The f405's scratch (sides up to 64, 4 096 cells, 128 clusters).
+        assert_eq!(max_scratch_len(5, 4096, 64, 128), 19_840);
     }
 
     #[test]

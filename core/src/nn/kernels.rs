@@ -154,6 +154,16 @@ pub fn word_at(bytes: &[i8], i: usize) -> u32 {
     u32::from_le(unsafe { core::ptr::read_unaligned(b.as_ptr() as *const u32) })
 }
 
+/// The words of `bytes` from its first 4-byte-aligned address on (at most
+/// 3 bytes are skipped; the length is rounded down), for the `LDM` kernels.
+#[inline]
+pub fn words_mut(bytes: &mut [i8]) -> &mut [u32] {
+    // SAFETY: every bit pattern is a valid `u32`, and `align_to_mut` only
+    // returns a middle part that is aligned and inside `bytes`.
+    let (_, words, _) = unsafe { bytes.align_to_mut::<u32>() };
+    words
+}
+
 /// Three dot products over one column: `acc[k] + Σ_i col[i]·w[…]` for
 /// `k < 3`, with `col` of `3·G` lane words and `w` the three outputs'
 /// weights interleaved by groups of three words (`w[9g + 3k + j]` pairs

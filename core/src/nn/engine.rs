@@ -134,9 +134,11 @@ impl<'a> Int8Net<'a> {
     /// The forward pass, in place over one half-resolution buffer.
     ///
     /// 1. Layer 0 and the 2×2 max-pool, two full-resolution rows at a time
-    ///    from a ring of four input rows: the pooled 8 channels go to the
-    ///    half-resolution buffer `T` (12 bytes per pixel), and layer 0's
-    ///    output at the requested cells is kept for the head's concat.
+    ///    from a ring of three input rows held as lane words (each input
+    ///    row is read and split once; the ring lives where the dilation
+    ///    ring will): the pooled 8 channels go to the half-resolution buffer
+    ///    `T` (12 bytes per pixel), and layer 0's output at the requested
+    ///    cells is kept for the head's concat.
     /// 2. Layers 1–5 in place in `T`, row by row: before output row `r`
     ///    overwrites input row `r`, the input row is saved in a ring of
     ///    `d + 1` rows, where output rows `r + 1 … r + d` find it (a 3×3

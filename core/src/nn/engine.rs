@@ -2,7 +2,7 @@
 
 use crate::nn::arch::*;
 use crate::nn::format::{le_i32, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord};
-use crate::nn::kernels::{dot3s, pack, rows6};
+use crate::nn::kernels::{dot3x2, dot3x3, pack, word_at, words_mut};
 
 /// Why a forward pass could not run.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -134,9 +134,11 @@ impl<'a> Int8Net<'a> {
     /// The forward pass, in place over one half-resolution buffer.
     ///
     /// 1. Layer 0 and the 2×2 max-pool, two full-resolution rows at a time
-    ///    from a ring of four input rows: the pooled 8 channels go to the
-    ///    half-resolution buffer `T` (12 bytes per pixel), and layer 0's
-    ///    output at the requested cells is kept for the head's concat.
+    ///    from a ring of three input rows held as lane words (each input
+    ///    row is read and split once; the ring lives where the dilation
+    ///    ring will): the pooled 8 channels go to the half-resolution buffer
+    ///    `T` (12 bytes per pixel), and layer 0's output at the requested
+    ///    cells is kept for the head's concat.
     /// 2. Layers 1–5 in place in `T`, row by row: before output row `r`
     ///    overwrites input row `r`, the input row is saved in a ring of
     ///    `d + 1` rows, where output rows `r + 1 … r + d` find it (a 3×3
@@ -166,7 +168,6 @@ impl<'a> Int8Net<'a> {
         }
         let cell_at = |i: usize| cells.map_or(i, |c| c[i] as usize);
         let (we, he) = canvas(width, height);
-        let full = we * he;
         let (hw, hh) = (we / 2, he / 2);
         let half = hw * hh;
         let l = &self.rec.layers;
@@ -180,65 +181,79 @@ impl<'a> Int8Net<'a> {
         let mut pooled = HalfMask::EMPTY;
         let mut m0 = FullMask::EMPTY;
         let sparse = match cells {
-            Some(cells) if half <= HalfMask::BITS && full <= FullMask::BITS => {
+            Some(cells) if we <= 64 && he <= 64 => {
                 for &cell in cells {
                     let (r, c) = (cell as usize / width, cell as usize % width);
-                    masks[5].set((r / 2) * hw + c / 2);
+                    masks[5].set(r / 2, c / 2);
                 }
                 for k in (1..5).rev() {
                     masks[k] = masks[k + 1].dilate(hh, hw, DILATIONS[k]);
                 }
                 pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
-                for p in 0..half {
-                    if pooled.get(p) {
-                        let (r, c) = (p / hw, p % hw);
-                        for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                            m0.set((2 * r + dr) * we + 2 * c + dc);
-                        }
+                for r in 0..hh {
+                    // Each pooled pixel c covers canvas columns 2c and 2c + 1.
+                    let mut bits = pooled.0[r];
+                    let mut wide = 0u64;
+                    while bits != 0 {
+                        let c = bits.trailing_zeros();
+                        bits &= bits - 1;
+                        wide |= 3 << (2 * c);
                     }
+                    m0.0[2 * r] |= wide;
+                    m0.0[2 * r + 1] |= wide;
                 }
                 for &cell in cells {
                     let (r, c) = (cell as usize / width, cell as usize % width);
-                    m0.set(r * we + c);
+                    m0.set(r, c);
                 }
                 true
             }
             _ => false,
         };
         let need = |k: usize| sparse.then_some(&masks[k]);
-        // Scratch: T, the dilation ring, layer 0's two rows, layer 0 at the
-        // cells, the input ring.
+        // Scratch: T, then the region that is layer 0's (input row, split
+        // rows, flags, two output rows) and afterwards the dilation ring's,
+        // then layer 0 at the cells.
         let (t, rest) = scratch.split_at_mut(CM * half);
-        let (ring, rest) = rest.split_at_mut(ring_rows(hh) * hw * CM);
-        let (l0rows, rest) = rest.split_at_mut(2 * we * C0);
-        let (l0_at, rest) = rest.split_at_mut(C0 * ncells);
-        let row_in = width * cin;
-        let inring = &mut rest[..4 * row_in];
+        let (shared, rest) = rest.split_at_mut(shared_len(cin, width, height));
+        let l0_at = &mut rest[..C0 * ncells];
         let layer0 = Layer0::new(&l[0], cin);
+        let lanes = layer0.lanes();
+        let px = width + 3;
+        let (raw, rest) = shared.split_at_mut(width * cin);
+        let (l0rows, rest) = rest.split_at_mut(2 * we * C0);
+        let (flags, rest) = rest.split_at_mut(4 * px);
+        let split = &mut words_mut(rest)[..4 * px * lanes];
+        // Slots 0–2 hold input rows y mod 3; slot 3 stays zero (rows off
+        // the grid); the padding pixels of every slot stay zero.
+        split.iter_mut().for_each(|x| *x = 0);
+        flags.iter_mut().for_each(|x| *x = 0);
+        let rw = px * lanes;
         let mut produced = 0;
         for r in 0..hh {
-            // Input rows 2r − 1 … 2r + 2 (those on the grid), slot y mod 4.
-            while produced < height && produced <= 2 * r + 2 {
-                let s = produced % 4;
-                input.row(produced, &mut inring[s * row_in..(s + 1) * row_in]);
-                produced += 1;
-            }
             for dy in 0..2 {
                 let y = 2 * r + dy;
-                let ring_row = |yy: Option<usize>| {
-                    yy.filter(|&v| v < height)
-                        .map(|v| &inring[(v % 4) * row_in..(v % 4 + 1) * row_in])
-                };
-                let rows = [
-                    ring_row(y.checked_sub(1)),
-                    ring_row(Some(y)),
-                    ring_row(Some(y + 1)),
-                ];
+                // Input rows y − 1 … y + 1 (those on the grid), slot y mod 3.
+                while produced < height && produced <= y + 1 {
+                    let s = produced % 3;
+                    input.row(produced, raw);
+                    layer0.split_row(
+                        raw,
+                        width,
+                        &mut split[s * rw..(s + 1) * rw],
+                        &mut flags[s * px..(s + 1) * px],
+                    );
+                    produced += 1;
+                }
+                let slot = |yy: Option<usize>| yy.filter(|&v| v < height).map_or(3, |v| v % 3);
+                let s = [slot(y.checked_sub(1)), slot(Some(y)), slot(Some(y + 1))];
+                let rows = s.map(|s| &split[s * rw..(s + 1) * rw]);
+                let fl = s.map(|s| &flags[s * px..(s + 1) * px]);
                 let out = &mut l0rows[dy * we * C0..(dy + 1) * we * C0];
-                layer0.row(rows, width, we, |x| !sparse || m0.get(y * we + x), out);
+                layer0.row(rows, fl, we, |x| !sparse || m0.get(y, x), out);
             }
             for c in 0..hw {
-                if sparse && !pooled.get(r * hw + c) {
+                if sparse && !pooled.get(r, c) {
                     continue;
                 }
                 let p = |dy: usize, dx: usize| (dy * we + 2 * c + dx) * C0;
@@ -270,12 +285,13 @@ impl<'a> Int8Net<'a> {
                 }
             }
         }
+        let ring = shared;
         let hs = (hh, hw);
-        conv_in_place::<{ C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
-        conv_in_place::<{ CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
+        conv_in_place::<{ C0 / 4 }, { 6 * C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
         for (i, out) in q.iter_mut().enumerate().take(ncells) {
             let cell = cell_at(i);
             let (r, c) = (cell / width, cell % width);
@@ -439,47 +455,46 @@ impl InputRows for Planes<'_> {
     }
 }
 
-/// A bit per pixel of a layer's output, `32·W` pixels at most (larger
-/// grids run densely).
+/// A bit per pixel of a layer's output, one word per row (bit `c` of
+/// word `r`): `B` columns (the word's bits) and `R` rows at most; larger
+/// grids run densely.
 #[derive(Clone, Copy)]
-struct Mask<const W: usize>([u32; W]);
+struct Mask<T, const R: usize>([T; R]);
 
-/// Half-resolution layers: up to 1024 pixels (a 64 × 64 grid).
-type HalfMask = Mask<32>;
-/// Layer 0 on the canvas: up to 4096 pixels (a 64 × 64 grid).
-type FullMask = Mask<128>;
+/// Half-resolution layers: up to 32 × 32 pixels (a 64 × 64 grid).
+type HalfMask = Mask<u32, 32>;
+/// Layer 0 on the canvas: up to 64 × 64 pixels.
+type FullMask = Mask<u64, 64>;
 
-impl<const W: usize> Mask<W> {
-    const BITS: usize = 32 * W;
-    const EMPTY: Self = Mask([0; W]);
+impl HalfMask {
+    const EMPTY: Self = Mask([0; 32]);
 
-    fn get(&self, i: usize) -> bool {
-        self.0.get(i / 32).is_some_and(|w| w & (1 << (i % 32)) != 0)
+    #[inline]
+    fn get(&self, r: usize, c: usize) -> bool {
+        self.0.get(r).is_some_and(|w| c < 32 && w & (1 << c) != 0)
     }
 
-    fn set(&mut self, i: usize) {
-        if let Some(w) = self.0.get_mut(i / 32) {
-            *w |= 1 << (i % 32);
+    fn set(&mut self, r: usize, c: usize) {
+        if let (Some(w), true) = (self.0.get_mut(r), c < 32) {
+            *w |= 1 << c;
         }
     }
 
-    /// The pixels a 3×3 convolution with dilation `d` reads to produce the
-    /// pixels of `self` on an `h × w` layer.
+    /// The pixels a 3×3 convolution with dilation `d` (below 32) reads to
+    /// produce the pixels of `self` on an `h × w` layer: each row's bits and
+    /// their shifts by `±d` columns, at rows `r − d`, `r`, `r + d`.
     fn dilate(&self, h: usize, w: usize, d: usize) -> Self {
+        let cols = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
         let mut out = Self::EMPTY;
-        for p in 0..h * w {
-            if !self.get(p) {
+        for r in 0..h.min(32) {
+            let x = self.0[r];
+            if x == 0 {
                 continue;
             }
-            let (r, c) = (p / w, p % w);
-            for ky in 0..3 {
-                let Some(rr) = (r + ky * d).checked_sub(d).filter(|&v| v < h) else {
-                    continue;
-                };
-                for kx in 0..3 {
-                    if let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < w) {
-                        out.set(rr * w + cc);
-                    }
+            let s = (x | x << d | x >> d) & cols;
+            for rr in [r.checked_sub(d), Some(r), Some(r + d)].into_iter().flatten() {
+                if rr < h.min(32) {
+                    out.0[rr] |= s;
                 }
             }
         }
@@ -487,12 +502,38 @@ impl<const W: usize> Mask<W> {
     }
 }
 
+impl FullMask {
+    const EMPTY: Self = Mask([0; 64]);
+
+    #[inline]
+    fn get(&self, r: usize, c: usize) -> bool {
+        self.0.get(r).is_some_and(|w| c < 64 && w & (1 << c) != 0)
+    }
+
+    fn set(&mut self, r: usize, c: usize) {
+        if let (Some(w), true) = (self.0.get_mut(r), c < 64) {
+            *w |= 1 << c;
+        }
+    }
+}
+
 /// Bias, requantisation multiplier and shift per output channel.
+///
+/// Every shift of the committed networks is at least 33, and then
+/// `(acc · m + 2^(s−1)) >> s` equals `(hi + 2^(s−33)) >> (s − 32)` with `hi
+/// = (acc · m) >> 32` (the product's high word, one `SMULL`): the low word
+/// and the rounding bit below it cannot carry into the quotient. A layer
+/// with a smaller shift takes [`requantize`] itself.
 struct Requant {
     cout: usize,
     bias: [i32; CM],
     mult: [i32; CM],
     shift: [u8; CM],
+    /// `2^(s−33)` and `s − 32` per output, for the high-word form.
+    add: [i32; CM],
+    sh: [u32; CM],
+    /// Every shift is at least 33.
+    fast: bool,
 }
 
 impl Requant {
@@ -503,28 +544,60 @@ impl Requant {
             bias: [0; CM],
             mult: [0; CM],
             shift: [0; CM],
+            add: [0; CM],
+            sh: [0; CM],
+            fast: true,
         };
         for o in 0..cout {
             r.bias[o] = le_i32(l.bias, o);
             r.mult[o] = le_i32(l.multiplier, o);
-            r.shift[o] = l.shift[o];
+            let s = l.shift[o];
+            r.shift[o] = s;
+            if (33..=62).contains(&s) {
+                r.add[o] = 1 << (s - 33);
+                r.sh[o] = s as u32 - 32;
+            } else {
+                r.fast = false;
+            }
         }
         r
     }
 
-    #[inline]
+    #[inline(always)]
     fn out(&self, o: usize, acc: i32) -> i8 {
-        requantize(acc, self.mult[o], self.shift[o], 0, 127)
+        if self.fast {
+            let hi = ((acc as i64 * self.mult[o] as i64) >> 32) as i32;
+            ((hi + self.add[o]) >> self.sh[o]).clamp(0, 127) as i8
+        } else {
+            requantize(acc, self.mult[o], self.shift[o], 0, 127)
+        }
     }
 }
 
-/// Layer 0's weights, packed for its kernel: for 4 input channels one
-/// input word per tap split into two lane words (bytes 0, 2 and 1, 3, as in
-/// [`conv_in_place`]), 18 words per output; for 5 channels three i16
-/// channel pairs per tap, 27 words per output.
+/// Lane word of channels `(lo, hi)` of tap `t` of output `o` of a 3×3 layer
+/// with `cin` inputs (channels at or past `cin` read as zero weights).
+fn lane_weight(l: &LayerRecord<'_>, cin: usize, o: usize, t: usize, lo: usize, hi: usize) -> u32 {
+    let wt = |ci: usize| -> i16 {
+        if ci < cin {
+            l.weights[(o * cin + ci) * 9 + t] as i8 as i16
+        } else {
+            0
+        }
+    };
+    pack(wt(lo), wt(hi))
+}
+
+/// Most lane words of a layer-0 column (five channels: three pairs per tap).
+const L0_WORDS: usize = 27;
+
+/// Layer 0's weights, packed for [`dot3x3`] / [`dot3x2`]: the column of a
+/// pixel is, per tap, for 4 input channels one input word split into two
+/// lane words (bytes 0, 2 and 1, 3, as in [`conv_in_place`]), for 5
+/// channels three i16 channel pairs; outputs 0–2 and 3–5 are triples,
+/// 6–7 a pair, each interleaved by groups of three column words.
 struct Layer0 {
     cin: usize,
-    w: [[u32; 27]; CM],
+    w: [u32; C0 * L0_WORDS],
     rq: Requant,
     /// Each output's value over an all-zero neighbourhood (its bias).
     at_bias: [i8; CM],
@@ -533,24 +606,25 @@ struct Layer0 {
 impl Layer0 {
     fn new(l: &LayerRecord<'_>, cin: usize) -> Self {
         let rq = Requant::new(l);
-        let wt = |o: usize, ci: usize, t: usize| -> i16 {
-            if ci < cin {
-                l.weights[(o * cin + ci) * 9 + t] as i8 as i16
-            } else {
-                0
-            }
-        };
-        let mut w = [[0u32; 27]; CM];
-        for (o, wo) in w.iter_mut().enumerate().take(rq.cout) {
-            for t in 0..9 {
-                if cin == 4 {
-                    wo[2 * t] = pack(wt(o, 0, t), wt(o, 2, t));
-                    wo[2 * t + 1] = pack(wt(o, 1, t), wt(o, 3, t));
+        let words = if cin == 4 { 18 } else { 27 };
+        let g = words / 3;
+        let mut w = [0u32; C0 * L0_WORDS];
+        for o in 0..C0.min(rq.cout) {
+            for cw in 0..words {
+                let word = if cin == 4 {
+                    let (t, hi) = (cw / 2, cw % 2);
+                    lane_weight(l, cin, o, t, hi, 2 + hi)
                 } else {
-                    for p in 0..3 {
-                        wo[3 * t + p] = pack(wt(o, 2 * p, t), wt(o, 2 * p + 1, t));
-                    }
-                }
+                    let (t, p) = (cw / 3, cw % 3);
+                    lane_weight(l, cin, o, t, 2 * p, 2 * p + 1)
+                };
+                // Triples at 0 and 9G, the pair at 18G.
+                let (base, k, per) = if o < 6 {
+                    ((o / 3) * 9 * g, o % 3, 9)
+                } else {
+                    (18 * g, o - 6, 6)
+                };
+                w[base + per * (cw / 3) + 3 * k + cw % 3] = word;
             }
         }
         let mut at_bias = [0i8; CM];
@@ -565,75 +639,113 @@ impl Layer0 {
         }
     }
 
+    /// Lane words per input pixel: one input word split into two for 4
+    /// channels, three channel pairs for 5.
+    fn lanes(&self) -> usize {
+        if self.cin == 4 {
+            2
+        } else {
+            3
+        }
+    }
+
+    /// Input row `raw` (pixel-major bytes, `iw` pixels) as lane words:
+    /// pixel `x` at words `(x + 1)·L … (x + 2)·L` of `split` (`L =`
+    /// [`Layer0::lanes`]), and `flags[x + 1]` nonzero if any of its bytes is.
+    /// The padding pixels (`0` and past `iw`) are left as they are (zero).
+    fn split_row(&self, raw: &[i8], iw: usize, split: &mut [u32], flags: &mut [i8]) {
+        const LO: u32 = 0x00FF_00FF;
+        if self.cin == 4 {
+            for x in 0..iw {
+                let v = word_at(raw, 4 * x);
+                split[2 * x + 2] = v & LO;
+                split[2 * x + 3] = (v >> 8) & LO;
+                flags[x + 1] = (v != 0) as i8;
+            }
+        } else {
+            let cin = self.cin;
+            for x in 0..iw {
+                let b = |ci: usize| {
+                    if ci < cin {
+                        raw[x * cin + ci] as u8 as i16
+                    } else {
+                        0
+                    }
+                };
+                let (a, c, e) = (pack(b(0), b(1)), pack(b(2), b(3)), pack(b(4), b(5)));
+                split[3 * x + 3] = a;
+                split[3 * x + 4] = c;
+                split[3 * x + 5] = e;
+                flags[x + 1] = (a | c | e != 0) as i8;
+            }
+        }
+    }
+
     /// One output row of layer 0 (3×3, dilation 1, zero padding, ReLU):
-    /// `rows` are the input rows above, at and below (pixel-major, `None`
-    /// off the grid), `iw` the grid's width, `ow` the canvas width; outputs
-    /// for which `need(x)` is false are skipped. `out`: `ow · C0` bytes.
+    /// `rows` are the input rows above, at and below as lane words
+    /// ([`Layer0::split_row`]; an all-zero row off the grid) with their
+    /// flags, `ow` the canvas width; outputs for which `need(x)` is false are
+    /// skipped. `out`: `ow · C0` bytes.
     ///
-    /// Per output pixel the nine taps' values are gathered into a column of
-    /// i16 pairs (`im2col`, zeros outside the input), and every output
-    /// channel is a dot product of that column with its weight pairs
-    /// ([`crate::nn::kernels::dot3s`]); a neighbourhood of zeros (free
-    /// space away from walls and candidates) is its bias. Integer sums do
-    /// not depend on order, so the outputs equal the reference's.
+    /// Output pixel `x` reads lane words `x·L … (x + 3)·L` of each row, so
+    /// its column is three copies; the outputs are dot products of that
+    /// column with their weight pairs, three at a time ([`dot3x3`]), and a
+    /// neighbourhood of zeros (free space away from walls and candidates)
+    /// is its bias. Integer sums do not depend on order, so the outputs
+    /// equal the reference's.
     fn row(
         &self,
-        rows: [Option<&[i8]>; 3],
-        iw: usize,
+        rows: [&[u32]; 3],
+        flags: [&[i8]; 3],
         ow: usize,
         need: impl Fn(usize) -> bool,
         out: &mut [i8],
     ) {
-        const LO: u32 = 0x00FF_00FF;
-        let cout = self.rq.cout;
-        let cin = self.cin;
-        let words = if cin == 4 { 18 } else { 27 };
-        let mut col = [0u32; 27];
+        if self.cin == 4 {
+            self.row_g::<2, 6>(rows, flags, ow, need, out)
+        } else {
+            self.row_g::<3, 9>(rows, flags, ow, need, out)
+        }
+    }
+
+    fn row_g<const L: usize, const G: usize>(
+        &self,
+        rows: [&[u32]; 3],
+        flags: [&[i8]; 3],
+        ow: usize,
+        need: impl Fn(usize) -> bool,
+        out: &mut [i8],
+    ) {
+        const { assert!(G == 3 * L) };
+        let rq = &self.rq;
+        let mut col = [0u32; L0_WORDS];
+        let (w0, rest) = self.w.split_at(9 * G);
+        let (w1, w2) = rest.split_at(9 * G);
+        let [f0, f1, f2] = flags;
+        let v = |p: usize| f0[p] | f1[p] | f2[p];
+        let (mut va, mut vb) = (v(0), v(1));
         for c in 0..ow {
+            let vc = v(c + 2);
+            let any = va | vb | vc;
+            (va, vb) = (vb, vc);
             if !need(c) {
                 continue;
             }
-            for (ky, row) in rows.iter().enumerate() {
-                for kx in 0..3 {
-                    let t = ky * 3 + kx;
-                    let px = row.zip((c + kx).checked_sub(1).filter(|&v| v < iw));
-                    if cin == 4 {
-                        let x = match px {
-                            Some((row, cc)) => {
-                                let b = &row[cc * 4..cc * 4 + 4];
-                                u32::from_le_bytes([b[0] as u8, b[1] as u8, b[2] as u8, b[3] as u8])
-                            }
-                            None => 0,
-                        };
-                        col[2 * t] = x & LO;
-                        col[2 * t + 1] = (x >> 8) & LO;
-                    } else {
-                        for p in 0..3 {
-                            col[3 * t + p] = match px {
-                                Some((row, cc)) => {
-                                    let at = |ci: usize| {
-                                        if ci < cin {
-                                            row[cc * cin + ci] as u8 as i16
-                                        } else {
-                                            0
-                                        }
-                                    };
-                                    pack(at(2 * p), at(2 * p + 1))
-                                }
-                                None => 0,
-                            };
-                        }
-                    }
-                }
-            }
-            let px = c * cout;
-            if col[..words].iter().all(|&x| x == 0) {
-                out[px..px + cout].copy_from_slice(&self.at_bias[..cout]);
+            let px = c * C0;
+            let o = &mut out[px..px + C0];
+            if any == 0 {
+                o.copy_from_slice(&self.at_bias[..C0]);
                 continue;
             }
-            for (o, wo) in self.w.iter().enumerate().take(cout) {
-                let acc = dot3s(&col[..words], &wo[..words], self.rq.bias[o]);
-                out[px + o] = self.rq.out(o, acc);
+            for (ky, row) in rows.iter().enumerate() {
+                col[ky * G..(ky + 1) * G].copy_from_slice(&row[c * L..c * L + G]);
+            }
+            let b = &rq.bias;
+            let [a0, a1, a2] = dot3x3::<G>(&col, w0, [b[0], b[1], b[2]]);
+            let [a3, a4, a5] = dot3x3::<G>(&col, w1, [b[3], b[4], b[5]]);
+            let [a6, a7] = dot3x2::<G>(&col, w2, [b[6], b[7]]);
+            for (k, a) in [a0, a1, a2, a3, a4, a5, a6, a7].into_iter().enumerate() {
+                o[k] = rq.out(k, a);
             }
         }
     }
@@ -643,15 +755,17 @@ impl Layer0 {
 /// requantisation, in place over the half-resolution buffer `t` (`CM`
 /// bytes per pixel, of which the input uses the first `4·Q`), with `ring`
 /// ([`ring_rows`] rows) holding the input rows already overwritten. Layers
-/// 1–5. Outputs not in `need` are skipped (they keep the input's bytes,
-/// which no later layer reads).
+/// 1–5 (`G = 6·Q` groups of three column words). Outputs not in `need` are
+/// skipped (they keep the input's bytes, which no later layer reads).
 ///
 /// Activations are ReLU outputs in `[0, 127]`, so a word's four bytes split
 /// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x &
-/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). The weights are
-/// packed in the same lane order; each output is then a dot product over the
-/// valid taps' `2·Q` lane words, tap by tap ([`crate::nn::kernels::rows6`]).
-fn conv_in_place<const Q: usize>(
+/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). A pixel's
+/// column is its nine taps' `2·Q` lane words (zeros for a tap off the
+/// grid), and the weights are packed in the same lane order, three outputs
+/// interleaved by groups of three words; each triple of outputs is one
+/// unrolled kernel call ([`dot3x3`]).
+fn conv_in_place<const Q: usize, const G: usize>(
     t: &mut [i8],
     ring: &mut [i8],
     (hh, hw): (usize, usize),
@@ -660,27 +774,33 @@ fn conv_in_place<const Q: usize>(
     need: Option<&HalfMask>,
 ) {
     const LO: u32 = 0x00FF_00FF;
+    const { assert!(G == 6 * Q && CM % 3 == 0) };
     let cin = 4 * Q;
     let rq = Requant::new(l);
     let cout = rq.cout;
-    let wt =
-        |o: usize, ci: usize, t: usize| -> i16 { l.weights[(o * cin + ci) * 9 + t] as i8 as i16 };
-    // [tap][o][2q]: lanes (4q, 4q+2), then (4q+1, 4q+3); words past 2Q are
-    // zero (layer 1 has 8 channels, 4 words of 6).
-    let mut wp = [[[0u32; 6]; CM]; 9];
-    for (tap, wtap) in wp.iter_mut().enumerate() {
-        for (o, wo) in wtap.iter_mut().enumerate().take(cout) {
-            for q in 0..Q {
-                wo[2 * q] = pack(wt(o, 4 * q, tap), wt(o, 4 * q + 2, tap));
-                wo[2 * q + 1] = pack(wt(o, 4 * q + 1, tap), wt(o, 4 * q + 3, tap));
+    // wp[(o / 3) · 9G + 9g + 3(o % 3) + j] pairs with column word 3g + j,
+    // which is lane word (3g + j) mod 2Q of tap (3g + j) / 2Q.
+    let mut wp = [0u32; CM * 54];
+    for (o, wo) in l.weights.chunks_exact(cin * 9).enumerate().take(cout) {
+        let base = (o / 3) * 9 * G + 3 * (o % 3);
+        let (mut g, mut j) = (0, 0);
+        for tap in 0..9 {
+            for ch in (0..cin).step_by(4) {
+                for hi in 0..2 {
+                    let w = |c: usize| wo[(ch + hi + c) * 9 + tap] as i8 as i16;
+                    wp[base + 9 * g + j] = pack(w(0), w(2));
+                    j += 1;
+                    if j == 3 {
+                        (g, j) = (g + 1, 0);
+                    }
+                }
             }
         }
     }
+    let triples = cout.div_ceil(3);
     let rb = hw * CM;
     let slots = d + 1;
-    let mut col = [[0u32; 6]; 9];
-    let mut taps = [0usize; 9];
-    let mut acc = [0i32; CM];
+    let mut col = [0u32; 54];
     for r in 0..hh {
         let slot = r % slots;
         ring[slot * rb..(slot + 1) * rb].copy_from_slice(&t[r * rb..(r + 1) * rb]);
@@ -694,41 +814,39 @@ fn conv_in_place<const Q: usize>(
         let below = (r + d < hh).then(|| &tail[(d - 1) * rb..d * rb]);
         let rows = [above, mid, below];
         for c in 0..hw {
-            if need.is_some_and(|m| !m.get(r * hw + c)) {
+            if need.is_some_and(|m| !m.get(r, c)) {
                 continue;
             }
-            let mut nt = 0;
             for (ky, row) in rows.iter().enumerate() {
-                let Some(row) = row else {
-                    continue;
-                };
                 for kx in 0..3 {
-                    let Some(cc) = (c + kx * d).checked_sub(d).filter(|&v| v < hw) else {
-                        continue;
-                    };
-                    let src = &row[cc * CM..cc * CM + cin];
-                    for (q, x) in src.chunks_exact(4).enumerate() {
-                        let x =
-                            u32::from_le_bytes([x[0] as u8, x[1] as u8, x[2] as u8, x[3] as u8]);
-                        col[nt][2 * q] = x & LO;
-                        col[nt][2 * q + 1] = (x >> 8) & LO;
+                    let dst = &mut col[(ky * 3 + kx) * 2 * Q..(ky * 3 + kx + 1) * 2 * Q];
+                    let cc = (c + kx * d).checked_sub(d).filter(|&v| v < hw);
+                    match row.zip(cc) {
+                        Some((row, cc)) => {
+                            for q in 0..Q {
+                                let x = word_at(row, cc * CM + 4 * q);
+                                dst[2 * q] = x & LO;
+                                dst[2 * q + 1] = (x >> 8) & LO;
+                            }
+                        }
+                        None => dst.iter_mut().for_each(|x| *x = 0),
                     }
-                    taps[nt] = ky * 3 + kx;
-                    nt += 1;
                 }
             }
-            acc[..cout].copy_from_slice(&rq.bias[..cout]);
-            for (k, &tap) in taps.iter().enumerate().take(nt) {
-                rows6(&col[k], wp[tap.min(8)].as_flattened(), &mut acc[..cout]);
-            }
             let px = c * CM;
-            for o in 0..cout {
-                out[px + o] = rq.out(o, acc[o]);
+            for tr in 0..triples {
+                let o = 3 * tr;
+                let b = &rq.bias;
+                let acc = dot3x3::<G>(&col, &wp[tr * 9 * G..(tr + 1) * 9 * G], [b[o], b[o + 1], b[o + 2]]);
+                for (k, a) in acc.into_iter().enumerate() {
+                    if o + k < cout {
+                        out[px + o + k] = rq.out(o + k, a);
+                    }
+                }
             }
         }
     }
 }
-
 /// 3×3 convolution with zero padding, dilation `d`, ReLU and
 /// requantisation. The input planes are `ih × iw`; the output planes `oh ×
 /// ow` may be larger (layer 0 writes the even canvas from the unpadded input
@@ -862,9 +980,12 @@ mod tests {
         assert!(macs(4, 46, 46) <= 5_000_000, "{}", macs(4, 46, 46));
         assert!(macs(5, 46, 46) <= 5_000_000, "{}", macs(5, 46, 46));
         assert!(total_weights(5) <= 32 * 1024);
-        // memory-budget.md's scratch row: 46 × 46, 128 centroids.
-        assert_eq!(scratch_len(4, 46, 46, 128), 13_536);
-        assert_eq!(scratch_len(5, 46, 46, 128), 13_720);
+        // memory-budget.md's scratch row: 46 × 46, 128 centroids (layer 0's
+        // buffers fit in the dilation ring, so both variants need the same).
+        assert_eq!(scratch_len(4, 46, 46, 128), 12_064);
+        assert_eq!(scratch_len(5, 46, 46, 128), 12_064);
+        // The f405's scratch (sides up to 64, 4 096 cells, 128 clusters).
+        assert_eq!(max_scratch_len(5, 4096, 64, 128), 19_840);
     }
 
     #[test]

@@ -21,10 +21,21 @@
 //! robot first re-centres on its current cell, then resumes the path. After
 //! [`SearchConfig::max_blocked`] blocked moves toward one goal, the goal is
 //! marked visited (unreachable) and a new one is chosen.
+//!
+//! **Border viewpoints** (beyond the paper, [`BorderConfig`]). A centroid is
+//! the member nearest its cluster's mean, chosen for where it is, not for
+//! what it sees: a cluster's face in a pocket (a corridor between two
+//! shelves, a room behind a block) can be out of sight from it, and the
+//! paper's robot marks the cluster visited on arrival all the same. Here,
+//! once the robot has reached a goal and looked around, it goes on to a
+//! viewpoint of the never-observed border candidate of that cluster nearest
+//! to it (by path), up to [`BorderConfig::goals`] times per reached goal,
+//! before the policy is asked again. These viewpoints are not decisions:
+//! the policy still chooses every cluster, and the cluster stays visited.
 
 use crate::belief::{Belief, BeliefError};
 use crate::map::cluster::{ClusterConfig, ClusterError, ClusterId, Clusters};
-use crate::map::grid::{CellId, Grid, GridError};
+use crate::map::grid::{CellId, Grid, GridError, NEIGHBOURS8};
 use crate::map::planner::{DistanceField, Planner, PlannerConfig, UNREACHED};
 use crate::map::pose::Pose;
 use crate::motion::{steer, MotionConfig, Primitive};
@@ -32,7 +43,7 @@ use crate::perception::classes::ClassMap;
 use crate::perception::observation::{
     check_pose, update, Detection, DropCounts, PerceptionConfig, UpdateError,
 };
-use crate::perception::visibility::for_each_visible;
+use crate::perception::visibility::{for_each_visible, line_of_sight};
 use crate::policy::{Choice, Context, Policy};
 use crate::util::rng::Rng;
 
@@ -63,6 +74,61 @@ pub struct SearchConfig {
     /// candidate cells into view, at most a full circle. Goal policies only
     /// (RWS has no goals). Default on; see [`Searcher`]'s "Look-around".
     pub look_around: bool,
+    /// Border viewpoints after a reached goal (goal policies only); see the
+    /// module's "Border viewpoints".
+    pub border: BorderConfig,
+}
+
+/// Border viewpoints: where the robot looks after reaching a goal, so that
+/// a cluster whose centroid cannot see all of its border is not left with
+/// a never-observed face (module docs, "Border viewpoints"). Beyond the
+/// paper.
+#[derive(Clone, Copy, PartialEq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct BorderConfig {
+    /// Viewpoints visited after one reached policy goal before the policy
+    /// is asked again; 0 turns border viewpoints off. Default 3 (1, 2
+    /// and 3 tried on aws_bookstore and tb3_house; README-style numbers in
+    /// the commit message).
+    pub goals: u8,
+    /// Nearest a viewpoint may be to the cell it looks at, metres. Default
+    /// 0.9 m: closer, an object 0.4–1.2 m high can be above or below the
+    /// image (576 px rows, 90° HFOV, camera at 0.88 m sees ±0.51 m at 0.9 m).
+    pub min_range: f32,
+    /// Farthest a viewpoint may be from the cell it looks at, metres.
+    /// Default 2.1 m: well inside the 3 m within which the detector's
+    /// evidence can reach τ (README, "Real buildings").
+    pub max_range: f32,
+}
+
+impl BorderConfig {
+    /// Never-observed border candidates tried per viewpoint choice, nearest
+    /// first (some are seen only from closer than `min_range`, e.g. the
+    /// back of a one-cell niche).
+    pub const TRIES: usize = 8;
+    /// Half-width, in cells, of the square around a never-observed border
+    /// candidate whose never-observed candidates count as its face: the
+    /// candidate with the largest face is looked at first (a corridor's
+    /// unseen walls before one hidden cell of a ragged map edge).
+    pub const FACE_RADIUS: i32 = 2;
+    /// How far off the cell centre, in cells along both axes, a viewpoint
+    /// must also see its candidate from (four points near its corners):
+    /// the robot has arrived when it enters the cell, anywhere in it, and a
+    /// view that only the centre has is often lost.
+    pub const VIEW_SPREAD: f32 = 0.45;
+
+    /// The defaults (see the fields).
+    pub const DEFAULT: Self = Self {
+        goals: 3,
+        min_range: 0.9,
+        max_range: 2.1,
+    };
+}
+
+impl Default for BorderConfig {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
 }
 
 impl SearchConfig {
@@ -80,6 +146,7 @@ impl SearchConfig {
         max_blocked: 3,
         target: 62, // tv
         look_around: true,
+        border: BorderConfig::DEFAULT,
     };
 }
 
@@ -223,6 +290,12 @@ pub struct Searcher<
     recentre: bool,
     /// Look-around turns left at the reached goal, and their direction.
     scan: Option<(u8, Primitive)>,
+    /// A border viewpoint is due (after the look-around) for this reached
+    /// cluster, with this many viewpoints still allowed.
+    border: Option<(ClusterId, u8)>,
+    /// While the goal is a border viewpoint: the viewpoints still allowed
+    /// after it.
+    follow: Option<u8>,
     last_pose: Option<Pose>,
     last_primitive: Option<Primitive>,
     horizon: u32,
@@ -257,6 +330,8 @@ where
             goal_blocked: 0,
             recentre: false,
             scan: None,
+            border: None,
+            follow: None,
             last_pose: None,
             last_primitive: None,
             horizon: 0,
@@ -279,6 +354,10 @@ where
         self.ready = false;
         if !(cfg.tau.is_finite() && cfg.tau > 0.0 && cfg.tau <= 1.0)
             || !(cfg.horizon_factor.is_finite() && cfg.horizon_factor > 0.0)
+            || !(cfg.border.min_range.is_finite()
+                && cfg.border.min_range >= 0.0
+                && cfg.border.max_range.is_finite()
+                && cfg.border.max_range >= cfg.border.min_range)
             || !(cfg.epsilon.is_finite() && (0.0..=1.0).contains(&cfg.epsilon))
             || !cfg.motion.is_valid()
         {
@@ -311,6 +390,8 @@ where
         self.goal_blocked = 0;
         self.recentre = false;
         self.scan = None;
+        self.border = None;
+        self.follow = None;
         self.last_pose = None;
         self.last_primitive = None;
         let h = cfg.horizon_factor * self.grid.reachable_count() as f32;
@@ -412,19 +493,24 @@ where
     }
 
     fn next_primitive(&mut self, pose: &Pose, cell: usize) -> Result<Primitive, SearchError> {
-        let reached = self.goal.is_some_and(|g| g.cell.index() == cell);
+        let reached_goal = self.goal.filter(|g| g.cell.index() == cell);
+        let reached = reached_goal.is_some();
         if reached && self.cfg.look_around && self.policy.uses_goals() {
             self.scan = self.scan_start(pose);
         }
         if self.clusters.visit_cell(cell) {
             if let Some(goal) = self.goal {
-                if !self.clusters.is_admissible(goal.cluster.index()) {
+                // A border viewpoint's cluster is visited already.
+                if self.follow.is_none() && !self.clusters.is_admissible(goal.cluster.index()) {
                     self.goal = None;
                 }
             }
         }
-        if reached {
+        if let Some(goal) = reached_goal {
+            let left = self.follow.unwrap_or(self.cfg.border.goals);
+            self.border = (left > 0 && self.policy.uses_goals()).then_some((goal.cluster, left));
             self.goal = None;
+            self.follow = None;
         }
         if let Some((left, turn)) = self.scan {
             self.scan = if left > 1 {
@@ -436,6 +522,20 @@ where
                 return Ok(turn);
             }
             self.scan = None;
+        }
+        if let Some((m, left)) = self.border.take() {
+            if self.goal.is_none() {
+                if let Some(v) = self.border_viewpoint(m.index(), cell) {
+                    self.goal = Some(Goal {
+                        cluster: m,
+                        cell: CellId(v as u16),
+                    });
+                    self.follow = Some(left - 1);
+                    self.goal_blocked = 0;
+                    self.planner
+                        .compute_to(self.grid.view(), v, self.field.view_mut(), Some(cell));
+                }
+            }
         }
         if self.goal.is_some() && self.goal_blocked >= self.cfg.max_blocked {
             self.abandon_goal();
@@ -579,7 +679,124 @@ where
         })
     }
 
+    /// A viewpoint of one of cluster `m`'s never-observed border
+    /// candidates (candidate cells 8-adjacent to a member, normalised
+    /// entropy above [`Self::UNSEEN_ENTROPY`]). The [`BorderConfig::TRIES`]
+    /// such candidates with the most never-observed candidates within
+    /// [`BorderConfig::FACE_RADIUS`] (their face) are tried largest face
+    /// first, then by the shortest path from the robot's `cell` to a member
+    /// next to them; the first with a viewpoint wins. A viewpoint of candidate `u` is a reachable cell,
+    /// not the robot's, within [`BorderConfig::min_range`] to
+    /// [`BorderConfig::max_range`] of `u`, that sees `u` from its centre
+    /// and from four points near its corners ([`BorderConfig::VIEW_SPREAD`];
+    /// the robot counts as arrived anywhere in the cell), with the shortest
+    /// path (lowest index on ties). `None` if the border is all observed or
+    /// none of those candidates has a viewpoint. One Dijkstra from the robot
+    /// and one pass over `F` (25 cells read per unseen border candidate):
+    /// about the cost of a decision.
+    fn border_viewpoint(&mut self, m: usize, cell: usize) -> Option<usize> {
+        let grid = self.grid.view();
+        self.planner.compute(grid, cell, self.field.view_mut());
+        let field = self.field.view();
+        let belief = self.belief.view();
+        // The best unseen candidates, ascending by (fewer unseen around,
+        // distance, cell): the largest never-observed faces first.
+        const NONE: (u32, u32, usize) = (u32::MAX, UNREACHED, usize::MAX);
+        let mut near = [NONE; BorderConfig::TRIES];
+        let w = BorderConfig::FACE_RADIUS;
+        for f in grid.reachable().iter() {
+            if self.clusters.label(f) as usize != m {
+                continue;
+            }
+            let d = field.distance(f);
+            if d == UNREACHED {
+                continue;
+            }
+            let (c, r) = grid.coords(f);
+            for (dc, dr) in NEIGHBOURS8 {
+                let Some(j) = grid.index(c + dc, r + dr) else {
+                    continue;
+                };
+                if !grid.is_candidate(j) || belief.entropy(j) <= Self::UNSEEN_ENTROPY {
+                    continue;
+                }
+                let (jc, jr) = (c + dc, r + dr);
+                let mut face = 0u32;
+                for fr in jr - w..=jr + w {
+                    for fc in jc - w..=jc + w {
+                        if let Some(u) = grid.index(fc, fr) {
+                            if grid.is_candidate(u) && belief.entropy(u) > Self::UNSEEN_ENTROPY {
+                                face += 1;
+                            }
+                        }
+                    }
+                }
+                let key = (u32::MAX - face, d, j);
+                // Keep `j` once, at its best key.
+                let at = near.iter().position(|&(_, _, u)| u == j);
+                if at.is_some_and(|a| near[a] <= key) {
+                    continue;
+                }
+                let last = at.unwrap_or(BorderConfig::TRIES - 1);
+                if near[last] <= key {
+                    continue;
+                }
+                near[last] = key;
+                let mut k = last;
+                while k > 0 && near[k - 1] > near[k] {
+                    near.swap(k - 1, k);
+                    k -= 1;
+                }
+            }
+        }
+        near.iter()
+            .take_while(|&&k| k != NONE)
+            .find_map(|&(_, _, u)| self.viewpoint_of(u, cell))
+    }
+
+    /// The viewpoint of candidate `unseen` for [`Self::border_viewpoint`],
+    /// from the distance field of the robot's `cell`.
+    fn viewpoint_of(&self, unseen: usize, cell: usize) -> Option<usize> {
+        let grid = self.grid.view();
+        let field = self.field.view();
+        let res = grid.resolution();
+        let (lo, hi) = (
+            self.cfg.border.min_range / res,
+            self.cfg.border.max_range / res,
+        );
+        let (tc, tr) = grid.coords(unseen);
+        let k = libm::ceilf(hi) as i32;
+        let o = BorderConfig::VIEW_SPREAD;
+        let mut view: Option<(u32, usize)> = None;
+        for r in tr - k..=tr + k {
+            for c in tc - k..=tc + k {
+                let Some(v) = grid.index(c, r) else { continue };
+                if v == cell || !grid.is_reachable(v) {
+                    continue;
+                }
+                let d = field.distance(v);
+                if d == UNREACHED || view.is_some_and(|(b, _)| d >= b) {
+                    continue;
+                }
+                let (dc, dr) = ((c - tc) as f32, (r - tr) as f32);
+                let e = libm::sqrtf(dc * dc + dr * dr);
+                if e < lo || e > hi {
+                    continue;
+                }
+                let (x, y) = (c as f32 + 0.5, r as f32 + 0.5);
+                let sees = [(0.0, 0.0), (o, o), (-o, o), (o, -o), (-o, -o)]
+                    .iter()
+                    .all(|&(ox, oy)| line_of_sight(grid, x + ox, y + oy, tc, tr));
+                if sees {
+                    view = Some((d, v));
+                }
+            }
+        }
+        view.map(|(_, v)| v)
+    }
+
     fn abandon_goal(&mut self) {
+        self.follow = None;
         if let Some(goal) = self.goal.take() {
             self.clusters.mark_visited(goal.cluster.index());
             self.counters.abandoned += 1;

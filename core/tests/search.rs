@@ -337,3 +337,59 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
         objsearch_core::policy::Choice::Goal(ClusterId(left as u16))
     );
 }
+
+/// 26 x 14: one room with a dead-end corridor (rows 5–6, columns 5–21,
+/// between two long blocks, open only to the west), the tv at its east
+/// end. No centroid lies in the corridor, and from its mouth the tv is
+/// beyond the camera's 5 m: a pocket.
+fn pocket_world() -> G {
+    let mut g = G::new(26, 14, 0.3, (0.0, 0.0)).unwrap();
+    for c in 0..26 {
+        g.set(c, 0, CellState::Occupied).unwrap();
+        g.set(c, 13, CellState::Occupied).unwrap();
+    }
+    for r in 0..14 {
+        g.set(0, r, CellState::Occupied).unwrap();
+        g.set(25, r, CellState::Occupied).unwrap();
+    }
+    for c in 5..=22 {
+        g.set(c, 4, CellState::Occupied).unwrap();
+        g.set(c, 7, CellState::Occupied).unwrap();
+    }
+    g.set(22, 5, CellState::Occupied).unwrap();
+    g.set(22, 6, CellState::Occupied).unwrap();
+    g.derive(None).unwrap();
+    g
+}
+
+/// PCSS on [`pocket_world`] from its north-east corner, with `border`
+/// viewpoints per reached goal: the outcome and the primitives used.
+fn pocket_run(border: u8) -> (Step, u32) {
+    let g = pocket_world();
+    let target = g.index(22, 5).unwrap();
+    let mut s = Searcher::<Pcss, 2, N, W, C, M>::new(g.clone(), classes(), Pcss);
+    let mut cfg = SearchConfig {
+        target: TV,
+        ..SearchConfig::default()
+    };
+    cfg.border.goals = border;
+    let (x, y) = g.center(g.index(23, 11).unwrap());
+    let mut pose = Pose { x, y, yaw: 0.0 };
+    s.reset(cfg, 5, Some(pose)).unwrap();
+    loop {
+        let dets = detect(&g, &pose, target, TV);
+        match s.step(pose, &dets).unwrap() {
+            Step::Act(p) => pose = step_world(&g, &pose, p),
+            other => return (other, s.counters().primitives),
+        }
+    }
+}
+
+#[test]
+fn border_viewpoints_look_into_a_pocket_the_centroids_do_not_see() {
+    let (without, n0) = pocket_run(0);
+    let (with, n1) = pocket_run(SearchConfig::DEFAULT.border.goals);
+    println!("without {without:?} after {n0}, with {with:?} after {n1}");
+    assert!(matches!(with, Step::Found { .. }), "{with:?} after {n1}");
+    assert_eq!(without, Step::GaveUp, "after {n0}");
+}

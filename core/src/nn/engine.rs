@@ -492,7 +492,10 @@ impl HalfMask {
                 continue;
             }
             let s = (x | x << d | x >> d) & cols;
-            for rr in [r.checked_sub(d), Some(r), Some(r + d)].into_iter().flatten() {
+            for rr in [r.checked_sub(d), Some(r), Some(r + d)]
+                .into_iter()
+                .flatten()
+            {
                 if rr < h.min(32) {
                     out.0[rr] |= s;
                 }
@@ -837,7 +840,11 @@ fn conv_in_place<const Q: usize, const G: usize>(
             for tr in 0..triples {
                 let o = 3 * tr;
                 let b = &rq.bias;
-                let acc = dot3x3::<G>(&col, &wp[tr * 9 * G..(tr + 1) * 9 * G], [b[o], b[o + 1], b[o + 2]]);
+                let acc = dot3x3::<G>(
+                    &col,
+                    &wp[tr * 9 * G..(tr + 1) * 9 * G],
+                    [b[o], b[o + 1], b[o + 2]],
+                );
                 for (k, a) in acc.into_iter().enumerate() {
                     if o + k < cout {
                         out[px + o + k] = rq.out(o + k, a);

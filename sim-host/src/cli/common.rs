@@ -81,6 +81,10 @@ pub struct Common {
     /// `eval` reports the refinements whose level was not ready in time.
     #[arg(long, value_parser = parse_ahead)]
     pub ahead: Option<objsearch_core::map::cluster::AheadBudget>,
+    /// Border viewpoints after each reached goal (`BorderConfig::goals`;
+    /// 0, the default, is off; 3 is the setting `results/pocket/` measured).
+    #[arg(long, default_value_t = objsearch_core::searcher::BorderConfig::DEFAULT.goals)]
+    pub border_goals: u8,
 }
 
 /// `STEP,DECISION` work units for `--ahead`.
@@ -312,6 +316,7 @@ pub fn episode_config(common: &Common) -> anyhow::Result<EpisodeConfig> {
     let mut cfg = EpisodeConfig::default();
     cfg.search.cluster.max_clusters = common.clusters;
     cfg.search.cluster.ahead = common.ahead;
+    cfg.search.border.goals = common.border_goals;
     cfg.search.cluster.refinement = match common.refine.as_str() {
         "split" => objsearch_core::map::cluster::Refinement::Split,
         _ => objsearch_core::map::cluster::Refinement::Rebuild,

@@ -112,12 +112,11 @@ pub mod m7 {
 
     /// SRAM: 1 MiB at 0x2000_0000.
     pub const SRAM: usize = 1024 * 1024;
-    /// SRAM kept free beyond the application state for the stack: 96 KiB.
-    /// Measured under QEMU (`memory-budget.md`): 87 212 B at 200 × 200, most
-    /// of it the map load's `Grid<N, W>` temporaries (20 KiB each at 40 000
-    /// cells: `Grid::new`, its `Result`, `Searcher::set_grid`'s argument),
-    /// which grow with the capacity's bit sets.
-    pub const SRAM_RESERVE: usize = 96 * 1024;
+    /// SRAM kept free beyond the whole static for the stack: 16 KiB.
+    /// Measured under QEMU (`memory-budget.md`): 10 424 B on willow_full
+    /// (it was 87 212 B while the grid's flood fill kept a `2 N`-byte queue
+    /// on the stack and the map load made `Grid` temporaries).
+    pub const SRAM_RESERVE: usize = 16 * 1024;
     /// The application state, one static in SRAM built at compile time.
     pub const APP_BYTES: usize = size_of::<App>();
     /// The whole static: the application and the server's frame buffers

@@ -90,7 +90,7 @@ impl<'a> Bits<'a> {
     /// Set bits at or after `start`, in increasing order.
     pub fn iter_from(self, start: usize) -> impl Iterator<Item = usize> + 'a {
         let first = start / 32;
-        let head = if start % 32 == 0 {
+        let head = if start.is_multiple_of(32) {
             !0u32
         } else {
             !0u32 << (start % 32)

@@ -777,7 +777,7 @@ fn conv_in_place<const Q: usize, const G: usize>(
     need: Option<&HalfMask>,
 ) {
     const LO: u32 = 0x00FF_00FF;
-    const { assert!(G == 6 * Q && CM % 3 == 0) };
+    const { assert!(G == 6 * Q && CM.is_multiple_of(3)) };
     let cin = 4 * Q;
     let rq = Requant::new(l);
     let cout = rq.cout;

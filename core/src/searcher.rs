@@ -824,11 +824,33 @@ where
         self.centroid_distance = [UNREACHED; M];
         if !self.policy.uses_goals() {
             self.field.clear();
-        } else {
+        } else if self.policy.reads_robot_field() {
             self.planner
                 .compute(self.grid.view(), cell, self.field.view_mut());
+        } else {
+            // Out to the farthest admissible centroid only.
+            let mut targets = [0u16; M];
+            let mut n = 0;
+            for m in self.clusters.admissible() {
+                if let (Some(c), Some(t)) = (self.clusters.centroid(m), targets.get_mut(n)) {
+                    *t = c as u16;
+                    n += 1;
+                }
+            }
+            self.planner.compute_to_all(
+                self.grid.view(),
+                cell,
+                self.field.view_mut(),
+                &mut targets[..n],
+            );
+        }
+        if self.policy.uses_goals() {
             for m in 0..self.clusters.len().min(M) {
-                if let Some(c) = self.clusters.centroid(m) {
+                if let Some(c) = self
+                    .clusters
+                    .centroid(m)
+                    .filter(|&c| self.field.view().covers(c))
+                {
                     self.centroid_distance[m] = self.field.distance(c);
                 }
             }

@@ -22,11 +22,12 @@ const fn belief_bytes(w: usize, c: usize, k: usize) -> usize {
 /// Clusters: two label planes (u8 per cell: the current level's and the
 /// next level's, built ahead), centroid (u16) and visited flag per cluster,
 /// and the level build's per-cluster state: centre (2 × i32), coordinate
-/// sums and count (3 × u32), sort order (u16). Plus a header (count, level,
-/// flags, config, the build's cursor and sums) of less than
-/// [`CLUSTER_HEADER`] bytes.
+/// sums and count (3 × u32), sort order and place in it (2 × u16), the
+/// distance to the nearest other centre (u32, Elkan's bound). Plus a header
+/// (count, level, flags, config, the build's cursor, region and sums) of
+/// less than [`CLUSTER_HEADER`] bytes.
 const fn cluster_bytes(n: usize, m: usize) -> usize {
-    2 * n + (2 + 1) * m + (8 + 12 + 2) * m
+    2 * n + (2 + 1) * m + (8 + 12 + 2 + 2 + 4) * m
 }
 const CLUSTER_HEADER: usize = 128;
 /// Planner: traversable bits, the bucket queue's next and previous links

@@ -55,10 +55,11 @@ pub mod f405 {
     pub const MAP_BYTES: usize = N.div_ceil(4);
     /// The next cluster level is built ahead, this many work units per step
     /// and per decision: no refinement of the built-in worlds' 800 eval
-    /// episodes is late (`eval --ahead 600,20000`; 3 are at 400 per step),
-    /// and the instruction counts are in the README ("Clusters at scale").
+    /// episodes is late (`eval --ahead 300,20000`; none at 200 either, since
+    /// the level build got cheaper), and the instruction counts are in the
+    /// README ("Clusters at scale").
     pub const AHEAD: AheadBudget = AheadBudget {
-        per_step: 600,
+        per_step: 300,
         per_decision: 20_000,
     };
     /// This board's capacity.
@@ -96,14 +97,15 @@ pub mod m7 {
     pub const MAP_BYTES: usize = N.div_ceil(4);
     /// The next cluster level is built ahead, this many work units per step
     /// and per decision: on willow_full (|F| = 31 426) a level's k-means is
-    /// up to about 20 M units and level 0 lasts about 8 decisions, so most
-    /// of it lands in decisions; no refinement of 60 willow_full or 60
-    /// nav2_warehouse episodes is late (`eval --ahead 400,1000000`; 114 of
-    /// willow_full's are at 500 000 per decision). README, "Clusters at
-    /// scale".
+    /// 4.0–6.3 M units (the tiled seeding, Elkan's bound, the walk from
+    /// the cell's own centre) and level 0 lasts about 8 decisions, so most
+    /// of it lands in decisions; no refinement of 100 willow_full or 60
+    /// nav2_warehouse episodes is late (`eval --ahead 400,400000`; 118 of
+    /// 120 willow_full episodes have one at 300 000 per decision). README,
+    /// "Clusters at scale".
     pub const AHEAD: AheadBudget = AheadBudget {
         per_step: 400,
-        per_decision: 1_000_000,
+        per_decision: 400_000,
     };
     /// This board's capacity.
     pub const CAPACITY: Capacity = Capacity {

@@ -132,6 +132,10 @@ impl<const M: usize, const S: usize> Policy<K> for Policies<M, S> {
         // RWS returns primitives (as `Rws::uses_goals` says); the rest goals.
         self.method != Method::Rws
     }
+
+    fn reads_robot_field(&self) -> bool {
+        self.method == Method::Bbdps
+    }
 }
 
 #[cfg(test)]

@@ -46,6 +46,16 @@ impl<const W: usize> BitSet<W> {
         }
     }
 
+    /// Bits `i`, `i + 1` and `i + 2` as bits 0, 1 and 2 (out of range
+    /// reads as unset): three neighbouring cells of a row in one read.
+    #[inline]
+    pub fn window3(&self, i: usize) -> u32 {
+        let (wi, b) = (i / 32, i % 32);
+        let lo = self.words.get(wi).copied().unwrap_or(0) as u64;
+        let hi = self.words.get(wi + 1).copied().unwrap_or(0) as u64;
+        (((hi << 32 | lo) >> b) & 0b111) as u32
+    }
+
     /// Clear every bit.
     pub fn clear(&mut self) {
         self.words.fill(0);
@@ -115,18 +125,7 @@ impl<'a> Bits<'a> {
 
     /// Set bits in increasing order.
     pub fn iter(self) -> impl Iterator<Item = usize> + 'a {
-        self.0.iter().enumerate().flat_map(|(wi, &w)| {
-            let mut rest = w;
-            core::iter::from_fn(move || {
-                if rest == 0 {
-                    None
-                } else {
-                    let b = rest.trailing_zeros() as usize;
-                    rest &= rest - 1;
-                    Some(wi * 32 + b)
-                }
-            })
-        })
+        self.iter_from(0)
     }
 }
 

@@ -18,6 +18,24 @@
 //! The admissible mask `M_ℓ` is the set of unvisited centroids. When all are
 //! visited the partition is refined to `ℓ + 1`.
 //!
+//! **Cost** (exact shortcuts: the same labels and centroids as the plain
+//! algorithm, a property test compares them on grids of every shape):
+//! - the farthest-point seeding keeps each tile's farthest cell
+//!   ([`Tiles`]); a new seed at distance `D` from the others can take only
+//!   cells nearer than `D` to it, so each pass after the first revisits the
+//!   tiles of that box alone: `O(|F|)` for the whole seeding once `k` is
+//!   large, instead of `O(k |F|)`;
+//! - a Lloyd assignment keeps a cell's cluster when the cell is nearer its
+//!   centre than half the distance from that centre to the nearest other
+//!   one (Elkan's bound; C. Elkan, "Using the triangle inequality to
+//!   accelerate k-means", ICML 2003), else it searches the centres outward
+//!   in x ([`nearest_center`]). About 70% of willow_full's cells keep
+//!   theirs at every level.
+//!
+//! Together: a level of willow_full (|F| = 31 426) is 4.0, 4.4, 5.4 and
+//! 6.3 M work units at k = 16, 32, 64, 128, from 7.0, 9.6, 14.0 and 21.3 M
+//! (`cargo run --release -p objsearch-sim --example levels -- MAP.yaml`).
+//!
 //! **The last level.** Once `k_ℓ` reaches `min(|F|, M)` no finer level
 //! exists. When every centroid of that level has been visited, the visited
 //! marks are cleared and the same centroids become admissible again: the
@@ -28,6 +46,7 @@
 //! apartment (5 rooms + hall) and split the office into its desk areas, and
 //! 8 · 2^4 = 128 = [`MAX_CLUSTERS`] is reached after four refinements.
 
+use crate::map::bitset::Bits;
 use crate::map::grid::GridRef;
 
 /// Default compiled cluster capacity `M` (the paper's scenes; labels are
@@ -95,8 +114,9 @@ impl Default for ClusterConfig {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Refinement {
     /// k-means over all of `F` again with `2^ℓ k0` farthest-point seeds
-    /// (the paper's schedule as written): `O(k |F|)` per refinement, 23 M
-    /// instructions in one decision on the apartment at `k = 128`.
+    /// (the paper's schedule as written): up to 20 Lloyd passes over `F`
+    /// per refinement (see the module's cost notes), built ahead of need
+    /// with [`ClusterConfig::ahead`].
     Rebuild,
     /// Split every cluster in two ([`Clusters::split`]): `O(|F|)` per
     /// iteration whatever `k` is, no per-cell scratch; nested levels. It
@@ -207,8 +227,12 @@ enum Phase {
 #[derive(Clone, Copy, Debug)]
 struct Job<const M: usize> {
     phase: Phase,
-    /// The next cell index of the current pass.
+    /// The next cell index of the current pass ([`FRESH`]: not begun).
     cursor: usize,
+    /// The cells the current pass visits: columns `x0..x1`, rows `y0..y1`
+    /// (all of the grid but in a farthest-point pass after the first, which
+    /// visits only the tiles near the new seed).
+    region: Region,
     level: u8,
     k: usize,
     /// Seeds, then Lloyd centres (1/16-cell fixed point).
@@ -218,9 +242,15 @@ struct Job<const M: usize> {
     sums: [(u32, u32, u32); M],
     /// Centres sorted by x in `Assign`; the renumbering in `Remap`.
     order: [u16; M],
+    /// Each centre's place in `order`, in `Assign`.
+    place: [u16; M],
+    /// Each centre's squared distance to its nearest other centre, in
+    /// `Assign` (Elkan's bound).
+    sep: [u32; M],
     /// Coordinate sums of `F` in `Mean`; then its mean (fixed point).
     mean: (i64, i64),
-    /// Best cell so far `(cell, squared distance)` in `First` and `Seed`.
+    /// Best cell so far `(cell, squared distance)` in `First`; in `Seed`
+    /// the farthest cell found by the pass before (the new seed).
     best: (usize, u32),
     /// The first seed's cell (the farthest-point search's start).
     first: usize,
@@ -230,12 +260,15 @@ struct Job<const M: usize> {
 impl<const M: usize> Job<M> {
     const IDLE: Self = Self {
         phase: Phase::Idle,
-        cursor: 0,
+        cursor: FRESH,
+        region: (0, 0, 0, 0),
         level: 0,
         k: 0,
         centers: [(0, 0); M],
         sums: [(0, 0, 0); M],
         order: [0; M],
+        place: [0; M],
+        sep: [0; M],
         mean: (0, 0),
         best: (0, 0),
         first: 0,
@@ -324,7 +357,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         // Field by field: a `Job` temporary would be ~2.9 KiB of stack on
         // a board. The per-cluster arrays are set by the passes.
         let job = &mut self.job;
-        (job.phase, job.cursor, job.level, job.k) = (Phase::Mean, 0, level, k);
+        (job.phase, job.cursor, job.level, job.k) = (Phase::Mean, FRESH, level, k);
         (job.mean, job.best, job.first, job.changed) = ((0, 0), (0, 0), 0, false);
     }
 
@@ -348,13 +381,35 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
             let job = &mut self.job;
             let next = &mut self.plane[spare][..grid.len()];
             let k = job.k;
-            if job.cursor == 0 {
+            let tiles = Tiles::new(grid.width() as usize, grid.height() as usize, M);
+            if job.cursor == FRESH {
                 // Set-up at the start of a pass.
+                job.region = (0, grid.width(), 0, grid.height());
                 match phase {
                     Phase::First => job.best = (0, u32::MAX),
-                    Phase::Seed(_) => job.best = (job.first, 0),
+                    Phase::Seed(s) => {
+                        // Only cells nearer the new seed than the farthest
+                        // distance so far can change: the tiles of that box.
+                        if s > 0 {
+                            job.region = tiles.around(job.centers[s as usize], job.best.1);
+                            tiles.reset(job.region, &mut job.sums);
+                        } else {
+                            // All tiles, those past the grid's edge too.
+                            job.sums[..tiles.count()].fill((u32::MAX, 0, 0));
+                        }
+                        spent += tiles.count() as u32;
+                    }
                     Phase::Assign(t) => {
                         sort_by_x(&job.centers[..k], &mut job.order[..k]);
+                        for (j, &m) in job.order[..k].iter().enumerate() {
+                            job.place[m as usize] = j as u16;
+                        }
+                        for m in 0..k {
+                            let (s2, offered) =
+                                separation(&job.centers[..k], &job.order[..k], job.place[m]);
+                            job.sep[m] = s2;
+                            spent += offered;
+                        }
                         job.sums = [(0, 0, 0); M];
                         // The first assignment always counts as a change
                         // (the labels held nearest seeds, not clusters).
@@ -363,15 +418,17 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                     Phase::Snap => job.sums = [(0, u32::MAX, 0); M],
                     _ => {}
                 }
+                let (x0, _, y0, _) = job.region;
+                job.cursor = y0 as usize * grid.width() as usize + x0 as usize;
             }
             let mut done = true;
-            for i in grid.reachable().iter_from(job.cursor) {
+            let w = grid.width() as usize;
+            for (i, c, r) in region_cells(grid.reachable(), w, job.region, job.cursor) {
                 if spent >= budget {
                     job.cursor = i;
                     done = false;
                     break;
                 }
-                let (c, r) = grid.coords(i);
                 let p = fixed((c, r));
                 match phase {
                     Phase::Mean => {
@@ -401,13 +458,38 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                                 d_old
                             }
                         };
-                        if d > job.best.1 {
-                            job.best = (i, d);
+                        let t = &mut job.sums[tiles.of(c as usize, r as usize)];
+                        if d > t.1 {
+                            *t = (i as u32, d, 0);
                         }
                         spent += VISIT + 1;
                     }
                     Phase::Assign(_) => {
-                        let (best, offered) = nearest_center(p, &job.centers[..k], &job.order[..k]);
+                        let centers = &job.centers[..k];
+                        let order = &job.order[..k];
+                        // The cell's cluster so far, when it is within half
+                        // the distance to that centre's nearest other centre,
+                        // is strictly nearest (Elkan's bound); otherwise the
+                        // outward search.
+                        // From there, the outward search starts at that centre
+                        // with its distance as the bound to beat.
+                        let a = next[i] as usize;
+                        let (best, offered) = if a < k {
+                            let d = dist2(p, centers[a]);
+                            if 4 * (d as u64) < job.sep[a] as u64 {
+                                (a as u16, 0)
+                            } else {
+                                nearest_from(
+                                    p,
+                                    centers,
+                                    order,
+                                    job.place[a] as usize,
+                                    (d, a as u16),
+                                )
+                            }
+                        } else {
+                            nearest_center(p, centers, order)
+                        };
                         if next[i] != best as u8 {
                             next[i] = best as u8;
                             job.changed = true;
@@ -437,7 +519,7 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                 return false;
             }
             // End of a pass: the next phase.
-            job.cursor = 0;
+            job.cursor = FRESH;
             job.phase = match phase {
                 Phase::Mean => {
                     let f = grid.reachable_count().max(1) as i64;
@@ -456,6 +538,16 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                     }
                 }
                 Phase::Seed(s) => {
+                    // The farthest cell (lowest index on ties): the tiles'
+                    // farthest cells, as one scan of `F` would find it.
+                    job.best = (job.first, 0);
+                    for t in &job.sums[..tiles.count()] {
+                        let b = &mut job.best;
+                        if t.1 > b.1 || (t.1 == b.1 && t.1 > 0 && (t.0 as usize) < b.0) {
+                            *b = (t.0 as usize, t.1);
+                        }
+                    }
+                    spent += tiles.count() as u32;
                     let s = s as usize + 1;
                     job.centers[s] = fixed(grid.coords(job.best.0));
                     if s + 1 < k {
@@ -547,9 +639,9 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     /// then Lloyd iterations between the two halves only. A cell never
     /// changes parent, so every pass is one walk over `F` for all clusters
     /// at once: the cost is `O(|F|)` per iteration whatever `k` is, with no
-    /// per-cell scratch (a global Lloyd over `k` centres with farthest-point
-    /// seeding is `O(k |F|)`: 23 M instructions in one decision on the
-    /// apartment at `k = 128`). The first half keeps the parent's index; the
+    /// per-cell scratch (the plain global Lloyd with farthest-point seeding
+    /// was `O(k |F|)`: 23 M instructions in one decision on the apartment
+    /// at `k = 128`). The first half keeps the parent's index; the
     /// second gets the next free one.
     // Not inlined: its ~5.6 KiB of per-cluster arrays would otherwise be in
     // the frame of every caller of a refinement, used or not.
@@ -877,6 +969,124 @@ fn dist2(a: (i32, i32), b: (i32, i32)) -> u32 {
     (dx * dx + dy * dy).min(u32::MAX as i64) as u32
 }
 
+/// A pass's columns `x0..x1` and rows `y0..y1`.
+type Region = (u16, u16, u16, u16);
+
+/// [`Job::cursor`] of a pass not begun (its set-up still to run).
+const FRESH: usize = usize::MAX;
+
+/// The cells of `F` (`bits`) in `region` of a `w`-wide grid, at or after
+/// cell `from`, in index order, with their column and row (known from the
+/// row walked, so no division per cell).
+fn region_cells(
+    bits: Bits<'_>,
+    w: usize,
+    (x0, x1, _, y1): Region,
+    from: usize,
+) -> impl Iterator<Item = (usize, i32, i32)> + '_ {
+    let (x0, x1) = (x0 as usize, x1 as usize);
+    let r0 = from / w.max(1);
+    (r0..y1 as usize).flat_map(move |r| {
+        let (start, end) = (r * w, r * w + x1);
+        bits.iter_from(from.max(start + x0))
+            .take_while(move |&i| i < end)
+            .map(move |i| (i, (i - start) as i32, r as i32))
+    })
+}
+
+/// The grid cut into at most `⌊√M⌋²` equal tiles, for the farthest-point
+/// seeding: each tile keeps its farthest cell from the seeds in the job's
+/// per-cluster array (free while seeding). A new seed at squared distance
+/// `D²` from the others can only take cells nearer than `D` to it, so a
+/// seeding pass after the first revisits only the tiles meeting that box
+/// and rescans the tiles' maxima for the next seed: about `4 |F| / k`
+/// cells instead of `|F|` once `k` is large, with the same seeds.
+#[derive(Clone, Copy)]
+struct Tiles {
+    /// Tiles per side.
+    side: usize,
+    /// Tile width and height in cells.
+    tw: usize,
+    th: usize,
+    w: usize,
+    h: usize,
+}
+
+impl Tiles {
+    fn new(w: usize, h: usize, m: usize) -> Self {
+        let side = m.isqrt().max(1);
+        Self {
+            side,
+            tw: w.div_ceil(side).max(1),
+            th: h.div_ceil(side).max(1),
+            w,
+            h,
+        }
+    }
+
+    fn count(&self) -> usize {
+        self.side * self.side
+    }
+
+    fn of(&self, c: usize, r: usize) -> usize {
+        (r / self.th) * self.side + c / self.tw
+    }
+
+    /// The tiles meeting the box of half-side `√d2` (1/16-cell fixed
+    /// point, rounded out) around `p`, as a region of whole tiles.
+    fn around(&self, p: (i32, i32), d2: u32) -> Region {
+        let reach = d2.isqrt() as i64 + 1;
+        let span = |p: i32, n: usize, t: usize| {
+            // Cell `c`'s centre is at 16 c + 8.
+            let lo = ((p as i64 - reach - 8).div_euclid(16)).clamp(0, n as i64 - 1) as usize;
+            let hi = ((p as i64 + reach - 8).div_euclid(16) + 1).clamp(0, n as i64 - 1) as usize;
+            ((lo / t * t) as u16, ((hi / t + 1) * t).min(n) as u16)
+        };
+        let (x0, x1) = span(p.0, self.w, self.tw);
+        let (y0, y1) = span(p.1, self.h, self.th);
+        (x0, x1, y0, y1)
+    }
+
+    /// Forget the farthest cells of the tiles in `region`.
+    fn reset(&self, (x0, x1, y0, y1): Region, far: &mut [(u32, u32, u32)]) {
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
+        let (tx0, tx1) = (x0 as usize / self.tw, (x1 as usize - 1) / self.tw);
+        let (ty0, ty1) = (y0 as usize / self.th, (y1 as usize - 1) / self.th);
+        for ty in ty0..=ty1 {
+            for tx in tx0..=tx1 {
+                far[ty * self.side + tx] = (u32::MAX, 0, 0);
+            }
+        }
+    }
+}
+
+/// The squared distance from the centre at `place` in `order` (sorted by
+/// x, then index) to its nearest other centre (`u32::MAX` alone), by the
+/// outward walk of [`nearest_center`] from there; and the centres it
+/// compared.
+fn separation(centers: &[(i32, i32)], order: &[u16], place: u16) -> (u32, u32) {
+    let lo = place as usize;
+    let k = order.len();
+    let c = centers[order[lo] as usize];
+    let mut best = (u32::MAX, u16::MAX);
+    let mut offered = 0u32;
+    for j in lo + 1..k {
+        offered += 1;
+        if !offer(c, centers, order[j], &mut best) {
+            break;
+        }
+    }
+    for j in (0..lo).rev() {
+        offered += 1;
+        if !offer(c, centers, order[j], &mut best) {
+            break;
+        }
+    }
+    (best.0, offered)
+}
+
 /// `order[..k]`: the indices of `centers` sorted by x, then index.
 fn sort_by_x(centers: &[(i32, i32)], order: &mut [u16]) {
     for (m, o) in order.iter_mut().enumerate() {
@@ -895,6 +1105,37 @@ fn sort_by_x(centers: &[(i32, i32)], order: &mut [u16]) {
 
 fn key(centers: &[(i32, i32)], m: u16) -> (i32, u16) {
     (centers[m as usize].0, m)
+}
+
+/// [`nearest_center`] started from a known centre: `best` is the centre at
+/// `place` in `order` and its squared distance to `p`, and the walk goes
+/// outward from that place. Exact from any start: on each side the x gap
+/// first shrinks towards `p` (never above the bound, which comes from
+/// centres further back on that side, or the start) and then grows, where
+/// the stop is the usual one. A good start (the cell's cluster so far)
+/// closes both sides after a few centres.
+fn nearest_from(
+    p: (i32, i32),
+    centers: &[(i32, i32)],
+    order: &[u16],
+    place: usize,
+    mut best: (u32, u16),
+) -> (u16, u32) {
+    let k = order.len();
+    let mut offered = 0u32;
+    for &m in &order[(place + 1).min(k)..] {
+        offered += 1;
+        if !offer(p, centers, m, &mut best) {
+            break;
+        }
+    }
+    for &m in order[..place.min(k)].iter().rev() {
+        offered += 1;
+        if !offer(p, centers, m, &mut best) {
+            break;
+        }
+    }
+    (best.1, offered)
 }
 
 /// The index of the centre nearest `p` (squared distance, then lowest
@@ -968,10 +1209,12 @@ fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
     use crate::map::grid::CellState;
     use crate::map::grid::Grid;
     use proptest::prelude::*;
+    use std::{vec, vec::Vec};
 
     type G = Grid<400, 13>;
 
@@ -1013,6 +1256,123 @@ mod tests {
                 }
             }
             prop_assert_eq!(nearest_center(p, centers, order).0, want.1);
+        }
+    }
+
+    /// The level build written plainly, for the tests: every pass over all
+    /// of `F` and every centre compared (no tiles, no bounds, no walk).
+    fn reference_level(g: GridRef<'_>, k: usize, max_iterations: u8) -> ([u8; 400], Vec<u16>) {
+        let cells: Vec<usize> = g.reachable().iter().collect();
+        let p = |i: usize| fixed(g.coords(i));
+        let (mut sx, mut sy) = (0i64, 0i64);
+        for &i in &cells {
+            let (c, r) = g.coords(i);
+            sx += c as i64;
+            sy += r as i64;
+        }
+        let f = cells.len() as i64;
+        let m = ((sx * 16 / f + 8) as i32, (sy * 16 / f + 8) as i32);
+        let mut first = (0usize, u32::MAX);
+        for &i in &cells {
+            if dist2(p(i), m) < first.1 {
+                first = (i, dist2(p(i), m));
+            }
+        }
+        let mut centers = vec![p(first.0)];
+        let mut label = [NONE8; 400];
+        while centers.len() < k {
+            let mut far = (first.0, 0u32);
+            for &i in &cells {
+                let s = centers.len() - 1;
+                let d_new = dist2(p(i), centers[s]);
+                if s == 0 || d_new < dist2(p(i), centers[label[i] as usize]) {
+                    label[i] = s as u8;
+                }
+                let d = dist2(p(i), centers[label[i] as usize]);
+                if d > far.1 {
+                    far = (i, d);
+                }
+            }
+            centers.push(p(far.0));
+        }
+        for t in 0..max_iterations.max(1) {
+            let mut changed = t == 0;
+            let mut sums = vec![(0u32, 0u32, 0u32); centers.len()];
+            for &i in &cells {
+                let mut best = (u32::MAX, 0usize);
+                for (j, &c) in centers.iter().enumerate() {
+                    if dist2(p(i), c) < best.0 {
+                        best = (dist2(p(i), c), j);
+                    }
+                }
+                changed |= label[i] != best.1 as u8;
+                label[i] = best.1 as u8;
+                let (c, r) = g.coords(i);
+                sums[best.1].0 += c as u32;
+                sums[best.1].1 += r as u32;
+                sums[best.1].2 += 1;
+            }
+            let kept: Vec<usize> = (0..centers.len()).filter(|&j| sums[j].2 > 0).collect();
+            centers = kept.iter().map(|&j| mean(sums[j])).collect();
+            if kept.len() != sums.len() {
+                for &i in &cells {
+                    label[i] = kept.iter().position(|&j| j == label[i] as usize).unwrap() as u8;
+                }
+            } else if !changed {
+                break;
+            }
+        }
+        let mut snap = vec![(0usize, u32::MAX); centers.len()];
+        for &i in &cells {
+            let j = label[i] as usize;
+            if dist2(p(i), centers[j]) < snap[j].1 {
+                snap[j] = (i, dist2(p(i), centers[j]));
+            }
+        }
+        (label, snap.iter().map(|s| s.0 as u16).collect())
+    }
+
+    proptest! {
+        /// The level build (tiled farthest-point seeding, Elkan's bound,
+        /// the outward centre search, any division of the work) is the plain
+        /// k-means of [`reference_level`], on grids of any shape.
+        #[test]
+        fn levels_are_the_plain_kmeans(
+            (w, walls) in (1u16..=40).prop_flat_map(|w| {
+                (Just(w), proptest::collection::vec(proptest::bool::weighted(0.25), (400 / w as usize) * w as usize))
+            }),
+            level in 0u8..6,
+            budget in prop_oneof![Just(u32::MAX), 1u32..500],
+        ) {
+            let h = walls.len() as u16 / w;
+            let mut g = G::new(w, h, 0.3, (0.0, 0.0)).unwrap();
+            for (i, &x) in walls.iter().enumerate() {
+                if x {
+                    g.set_index(i, CellState::Occupied);
+                }
+            }
+            prop_assume!(g.derive(None).is_ok());
+            let cfg = ClusterConfig { max_iterations: 6, ..ClusterConfig::DEFAULT };
+            let mut a = Clusters::<400, 64>::new();
+            if budget == u32::MAX {
+                a.build(g.view(), cfg, level).unwrap();
+            } else {
+                // Level 0 now, then each finer level in pieces of `budget`.
+                let ahead = ClusterConfig { ahead: Some(AheadBudget { per_step: 1, per_decision: 1 }), ..cfg };
+                a.build(g.view(), ahead, 0).unwrap();
+                while a.level() < level && !a.is_last_level() {
+                    while !a.work_ahead(g.view(), budget) {}
+                    for m in 0..a.len() {
+                        a.mark_visited(m);
+                    }
+                    a.refine_if_exhausted(g.view()).unwrap();
+                }
+            }
+            let k = (8usize << a.level()).min(g.reachable_count()).min(64);
+            let (label, centroids) = reference_level(g.view(), k, 6);
+            let n = g.len();
+            prop_assert_eq!(&a.plane[a.cur][..n], &label[..n]);
+            prop_assert_eq!(&a.centroid[..a.len()], &centroids[..]);
         }
     }
 

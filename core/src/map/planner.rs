@@ -189,22 +189,34 @@ impl<const N: usize, const W: usize> Planner<N, W> {
     /// The allowed moves from `cell`: bit `k` set if the step to neighbour
     /// `k` of [`NEIGHBOURS8`] is allowed (as [`Planner::step_allowed`]
     /// says; the target is then on the grid, since off-grid cells are not
-    /// traversable). Nine bit reads make the 3 × 3 traversable mask, and
-    /// [`MOVES_OF`] turns it into moves. A cell off the grid has none.
+    /// traversable). Three reads of three row neighbours each make the
+    /// 3 × 3 traversable mask, and [`MOVES_OF`] turns it into moves. A cell
+    /// off the grid has none.
     #[inline]
     pub fn moves_at(&self, cell: usize) -> u8 {
         if self.width <= 0 || cell >= (self.width * self.height) as usize {
             return 0;
         }
         let (c, r) = ((cell as i32) % self.width, (cell as i32) / self.width);
-        let mut mask = 0usize;
-        for dr in -1..=1 {
-            for dc in -1..=1 {
-                if self.traversable(c + dc, r + dr) {
-                    mask |= 1 << ((dr + 1) * 3 + dc + 1);
-                }
+        let w = self.width;
+        // Columns c - 1, c, c + 1 of row `rr` as bits 0, 1, 2: one window
+        // of the traversable set, less what wraps to another row.
+        let row = |rr: i32| -> usize {
+            if rr < 0 || rr >= self.height {
+                return 0;
             }
-        }
+            let at = (rr * w + c) as usize;
+            let mut m = if c == 0 {
+                self.trav.window3(at) << 1
+            } else {
+                self.trav.window3(at - 1)
+            };
+            if c == w - 1 {
+                m &= 0b011;
+            }
+            (m & 0b111) as usize
+        };
+        let mask = row(r - 1) | row(r) << 3 | row(r + 1) << 6;
         MOVES_OF[mask]
     }
 
@@ -241,6 +253,55 @@ impl<const N: usize, const W: usize> Planner<N, W> {
         source: usize,
         field: FieldMut<'_>,
         stop: Option<usize>,
+    ) {
+        let n = grid.len();
+        self.run(grid, source, field, |dist, bucket| {
+            stop.filter(|&t| t < n)
+                .and_then(|t| dist.get(t))
+                .is_some_and(|&d| d / ORTHO == bucket)
+        });
+    }
+
+    /// [`Planner::compute`], stopping once the distances of all of
+    /// `targets` are final (or the reachable set is exhausted): what a goal
+    /// policy needs to rank its goals, without the far side of the map. The
+    /// field is exact up to the end of the farthest target's bucket
+    /// ([`FieldRef::covers`]); an unreachable target reads
+    /// [`UNREACHED`]. `targets` is reordered (settled ones move to its end).
+    pub fn compute_to_all(
+        &mut self,
+        grid: GridRef<'_>,
+        source: usize,
+        field: FieldMut<'_>,
+        targets: &mut [u16],
+    ) {
+        let n = grid.len();
+        let mut open = targets.len();
+        self.run(grid, source, field, |dist, bucket| {
+            // Drop the targets settled in this bucket (or off the grid).
+            let mut i = 0;
+            while i < open {
+                let t = targets[i] as usize;
+                if t >= n || dist.get(t).is_none_or(|&d| d / ORTHO <= bucket) {
+                    open -= 1;
+                    targets.swap(i, open);
+                } else {
+                    i += 1;
+                }
+            }
+            open == 0
+        });
+    }
+
+    /// The bucket-queue Dijkstra of [`Planner::compute`], asking `done`
+    /// after each bucket (with the distances and the bucket just settled)
+    /// whether to stop there.
+    fn run(
+        &mut self,
+        grid: GridRef<'_>,
+        source: usize,
+        field: FieldMut<'_>,
+        mut done: impl FnMut(&[u32], u32) -> bool,
     ) {
         let dist = field.dist;
         *field.source = Some(source);
@@ -295,15 +356,12 @@ impl<const N: usize, const W: usize> Planner<N, W> {
                     }
                 }
             }
-            // `stop` is settled with its bucket: everything below the next
-            // bucket is exact.
-            if let Some(t) = stop.filter(|&t| t < n) {
-                if dist[t] / ORTHO == bucket {
-                    if queued > 0 {
-                        *field.limit = (bucket + 1) * ORTHO - 1;
-                    }
-                    return;
+            // Everything below the next bucket is exact.
+            if done(dist, bucket) {
+                if queued > 0 {
+                    *field.limit = (bucket + 1) * ORTHO - 1;
                 }
+                return;
             }
             bucket += 1;
         }
@@ -633,6 +691,54 @@ mod tests {
                     len += if a.0 != b.0 && a.1 != b.1 { DIAG } else { ORTHO };
                 }
                 prop_assert_eq!(len, want[dst]);
+            }
+        }
+
+        /// A field stopped at all of `targets` is exact wherever it covers,
+        /// which includes every target, and has the whole field's distance
+        /// there (unreachable ones unreached).
+        #[test]
+        fn field_stopped_at_targets_covers_them(walls in proptest::collection::vec(any::<bool>(), 100), src in 0usize..100, targets in proptest::collection::vec(0u16..100, 0..8)) {
+            let (g, mut p) = walled(&walls, 2);
+            let mut full = DistanceField::<100>::new();
+            p.compute(g.view(), src, full.view_mut());
+            let mut part = DistanceField::<100>::new();
+            let mut t = [0u16; 8];
+            t[..targets.len()].copy_from_slice(&targets);
+            p.compute_to_all(g.view(), src, part.view_mut(), &mut t[..targets.len()]);
+            for &c in &targets {
+                prop_assert_eq!(part.distance(c as usize), full.distance(c as usize));
+            }
+            for c in 0..100 {
+                if part.view().covers(c) {
+                    prop_assert_eq!(part.distance(c), full.distance(c));
+                }
+            }
+        }
+
+        /// The moves read from row windows are the single-cell rule of
+        /// [`Planner::step_allowed`], on grids of any width (edges and
+        /// row wraps included).
+        #[test]
+        fn moves_are_the_allowed_steps(w in 1u16..=12, walls in proptest::collection::vec(any::<bool>(), 100)) {
+            let h = 100 / w;
+            let mut g = G::new(w, h, 0.3, (0.0, 0.0)).unwrap();
+            for (i, &x) in walls.iter().enumerate().take((w * h) as usize) {
+                if x {
+                    g.set_index(i, CellState::Occupied);
+                }
+            }
+            let mut p = Planner::<100, 4>::new();
+            p.prepare(g.view(), 0);
+            for cell in 0..g.len() {
+                let (c, r) = g.coords(cell);
+                let mut want = 0u8;
+                for (k, (dc, dr)) in NEIGHBOURS8.iter().enumerate() {
+                    if p.step_allowed(c, r, c + dc, r + dr) {
+                        want |= 1 << k;
+                    }
+                }
+                prop_assert_eq!(p.moves_at(cell), want, "cell {} of {}x{}", cell, w, h);
             }
         }
 

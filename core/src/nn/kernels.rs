@@ -215,15 +215,7 @@ pub fn dot3x3<const G: usize>(col: &[u32], w: &[u32], acc: [i32; 3]) -> [i32; 3]
     }
     #[cfg(not(all(feature = "arm-dsp", target_arch = "arm")))]
     {
-        let mut acc = acc;
-        for g in 0..G {
-            for (k, a) in acc.iter_mut().enumerate() {
-                for j in 0..3 {
-                    *a = smlad_portable(col[3 * g + j], w[9 * g + 3 * k + j], *a);
-                }
-            }
-        }
-        acc
+        dot3_portable::<G, 3>(col, w, acc)
     }
 }
 
@@ -267,16 +259,26 @@ pub fn dot3x2<const G: usize>(col: &[u32], w: &[u32], acc: [i32; 2]) -> [i32; 2]
     }
     #[cfg(not(all(feature = "arm-dsp", target_arch = "arm")))]
     {
-        let mut acc = acc;
-        for g in 0..G {
-            for (k, a) in acc.iter_mut().enumerate() {
-                for j in 0..3 {
-                    *a = smlad_portable(col[3 * g + j], w[6 * g + 3 * k + j], *a);
-                }
+        dot3_portable::<G, 2>(col, w, acc)
+    }
+}
+
+/// The definition of [`dot3x3`] and [`dot3x2`] for `R` outputs, without
+/// `SMLAD`: `w[3R g + 3k + j]` pairs with `col[3g + j]`.
+#[cfg(not(all(feature = "arm-dsp", target_arch = "arm")))]
+fn dot3_portable<const G: usize, const R: usize>(
+    col: &[u32],
+    w: &[u32],
+    mut acc: [i32; R],
+) -> [i32; R] {
+    for g in 0..G {
+        for (k, a) in acc.iter_mut().enumerate() {
+            for j in 0..3 {
+                *a = smlad_portable(col[3 * g + j], w[3 * R * g + 3 * k + j], *a);
             }
         }
-        acc
     }
+    acc
 }
 
 #[cfg(test)]

@@ -50,6 +50,10 @@ impl<Q, const M: usize> Bbdps<Q, M> {
 }
 
 impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for Bbdps<Q, M> {
+    fn reads_robot_field(&self) -> bool {
+        true
+    }
+
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         let tensor = TensorRows::new(
             ctx.grid,

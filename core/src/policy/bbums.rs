@@ -86,11 +86,18 @@ impl<const M: usize> Bbums<M> {
     }
 
     /// Per-cluster belief summaries: mean entropy, max target posterior and
-    /// the number of bordering candidate cells of every cluster `m < M`.
+    /// the number of bordering candidate cells of every selectable cluster
+    /// `m < M` ([`Context::selectable`]; the others read 0: the utility
+    /// never asks for them, and a cell that borders none is skipped before
+    /// its eight `logf`s).
     pub fn summarise<const K: usize>(&mut self, ctx: &Context<'_, K>) {
         self.entropy = [0.0; M];
         self.posterior = [0.0; M];
         self.count = [0; M];
+        let mut selectable = [false; M];
+        for (m, s) in selectable.iter_mut().enumerate() {
+            *s = ctx.selectable(m);
+        }
         for (cell, beta) in ctx.belief.iter() {
             let (c, r) = ctx.grid.coords(cell);
             let mut seen = [NO_CLUSTER; 8];
@@ -109,7 +116,7 @@ impl<const M: usize> Bbums<M> {
                 seen[n_seen] = m;
                 n_seen += 1;
                 let m = m as usize;
-                if m < M {
+                if m < M && selectable[m] {
                     let (h, p) =
                         *hp.get_or_insert_with(|| (beta.entropy(), beta.posterior(ctx.target)));
                     self.entropy[m] += h;

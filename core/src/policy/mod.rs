@@ -62,8 +62,10 @@ pub struct Context<'a, const K: usize> {
     /// or [`UNREACHED`] (all [`UNREACHED`] for policies that do not
     /// [`Policy::uses_goals`]).
     pub centroid_distance: &'a [u32],
-    /// The distance field from the robot's cell (computed for goal policies;
-    /// the geodesic channel of BBDPS's tensor reads it).
+    /// The distance field from the robot's cell, for goal policies: all of
+    /// it for those that [`Policy::reads_robot_field`] (the geodesic
+    /// channel of BBDPS's tensor), else exact out to the farthest admissible
+    /// centroid ([`FieldRef::covers`]).
     pub robot_field: FieldRef<'a>,
     /// The robot's pose.
     pub pose: Pose,
@@ -101,6 +103,15 @@ pub trait Policy<const K: usize> {
     /// context's distances are all [`UNREACHED`].
     fn uses_goals(&self) -> bool {
         true
+    }
+
+    /// Whether it reads [`Context::robot_field`] beyond the admissible
+    /// centroids (BBDPS's geodesic channel does). For those that do not,
+    /// the searcher stops the robot's Dijkstra once every admissible
+    /// centroid's distance is final ([`crate::map::planner::Planner::compute_to_all`]):
+    /// the same distances, without the far side of the map.
+    fn reads_robot_field(&self) -> bool {
+        false
     }
 }
 
@@ -220,5 +231,9 @@ impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for AnyPolicy<Q, M> 
 
     fn uses_goals(&self) -> bool {
         !matches!(self, AnyPolicy::Rws(_))
+    }
+
+    fn reads_robot_field(&self) -> bool {
+        matches!(self, AnyPolicy::Bbdps(_))
     }
 }

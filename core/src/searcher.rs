@@ -30,7 +30,9 @@
 //! once the robot has reached a goal and looked around, it can go on to a
 //! viewpoint of that cluster's largest never-observed border face (ties:
 //! nearest by path), up to [`BorderConfig::goals`] times per reached goal,
-//! before the policy is asked again. These viewpoints are not decisions:
+//! before the policy is asked again; [`BorderConfig`]'s gates (`min_level`,
+//! `min_face`, `min_unseen_pct`, `near`, `pending`) say where they are worth their actions.
+//! These viewpoints are not decisions:
 //! the policy still chooses every cluster, and the cluster stays visited.
 //! Off by default (`goals = 0`): it fixes the pocket maps and costs SR on
 //! others (see [`BorderConfig::goals`]).
@@ -103,6 +105,53 @@ pub struct BorderConfig {
     /// Default 2.1 m: well inside the 3 m within which the detector's
     /// evidence can reach τ (README, "Real buildings").
     pub max_range: f32,
+    /// Gate: border viewpoints only from this cluster refinement level on
+    /// ([`Clusters::level`]); 0 allows them from the start. Level 0's
+    /// centroids see most of a room-like map, and a viewpoint there costs
+    /// actions the sweep would have spent finding the target (the built-in
+    /// apartment); from level 1 on the coarse sweep has already failed,
+    /// which is what a target in a pocket face does. Default 0: with
+    /// `goals` 3, level 1 keeps the apartment's actions within 2–6% of
+    /// border-off, but lifts PCSS at aws_bookstore / tb3_house (object
+    /// seed 0) only to 0.72 / 0.14 and costs BBUMS 2–4 points in the
+    /// office (`results/pocket/gate.md`).
+    pub min_level: u8,
+    /// Gate: only never-observed border candidates whose face (the
+    /// never-observed candidates in the `(2 FACE_RADIUS + 1)²` = 25-cell
+    /// square around them, itself included) has at least this many cells
+    /// are looked at. A corridor between shelves leaves a large face;
+    /// the back of a chair or a ragged map edge a small one, not worth a
+    /// trip. 0 and 1 look at every face. Default 0: 12 keeps the
+    /// apartment and halves PCSS's actions in the office, but the pocket
+    /// faces of aws_bookstore and tb3_house are mostly 8–11 cells, so it
+    /// fixes neither (`results/pocket/gate.md`).
+    pub min_face: u8,
+    /// Gate: border viewpoints for a cluster only when at least this
+    /// percentage of its border candidates (counted once per adjacent
+    /// member the robot can reach, as the viewpoint search scans them) is
+    /// never observed: a cluster its centroid saw almost whole is left,
+    /// one with a hidden side is looked into. 0 is no gate. Default 0: 30
+    /// still costs the apartment about 45% more actions and loses most of
+    /// the pocket gains (`results/pocket/gate.md`).
+    pub min_unseen_pct: u8,
+    /// Gate: only never-observed border candidates within this distance
+    /// of the robot's cell (metres, straight line) are looked at; infinite
+    /// is no gate. Within the camera's range (5 m) a never-observed cell
+    /// after the look-around is hidden (a pocket, the point of border
+    /// viewpoints); farther, it is merely far, and a later goal or path
+    /// usually sees it without a trip of its own (the apartment's large
+    /// level-0 clusters). Default infinite: measured, the apartment's
+    /// costly faces are near too (3 m still costs it about 50% more
+    /// actions; `results/pocket/gate.md`).
+    pub near: f32,
+    /// Gate: skip a never-observed border candidate that the centroid of
+    /// a cluster not yet visited at this level sees (within the camera's
+    /// range, clear line of sight from its centre): the sweep's own look-
+    /// around there will observe it, so a viewpoint now only spends
+    /// actions. What is left are the faces no pending centroid sees, the
+    /// pockets border viewpoints are for. Default off: measured, it does
+    /// not spare the apartment (`results/pocket/gate.md`).
+    pub pending: bool,
 }
 
 impl BorderConfig {
@@ -126,6 +175,11 @@ impl BorderConfig {
         goals: 0,
         min_range: 0.9,
         max_range: 2.1,
+        min_level: 0,
+        min_face: 0,
+        min_unseen_pct: 0,
+        near: f32::INFINITY,
+        pending: false,
     };
 }
 
@@ -359,7 +413,8 @@ where
             || !(cfg.border.min_range.is_finite()
                 && cfg.border.min_range >= 0.0
                 && cfg.border.max_range.is_finite()
-                && cfg.border.max_range >= cfg.border.min_range)
+                && cfg.border.max_range >= cfg.border.min_range
+                && cfg.border.near >= 0.0)
             || !(cfg.epsilon.is_finite() && (0.0..=1.0).contains(&cfg.epsilon))
             || !cfg.motion.is_valid()
         {
@@ -517,7 +572,9 @@ where
         }
         if let Some(goal) = reached_goal {
             let left = self.follow.unwrap_or(self.cfg.border.goals);
-            self.border = (left > 0 && self.policy.uses_goals()).then_some((goal.cluster, left));
+            let gate = self.clusters.level() >= self.cfg.border.min_level;
+            self.border =
+                (left > 0 && gate && self.policy.uses_goals()).then_some((goal.cluster, left));
             self.goal = None;
             self.follow = None;
         }
@@ -707,7 +764,11 @@ where
     /// and from four points near its corners ([`BorderConfig::VIEW_SPREAD`];
     /// the robot counts as arrived anywhere in the cell), with the shortest
     /// path (lowest index on ties). `None` if the border is all observed or
-    /// none of those candidates has a viewpoint. One Dijkstra from the robot
+    /// none of those candidates has a viewpoint, and (the gates) if fewer
+    /// than [`BorderConfig::min_unseen_pct`] percent of the border
+    /// candidates are never observed; candidates whose face is smaller than
+    /// [`BorderConfig::min_face`] or farther than [`BorderConfig::near`]
+    /// are not tried. One Dijkstra from the robot
     /// and one pass over `F` (25 cells read per unseen border candidate):
     /// about the cost of a decision.
     fn border_viewpoint(&mut self, m: usize, cell: usize) -> Option<usize> {
@@ -720,6 +781,14 @@ where
         const NONE: (u32, u32, usize) = (u32::MAX, UNREACHED, usize::MAX);
         let mut near = [NONE; BorderConfig::TRIES];
         let w = BorderConfig::FACE_RADIUS;
+        let min_face = u32::from(self.cfg.border.min_face);
+        let (rc, rr) = grid.coords(cell);
+        // Squared `BorderConfig::near` in cells (infinite stays infinite).
+        let reach = self.cfg.border.near / grid.resolution();
+        let reach2 = reach * reach;
+        // Border candidates (once per adjacent member) and how many of them
+        // are never observed, for `BorderConfig::min_unseen_pct`.
+        let (mut total, mut unseen) = (0u32, 0u32);
         for f in grid.reachable().iter() {
             if self.clusters.label(f) as usize != m {
                 continue;
@@ -733,9 +802,14 @@ where
                 let Some(j) = grid.index(c + dc, r + dr) else {
                     continue;
                 };
-                if !grid.is_candidate(j) || belief.entropy(j) <= Self::UNSEEN_ENTROPY {
+                if !grid.is_candidate(j) {
                     continue;
                 }
+                total += 1;
+                if belief.entropy(j) <= Self::UNSEEN_ENTROPY {
+                    continue;
+                }
+                unseen += 1;
                 let (jc, jr) = (c + dc, r + dr);
                 let mut face = 0u32;
                 for fr in jr - w..=jr + w {
@@ -746,6 +820,10 @@ where
                             }
                         }
                     }
+                }
+                let (ec, er) = ((jc - rc) as f32, (jr - rr) as f32);
+                if face < min_face || ec * ec + er * er > reach2 {
+                    continue;
                 }
                 let key = (u32::MAX - face, d, j);
                 // Keep `j` once, at its best key.
@@ -765,9 +843,32 @@ where
                 }
             }
         }
+        if u64::from(unseen) * 100 < u64::from(total) * u64::from(self.cfg.border.min_unseen_pct) {
+            return None;
+        }
         near.iter()
             .take_while(|&&k| k != NONE)
+            .filter(|&&(_, _, u)| !(self.cfg.border.pending && self.pending_sees(u)))
             .find_map(|&(_, _, u)| self.viewpoint_of(u, cell))
+    }
+
+    /// Whether the centroid of a cluster not yet visited at this level is
+    /// within the camera's range of candidate `u` with a clear line of
+    /// sight to it ([`BorderConfig::pending`]). At most `M` line-of-sight
+    /// walks of at most the camera's range.
+    fn pending_sees(&self, u: usize) -> bool {
+        let grid = self.grid.view();
+        let range = self.cfg.perception.camera.max_range / grid.resolution();
+        let (tc, tr) = grid.coords(u);
+        self.clusters.admissible().any(|m| {
+            let Some(c) = self.clusters.centroid(m) else {
+                return false;
+            };
+            let (cc, cr) = grid.coords(c);
+            let (dc, dr) = ((cc - tc) as f32, (cr - tr) as f32);
+            dc * dc + dr * dr <= range * range
+                && line_of_sight(grid, cc as f32 + 0.5, cr as f32 + 0.5, tc, tr)
+        })
     }
 
     /// The viewpoint of candidate `unseen` for [`Self::border_viewpoint`],

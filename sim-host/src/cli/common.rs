@@ -85,6 +85,29 @@ pub struct Common {
     /// 0, the default, is off; 3 is the setting `results/pocket/` measured).
     #[arg(long, default_value_t = objsearch_core::searcher::BorderConfig::DEFAULT.goals)]
     pub border_goals: u8,
+    /// Gate: border viewpoints only from this cluster level on
+    /// (`BorderConfig::min_level`; 0 is from the start).
+    #[arg(long, default_value_t = objsearch_core::searcher::BorderConfig::DEFAULT.min_level)]
+    pub border_min_level: u8,
+    /// Gate: only border faces with at least this many of their 25 cells
+    /// never observed are looked at (`BorderConfig::min_face`; 0 is all).
+    #[arg(long, default_value_t = objsearch_core::searcher::BorderConfig::DEFAULT.min_face,
+          value_parser = clap::value_parser!(u8).range(0..=25))]
+    pub border_min_face: u8,
+    /// Gate: border viewpoints for a cluster only when at least this
+    /// percentage of its border candidates is never observed
+    /// (`BorderConfig::min_unseen_pct`; 0 is no gate).
+    #[arg(long, default_value_t = objsearch_core::searcher::BorderConfig::DEFAULT.min_unseen_pct,
+          value_parser = clap::value_parser!(u8).range(0..=100))]
+    pub border_min_unseen: u8,
+    /// Gate: only never-observed border cells within this many metres of
+    /// the robot are looked at (`BorderConfig::near`; default: no gate).
+    #[arg(long)]
+    pub border_near: Option<f32>,
+    /// Gate: skip border cells that a not-yet-visited centroid sees
+    /// (`BorderConfig::pending`).
+    #[arg(long)]
+    pub border_pending: bool,
 }
 
 /// `STEP,DECISION` work units for `--ahead`.
@@ -317,6 +340,13 @@ pub fn episode_config(common: &Common) -> anyhow::Result<EpisodeConfig> {
     cfg.search.cluster.max_clusters = common.clusters;
     cfg.search.cluster.ahead = common.ahead;
     cfg.search.border.goals = common.border_goals;
+    cfg.search.border.min_level = common.border_min_level;
+    cfg.search.border.min_face = common.border_min_face;
+    cfg.search.border.min_unseen_pct = common.border_min_unseen;
+    cfg.search.border.pending = common.border_pending;
+    if let Some(near) = common.border_near {
+        cfg.search.border.near = near;
+    }
     cfg.search.cluster.refinement = match common.refine.as_str() {
         "split" => objsearch_core::map::cluster::Refinement::Split,
         _ => objsearch_core::map::cluster::Refinement::Rebuild,

@@ -64,11 +64,58 @@ impl<const K: usize> Dirichlet<K> {
                 h -= p * libm::logf(p);
             }
         }
-        let norm = libm::logf(K as f32 + 1.0);
+        let norm = ln_count(K + 1);
         if norm > 0.0 {
             (h / norm).clamp(0.0, 1.0)
         } else {
             0.0
+        }
+    }
+}
+
+/// `ln n` for `n = 2..=17` as the bits `libm::logf(n)` returns (a test
+/// checks every entry): the entropy's normaliser `log(K+1)` without a
+/// logarithm per cell (BBUMS takes the entropy of every border candidate
+/// at every decision).
+const LN_BITS: [u32; 16] = [
+    0x3f31_7218,
+    0x3f8c_9f54,
+    0x3fb1_7218,
+    0x3fce_0210,
+    0x3fe5_5860,
+    0x3ff9_1396,
+    0x4005_1592,
+    0x400c_9f54,
+    0x4013_5d8e,
+    0x4019_771e,
+    0x401f_08b6,
+    0x4024_2821,
+    0x4028_e651,
+    0x402d_50b2,
+    0x4031_7218,
+    0x4035_535e,
+];
+
+/// `libm::logf(n)`, from [`LN_BITS`] where it has `n`.
+fn ln_count(n: usize) -> f32 {
+    match n.checked_sub(2).and_then(|i| LN_BITS.get(i)) {
+        Some(&b) => f32::from_bits(b),
+        None => libm::logf(n as f32),
+    }
+}
+
+#[cfg(test)]
+mod ln_tests {
+    use super::*;
+
+    #[test]
+    fn ln_table_is_libm() {
+        for n in 0..40usize {
+            assert_eq!(
+                ln_count(n).to_bits(),
+                libm::logf(n as f32).to_bits(),
+                "n = {n}"
+            );
         }
     }
 }

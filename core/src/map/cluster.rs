@@ -245,7 +245,7 @@ struct Job<const M: usize> {
     /// Each centre's place in `order`, in `Assign`.
     place: [u16; M],
     /// Each centre's squared distance to its nearest other centre, in
-    /// `Assign` (Elkan's bound).
+    /// `Assign` (Elkan's bound), or [`SEP_UNKNOWN`].
     sep: [u32; M],
     /// Coordinate sums of `F` in `Mean`; then its mean (fixed point).
     mean: (i64, i64),
@@ -404,12 +404,9 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         for (j, &m) in job.order[..k].iter().enumerate() {
                             job.place[m as usize] = j as u16;
                         }
-                        for m in 0..k {
-                            let (s2, offered) =
-                                separation(&job.centers[..k], &job.order[..k], job.place[m]);
-                            job.sep[m] = s2;
-                            spent += offered;
-                        }
+                        // Computed when a cell first needs one (within the
+                        // budget, not all at the pass's start).
+                        job.sep[..k].fill(SEP_UNKNOWN);
                         job.sums = [(0, 0, 0); M];
                         // The first assignment always counts as a change
                         // (the labels held nearest seeds, not clusters).
@@ -475,6 +472,11 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
                         // with its distance as the bound to beat.
                         let a = next[i] as usize;
                         let (best, offered) = if a < k {
+                            if job.sep[a] == SEP_UNKNOWN {
+                                let (s2, offered) = separation(centers, order, job.place[a]);
+                                job.sep[a] = s2;
+                                spent += offered;
+                            }
                             let d = dist2(p, centers[a]);
                             if 4 * (d as u64) < job.sep[a] as u64 {
                                 (a as u16, 0)
@@ -975,23 +977,66 @@ type Region = (u16, u16, u16, u16);
 /// [`Job::cursor`] of a pass not begun (its set-up still to run).
 const FRESH: usize = usize::MAX;
 
+/// [`Job::sep`] not computed yet in this pass. A real separation of 0 (two
+/// centres at one point) is then recomputed at each use, which is only
+/// slower: with a bound of 0 no cell keeps its cluster unsearched.
+const SEP_UNKNOWN: u32 = 0;
+
 /// The cells of `F` (`bits`) in `region` of a `w`-wide grid, at or after
 /// cell `from`, in index order, with their column and row (known from the
 /// row walked, so no division per cell).
-fn region_cells(
-    bits: Bits<'_>,
+fn region_cells(bits: Bits<'_>, w: usize, region: Region, from: usize) -> RegionCells<'_> {
+    let w = w.max(1);
+    RegionCells {
+        words: bits.0,
+        w,
+        x0: region.0 as usize,
+        x1: region.1 as usize,
+        y1: region.3 as usize,
+        row: from / w,
+        at: from,
+    }
+}
+
+/// The iterator of [`region_cells`]: a word of the bit set at a time,
+/// row by row (a few instructions per cell; the passes of a level build
+/// are most of its cost).
+struct RegionCells<'a> {
+    words: &'a [u32],
     w: usize,
-    (x0, x1, _, y1): Region,
-    from: usize,
-) -> impl Iterator<Item = (usize, i32, i32)> + '_ {
-    let (x0, x1) = (x0 as usize, x1 as usize);
-    let r0 = from / w.max(1);
-    (r0..y1 as usize).flat_map(move |r| {
-        let (start, end) = (r * w, r * w + x1);
-        bits.iter_from(from.max(start + x0))
-            .take_while(move |&i| i < end)
-            .map(move |i| (i, (i - start) as i32, r as i32))
-    })
+    x0: usize,
+    x1: usize,
+    y1: usize,
+    /// The row being walked and the next cell index to look at.
+    row: usize,
+    at: usize,
+}
+
+impl Iterator for RegionCells<'_> {
+    type Item = (usize, i32, i32);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while self.row < self.y1 {
+            let start = self.row * self.w;
+            let end = start + self.x1;
+            self.at = self.at.max(start + self.x0);
+            while self.at < end {
+                let word = self.words.get(self.at / 32).copied().unwrap_or(0) >> (self.at % 32);
+                if word == 0 {
+                    self.at = (self.at / 32 + 1) * 32;
+                    continue;
+                }
+                let i = self.at + word.trailing_zeros() as usize;
+                if i >= end {
+                    break;
+                }
+                self.at = i + 1;
+                return Some((i, (i - start) as i32, self.row as i32));
+            }
+            self.row += 1;
+        }
+        None
+    }
 }
 
 /// The grid cut into at most `⌊√M⌋²` equal tiles, for the farthest-point

@@ -61,6 +61,7 @@ pub mod f405 {
     pub const AHEAD: AheadBudget = AheadBudget {
         per_step: 300,
         per_decision: 20_000,
+        at_reset: 0,
     };
     /// This board's capacity.
     pub const CAPACITY: Capacity = Capacity {
@@ -98,14 +99,17 @@ pub mod m7 {
     /// The next cluster level is built ahead, this many work units per step
     /// and per decision: on willow_full (|F| = 31 426) a level's k-means is
     /// 4.0–6.3 M units (the tiled seeding, Elkan's bound, the walk from
-    /// the cell's own centre) and level 0 lasts about 8 decisions, so most
-    /// of it lands in decisions; no refinement of 100 willow_full or 60
-    /// nav2_warehouse episodes is late (`eval --ahead 400,400000`; 118 of
-    /// 120 willow_full episodes have one at 300 000 per decision). README,
-    /// "Clusters at scale".
+    /// the cell's own centre) and level 0 lasts about 8 decisions, so level
+    /// 1 gets 2 M units at the reset (which builds level 0 in one call
+    /// anyway) and the rest lands mostly in decisions; no refinement of 100
+    /// willow_full or 60 nav2_warehouse episodes is late (`eval --ahead
+    /// 400,250000,2000000`; 191 of 200 willow_full episodes have one at
+    /// 200 000 per decision, and without the head start 400 000 are
+    /// needed). README, "Clusters at scale".
     pub const AHEAD: AheadBudget = AheadBudget {
         per_step: 400,
-        per_decision: 400_000,
+        per_decision: 250_000,
+        at_reset: 2_000_000,
     };
     /// This board's capacity.
     pub const CAPACITY: Capacity = Capacity {

@@ -19,6 +19,7 @@ fn main() {
             ahead: Some(AheadBudget {
                 per_step: 0,
                 per_decision: 0,
+                at_reset: 0,
             }),
             ..ClusterConfig::DEFAULT
         };

@@ -79,7 +79,7 @@ pub struct ClusterConfig {
     pub ahead: Option<AheadBudget>,
 }
 
-/// Work-ahead budgets, in work units (about 20 Cortex-M instructions each; see
+/// Work-ahead budgets, in work units (about 40 instructions each; see
 /// [`Clusters::work_ahead`]) per call of the [`crate::searcher::Searcher`].
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -88,6 +88,11 @@ pub struct AheadBudget {
     pub per_step: u32,
     /// Per decision (in `Searcher::act`, before a new goal is chosen).
     pub per_decision: u32,
+    /// Once, right after [`Clusters::build`] has built the first level (in
+    /// `Searcher::reset`, before the robot moves, which builds that level
+    /// in one call anyway): a head start for level 1, whose build must
+    /// otherwise fit in level 0's few decisions (`k0 = 8` of them at most).
+    pub at_reset: u32,
 }
 
 impl ClusterConfig {
@@ -332,6 +337,9 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
         self.start(grid, start_level);
         self.advance(grid, u32::MAX);
         self.install(grid);
+        if let Some(a) = cfg.ahead {
+            self.advance(grid, a.at_reset);
+        }
         // With `Split`, finer levels split these clusters.
         while self.level < level && !self.last_level {
             self.split(grid);
@@ -1403,7 +1411,8 @@ mod tests {
                 a.build(g.view(), cfg, level).unwrap();
             } else {
                 // Level 0 now, then each finer level in pieces of `budget`.
-                let ahead = ClusterConfig { ahead: Some(AheadBudget { per_step: 1, per_decision: 1 }), ..cfg };
+                // A head start at the build too (`at_reset`).
+                let ahead = ClusterConfig { ahead: Some(AheadBudget { per_step: 1, per_decision: 1, at_reset: 7 * budget }), ..cfg };
                 a.build(g.view(), ahead, 0).unwrap();
                 while a.level() < level && !a.is_last_level() {
                     while !a.work_ahead(g.view(), budget) {}
@@ -1460,7 +1469,7 @@ mod tests {
             let g = grid(&walls);
             let base = ClusterConfig { k0, max_clusters: 40, ..ClusterConfig::DEFAULT };
             let ahead = ClusterConfig {
-                ahead: Some(AheadBudget { per_step: 1, per_decision: 1 }),
+                ahead: Some(AheadBudget { per_step: 1, per_decision: 1, at_reset: 0 }),
                 ..base
             };
             let mut a = Clusters::<400, 64>::new();

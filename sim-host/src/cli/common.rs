@@ -76,7 +76,8 @@ pub struct Common {
     #[arg(long, default_value = "rebuild", value_parser = ["rebuild", "split"])]
     pub refine: String,
     /// Build each next cluster level ahead of need, `STEP,DECISION` work
-    /// units per call (`ClusterConfig::ahead`; the firmware's boards use
+    /// units per call, and optionally `,RESET` units once after level 0
+    /// (`ClusterConfig::ahead`; the firmware's boards use
     /// `objsearch_firmware::capacity::AHEAD`); the levels are the same, and
     /// `eval` reports the refinements whose level was not ready in time.
     #[arg(long, value_parser = parse_ahead)]
@@ -110,20 +111,24 @@ pub struct Common {
     pub border_pending: bool,
 }
 
-/// `STEP,DECISION` work units for `--ahead`.
+/// `STEP,DECISION[,RESET]` work units for `--ahead`.
 fn parse_ahead(s: &str) -> Result<objsearch_core::map::cluster::AheadBudget, String> {
-    let (a, b) = s
-        .split_once(',')
-        .ok_or_else(|| format!("--ahead {s:?}: expected STEP,DECISION (two integers)"))?;
+    let parts: Vec<&str> = s.split(',').collect();
     let n = |x: &str| {
         x.trim()
             .parse::<u32>()
             .map_err(|e| format!("--ahead {s:?}: {x:?} is not a work-unit count ({e})"))
     };
-    Ok(objsearch_core::map::cluster::AheadBudget {
-        per_step: n(a)?,
-        per_decision: n(b)?,
-    })
+    match parts[..] {
+        [a, b] | [a, b, _] => Ok(objsearch_core::map::cluster::AheadBudget {
+            per_step: n(a)?,
+            per_decision: n(b)?,
+            at_reset: parts.get(2).map(|c| n(c)).transpose()?.unwrap_or(0),
+        }),
+        _ => Err(format!(
+            "--ahead {s:?}: expected STEP,DECISION or STEP,DECISION,RESET (integers)"
+        )),
+    }
 }
 
 impl Common {

@@ -189,8 +189,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             .filter(|e| e.3.late_refinements > 0)
             .count();
         println!(
-            "cluster levels built ahead ({} units per step, {} per decision): {late} refinements late, in {eps} episodes",
-            ahead.per_step, ahead.per_decision
+            "cluster levels built ahead ({} units per step, {} per decision, {} at reset): {late} refinements late, in {eps} episodes",
+            ahead.per_step, ahead.per_decision, ahead.at_reset
         );
     }
     if let Some(m) = &r.mcu {

@@ -1262,12 +1262,10 @@ fn mean((sx, sy, n): (u32, u32, u32)) -> (i32, i32) {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
     use super::*;
     use crate::map::grid::CellState;
     use crate::map::grid::Grid;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
 
     type G = Grid<400, 13>;
 
@@ -1314,31 +1312,36 @@ mod tests {
 
     /// The level build written plainly, for the tests: every pass over all
     /// of `F` and every centre compared (no tiles, no bounds, no walk).
-    fn reference_level(g: GridRef<'_>, k: usize, max_iterations: u8) -> ([u8; 400], Vec<u16>) {
-        let cells: Vec<usize> = g.reachable().iter().collect();
+    /// Labels per cell and centroids (first `k` of the returned count).
+    fn reference_level(
+        g: GridRef<'_>,
+        k: usize,
+        max_iterations: u8,
+    ) -> ([u8; 400], [u16; 64], usize) {
         let p = |i: usize| fixed(g.coords(i));
-        let (mut sx, mut sy) = (0i64, 0i64);
-        for &i in &cells {
+        let (mut sx, mut sy, mut f) = (0i64, 0i64, 0i64);
+        for i in g.reachable().iter() {
             let (c, r) = g.coords(i);
             sx += c as i64;
             sy += r as i64;
+            f += 1;
         }
-        let f = cells.len() as i64;
         let m = ((sx * 16 / f + 8) as i32, (sy * 16 / f + 8) as i32);
         let mut first = (0usize, u32::MAX);
-        for &i in &cells {
+        for i in g.reachable().iter() {
             if dist2(p(i), m) < first.1 {
                 first = (i, dist2(p(i), m));
             }
         }
-        let mut centers = vec![p(first.0)];
+        let mut centers = [(0i32, 0i32); 64];
+        centers[0] = p(first.0);
+        let mut n = 1;
         let mut label = [NONE8; 400];
-        while centers.len() < k {
+        while n < k {
             let mut far = (first.0, 0u32);
-            for &i in &cells {
-                let s = centers.len() - 1;
-                let d_new = dist2(p(i), centers[s]);
-                if s == 0 || d_new < dist2(p(i), centers[label[i] as usize]) {
+            let s = n - 1;
+            for i in g.reachable().iter() {
+                if s == 0 || dist2(p(i), centers[s]) < dist2(p(i), centers[label[i] as usize]) {
                     label[i] = s as u8;
                 }
                 let d = dist2(p(i), centers[label[i] as usize]);
@@ -1346,14 +1349,15 @@ mod tests {
                     far = (i, d);
                 }
             }
-            centers.push(p(far.0));
+            centers[n] = p(far.0);
+            n += 1;
         }
         for t in 0..max_iterations.max(1) {
             let mut changed = t == 0;
-            let mut sums = vec![(0u32, 0u32, 0u32); centers.len()];
-            for &i in &cells {
+            let mut sums = [(0u32, 0u32, 0u32); 64];
+            for i in g.reachable().iter() {
                 let mut best = (u32::MAX, 0usize);
-                for (j, &c) in centers.iter().enumerate() {
+                for (j, &c) in centers[..n].iter().enumerate() {
                     if dist2(p(i), c) < best.0 {
                         best = (dist2(p(i), c), j);
                     }
@@ -1365,24 +1369,36 @@ mod tests {
                 sums[best.1].1 += r as u32;
                 sums[best.1].2 += 1;
             }
-            let kept: Vec<usize> = (0..centers.len()).filter(|&j| sums[j].2 > 0).collect();
-            centers = kept.iter().map(|&j| mean(sums[j])).collect();
-            if kept.len() != sums.len() {
-                for &i in &cells {
-                    label[i] = kept.iter().position(|&j| j == label[i] as usize).unwrap() as u8;
+            let mut renumber = [0u8; 64];
+            let mut kept = 0;
+            for j in 0..n {
+                if sums[j].2 > 0 {
+                    renumber[j] = kept as u8;
+                    centers[kept] = mean(sums[j]);
+                    kept += 1;
+                }
+            }
+            if kept != n {
+                n = kept;
+                for i in g.reachable().iter() {
+                    label[i] = renumber[label[i] as usize];
                 }
             } else if !changed {
                 break;
             }
         }
-        let mut snap = vec![(0usize, u32::MAX); centers.len()];
-        for &i in &cells {
+        let mut snap = [(0usize, u32::MAX); 64];
+        for i in g.reachable().iter() {
             let j = label[i] as usize;
             if dist2(p(i), centers[j]) < snap[j].1 {
                 snap[j] = (i, dist2(p(i), centers[j]));
             }
         }
-        (label, snap.iter().map(|s| s.0 as u16).collect())
+        let mut centroids = [0u16; 64];
+        for j in 0..n {
+            centroids[j] = snap[j].0 as u16;
+        }
+        (label, centroids, n)
     }
 
     proptest! {
@@ -1423,10 +1439,10 @@ mod tests {
                 }
             }
             let k = (8usize << a.level()).min(g.reachable_count()).min(64);
-            let (label, centroids) = reference_level(g.view(), k, 6);
+            let (label, centroids, count) = reference_level(g.view(), k, 6);
             let n = g.len();
             prop_assert_eq!(&a.plane[a.cur][..n], &label[..n]);
-            prop_assert_eq!(&a.centroid[..a.len()], &centroids[..]);
+            prop_assert_eq!(&a.centroid[..a.len()], &centroids[..count]);
         }
     }
 

@@ -14,7 +14,7 @@ variant=${1:-paper4}
 cargo build --release -p objsearch-sim
 objsearch=./target/release/objsearch
 mkdir -p out/train
-for spec in "office 4" "apartment 24"; do
+for spec in "office 4" "apartment 12"; do
   set -- $spec
   world=$1; every=$2
   out="out/train/$world-$variant"

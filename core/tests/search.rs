@@ -8,7 +8,7 @@ use objsearch_core::map::grid::CellId;
 use objsearch_core::motion::{apply, Primitive};
 use objsearch_core::perception::classes::NUM_COCO;
 use objsearch_core::perception::visibility::for_each_visible;
-use objsearch_core::policy::{Bbums, Context, Pcss, Policy, Rws};
+use objsearch_core::policy::{Bbums, BbumsWeights, Context, Normalisation, Pcss, Policy, Rws};
 use objsearch_core::searcher::{SearchConfig, Searcher, Step};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::{words_for, CellState, ClassMap, Detection, Evidence, Grid, Pose};
@@ -274,9 +274,12 @@ fn pcss_visits_every_centroid_before_refining() {
 }
 
 #[test]
-fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
+fn bbums_readings_weigh_a_high_posterior_cell_as_their_formulas_say() {
     // A symmetric corridor 3 x 20 with the robot in the middle: two clusters,
-    // equal distances. Evidence for the target next to the left one.
+    // equal distances. Evidence for the target next to the left one. The
+    // ratio reading goes there (its entropy term barely differs); min-max
+    // makes the entropy difference a full `w_H` = 0.4 against the
+    // posterior's `w_p` = 0.1, so it goes to the more uncertain one.
     let mut g = G::new(22, 5, 0.3, (0.0, 0.0)).unwrap();
     for c in 0..22 {
         g.set(c, 0, CellState::Occupied).unwrap();
@@ -327,13 +330,41 @@ fn bbums_prefers_the_cluster_next_to_a_high_posterior_cell() {
         epsilon: 0.0,
     };
     let mut u = [0.0f32; M];
-    Bbums::<M>::default().utilities(&ctx, &mut u);
+    Bbums::<M>::new(BbumsWeights::RATIO).utilities(&ctx, &mut u);
     assert!(u[left] > u[1 - left], "{u:?}");
     let mut rng = Rng::new(0);
     assert_eq!(
-        Bbums::<M>::default().choose(&ctx, &mut rng),
+        Bbums::<M>::new(BbumsWeights::RATIO).choose(&ctx, &mut rng),
         objsearch_core::policy::Choice::Goal(ClusterId(left as u16))
     );
+    assert_eq!(
+        Bbums::<M>::default().choose(&ctx, &mut rng),
+        objsearch_core::policy::Choice::Goal(ClusterId(1 - left as u16))
+    );
+    // The two readings, term by term. Equal distances: min-max gives both
+    // 0 (so `w_d (1 − 0)`), ratio gives both 1 (so 0).
+    let right = 1 - left;
+    let mut b = Bbums::<M>::new(BbumsWeights::RATIO);
+    b.utilities(&ctx, &mut u);
+    let sums: Vec<(f32, f32)> = (0..2).map(|m| {
+        let (h, p, _) = b.summary(m).unwrap();
+        (h, p)
+    }).collect();
+    let h = |m: usize| sums[m].0;
+    let p = |m: usize| sums[m].1;
+    let p_hi = p(left).max(p(right));
+    for m in [left, right] {
+        let want = 0.4 * h(m) + 0.1 * p(m) / p_hi;
+        assert!((u[m] - want).abs() < 1e-6, "ratio {m}: {} vs {want}", u[m]);
+    }
+    let mut b = Bbums::<M>::new(BbumsWeights::DEFAULT);
+    assert_eq!(b.weights.normalisation, Normalisation::MinMax);
+    b.utilities(&ctx, &mut u);
+    for (m, o) in [(left, right), (right, left)] {
+        let top = |f: &dyn Fn(usize) -> f32| if f(m) > f(o) { 1.0 } else { 0.0 };
+        let want = 0.5 + 0.4 * top(&h) + 0.1 * top(&p);
+        assert!((u[m] - want).abs() < 1e-6, "min-max {m}: {} vs {want}", u[m]);
+    }
 }
 
 /// 26 x 14: one room with a dead-end corridor (rows 5–6, columns 5–21,

@@ -130,6 +130,8 @@ fn zero_checkpoint(config: TrainConfig) -> Checkpoint {
         world: "office".into(),
         episode: 250,
         steps: 31,
+        transitions: 250,
+        syncs: 0,
         adam: Adam {
             m: zeros(&net),
             v: zeros(&net),

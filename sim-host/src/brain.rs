@@ -19,7 +19,7 @@ use crate::world::World;
 use crate::{class_map, CLUSTERS, HOST_CANDIDATES, HOST_CELLS, HOST_WORDS, K};
 use objsearch_core::map::grid::{CellId, CellState};
 use objsearch_core::nn::format::WeightsError;
-use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, Method, Pcss, QNetwork, Rws};
+use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, BbumsWeights, Method, Pcss, QNetwork, Rws};
 use objsearch_core::searcher::{Counters, Goal, SearchConfig, SearchError, Searcher, Step};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::wire::{
@@ -87,6 +87,9 @@ pub enum BrainError {
     /// The in-process searcher refused to start or step.
     #[error("searcher: {0}")]
     Search(SearchError),
+    /// A remote brain runs BBUMS only with its default weights and reading.
+    #[error("the MCU runs BBUMS only with the default weights and {} reading (asked for {})", BbumsWeights::DEFAULT.normalisation.name(), .0.normalisation.name())]
+    BbumsWeights(BbumsWeights),
 }
 
 /// Every non-success wire error code, to name a code the MCU sent.
@@ -130,6 +133,9 @@ pub struct Setup<'a> {
     /// Input channels of that network, when BBDPS runs one (a remote brain
     /// checks the DQN's scratch against its capacity).
     pub dqn_channels: Option<usize>,
+    /// BBUMS's weights and normalisation (a remote brain runs only
+    /// [`BbumsWeights::DEFAULT`]).
+    pub bbums: BbumsWeights,
 }
 
 /// Who decides, as an episode sees it: started once per episode, then one
@@ -209,11 +215,11 @@ pub type NativeSearcher<Q> =
 
 /// The policy for a method. BBDPS uses `net`; without one it falls back to
 /// PCSS's nearest-centroid choice (see `objsearch_core::policy::Bbdps`).
-pub fn policy<Q: Clone>(method: Method, net: &Q) -> AnyPolicy<Q, CLUSTERS> {
+pub fn policy<Q: Clone>(method: Method, net: &Q, bbums: BbumsWeights) -> AnyPolicy<Q, CLUSTERS> {
     match method {
         Method::Rws => AnyPolicy::Rws(Rws),
         Method::Pcss => AnyPolicy::Pcss(Pcss),
-        Method::Bbums => AnyPolicy::Bbums(Bbums::default()),
+        Method::Bbums => AnyPolicy::Bbums(Bbums::new(bbums)),
         Method::Bbdps => AnyPolicy::Bbdps(Bbdps::new(net.clone())),
     }
 }
@@ -234,7 +240,7 @@ impl<Q: QNetwork + Clone> Native<Q> {
             searcher: Box::new(Searcher::new(
                 world.grid.clone(),
                 class_map(),
-                policy(method, &net),
+                policy(method, &net, BbumsWeights::DEFAULT),
             )),
             net,
         }
@@ -246,7 +252,7 @@ impl<Q: QNetwork + Clone> Brain for Native<Q> {
     /// method (what a new searcher would be).
     fn start(&mut self, s: &Setup<'_>) -> Result<(), BrainError> {
         self.searcher.set_grid(s.world.grid.clone());
-        *self.searcher.policy_mut() = policy(s.method, &self.net);
+        *self.searcher.policy_mut() = policy(s.method, &self.net, s.bbums);
         self.searcher
             .reset(s.search, s.seed, Some(s.start))
             .map_err(BrainError::Search)
@@ -449,8 +455,12 @@ impl<L: Wire> Brain for LinkBrain<L> {
             seed,
             weights_crc,
             dqn_channels,
+            bbums,
             ..
         } = *setup;
+        if method == Method::Bbums && bbums != BbumsWeights::DEFAULT {
+            return Err(BrainError::BbumsWeights(bbums));
+        }
         self.expect_ready(&HostMsg::Hello {
             version: PROTOCOL_VERSION,
         })?;

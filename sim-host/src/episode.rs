@@ -23,7 +23,7 @@ use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
 use objsearch_core::map::planner::{DistanceField, Planner};
 use objsearch_core::motion::{apply, Primitive};
-use objsearch_core::policy::Method;
+use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::searcher::{Goal, SearchConfig, Step};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
@@ -39,6 +39,9 @@ pub struct EpisodeConfig {
     pub success_radius: f32,
     /// The network BBDPS uses (none: it falls back to the nearest centroid).
     pub net: HostNet,
+    /// BBUMS's weights and normalisation (a remote brain runs only the
+    /// default).
+    pub bbums: BbumsWeights,
 }
 
 impl Default for EpisodeConfig {
@@ -48,6 +51,7 @@ impl Default for EpisodeConfig {
             sensor: SensorConfig::default(),
             success_radius: 1.0,
             net: HostNet::None,
+            bbums: BbumsWeights::DEFAULT,
         }
     }
 }
@@ -237,6 +241,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             start,
             weights_crc,
             dqn_channels,
+            bbums: cfg.bbums,
         };
         let error = brain.start(&setup).err();
         Self {

@@ -19,7 +19,7 @@ use crate::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu};
 use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
 use crate::sensor::viewpoints;
 use crate::world::World;
-use objsearch_core::policy::Method;
+use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::wire::Stats;
 use objsearch_core::Pose;
@@ -249,6 +249,8 @@ pub struct MethodSpec {
     pub method: Method,
     /// Per world, the BBDPS network (ignored by other methods).
     pub nets: Vec<crate::qnet::HostNet>,
+    /// BBUMS's weights and reading (ignored by other methods).
+    pub bbums: BbumsWeights,
 }
 
 impl MethodSpec {
@@ -258,6 +260,16 @@ impl MethodSpec {
             name: method.name().to_string(),
             method,
             nets: Vec::new(),
+            bbums: BbumsWeights::DEFAULT,
+        }
+    }
+
+    /// BBUMS with `weights`, named `name` in tables.
+    pub fn bbums(name: &str, weights: BbumsWeights) -> Self {
+        Self {
+            name: name.to_string(),
+            bbums: weights,
+            ..Self::plain(Method::Bbums)
         }
     }
 }
@@ -361,6 +373,7 @@ fn run_tasks(
             .get(wi)
             .cloned()
             .unwrap_or(crate::qnet::HostNet::None);
+        cfg.bbums = spec.methods[mi].bbums;
         cfg
     };
     match &spec.brain {

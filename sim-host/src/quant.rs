@@ -408,11 +408,13 @@ fn float_vs_int8_eval(
             name: "float".into(),
             method: Method::Bbdps,
             nets: floats.iter().map(|f| HostNet::Float(f.clone())).collect(),
+            ..MethodSpec::plain(Method::Bbdps)
         },
         MethodSpec {
             name: "int8".into(),
             method: Method::Bbdps,
             nets: int8s.iter().map(|n| HostNet::Int8(Arc::new(*n))).collect(),
+            ..MethodSpec::plain(Method::Bbdps)
         },
     ];
     let spec = EvalSpec {

@@ -19,8 +19,12 @@
 //!   `y = r + γ Q_target(s', argmax_{a' ∈ U(s')} Q(s', a'))`, where `U(s')`
 //!   are the admissible centroids of the next decision.
 //! - **Defaults** are the paper's: γ = 0.99, lr = 1e-3, batch 64, replay
-//!   50 000, target update every 2 000 training steps, 5 000 episodes, ε
-//!   annealed linearly from 1.0 to 0.05. Ours: ε reaches 0.05 at 60% of the
+//!   50 000, target update every 2 000 steps, 5 000 episodes, ε
+//!   annealed linearly from 1.0 to 0.05. A "step" of the paper's decision
+//!   process (Sec. III-C) is one decision, so `target_update` counts
+//!   **decisions** (transitions collected), not gradient steps: the target
+//!   is synced as often per episode whatever `train_every` is
+//!   ([`syncs_due`]). Ours: ε reaches 0.05 at 60% of the
 //!   episodes; one training step per `train_every` new transitions; episodes
 //!   are collected `collect` at a time in parallel with frozen weights, each
 //!   on its own seed, so a run is deterministic for its seed whatever the
@@ -230,7 +234,10 @@ pub struct TrainConfig {
     pub batch: usize,
     /// Replay capacity. Paper: 50 000.
     pub buffer: usize,
-    /// Training steps between target-network copies. Paper: 2000.
+    /// Decisions (transitions collected) between target-network copies.
+    /// Paper: 2000 "steps" of its decision process. Counting gradient steps
+    /// instead would tie the schedule to `train_every` (at 24 transitions
+    /// per step a 5 000-episode run made 1 142 steps and never synced).
     pub target_update: usize,
     /// Initial ε. Paper: 1.0.
     pub eps_start: f32,
@@ -321,6 +328,17 @@ impl TrainConfig {
         let t = (e as f32 / (self.eps_fraction * self.episodes as f32).max(1.0)).min(1.0);
         self.eps_start + (self.eps_end - self.eps_start) * t
     }
+}
+
+/// How many multiples of `every` the decision clock passed going from
+/// `before` to `after` transitions: the target network is synced after a
+/// collected batch when this is positive (once, even if a long batch passed
+/// two multiples). Depends on the transitions only, never on `train_every`.
+pub fn syncs_due(before: u64, after: u64, every: u64) -> u64 {
+    if every == 0 {
+        return 0;
+    }
+    after / every - before.min(after) / every
 }
 
 /// The seed of training episode `e` of a run seeded `seed`.
@@ -456,6 +474,13 @@ pub struct Checkpoint {
     pub episode: usize,
     /// Training steps done.
     pub steps: u64,
+    /// Transitions collected so far (the target-sync clock); 0 in
+    /// checkpoints written before it existed.
+    #[serde(default)]
+    pub transitions: u64,
+    /// Target-network syncs so far.
+    #[serde(default)]
+    pub syncs: u64,
     /// Online network.
     pub online: FloatNet,
     /// Target network.
@@ -689,6 +714,8 @@ pub struct Progress {
     pub success_rate: f32,
     /// Training steps done.
     pub steps: u64,
+    /// Target-network syncs done.
+    pub syncs: u64,
 }
 
 #[cfg(feature = "train")]
@@ -747,6 +774,8 @@ fn initial(
         config: cfg.clone(),
         episode: 0,
         steps: 0,
+        transitions: 0,
+        syncs: 0,
         target: online.clone(),
         adam: Adam::new(&online),
         online,
@@ -820,9 +849,11 @@ where
         let rollouts = collect(&world, &env, &ck.online, cfg.seed, episodes.clone(), eps)?;
         ck.episode = episodes.end;
         // Store their transitions.
+        let before = ck.transitions;
         for r in rollouts {
             recent.push(&r);
             credit += r.transitions.len();
+            ck.transitions += r.transitions.len() as u64;
             r.transitions.into_iter().for_each(|t| replay.push(t));
         }
         if replay.len() < cfg.warmup {
@@ -836,10 +867,12 @@ where
             let (online, adam) = (&mut ck.online, &mut ck.adam);
             losses.push(train_step(online, &ck.target, adam, &batch, w, h, cfg));
             ck.steps += 1;
-            // Sync the target network.
-            if ck.steps % cfg.target_update as u64 == 0 {
-                ck.target = ck.online.clone();
-            }
+        }
+        // Sync the target network once if the decision clock passed a
+        // multiple of `target_update` (after this batch's gradient steps).
+        if syncs_due(before, ck.transitions, cfg.target_update as u64) > 0 && ck.steps > 0 {
+            ck.target = ck.online.clone();
+            ck.syncs += 1;
         }
         // Report, and checkpoint now and then.
         let (mean_return, success_rate) = recent.means();
@@ -856,6 +889,7 @@ where
             mean_return,
             success_rate,
             steps: ck.steps,
+            syncs: ck.syncs,
         });
         if ck.episode % cfg.checkpoint_every < cfg.collect || ck.episode == cfg.episodes {
             save(&ck).map_err(|e| TrainError::Save {

@@ -48,6 +48,42 @@ fn run(threads: usize, resume: Option<Checkpoint>, episodes: usize) -> Checkpoin
 }
 
 #[test]
+fn the_target_syncs_on_the_decision_clock_whatever_train_every_is() {
+    // Acting at ε = 1 makes the episodes independent of the network, so both
+    // runs collect the same decisions; only the gradient steps differ.
+    let w = office();
+    let go = |train_every: usize| {
+        let c = TrainConfig {
+            episodes: 12,
+            eps_start: 1.0,
+            eps_end: 1.0,
+            target_update: 10,
+            train_every,
+            ..cfg()
+        };
+        train(&w, &c, &base(), None, &mut no_save, &mut |_| {}).unwrap()
+    };
+    let (a, b) = (go(2), go(8));
+    assert_eq!(a.transitions, b.transitions);
+    assert!(a.steps > 2 * b.steps, "steps {} vs {}", a.steps, b.steps);
+    assert_eq!(a.syncs, b.syncs);
+    // At most one sync per collected batch of 4 episodes, at least one per
+    // 10 decisions' worth of batches that crossed a multiple.
+    assert!(a.syncs >= 1 && a.syncs <= 3, "syncs {}", a.syncs);
+    assert_ne!(a.target, FloatNet::new(Variant::Paper, 1));
+}
+
+#[test]
+fn sync_counts_the_multiples_crossed() {
+    use objsearch_sim::train::syncs_due;
+    assert_eq!(syncs_due(0, 9, 10), 0);
+    assert_eq!(syncs_due(9, 10, 10), 1);
+    assert_eq!(syncs_due(10, 19, 10), 0);
+    assert_eq!(syncs_due(5, 31, 10), 3);
+    assert_eq!(syncs_due(5, 5, 0), 0);
+}
+
+#[test]
 fn same_seed_same_weights_for_any_thread_count() {
     let a = run(1, None, 8);
     let b = run(2, None, 8);

@@ -1,12 +1,41 @@
 //! Bayesian Belief-Utility Maximisation Search (Sec. IV-B c):
-//! `c* = argmax_m w_H H̄_m + w_d (1 - d̄_m) + w_p p̄_m`.
+//! `c* = argmax_m w_H H̄_m + w_d (1 - d̄_m) + w_p p̄_m`, with two readings
+//! of the paper's "normalized" ([`Normalisation`]).
 
 use super::{epsilon_greedy, Choice, Context, Policy};
 use crate::map::cluster::NO_CLUSTER;
 use crate::map::grid::NEIGHBOURS8;
 use crate::util::rng::Rng;
 
-/// BBUMS weights (Sec. IV-B c).
+/// How BBUMS brings `H̄`, `p̄` and `d̄` to a common scale before weighting
+/// them. The paper says each is "normalized" (Sec. IV-B c) without saying
+/// how; these are the two readings we run.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Normalisation {
+    /// `H̄_m` as it is (a mean of normalised entropies, already in
+    /// `[0, 1]`); `p̄_m` and `d̄_m` divided by their largest value over the
+    /// selectable clusters. Keeps magnitudes: a nearly flat entropy stays a
+    /// nearly flat term (so `w_d` dominates, and BBUMS often acts like PCSS).
+    Ratio,
+    /// Each of `H̄`, `p̄`, `d̄` min-max scaled over the selectable clusters,
+    /// `(v − min) / (max − min)` (0 when all are equal): every term spans
+    /// `[0, 1]` whenever it differs at all, so the entropy term weighs
+    /// `w_H` as much as the distance term weighs `w_d`.
+    MinMax,
+}
+
+impl Normalisation {
+    /// Name in the CLI and tables (`ratio`, `minmax`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Normalisation::Ratio => "ratio",
+            Normalisation::MinMax => "minmax",
+        }
+    }
+}
+
+/// BBUMS weights and normalisation (Sec. IV-B c).
 #[derive(Clone, Copy, PartialEq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct BbumsWeights {
@@ -16,6 +45,13 @@ pub struct BbumsWeights {
     pub distance: f32,
     /// `w_p`, default 0.1.
     pub posterior: f32,
+    /// How the three terms are scaled; default [`Normalisation::MinMax`],
+    /// the stronger reading on the built-in worlds: over 600 episodes per
+    /// world (seeds 2024 and 7) the same success rate within noise
+    /// (office 0.93 vs 0.945, apartment 0.99 vs 0.985) and a third / a
+    /// fifth fewer actions on joint episodes (office 105 vs 159, apartment
+    /// 175–198 vs 221–240). See the README's "BBUMS, two readings".
+    pub normalisation: Normalisation,
 }
 
 impl BbumsWeights {
@@ -26,6 +62,13 @@ impl BbumsWeights {
         entropy: 0.4,
         distance: 0.5,
         posterior: 0.1,
+        normalisation: Normalisation::MinMax,
+    };
+
+    /// The paper's weights with the [`Normalisation::Ratio`] reading.
+    pub const RATIO: Self = Self {
+        normalisation: Normalisation::Ratio,
+        ..Self::DEFAULT
     };
 }
 
@@ -42,14 +85,12 @@ impl Default for BbumsWeights {
 /// candidate on a cluster boundary belongs to each cluster it touches). These
 /// are the cells the robot sees at close range from inside the cluster.
 ///
-/// **Normalisation:** `H̄_m` is the mean normalised entropy (already in
-/// `[0, 1]`); `p̄_m` is the cluster's maximum target posterior divided by the
-/// largest over the selectable clusters; `d̄_m` is the path distance divided by
-/// the largest over the selectable clusters. Ratios rather than min-max keep
-/// magnitudes: with min-max, one detection that lowers the entropy of one of a
-/// cluster's forty border cells would swing its entropy term across the whole
-/// `[0, w_H]` range and outweigh the posterior term. A cluster that borders no
-/// candidate cell has `H̄ = p̄ = 0`.
+/// **Normalisation** ([`Normalisation`]): `H̄_m` is the mean normalised
+/// entropy of the cluster's border cells, `p̄_m` their maximum target
+/// posterior, `d̄_m` the path distance to its centroid; then either ratios to
+/// the largest over the selectable clusters (`H̄` left as it is) or min-max
+/// over the selectable clusters. A cluster that borders no candidate cell has
+/// `H̄ = p̄ = 0` before scaling.
 ///
 /// **Storage:** the per-cluster sums live in the policy (`10 M` bytes for
 /// `M` clusters), not on the stack, so a large `M` costs RAM the budget
@@ -142,52 +183,99 @@ impl<const M: usize> Bbums<M> {
     /// non-selectable ones), after summarising.
     pub fn utilities<const K: usize>(&mut self, ctx: &Context<'_, K>, out: &mut [f32]) {
         self.summarise(ctx);
-        let (p_hi, d_hi) = self.normalisers(ctx);
+        let scales = self.normalisers(ctx);
         for (m, u) in out.iter_mut().enumerate() {
             *u = if ctx.selectable(m) {
-                self.utility(ctx, m, p_hi, d_hi)
+                self.utility(ctx, m, &scales)
             } else {
                 0.0
             };
         }
     }
 
-    /// The largest posterior and distance over the selectable clusters.
-    fn normalisers<const K: usize>(&self, ctx: &Context<'_, K>) -> (f32, f32) {
-        let (mut p_hi, mut d_hi) = (0.0f32, 0.0f32);
+    /// The ranges of `H̄`, max posterior and distance over the selectable
+    /// clusters.
+    fn normalisers<const K: usize>(&self, ctx: &Context<'_, K>) -> Scales {
+        let mut s = Scales {
+            h: Range::EMPTY,
+            p: Range::EMPTY,
+            d: Range::EMPTY,
+        };
         for m in 0..ctx.clusters.len().min(M) {
             if ctx.selectable(m) {
-                p_hi = p_hi.max(self.posterior[m]);
-                d_hi = d_hi.max(ctx.centroid_distance[m] as f32);
+                s.h.add(self.entropy[m]);
+                s.p.add(self.posterior[m]);
+                s.d.add(ctx.centroid_distance[m] as f32);
             }
         }
-        (p_hi, d_hi)
+        s
     }
 
-    fn utility<const K: usize>(&self, ctx: &Context<'_, K>, m: usize, p_hi: f32, d_hi: f32) -> f32 {
+    fn utility<const K: usize>(&self, ctx: &Context<'_, K>, m: usize, s: &Scales) -> f32 {
         if m >= M {
             return 0.0;
         }
         let w = self.weights;
         let d = ctx.centroid_distance[m] as f32;
-        w.entropy * self.entropy[m]
-            + w.distance * (1.0 - ratio(d, d_hi))
-            + w.posterior * ratio(self.posterior[m], p_hi)
+        let (h, p) = (self.entropy[m], self.posterior[m]);
+        let (h, p, d) = match w.normalisation {
+            Normalisation::Ratio => (h, s.p.ratio(p), s.d.ratio(d)),
+            Normalisation::MinMax => (s.h.min_max(h), s.p.min_max(p), s.d.min_max(d)),
+        };
+        w.entropy * h + w.distance * (1.0 - d) + w.posterior * p
     }
 }
 
-fn ratio(v: f32, hi: f32) -> f32 {
-    if hi > 0.0 {
-        v / hi
-    } else {
-        0.0
+/// The smallest and largest of a term over the selectable clusters.
+#[derive(Clone, Copy, Debug)]
+struct Range {
+    lo: f32,
+    hi: f32,
+}
+
+impl Range {
+    const EMPTY: Range = Range {
+        lo: f32::INFINITY,
+        hi: 0.0,
+    };
+
+    fn add(&mut self, v: f32) {
+        self.lo = self.lo.min(v);
+        self.hi = self.hi.max(v);
     }
+
+    /// `v / max` (0 when the largest is 0).
+    fn ratio(&self, v: f32) -> f32 {
+        if self.hi > 0.0 {
+            v / self.hi
+        } else {
+            0.0
+        }
+    }
+
+    /// `(v − min) / (max − min)` (0 when all are equal).
+    fn min_max(&self, v: f32) -> f32 {
+        let span = self.hi - self.lo;
+        if span > 0.0 && span.is_finite() {
+            ((v - self.lo) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Per-term ranges for one decision.
+#[derive(Clone, Copy, Debug)]
+struct Scales {
+    h: Range,
+    p: Range,
+    d: Range,
 }
 
 impl<const K: usize, const M: usize> Policy<K> for Bbums<M> {
     fn choose(&mut self, ctx: &Context<'_, K>, rng: &mut Rng) -> Choice {
         self.summarise(ctx);
-        let (p_hi, d_hi) = self.normalisers(ctx);
-        epsilon_greedy(ctx, rng, |m| self.utility(ctx, m, p_hi, d_hi))
+        let scales = self.normalisers(ctx);
+        epsilon_greedy(ctx, rng, |m| self.utility(ctx, m, &scales))
     }
 }

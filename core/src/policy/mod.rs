@@ -32,7 +32,7 @@ pub mod tensor;
 /// The network interface BBDPS uses (defined in the network layer).
 pub use crate::nn::{NoNetwork, QNetwork};
 pub use bbdps::Bbdps;
-pub use bbums::{Bbums, BbumsWeights};
+pub use bbums::{Bbums, BbumsWeights, Normalisation};
 pub use pcss::Pcss;
 pub use rws::Rws;
 

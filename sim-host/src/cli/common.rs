@@ -6,7 +6,7 @@ use anyhow::bail;
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
 use objsearch_core::nn::Variant;
 use objsearch_core::perception::classes::coco_id;
-use objsearch_core::policy::Method;
+use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::Pose;
 use objsearch_sim::calibrate::Calibration;
 use objsearch_sim::episode::EpisodeConfig;
@@ -170,9 +170,13 @@ pub enum MethodArg {
     /// Progressive Cluster Sweep Search.
     #[value(name = "pcss")]
     Pcss,
-    /// Bayesian Belief-Utility Maximisation Search.
+    /// Bayesian Belief-Utility Maximisation Search, the stronger reading
+    /// (min-max normalisation of `H̄`, `p̄`, `d̄`).
     #[value(name = "bbums")]
     Bbums,
+    /// BBUMS with ratio normalisation (`H̄` as is, `p̄`, `d̄` over their max).
+    #[value(name = "bbums-ratio")]
+    BbumsRatio,
     /// BBDPS with `<weights>/<world>.bin` (int8).
     #[value(name = "bbdps")]
     Bbdps,
@@ -197,6 +201,7 @@ impl MethodArg {
             MethodArg::Rws => "rws",
             MethodArg::Pcss => "pcss",
             MethodArg::Bbums => "bbums",
+            MethodArg::BbumsRatio => "bbums-ratio",
             MethodArg::Bbdps => "bbdps",
             MethodArg::BbdpsFloat => "bbdps-float",
             MethodArg::BbdpsGeodesic5 => "bbdps-geodesic5",
@@ -207,7 +212,10 @@ impl MethodArg {
     /// For BBDPS: the network variant and whether it is the float one.
     pub fn network(self) -> Option<(Variant, bool)> {
         match self {
-            MethodArg::Rws | MethodArg::Pcss | MethodArg::Bbums => None,
+            MethodArg::Rws
+            | MethodArg::Pcss
+            | MethodArg::Bbums
+            | MethodArg::BbumsRatio => None,
             MethodArg::Bbdps => Some((Variant::Paper, false)),
             MethodArg::BbdpsFloat => Some((Variant::Paper, true)),
             MethodArg::BbdpsGeodesic5 => Some((Variant::Geodesic, false)),
@@ -220,13 +228,16 @@ impl MethodArg {
         match self {
             MethodArg::Rws => Method::Rws,
             MethodArg::Pcss => Method::Pcss,
-            MethodArg::Bbums => Method::Bbums,
+            MethodArg::Bbums | MethodArg::BbumsRatio => Method::Bbums,
             _ => Method::Bbdps,
         }
     }
 
     /// The method with, for BBDPS, each world's network from `store`.
     pub fn spec(self, worlds: &[(World, u8)], store: &WeightsStore) -> anyhow::Result<MethodSpec> {
+        if self == MethodArg::BbumsRatio {
+            return Ok(MethodSpec::bbums(self.name(), BbumsWeights::RATIO));
+        }
         let Some((variant, float)) = self.network() else {
             return Ok(MethodSpec::plain(self.method()));
         };
@@ -257,6 +268,7 @@ impl MethodArg {
         Ok(MethodSpec {
             name: self.name().to_string(),
             method: Method::Bbdps,
+            bbums: BbumsWeights::DEFAULT,
             nets,
         })
     }
@@ -391,6 +403,7 @@ impl EpisodeSetup {
         let worlds = [(world, target)];
         let spec = a.method.spec(&worlds, &WeightsStore::new(&a.weights))?;
         cfg.net = spec.nets.first().cloned().unwrap_or(HostNet::None);
+        cfg.bbums = spec.bbums;
         let [(world, target)] = worlds;
         let starts = start_poses(&world, target, a.index + 1, a.seed, &cfg)?;
         Ok(Self {

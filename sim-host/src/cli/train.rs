@@ -93,13 +93,13 @@ fn train_loop(
     let mut progress = |p: &Progress| {
         bar.set_position(p.episode as u64);
         bar.set_message(format!(
-            "eps {:.2} return {:+.3} train SR {:.2} steps {}",
-            p.epsilon, p.mean_return, p.success_rate, p.steps
+            "eps {:.2} return {:+.3} train SR {:.2} steps {} syncs {}",
+            p.epsilon, p.mean_return, p.success_rate, p.steps, p.syncs
         ));
         if bar.is_hidden() && p.episode % 100 < cfg.collect {
             eprintln!(
-                "episode {} eps {:.2} return {:+.3} train SR {:.2} steps {}",
-                p.episode, p.epsilon, p.mean_return, p.success_rate, p.steps
+                "episode {} eps {:.2} return {:+.3} train SR {:.2} steps {} syncs {}",
+                p.episode, p.epsilon, p.mean_return, p.success_rate, p.steps, p.syncs
             );
         }
     };
@@ -136,11 +136,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let bin = store.export(&w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
     let fl = store.write_float(&w, v, &ck.online)?;
     println!(
-        "trained {} ({}) for {} episodes, {} steps in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
+        "trained {} ({}) for {} episodes, {} decisions, {} steps, {} target syncs in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
         w.name,
         v.name(),
         ck.episode,
+        ck.transitions,
         ck.steps,
+        ck.syncs,
         ck.wall_s,
         curve_sr.last().copied().unwrap_or(0.0),
         bin.path.display(),

@@ -25,6 +25,7 @@ pub mod env;
 pub mod episode;
 pub mod eval;
 pub mod files;
+pub mod generate;
 pub mod qnet;
 pub mod quant;
 pub mod render;

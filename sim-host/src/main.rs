@@ -32,6 +32,8 @@ enum Cmd {
     Episode(cli::episode::EpisodeCmdArgs),
     /// Render a step of an episode to PNG.
     Render(cli::render::RenderArgs),
+    /// Write procedural floor plans (ROS map YAML + PGM, objects, PNG preview).
+    Generate(cli::generate::GenerateArgs),
     /// Fit the softmax temperature on simulated validation detections.
     Calibrate(cli::calibrate::CalibrateArgs),
     /// List the weights store's files for each world and variant, and
@@ -48,6 +50,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Episode(a) => cli::episode::run(a),
         Cmd::Render(a) => cli::render::run(a),
         Cmd::Calibrate(a) => cli::calibrate::run(a),
+        Cmd::Generate(a) => cli::generate::run(a),
         Cmd::Weights(a) => cli::weights::run(a),
     }
 }

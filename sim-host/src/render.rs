@@ -252,7 +252,8 @@ pub enum RenderError {
     },
 }
 
-fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), RenderError> {
+/// Write an RGB image as a PNG file.
+pub fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), RenderError> {
     let file = std::fs::File::create(path).map_err(|e| FileError::io(path, e))?;
     let png_err = |error| RenderError::Png {
         path: path.to_path_buf(),

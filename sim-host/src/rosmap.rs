@@ -839,10 +839,41 @@ pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     )
 }
 
-/// [`load_world`] with a search-grid resolution of choice.
+/// [`load_world`] with a search-grid resolution of choice. A file
+/// `<stem>.objects.json` beside the YAML (as `objsearch generate` writes)
+/// gives the objects; without one they are placed by `opts.object_seed`.
 pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError> {
-    let object_seed = opts.object_seed;
-    // The grid holds its resolution as `f32`: resample at exactly that.
+    let cell = grid_cell(yaml, opts)?;
+    let fine = load_fine(yaml)?;
+    let objects_path = objects_path(yaml);
+    let objects = if objects_path.exists() {
+        Some(files::read_json::<ObjectsFile>(&objects_path).map_err(|e| {
+            err(&objects_path, json_line(&e), None, reason(&objects_path, &e))
+        })?)
+    } else {
+        None
+    };
+    let resampled = resample(&fine, cell, yaml)?;
+    // Named by its path, so that a map in a folder called `office` is never
+    // taken for (nor given the weights of) the built-in office.
+    let name = yaml.display().to_string();
+    match objects {
+        Some(file) => world_with_objects(resampled, &file, &objects_path, name, weights_name(yaml)),
+        None => world_with_seeded_objects(resampled, opts.object_seed, yaml, name, weights_name(yaml)),
+    }
+}
+
+/// The line of a JSON error, if it is one.
+fn json_line(e: &FileError) -> Option<usize> {
+    match e {
+        FileError::Json { line, .. } => Some(*line),
+        _ => None,
+    }
+}
+
+/// The search grid's cell size for `opts`, checked (the grid holds its
+/// resolution as `f32`: resample at exactly that).
+fn grid_cell(yaml: &Path, opts: &MapOptions) -> Result<f64, MapError> {
     let cell = opts.resolution as f32 as f64;
     if !(MIN_GRID_RESOLUTION..=MAX_GRID_RESOLUTION).contains(&cell) {
         return Err(err(
@@ -855,8 +886,117 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
             ),
         ));
     }
-    let fine = load_fine(yaml)?;
-    let Resampled { grid, origin } = resample(&fine, cell, yaml)?;
+    Ok(cell)
+}
+
+/// The objects file of a map: `<stem>.objects.json` beside its YAML.
+pub fn objects_path(yaml: &Path) -> PathBuf {
+    let stem = yaml.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    yaml.with_file_name(format!("{stem}.objects.json"))
+}
+
+/// A map's objects, as `objsearch generate` writes them beside the YAML:
+/// classes by COCO name, positions in the map's frame (the YAML's
+/// `origin` frame), metres.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectsFile {
+    /// The held-out evaluation target (a tracked class with one instance).
+    pub eval_target: String,
+    /// Training targets (tracked classes with one instance each).
+    pub training_targets: Vec<String>,
+    /// Every object.
+    pub objects: Vec<ObjectSpec>,
+}
+
+/// One object of an [`ObjectsFile`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// COCO class name.
+    pub class: String,
+    /// Position in the map frame, metres: inside an occupied or unknown
+    /// cell next to free space (a candidate cell).
+    pub x: f64,
+    /// See `x`.
+    pub y: f64,
+    /// Height of the object's centre above the floor, metres (0–3).
+    pub z: f32,
+}
+
+/// The world of a resampled map with the objects of `file` (read from
+/// `path`, named in errors with the object's index and field).
+pub fn world_with_objects(
+    resampled: Resampled,
+    file: &ObjectsFile,
+    path: &Path,
+    name: String,
+    weights_name: String,
+) -> Result<World, MapError> {
+    let Resampled { grid, origin } = resampled;
+    let mut objects = Vec::new();
+    for (i, o) in file.objects.iter().enumerate() {
+        let field = |f: &str| format!("objects[{i}].{f}");
+        let class = coco_id(&o.class).ok_or_else(|| {
+            err(path, None, Some(&field("class")), format!("unknown COCO class {:?}", o.class))
+        })?;
+        if !(o.z.is_finite() && (0.0..=3.0).contains(&o.z)) {
+            return Err(err(path, None, Some(&field("z")), format!("height {} is not in 0..3 m", o.z)));
+        }
+        let (x, y) = (o.x - origin[0], o.y - origin[1]);
+        let cell = (x.is_finite() && y.is_finite())
+            .then(|| grid.cell_at(x as f32, y as f32))
+            .flatten()
+            .filter(|&c| grid.is_candidate(c))
+            .ok_or_else(|| {
+                err(
+                    path,
+                    None,
+                    Some(&field("x")),
+                    format!(
+                        "({}, {}) is not on an occupied or unknown cell next to free space",
+                        o.x, o.y
+                    ),
+                )
+            })?;
+        objects.push(Object { class, cell, z: o.z });
+    }
+    let target = |field: &str, n: &str| -> Result<u8, MapError> {
+        let id = coco_id(n)
+            .filter(|id| crate::TRACKED.contains(id))
+            .ok_or_else(|| err(path, None, Some(field), format!("{n:?} is not a tracked class")))?;
+        let count = objects.iter().filter(|o| o.class == id).count();
+        if count != 1 {
+            return Err(err(path, None, Some(field), format!("{n:?} has {count} instances; a target needs exactly 1")));
+        }
+        Ok(id)
+    };
+    let eval_target = target("eval_target", &file.eval_target)?;
+    let mut training_targets = Vec::new();
+    for (i, n) in file.training_targets.iter().enumerate() {
+        training_targets.push(target(&format!("training_targets[{i}]"), n)?);
+    }
+    Ok(World {
+        name,
+        weights_name,
+        map_origin: origin,
+        grid,
+        objects,
+        training_targets,
+        eval_target,
+    })
+}
+
+/// The world of a resampled map with objects placed by `object_seed` (see
+/// [`load_world`]).
+fn world_with_seeded_objects(
+    resampled: Resampled,
+    object_seed: u64,
+    yaml: &Path,
+    name: String,
+    weights_name: String,
+) -> Result<World, MapError> {
+    let Resampled { grid, origin } = resampled;
     let mut cells: Vec<usize> = grid
         .candidates()
         .iter()
@@ -934,12 +1074,9 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
             }
         }
     }
-    // Named by its path, so that a map in a folder called `office` is never
-    // taken for (nor given the weights of) the built-in office.
-    let name = yaml.display().to_string();
     Ok(World {
         name,
-        weights_name: weights_name(yaml),
+        weights_name,
         map_origin: origin,
         grid,
         objects,

@@ -4,6 +4,7 @@
 
 use anyhow::bail;
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
+use objsearch_sim::generate::{self, GenConfig};
 use objsearch_core::nn::Variant;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::policy::{BbumsWeights, Method};
@@ -308,10 +309,39 @@ pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
         }
         return Ok(w);
     }
+    if let Some(seed) = spec.strip_prefix("generated:") {
+        let Ok(seed) = seed.parse::<u64>() else {
+            bail!("--world {spec}: the seed after `generated:` must be a whole number");
+        };
+        if opts.resolution as f32 != DEFAULT_RESOLUTION {
+            bail!("--resolution {}: generated maps are drawn at {DEFAULT_RESOLUTION} m", opts.resolution);
+        }
+        return Ok(generate::world(seed, &GenConfig::default())?);
+    }
     if spec.ends_with(".yaml") || spec.ends_with(".yml") {
         return Ok(rosmap::load_world_with(Path::new(spec), opts)?);
     }
-    bail!("unknown world {spec:?}: use office, apartment or a ROS map .yaml")
+    bail!("unknown world {spec:?}: use office, apartment, generated:SEED, a ROS map .yaml or a directory of them")
+}
+
+/// The worlds one `--world` names: a directory stands for every `.yaml` in
+/// it (sorted by name), anything else for one world.
+pub fn expand_world(spec: &str) -> anyhow::Result<Vec<String>> {
+    let p = Path::new(spec);
+    if !p.is_dir() {
+        return Ok(vec![spec.to_string()]);
+    }
+    let mut out: Vec<String> = std::fs::read_dir(p)
+        .map_err(|e| anyhow::anyhow!("{}: cannot list: {e}", p.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|f| f.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+        .map(|f| f.display().to_string())
+        .collect();
+    out.sort();
+    if out.is_empty() {
+        bail!("{}: a directory with no map .yaml in it", p.display());
+    }
+    Ok(out)
 }
 
 /// The named worlds (default: office and apartment), each with its target.
@@ -322,8 +352,12 @@ pub fn load_worlds(names: &[String], common: &Common) -> anyhow::Result<Vec<(Wor
     } else {
         names
     };
-    let mut ws = Vec::new();
+    let mut expanded = Vec::new();
     for n in names {
+        expanded.extend(expand_world(n)?);
+    }
+    let mut ws = Vec::new();
+    for n in &expanded {
         let w = load_world(n, &common.map_options())?;
         let t = target_of(&w, &common.target)?;
         ws.push((w, t));

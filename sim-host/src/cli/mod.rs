@@ -6,6 +6,7 @@ pub mod common;
 pub mod episode;
 pub mod eval;
 pub mod export;
+pub mod generate;
 pub mod quant_check;
 pub mod render;
 pub mod train;

@@ -465,6 +465,30 @@ pub fn calibrate_and_quantize(
     Ok((bytes, states.len()))
 }
 
+/// Calibrate the general network on `episodes` greedy training-target
+/// episodes on each of `worlds` (activation maxima pooled over all of them)
+/// and quantise it as [`crate::store::GENERAL_TRAINED_FOR`]: the bytes and
+/// the number of calibration states.
+pub fn calibrate_general(
+    worlds: &[World],
+    net: &FloatNet,
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<(Vec<u8>, usize), QuantError> {
+    let mut ranges = [0.0f32; LAYERS];
+    let mut n = 0;
+    for (i, w) in worlds.iter().enumerate() {
+        let states = crate::train::decision_states(w, net, episodes, seed ^ EXPORT_SEED ^ (i as u64) << 20, base)?;
+        let r = activation_ranges(net, &states, w.grid.width() as usize, w.grid.height() as usize);
+        for (a, b) in ranges.iter_mut().zip(r) {
+            *a = a.max(b);
+        }
+        n += states.len();
+    }
+    Ok((quantize(net, &ranges, crate::store::GENERAL_TRAINED_FOR)?, n))
+}
+
 /// What [`WeightsStore::export`] wrote.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Exported {

@@ -29,6 +29,17 @@ pub const INT8_EXT: &str = "bin";
 /// Extension of float reference files.
 pub const FLOAT_EXT: &str = "float.json";
 
+/// The general network's weights name (`TrainedFor::world`, recorded with
+/// no map digest): trained on generated floor plans, meant for any map;
+/// files `<dir>/general[-<variant>].bin` and `.float.json`.
+pub const GENERAL: &str = "general";
+
+/// What a general network records as trained for.
+pub const GENERAL_TRAINED_FOR: TrainedFor<'static> = TrainedFor {
+    world: GENERAL,
+    map_digest: None,
+};
+
 /// The default store directory (the committed weights).
 pub const DEFAULT_DIR: &str = "weights";
 
@@ -223,6 +234,90 @@ impl WeightsStore {
         files::write_atomic(&path, files::to_json(&path, &net)?)?;
         Ok(path)
     }
+}
+
+impl WeightsStore {
+    /// `<dir>/general[-<variant>].bin`.
+    pub fn general_int8_path(&self, variant: Variant) -> PathBuf {
+        self.dir.join(format!("{}.{INT8_EXT}", Self::stem(GENERAL, variant)))
+    }
+
+    /// `<dir>/general[-<variant>].float.json`.
+    pub fn general_float_path(&self, variant: Variant) -> PathBuf {
+        self.dir.join(format!("{}.{FLOAT_EXT}", Self::stem(GENERAL, variant)))
+    }
+
+    /// Read and check the general int8 network (it must record
+    /// [`GENERAL_TRAINED_FOR`]).
+    pub fn load_general_int8(&self, variant: Variant) -> Result<Int8Net<'static>, StoreError> {
+        let path = self.general_int8_path(variant);
+        let bytes = files::read(&path)?;
+        let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
+            path: path.clone(),
+            error,
+        })?;
+        check_variant(&path, net.variant().channels(), variant)?;
+        check_general(&path, net.trained_for())?;
+        Ok(net)
+    }
+
+    /// Read and check the general float network.
+    pub fn load_general_float(&self, variant: Variant) -> Result<FloatNet, StoreError> {
+        let path = self.general_float_path(variant);
+        let net: FloatNet = files::read_json(&path)?;
+        net.check().map_err(|e| StoreError::Invalid {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        check_variant(&path, net.channels, variant)?;
+        check_magnitude(&path, &net)?;
+        let Some(t) = &net.trained_for else {
+            return Err(StoreError::Untagged { path });
+        };
+        check_general(&path, t.as_core())?;
+        Ok(net)
+    }
+
+    /// Write the general network: int8 `bytes` and the float reference
+    /// (both must record [`GENERAL_TRAINED_FOR`]); returns both paths.
+    pub fn write_general(
+        &self,
+        variant: Variant,
+        net: &FloatNet,
+        bytes: &[u8],
+    ) -> Result<(PathBuf, PathBuf), StoreError> {
+        let bin = self.general_int8_path(variant);
+        let parsed = Int8Net::from_bytes(bytes).map_err(|error| StoreError::Refused {
+            path: bin.clone(),
+            error,
+        })?;
+        check_variant(&bin, parsed.variant().channels(), variant)?;
+        check_general(&bin, parsed.trained_for())?;
+        let fl = self.general_float_path(variant);
+        check_variant(&fl, net.channels, variant)?;
+        let Some(t) = &net.trained_for else {
+            return Err(StoreError::Untagged { path: fl });
+        };
+        check_general(&fl, t.as_core())?;
+        files::create_dir_all(&self.dir)?;
+        files::write_atomic(&bin, bytes)?;
+        files::write_atomic(&fl, files::to_json(&fl, net)?)?;
+        Ok((bin, fl))
+    }
+}
+
+/// A general network records [`GENERAL`] and no map digest.
+fn check_general(path: &Path, t: TrainedFor<'_>) -> Result<(), StoreError> {
+    if t.world == GENERAL && t.map_digest.is_none() {
+        return Ok(());
+    }
+    Err(StoreError::Invalid {
+        path: path.to_path_buf(),
+        reason: format!(
+            "field `trained_for`: trained for {:?} (map digest {:?}), not the general network ({GENERAL:?}, no digest)",
+            t.world, t.map_digest
+        ),
+    })
 }
 
 fn check_fit(path: &Path, t: TrainedFor<'_>, world: &World) -> Result<(), StoreError> {

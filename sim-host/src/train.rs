@@ -69,6 +69,8 @@ const EPISODE_STREAM: u64 = 0x5eed_0000;
 const EXPLORE_STREAM: u64 = 0xe9_5100;
 #[cfg(feature = "train")]
 const SAMPLE_STREAM: u64 = 0x7a1e;
+/// RNG stream of each episode's world in a multi-world run.
+const WORLD_STREAM: u64 = 0x3041_0000;
 const CALIBRATION_STREAM: u64 = 0xca1_0000;
 
 /// A training configuration that cannot run, naming the field.
@@ -746,7 +748,8 @@ impl Recent {
 /// The checkpoint to continue: `resume` if it fits `world` and `cfg`, else
 /// a fresh network (seeded by `cfg.seed`) and optimiser.
 fn initial(
-    world: &World,
+    name: &str,
+    trained_for: objsearch_core::nn::format::TrainedFor<'_>,
     cfg: &TrainConfig,
     resume: Option<Checkpoint>,
 ) -> Result<Checkpoint, TrainError> {
@@ -755,11 +758,11 @@ fn initial(
             path: PathBuf::from("checkpoint"),
             source,
         })?;
-        if c.world != world.name || c.config.channels != cfg.channels {
+        if c.world != name || c.config.channels != cfg.channels {
             return Err(TrainError::Mismatch {
                 world: c.world,
                 channels: c.config.channels,
-                expected: world.name.clone(),
+                expected: name.to_string(),
                 expected_channels: cfg.channels,
             });
         }
@@ -768,9 +771,9 @@ fn initial(
     let variant =
         Variant::from_channels(cfg.channels).ok_or(ConfigError::Channels(cfg.channels))?;
     let mut online = FloatNet::new(variant, cfg.seed);
-    online.trained_for = Some(world.trained_for().into());
+    online.trained_for = Some(trained_for.into());
     Ok(Checkpoint {
-        world: world.name.clone(),
+        world: name.to_string(),
         config: cfg.clone(),
         episode: 0,
         steps: 0,
@@ -785,29 +788,41 @@ fn initial(
 }
 
 #[cfg(feature = "train")]
+/// The world of training episode `e` among `n` (0 for one world).
+pub fn episode_world(seed: u64, e: usize, n: usize) -> usize {
+    if n <= 1 {
+        return 0;
+    }
+    Rng::with_stream(seed, WORLD_STREAM + e as u64).below(n as u32) as usize
+}
+
+#[cfg(feature = "train")]
 /// Play training episodes `episodes` in parallel, each in its own
-/// environment on its own seed, with the frozen `net` at ε; in order.
+/// environment on its own seed and world ([`episode_world`]), with the
+/// frozen `net` at ε; in order, each with its world's index.
 fn collect(
-    world: &Arc<World>,
+    worlds: &[Arc<World>],
     env: &EnvConfig,
     net: &FloatNet,
     seed: u64,
     episodes: Range<usize>,
     epsilon: f32,
-) -> Result<Vec<Rollout>, EnvError> {
+) -> Result<Vec<(usize, Rollout)>, EnvError> {
     episodes
         .into_par_iter()
         .map(|e| {
+            let wi = episode_world(seed, e, worlds.len());
             let seed = episode_seed(seed, e);
-            let mut env = SearchEnv::new(world.clone(), env.clone());
+            let mut env = SearchEnv::new(worlds[wi].clone(), env.clone());
             let first = env.reset(seed)?;
-            rollout(
+            let r = rollout(
                 &mut env,
                 first,
                 net,
                 epsilon,
                 &mut Rng::with_stream(seed, EXPLORE_STREAM),
-            )
+            )?;
+            Ok((wi, r))
         })
         .collect()
 }
@@ -827,17 +842,45 @@ pub fn train<E>(
 where
     E: Into<Box<dyn std::error::Error + Send + Sync>>,
 {
+    let worlds = [Arc::new(world.clone())];
+    train_on(&worlds, &world.name, world.trained_for(), cfg, base, resume, save, progress)
+}
+
+#[cfg(feature = "train")]
+/// Train one network on several worlds (`name` in the checkpoint,
+/// `trained_for` recorded in the network): each episode plays on a world
+/// drawn from its seed ([`episode_world`]), with a training target drawn per
+/// episode. Replay is kept per world (`buffer / n` each, at least one
+/// batch), and each gradient step's batch comes from one world, drawn with
+/// probability proportional to its stored transitions, so that a batch is
+/// one grid size. With one world this is [`train`] exactly.
+#[allow(clippy::too_many_arguments)]
+pub fn train_on<E>(
+    worlds: &[Arc<World>],
+    name: &str,
+    trained_for: objsearch_core::nn::format::TrainedFor<'_>,
+    cfg: &TrainConfig,
+    base: &EpisodeConfig,
+    resume: Option<Checkpoint>,
+    save: &mut dyn FnMut(&Checkpoint) -> Result<(), E>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Checkpoint, TrainError>
+where
+    E: Into<Box<dyn std::error::Error + Send + Sync>>,
+{
     cfg.validate()?;
-    let mut ck = initial(world, cfg, resume)?;
+    if worlds.is_empty() {
+        return Err(TrainError::Config(ConfigError::Zero("worlds")));
+    }
+    let mut ck = initial(name, trained_for, cfg, resume)?;
     let (t0, wall0) = (std::time::Instant::now(), ck.wall_s);
-    let (w, h) = (world.grid.width() as usize, world.grid.height() as usize);
     let env = EnvConfig {
         episode: base.clone(),
         channels: cfg.channels,
         ..EnvConfig::default()
     };
-    let world = Arc::new(world.clone());
-    let mut replay = ReplayBuffer::new(cfg.buffer);
+    let per_world = (cfg.buffer / worlds.len()).max(cfg.batch);
+    let mut replay: Vec<ReplayBuffer> = worlds.iter().map(|_| ReplayBuffer::new(per_world)).collect();
     let mut sampler = Rng::with_stream(cfg.seed, SAMPLE_STREAM ^ ck.episode as u64);
     let mut recent = Recent::default();
     // New transitions not yet paid for with a training step.
@@ -846,24 +889,31 @@ where
         // Collect a few episodes with the online network, frozen.
         let episodes = ck.episode..(ck.episode + cfg.collect).min(cfg.episodes);
         let eps = cfg.epsilon(ck.episode);
-        let rollouts = collect(&world, &env, &ck.online, cfg.seed, episodes.clone(), eps)?;
+        let rollouts = collect(worlds, &env, &ck.online, cfg.seed, episodes.clone(), eps)?;
         ck.episode = episodes.end;
         // Store their transitions.
         let before = ck.transitions;
-        for r in rollouts {
+        for (wi, r) in rollouts {
             recent.push(&r);
             credit += r.transitions.len();
             ck.transitions += r.transitions.len() as u64;
-            r.transitions.into_iter().for_each(|t| replay.push(t));
+            r.transitions.into_iter().for_each(|t| replay[wi].push(t));
         }
-        if replay.len() < cfg.warmup {
+        let stored: usize = replay.iter().map(ReplayBuffer::len).sum();
+        if stored < cfg.warmup {
             credit = 0;
         }
         // Sample and update: one step per `train_every` new transitions.
         let mut losses = Vec::new();
         while credit >= cfg.train_every {
             credit -= cfg.train_every;
-            let batch = replay.sample(cfg.batch, &mut sampler);
+            let wi = if replay.len() == 1 {
+                0
+            } else {
+                pick_world(&replay, stored, &mut sampler)
+            };
+            let (w, h) = (worlds[wi].grid.width() as usize, worlds[wi].grid.height() as usize);
+            let batch = replay[wi].sample(cfg.batch, &mut sampler);
             let (online, adam) = (&mut ck.online, &mut ck.adam);
             losses.push(train_step(online, &ck.target, adam, &batch, w, h, cfg));
             ck.steps += 1;
@@ -899,6 +949,20 @@ where
         }
     }
     Ok(ck)
+}
+
+#[cfg(feature = "train")]
+/// A world with probability proportional to its stored transitions
+/// (`stored` in all), or the first non-empty one.
+fn pick_world(replay: &[ReplayBuffer], stored: usize, rng: &mut Rng) -> usize {
+    let mut r = rng.below(stored.max(1) as u32) as usize;
+    for (i, b) in replay.iter().enumerate() {
+        if r < b.len() {
+            return i;
+        }
+        r -= b.len();
+    }
+    replay.iter().position(|b| !b.is_empty()).unwrap_or(0)
 }
 
 /// Decision states for int8 calibration: greedy (ε = 0) episodes on the

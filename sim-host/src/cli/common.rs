@@ -190,6 +190,13 @@ pub enum MethodArg {
     /// BBDPS with `<weights>/<world>-geodesic5.float.json`.
     #[value(name = "bbdps-geodesic5-float")]
     BbdpsGeodesic5Float,
+    /// BBDPS with the general network `<weights>/general.bin` (int8),
+    /// trained on generated floor plans only.
+    #[value(name = "bbdps-general")]
+    BbdpsGeneral,
+    /// BBDPS with `<weights>/general.float.json`.
+    #[value(name = "bbdps-general-float")]
+    BbdpsGeneralFloat,
 }
 
 impl MethodArg {
@@ -207,6 +214,8 @@ impl MethodArg {
             MethodArg::BbdpsFloat => "bbdps-float",
             MethodArg::BbdpsGeodesic5 => "bbdps-geodesic5",
             MethodArg::BbdpsGeodesic5Float => "bbdps-geodesic5-float",
+            MethodArg::BbdpsGeneral => "bbdps-general",
+            MethodArg::BbdpsGeneralFloat => "bbdps-general-float",
         }
     }
 
@@ -221,7 +230,14 @@ impl MethodArg {
             MethodArg::BbdpsFloat => Some((Variant::Paper, true)),
             MethodArg::BbdpsGeodesic5 => Some((Variant::Geodesic, false)),
             MethodArg::BbdpsGeodesic5Float => Some((Variant::Geodesic, true)),
+            MethodArg::BbdpsGeneral => Some((Variant::Paper, false)),
+            MethodArg::BbdpsGeneralFloat => Some((Variant::Paper, true)),
         }
+    }
+
+    /// Whether this is the general network's method.
+    fn general(self) -> bool {
+        matches!(self, MethodArg::BbdpsGeneral | MethodArg::BbdpsGeneralFloat)
     }
 
     /// The core's policy.
@@ -249,6 +265,37 @@ impl MethodArg {
             } else {
                 store.int8_path(w, variant)
             };
+            // `bbdps` takes the world's own network when there is one, else
+            // the general network; `bbdps-general` always the general one.
+            let general_path = if float {
+                store.general_float_path(variant)
+            } else {
+                store.general_int8_path(variant)
+            };
+            let general = self.general() || (!path.exists() && general_path.exists());
+            if general {
+                if !general_path.exists() {
+                    bail!(
+                        "{}: no general network: train it with `scripts/train-general.sh`, or pick another --weights or --method",
+                        general_path.display()
+                    );
+                }
+                if !self.general() {
+                    eprintln!(
+                        "{} on {}: no {}; using the general network {}",
+                        self.name(),
+                        w.name,
+                        path.display(),
+                        general_path.display()
+                    );
+                }
+                nets.push(if float {
+                    HostNet::Float(Arc::new(store.load_general_float(variant)?))
+                } else {
+                    HostNet::Int8(Arc::new(store.load_general_int8(variant)?))
+                });
+                continue;
+            }
             if !path.exists() {
                 bail!(
                     "{}: no {} network for world {} (weights name {:?}): train one with \
@@ -259,6 +306,9 @@ impl MethodArg {
                     w.weights_name,
                     w.name
                 );
+            }
+            if self == MethodArg::Bbdps {
+                eprintln!("{} on {}: {}", self.name(), w.name, path.display());
             }
             nets.push(if float {
                 HostNet::Float(Arc::new(store.load_float(w, variant)?))

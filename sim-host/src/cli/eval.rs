@@ -131,11 +131,12 @@ fn methods_or_default(
         return asked;
     }
     let mut v = MethodArg::BASELINES.to_vec();
-    if ws.iter().all(|(w, _)| store.has_int8(w, Variant::Paper)) {
+    let general = store.general_int8_path(Variant::Paper).exists();
+    if general || ws.iter().all(|(w, _)| store.has_int8(w, Variant::Paper)) {
         v.push(MethodArg::Bbdps);
     } else {
         eprintln!(
-            "note: no {}/<world>.bin for every world; bbdps left out (run `objsearch train`)",
+            "note: no {}/<world>.bin for every world and no general.bin; bbdps left out (run `objsearch train`)",
             store.dir.display()
         );
     }

@@ -12,9 +12,14 @@ use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::files;
 use objsearch_sim::render::plot_png;
 use objsearch_sim::store::WeightsStore;
+use objsearch_core::nn::format::TrainedFor;
+use objsearch_sim::generate::{self, GenConfig};
+use objsearch_sim::quant::calibrate_general;
+use objsearch_sim::store::{GENERAL, GENERAL_TRAINED_FOR};
 use objsearch_sim::train::{self, Checkpoint, Progress, TrainConfig};
 use objsearch_sim::world::World;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -53,6 +58,21 @@ pub struct TrainArgs {
     /// Overwrite existing weights files in --weights.
     #[arg(long)]
     force: bool,
+    /// Train the general network (weights `general.bin`) on generated floor
+    /// plans `generated:<map-seed>` .. `generated:<map-seed + maps - 1>`
+    /// instead of --world.
+    #[arg(long)]
+    general: bool,
+    /// Generated maps to train the general network on.
+    #[arg(long, default_value_t = 64)]
+    maps: u64,
+    /// Seed of the first generated training map (keep clear of the seeds
+    /// used for evaluation).
+    #[arg(long, default_value_t = 1000)]
+    map_seed: u64,
+    /// Largest side of the generated training maps, cells.
+    #[arg(long, default_value_t = 64)]
+    max_side: usize,
     #[command(flatten)]
     common: Common,
 }
@@ -73,10 +93,13 @@ impl TrainArgs {
     }
 }
 
-/// The training loop, with a checkpoint written to `ck_path` whenever it
-/// asks and a progress bar. The only call site of `train::train`.
+/// The training loop on `worlds`, with a checkpoint written to `ck_path`
+/// whenever it asks and a progress bar. The only call site of the library's
+/// training loop.
 fn train_loop(
-    w: &World,
+    worlds: &[Arc<World>],
+    name: &str,
+    trained_for: TrainedFor<'_>,
     cfg: &TrainConfig,
     base: &EpisodeConfig,
     resume: Option<Checkpoint>,
@@ -103,27 +126,54 @@ fn train_loop(
             );
         }
     };
-    let ck =
-        train::train(w, cfg, base, resume, &mut save, &mut progress).map_err(anyhow::Error::msg)?;
+    let ck = train::train_on(worlds, name, trained_for, cfg, base, resume, &mut save, &mut progress)
+        .map_err(anyhow::Error::msg)?;
     bar.finish();
     Ok(ck)
 }
 
+/// The generated training maps of the general network.
+fn general_worlds(a: &TrainArgs) -> anyhow::Result<Vec<World>> {
+    let gen = GenConfig {
+        max_side: a.max_side,
+        ..GenConfig::default()
+    };
+    (0..a.maps)
+        .map(|i| Ok(generate::world(a.map_seed + i, &gen)?))
+        .collect()
+}
+
+/// Calibration maps of the general network: the first few training maps.
+const GENERAL_CALIBRATION_MAPS: usize = 8;
+
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common)?;
-    let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.core();
     let cfg = a.config();
     cfg.validate().map_err(anyhow::Error::msg)?;
+    let store = WeightsStore::new(&a.weights);
+    let worlds: Vec<World> = if a.general {
+        general_worlds(&a)?
+    } else {
+        vec![load_world(&a.world, &a.common.map_options())?]
+    };
+    let (name, trained_for, outputs) = if a.general {
+        let outs = [store.general_int8_path(v), store.general_float_path(v)];
+        (GENERAL.to_string(), GENERAL_TRAINED_FOR, outs)
+    } else {
+        let w = &worlds[0];
+        let outs = [store.int8_path(w, v), store.float_path(w, v)];
+        (w.name.clone(), w.trained_for(), outs)
+    };
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", w.name, v.name())));
-    let store = WeightsStore::new(&a.weights);
-    check_overwrite(&[store.int8_path(&w, v), store.float_path(&w, v)], a.force)?;
+        .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", worlds_label(&a, &worlds), v.name())));
+    check_overwrite(&outputs, a.force)?;
     files::create_dir_all(&out)?;
     let resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
-    let ck = train_loop(&w, &cfg, &base, resume, &out.join("checkpoint.json"))?;
+    let shared: Vec<Arc<World>> = worlds.iter().cloned().map(Arc::new).collect();
+    let ck = train_loop(&shared, &name, trained_for, &cfg, &base, resume, &out.join("checkpoint.json"))?;
     let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
     let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
     plot_png(
@@ -133,11 +183,21 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         320,
     )?;
     // int8 calibration on decisions of greedy episodes on the training targets.
-    let bin = store.export(&w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
-    let fl = store.write_float(&w, v, &ck.online)?;
+    let (bin, bytes, states, fl) = if a.general {
+        let maps = &worlds[..worlds.len().min(GENERAL_CALIBRATION_MAPS)];
+        let per_map = CALIBRATION_EPISODES.div_ceil(maps.len());
+        let (bytes, states) = calibrate_general(maps, &ck.online, per_map, a.seed, &base)?;
+        let (bin, fl) = store.write_general(v, &ck.online, &bytes)?;
+        (bin, bytes.len(), states, fl)
+    } else {
+        let w = &worlds[0];
+        let bin = store.export(w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
+        let fl = store.write_float(w, v, &ck.online)?;
+        (bin.path, bin.bytes, bin.calibration_states, fl)
+    };
     println!(
         "trained {} ({}) for {} episodes, {} decisions, {} steps, {} target syncs in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
-        w.name,
+        name,
         v.name(),
         ck.episode,
         ck.transitions,
@@ -145,10 +205,19 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         ck.syncs,
         ck.wall_s,
         curve_sr.last().copied().unwrap_or(0.0),
-        bin.path.display(),
-        bin.bytes,
-        bin.calibration_states,
+        bin.display(),
+        bytes,
+        states,
         fl.display()
     );
     Ok(())
+}
+
+/// `general` or the world's name, for the default output directory.
+fn worlds_label(a: &TrainArgs, worlds: &[World]) -> String {
+    if a.general {
+        GENERAL.to_string()
+    } else {
+        worlds[0].name.clone()
+    }
 }

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Reproduces the committed general BBDPS network (weights/general.bin and
+# weights/general.float.json): trained only on generated floor plans
+# generated:1000 .. generated:1199 (sides 15-64 cells), never on the
+# built-in worlds or any third-party map. Evaluation maps use other seeds.
+# Resumable: RESUME=1 continues from out/train/general-paper4/checkpoint.json.
+# Log: out/train/general-paper4.log. Writes into out/weights (copy to
+# weights/ after checking it: `objsearch weights`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -p objsearch-sim
+out=out/train/general-paper4
+args=(train --general --maps 200 --map-seed 1000 --max-side 64 --episodes "${EPISODES:-5000}" --seed 1 --train-every 8 --out "$out" --weights "${WEIGHTS:-out/weights}")
+if [ "${RESUME:-0}" = 1 ] && [ -f "$out/checkpoint.json" ]; then
+  args+=(--resume "$out/checkpoint.json")
+fi
+mkdir -p out/train
+/usr/bin/time -v ./target/release/objsearch "${args[@]}" > "$out.log" 2>&1

@@ -108,8 +108,43 @@ pub struct FloatNet {
     pub b: Vec<Vec<f32>>,
 }
 
-/// Largest activation of each layer's output (for int8 calibration).
-pub type ActivationMax = [f32; LAYERS];
+/// Largest activation of each layer's output, per output channel (for int8
+/// calibration: every channel gets its own scale).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActivationMax(pub Vec<Vec<f32>>);
+
+impl ActivationMax {
+    /// All zeros, shaped for a network of `channels` input channels.
+    pub fn zeros(channels: usize) -> Self {
+        Self::uniform(channels, 0.0)
+    }
+
+    /// Every channel of every layer at `v`.
+    pub fn uniform(channels: usize, v: f32) -> Self {
+        ActivationMax(
+            objsearch_core::nn::shapes(channels)
+                .iter()
+                .map(|s| vec![v; s.cout])
+                .collect(),
+        )
+    }
+
+    /// The largest over a layer's channels.
+    pub fn layer(&self, l: usize) -> f32 {
+        self.0
+            .get(l)
+            .map_or(0.0, |c| c.iter().fold(0.0f32, |m, &v| m.max(v)))
+    }
+
+    /// Channel-wise maximum with `other` (same shape).
+    pub fn merge(&mut self, other: &ActivationMax) {
+        for (a, b) in self.0.iter_mut().zip(&other.0) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x = x.max(*y);
+            }
+        }
+    }
+}
 
 impl FloatNet {
     /// He-uniform initialisation from `seed`.
@@ -195,9 +230,13 @@ impl FloatNet {
                 }
             }
         }
+        // Per-channel maxima of a layer's output, laid out `[channel][plane]`.
         let mut note = |l: usize, v: &[f32]| {
             if let Some(s) = stats.as_deref_mut() {
-                s[l] = v.iter().fold(s[l], |m, &a| m.max(a));
+                let per = v.len() / s.0[l].len().max(1);
+                for (m, chunk) in s.0[l].iter_mut().zip(v.chunks(per.max(1))) {
+                    *m = chunk.iter().fold(*m, |m, &a| m.max(a));
+                }
             }
         };
         let a0 = conv3x3_f32(&x, self.channels, he, we, &self.w[0], &self.b[0], C0, 1);
@@ -220,7 +259,7 @@ impl FloatNet {
         let half = hw * hh;
         let mut q = vec![0.0f32; n];
         let mut f = [0.0f32; C0 + CM];
-        let mut h6max = 0.0f32;
+        let mut h6max = [0.0f32; objsearch_core::nn::CH];
         for r in 0..height {
             for c in 0..width {
                 for ch in 0..C0 {
@@ -237,15 +276,17 @@ impl FloatNet {
                         acc += wi * xi;
                     }
                     let a = acc.max(0.0);
-                    h6max = h6max.max(a);
+                    h6max[o] = h6max[o].max(a);
                     out += self.w[7][o] * a;
                 }
                 q[r * width + c] = out;
             }
         }
         if let Some(s) = stats {
-            s[6] = s[6].max(h6max);
-            s[7] = s[7].max(q.iter().fold(0.0f32, |m, &v| m.max(v.abs())));
+            for (m, v) in s.0[6].iter_mut().zip(h6max) {
+                *m = m.max(v);
+            }
+            s.0[7][0] = s.0[7][0].max(q.iter().fold(0.0f32, |m, &v| m.max(v.abs())));
         }
         q
     }

@@ -60,7 +60,7 @@ pub fn activation_ranges(
     width: usize,
     height: usize,
 ) -> ActivationMax {
-    let mut m = [0.0f32; LAYERS];
+    let mut m = ActivationMax::zeros(net.channels);
     for s in states {
         net.forward(s, width, height, Some(&mut m));
     }
@@ -79,18 +79,22 @@ pub fn quantize(
     let sh = shapes(net.channels);
     let s_in = 1.0f64 / 255.0;
     let floor = 1e-6f64;
-    let mut out_scale = [0f64; LAYERS];
-    for l in 0..LAYERS - 1 {
-        out_scale[l] = (ranges[l] as f64).max(floor) / 127.0;
+    if ranges.0.len() != LAYERS || ranges.0.iter().zip(&sh).any(|(r, s)| r.len() != s.cout) {
+        return Err(QuantError::Network("activation ranges do not have the network's shape".into()));
     }
-    let shared = out_scale[0].max(out_scale[5]);
-    out_scale[0] = shared;
-    out_scale[5] = shared;
-    let in_scale = |l: usize| -> f64 {
+    // Per layer and output channel: the activation scale (ReLU outputs in
+    // [0, 127]). A channel's scale is folded into the next layer's weights
+    // for that input channel, so the engine needs nothing per channel but
+    // the requantisation multipliers it already has.
+    let out_ch: Vec<Vec<f64>> = (0..LAYERS - 1)
+        .map(|l| ranges.0[l].iter().map(|&r| (r as f64).max(floor) / 127.0).collect())
+        .collect();
+    let in_ch = |l: usize| -> Vec<f64> {
         match l {
-            0 => s_in,
-            6 => shared,
-            _ => out_scale[l - 1],
+            0 => vec![s_in; sh[0].cin],
+            // The head reads layer 0's output and layer 5's, concatenated.
+            6 => out_ch[0].iter().chain(&out_ch[5]).copied().collect(),
+            _ => out_ch[l - 1].clone(),
         }
     };
     // Per layer: weights, biases, multipliers, shifts (as file bytes).
@@ -99,20 +103,27 @@ pub fn quantize(
     let mut q_scale = 1.0f64;
     for (l, s) in sh.iter().enumerate() {
         let per = s.cin * s.k * s.k;
+        let taps = s.k * s.k;
+        let s_in_l = in_ch(l);
         let (mut wq, mut bq, mut mq, mut sq) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for o in 0..s.cout {
-            let w = &net.w[l][o * per..(o + 1) * per];
-            let sw = (w.iter().fold(0.0f32, |m, x| m.max(x.abs())) as f64).max(1e-12) / 127.0;
-            for &x in w {
-                wq.push(((x as f64 / sw).round().clamp(-127.0, 127.0) as i8) as u8);
+            // The weights times their input's scale: int8 weights at one
+            // scale per output channel against integer inputs.
+            let w: Vec<f64> = net.w[l][o * per..(o + 1) * per]
+                .iter()
+                .enumerate()
+                .map(|(j, &x)| x as f64 * s_in_l[j / taps])
+                .collect();
+            let acc_scale = w.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-30) / 127.0;
+            for &x in &w {
+                wq.push(((x / acc_scale).round().clamp(-127.0, 127.0) as i8) as u8);
             }
-            let acc_scale = in_scale(l) * sw;
             let b = (net.b[l][o] as f64 / acc_scale)
                 .round()
                 .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
             bq.extend_from_slice(&b.to_le_bytes());
             if l + 1 < LAYERS {
-                let (m, shift) = quantize_multiplier(acc_scale / out_scale[l]).ok_or(
+                let (m, shift) = quantize_multiplier(acc_scale / out_ch[l][o]).ok_or(
                     QuantError::Multiplier {
                         layer: l,
                         channel: o,
@@ -127,6 +138,12 @@ pub fn quantize(
             }
         }
         bufs.push((wq, bq, mq, sq));
+    }
+    // The file's per-layer scales: the largest channel's (informational
+    // but the last, which turns accumulators into Q values).
+    let mut out_scale = [0f64; LAYERS];
+    for l in 0..LAYERS - 1 {
+        out_scale[l] = out_ch[l].iter().fold(floor / 127.0, |m, &v| m.max(v));
     }
     out_scale[LAYERS - 1] = q_scale;
     let layers: [LayerRecord<'_>; LAYERS] = std::array::from_fn(|l| LayerRecord {
@@ -476,14 +493,12 @@ pub fn calibrate_general(
     seed: u64,
     base: &EpisodeConfig,
 ) -> Result<(Vec<u8>, usize), QuantError> {
-    let mut ranges = [0.0f32; LAYERS];
+    let mut ranges = ActivationMax::zeros(net.channels);
     let mut n = 0;
     for (i, w) in worlds.iter().enumerate() {
         let states = crate::train::decision_states(w, net, episodes, seed ^ EXPORT_SEED ^ (i as u64) << 20, base)?;
         let r = activation_ranges(net, &states, w.grid.width() as usize, w.grid.height() as usize);
-        for (a, b) in ranges.iter_mut().zip(r) {
-            *a = a.max(b);
-        }
+        ranges.merge(&r);
         n += states.len();
     }
     Ok((quantize(net, &ranges, crate::store::GENERAL_TRAINED_FOR)?, n))

@@ -372,7 +372,6 @@ mod tests {
     use super::*;
     use crate::quant::quantize;
     use crate::world::{apartment, office};
-    use objsearch_core::nn::LAYERS;
 
     fn temp_store(tag: &str) -> WeightsStore {
         WeightsStore::new(
@@ -381,7 +380,7 @@ mod tests {
     }
 
     fn int8_bytes(net: &FloatNet, world: &World) -> Vec<u8> {
-        quantize(net, &[1.0; LAYERS], world.trained_for()).unwrap()
+        quantize(net, &crate::qnet::ActivationMax::uniform(net.channels, 1.0), world.trained_for()).unwrap()
     }
 
     #[test]

@@ -29,13 +29,16 @@
 //! bytes themselves (as unsigned 0–255, input scale 1/255) by layer 0's int8
 //! weights, so the input is not quantised a second time.
 //!
-//! **Quantisation** (TFLite int8 style): symmetric per-output-channel int8
-//! weights, int32 biases at scale `s_in · s_w[o]`, per-tensor activation
-//! scales (ReLU outputs in `[0, 127]`), and requantisation by an integer
-//! multiplier `m ∈ [2^30, 2^31)` and right shift: `y = (acc · m + 2^(s-1)) >>
-//! s`. Layer 0's and layer 5's outputs share one scale so that the concat is
-//! free. The last layer's i32 accumulators are the Q values (times a scale).
-//! No float is touched between the input and the final accumulators.
+//! **Quantisation** (TFLite int8 style): symmetric int8 weights, int32
+//! biases, ReLU outputs in `[0, 127]`, and requantisation by an integer
+//! multiplier `m ∈ [2^30, 2^31)` and right shift per output channel:
+//! `y = (acc · m + 2^(s-1)) >> s`. Activation scales are **per channel**:
+//! the host's quantiser folds each input channel's scale into the next
+//! layer's weights (`w'[o][i] = w[o][i] · s_in[i]`, then one int8 scale per
+//! output channel), so the engine runs exactly as with per-tensor scales,
+//! and the concat of layer 0's and layer 5's outputs is free whatever their
+//! scales. The last layer's i32 accumulators are the Q values (times a
+//! scale). No float is touched between the input and the final accumulators.
 
 /// Channels after layer 0.
 pub const C0: usize = 8;

@@ -73,6 +73,7 @@ fn main() {
     let mut scratch = vec![0i8; scratch_len(net.channels, w, h, w * h)];
     let mut acc = vec![0i32; w * h];
     let (mut agree_w, mut agree_8, mut n) = (0, 0, 0);
+    let mut gaps = Vec::new();
     for s in &samples {
         if s.admissible.len() < 2 {
             continue;
@@ -84,8 +85,16 @@ fn main() {
         q8.forward(&s.state, w, h, &mut scratch, &mut acc).unwrap();
         let top = arg(&|c| qf[c] as f64);
         agree_w += (arg(&|c| qw[c] as f64) == top) as usize;
-        agree_8 += (arg(&|c| acc[c] as f64) == top) as usize;
+        let top8 = arg(&|c| acc[c] as f64);
+        agree_8 += (top8 == top) as usize;
+        if top8 != top {
+            let (a, b) = (top.unwrap() as usize, top8.unwrap() as usize);
+            let (lo, hi) = s.admissible.iter().fold((f64::MAX, f64::MIN), |(l, h), &c| (l.min(qf[c as usize] as f64), h.max(qf[c as usize] as f64)));
+            let ties = s.admissible.iter().filter(|&&c| acc[c as usize] == acc[b]).count();
+            gaps.push(format!("{:.1e}/{:.1e} int-ties {ties} n {}", qf[a] as f64 - qf[b] as f64, hi - lo, s.admissible.len()));
+        }
     }
+    println!("float gap / range of disagreements: {}", gaps.join("; "));
     println!(
         "{}: {n} states with 2+ goals; top-1 vs float: int8 weights only {:.4}, int8 engine {:.4}",
         world.name,

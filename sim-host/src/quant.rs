@@ -341,11 +341,13 @@ impl QuantReport {
 }
 
 /// Run the check: load `<dir>/<name>.float.json` and `<dir>/<name>.bin` per
-/// world (named as in [`crate::store`]), sample states, compare, and evaluate
-/// both.
+/// world (named as in [`crate::store`]; with `general`, the general network
+/// for every world), sample states, compare, and evaluate both.
+#[allow(clippy::too_many_arguments)]
 pub fn quant_check(
     worlds: &[(World, u8)],
     variant: Variant,
+    general: bool,
     dir: &Path,
     sample_episodes: usize,
     episodes: usize,
@@ -356,8 +358,13 @@ pub fn quant_check(
     let mut floats = Vec::new();
     let mut int8s = Vec::new();
     for (w, _) in worlds {
-        floats.push(Arc::new(store.load_float(w, variant)?));
-        int8s.push(store.load_int8(w, variant)?);
+        if general {
+            floats.push(Arc::new(store.load_general_float(variant)?));
+            int8s.push(store.load_general_int8(variant)?);
+        } else {
+            floats.push(Arc::new(store.load_float(w, variant)?));
+            int8s.push(store.load_int8(w, variant)?);
+        }
     }
     // Sample on a seed stream apart from the eval's.
     let samples = sample_states(worlds, &floats, sample_episodes, seed ^ 0x9a11, base)?;
@@ -378,7 +385,7 @@ pub fn quant_check(
     let overall = overall_agreement(&agreement);
     let eval = float_vs_int8_eval(worlds, &floats, &int8s, episodes, seed, base)?;
     Ok(QuantReport {
-        variant: variant.name().to_string(),
+        variant: if general { "general".to_string() } else { variant.name().to_string() },
         top1_goal_met: overall.top1 >= 0.995,
         sr_goal_met: eval
             .iter()

@@ -384,6 +384,28 @@ mod tests {
     }
 
     #[test]
+    fn the_general_network_round_trips_and_a_per_world_one_is_refused_as_it() {
+        let store = temp_store("general");
+        let mut net = FloatNet::new(Variant::Paper, 3);
+        net.trained_for = Some(GENERAL_TRAINED_FOR.into());
+        let ranges = crate::qnet::ActivationMax::uniform(net.channels, 1.0);
+        let bytes = quantize(&net, &ranges, GENERAL_TRAINED_FOR).unwrap();
+        let (bin, fl) = store.write_general(Variant::Paper, &net, &bytes).unwrap();
+        assert!(bin.ends_with("general.bin") && fl.ends_with("general.float.json"));
+        assert_eq!(store.load_general_int8(Variant::Paper).unwrap().trained_for(), GENERAL_TRAINED_FOR);
+        assert_eq!(store.load_general_float(Variant::Paper).unwrap(), net);
+        // The office's network is not the general one, under either name.
+        let o = office();
+        let office_bytes = int8_bytes(&net, &o);
+        let e = store.write_general(Variant::Paper, &net, &office_bytes).unwrap_err();
+        assert!(e.to_string().contains("field `trained_for`"), "{e}");
+        std::fs::write(store.general_int8_path(Variant::Paper), &office_bytes).unwrap();
+        let e = store.load_general_int8(Variant::Paper).unwrap_err();
+        assert!(e.to_string().contains("not the general network"), "{e}");
+        let _ = std::fs::remove_dir_all(&store.dir);
+    }
+
+    #[test]
     fn names_follow_the_core_rule() {
         let s = WeightsStore::new("w");
         assert_eq!(

@@ -335,15 +335,26 @@ pub enum VariantArg {
     /// Four channels plus the geodesic distance to the robot.
     #[value(name = "geodesic5")]
     Geodesic5,
+    /// The general network (paper4 inputs, `general.bin`), for quant-check.
+    #[value(name = "general")]
+    General,
 }
 
 impl VariantArg {
-    /// The core's variant.
+    /// The core's variant (the general network reads the paper's four).
     pub fn core(self) -> Variant {
         match self {
-            VariantArg::Paper4 => Variant::Paper,
+            VariantArg::Paper4 | VariantArg::General => Variant::Paper,
             VariantArg::Geodesic5 => Variant::Geodesic,
         }
+    }
+
+    /// Refuse `general` where a per-world variant is meant.
+    pub fn per_world(self, command: &str) -> anyhow::Result<Variant> {
+        if self == VariantArg::General {
+            bail!("{command} --variant general: the general network is trained with `objsearch train --general`");
+        }
+        Ok(self.core())
     }
 }
 

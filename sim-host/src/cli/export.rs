@@ -42,7 +42,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     }
     let base = episode_config(&a.common)?;
     let w = load_world(&a.world, &a.common.map_options())?;
-    let v = a.variant.core();
+    let v = a.variant.per_world("export")?;
     let out = WeightsStore::new(a.out);
     check_overwrite(&[out.int8_path(&w, v)], a.force)?;
     let net = WeightsStore::new(a.weights).load_float(&w, v)?;

@@ -47,6 +47,7 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
     let report = quant_check(
         &ws,
         v,
+        a.variant == VariantArg::General,
         &a.weights,
         a.sample_episodes,
         a.episodes,

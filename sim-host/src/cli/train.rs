@@ -148,7 +148,7 @@ const GENERAL_CALIBRATION_MAPS: usize = 8;
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common)?;
-    let v = a.variant.core();
+    let v = a.variant.per_world("train")?;
     let cfg = a.config();
     cfg.validate().map_err(anyhow::Error::msg)?;
     let store = WeightsStore::new(&a.weights);

@@ -9,10 +9,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p objsearch-sim
-out=out/train/general-paper4
-args=(train --general --maps 200 --map-seed 1000 --max-side 64 --episodes "${EPISODES:-5000}" --seed 1 --train-every 8 --out "$out" --weights "${WEIGHTS:-out/weights}")
+# Defaults reproduce the committed net; MAPS, MAX_SIDE, EPISODES, EVERY and
+# OUT override them for experiments (e.g. the larger run in the README).
+out=${OUT:-out/train/general-paper4}
+args=(train --general --maps "${MAPS:-200}" --map-seed 1000 --max-side "${MAX_SIDE:-64}" --episodes "${EPISODES:-5000}" --seed 1 --train-every "${EVERY:-8}" --out "$out" --weights "${WEIGHTS:-out/weights}")
 if [ "${RESUME:-0}" = 1 ] && [ -f "$out/checkpoint.json" ]; then
   args+=(--resume "$out/checkpoint.json")
 fi
 mkdir -p out/train
-/usr/bin/time -v ./target/release/objsearch "${args[@]}" > "$out.log" 2>&1
+/usr/bin/time -v ./target/release/objsearch "${args[@]}" >> "$out.log" 2>&1

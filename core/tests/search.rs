@@ -346,10 +346,12 @@ fn bbums_readings_weigh_a_high_posterior_cell_as_their_formulas_say() {
     let right = 1 - left;
     let mut b = Bbums::<M>::new(BbumsWeights::RATIO);
     b.utilities(&ctx, &mut u);
-    let sums: Vec<(f32, f32)> = (0..2).map(|m| {
-        let (h, p, _) = b.summary(m).unwrap();
-        (h, p)
-    }).collect();
+    let sums: Vec<(f32, f32)> = (0..2)
+        .map(|m| {
+            let (h, p, _) = b.summary(m).unwrap();
+            (h, p)
+        })
+        .collect();
     let h = |m: usize| sums[m].0;
     let p = |m: usize| sums[m].1;
     let p_hi = p(left).max(p(right));
@@ -363,7 +365,11 @@ fn bbums_readings_weigh_a_high_posterior_cell_as_their_formulas_say() {
     for (m, o) in [(left, right), (right, left)] {
         let top = |f: &dyn Fn(usize) -> f32| if f(m) > f(o) { 1.0 } else { 0.0 };
         let want = 0.5 + 0.4 * top(&h) + 0.1 * top(&p);
-        assert!((u[m] - want).abs() < 1e-6, "min-max {m}: {} vs {want}", u[m]);
+        assert!(
+            (u[m] - want).abs() < 1e-6,
+            "min-max {m}: {} vs {want}",
+            u[m]
+        );
     }
 }
 

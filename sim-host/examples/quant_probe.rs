@@ -13,7 +13,8 @@ use std::sync::Arc;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let world = World::builtin(args.get(1).map_or("apartment", |s| s.as_str())).expect("office or apartment");
+    let world = World::builtin(args.get(1).map_or("apartment", |s| s.as_str()))
+        .expect("office or apartment");
     let dir = args.get(2).map_or("weights", |s| s.as_str());
     let store = WeightsStore::new(dir);
     let net = store.load_float(&world, Variant::Paper).unwrap();
@@ -28,20 +29,28 @@ fn main() {
     let sh = shapes(net.channels);
     let mut wq = net.clone();
     let s_in = |l: usize| -> Vec<f64> {
-        let ch = |l: usize| ranges.0[l].iter().map(|&r| (r as f64).max(1e-6) / 127.0).collect::<Vec<f64>>();
+        let ch = |l: usize| {
+            ranges.0[l]
+                .iter()
+                .map(|&r| (r as f64).max(1e-6) / 127.0)
+                .collect::<Vec<f64>>()
+        };
         match l {
             0 => vec![1.0 / 255.0; sh[0].cin],
             6 => ch(0).into_iter().chain(ch(5)).collect(),
             _ => ch(l - 1),
         }
     };
-    for l in 0..LAYERS {
-        let s = sh[l];
+    for (l, &s) in sh.iter().enumerate() {
         let per = s.cin * s.k * s.k;
         let si = s_in(l);
         for o in 0..s.cout {
             let blk = &mut wq.w[l][o * per..(o + 1) * per];
-            let eff: Vec<f64> = blk.iter().enumerate().map(|(j, &x)| x as f64 * si[j / (s.k * s.k)]).collect();
+            let eff: Vec<f64> = blk
+                .iter()
+                .enumerate()
+                .map(|(j, &x)| x as f64 * si[j / (s.k * s.k)])
+                .collect();
             let sc = eff.iter().fold(0.0f64, |m, x| m.max(x.abs())) / 127.0;
             for (j, x) in blk.iter_mut().enumerate() {
                 *x = ((eff[j] / sc).round() * sc / si[j / (s.k * s.k)]) as f32;
@@ -60,7 +69,12 @@ fn main() {
                 continue;
             }
             m += 1;
-            let arg = |q: &dyn Fn(usize) -> f64| s.admissible.iter().copied().max_by(|&a, &b| q(a as usize).total_cmp(&q(b as usize)));
+            let arg = |q: &dyn Fn(usize) -> f64| {
+                s.admissible
+                    .iter()
+                    .copied()
+                    .max_by(|&a, &b| q(a as usize).total_cmp(&q(b as usize)))
+            };
             let qf = net.forward(&s.state, w, h, None);
             let qo = one.forward(&s.state, w, h, None);
             agree += (arg(&|c| qf[c] as f64) == arg(&|c| qo[c] as f64)) as usize;
@@ -79,7 +93,12 @@ fn main() {
             continue;
         }
         n += 1;
-        let arg = |q: &dyn Fn(usize) -> f64| s.admissible.iter().copied().max_by(|&a, &b| q(a as usize).total_cmp(&q(b as usize)));
+        let arg = |q: &dyn Fn(usize) -> f64| {
+            s.admissible
+                .iter()
+                .copied()
+                .max_by(|&a, &b| q(a as usize).total_cmp(&q(b as usize)))
+        };
         let qf = net.forward(&s.state, w, h, None);
         let qw = wq.forward(&s.state, w, h, None);
         q8.forward(&s.state, w, h, &mut scratch, &mut acc).unwrap();
@@ -89,9 +108,23 @@ fn main() {
         agree_8 += (top8 == top) as usize;
         if top8 != top {
             let (a, b) = (top.unwrap() as usize, top8.unwrap() as usize);
-            let (lo, hi) = s.admissible.iter().fold((f64::MAX, f64::MIN), |(l, h), &c| (l.min(qf[c as usize] as f64), h.max(qf[c as usize] as f64)));
-            let ties = s.admissible.iter().filter(|&&c| acc[c as usize] == acc[b]).count();
-            gaps.push(format!("{:.1e}/{:.1e} int-ties {ties} n {}", qf[a] as f64 - qf[b] as f64, hi - lo, s.admissible.len()));
+            let (lo, hi) = s
+                .admissible
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), &c| {
+                    (l.min(qf[c as usize] as f64), h.max(qf[c as usize] as f64))
+                });
+            let ties = s
+                .admissible
+                .iter()
+                .filter(|&&c| acc[c as usize] == acc[b])
+                .count();
+            gaps.push(format!(
+                "{:.1e}/{:.1e} int-ties {ties} n {}",
+                qf[a] as f64 - qf[b] as f64,
+                hi - lo,
+                s.admissible.len()
+            ));
         }
     }
     println!("float gap / range of disagreements: {}", gaps.join("; "));

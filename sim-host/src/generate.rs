@@ -128,30 +128,84 @@ pub enum RoomKind {
 /// is in such a room (tracked classes and distractors alike).
 pub fn class_weights(kind: RoomKind) -> &'static [(&'static str, u32)] {
     match kind {
-        RoomKind::Bathroom => &[("toilet", 10), ("sink", 6), ("bottle", 3), ("potted plant", 1), ("cup", 1)],
+        RoomKind::Bathroom => &[
+            ("toilet", 10),
+            ("sink", 6),
+            ("bottle", 3),
+            ("potted plant", 1),
+            ("cup", 1),
+        ],
         RoomKind::Bedroom => &[
-            ("bed", 8), ("teddy bear", 5), ("laptop", 3), ("tv", 2), ("book", 4), ("clock", 2),
-            ("chair", 2), ("potted plant", 1), ("backpack", 2),
+            ("bed", 8),
+            ("teddy bear", 5),
+            ("laptop", 3),
+            ("tv", 2),
+            ("book", 4),
+            ("clock", 2),
+            ("chair", 2),
+            ("potted plant", 1),
+            ("backpack", 2),
         ],
         RoomKind::Living => &[
-            ("couch", 8), ("tv", 6), ("potted plant", 4), ("remote", 3), ("book", 3), ("vase", 3),
-            ("clock", 2), ("chair", 3), ("laptop", 1), ("teddy bear", 1),
+            ("couch", 8),
+            ("tv", 6),
+            ("potted plant", 4),
+            ("remote", 3),
+            ("book", 3),
+            ("vase", 3),
+            ("clock", 2),
+            ("chair", 3),
+            ("laptop", 1),
+            ("teddy bear", 1),
         ],
         RoomKind::Kitchen => &[
-            ("refrigerator", 5), ("microwave", 4), ("oven", 3), ("sink", 4), ("cup", 5),
-            ("bottle", 4), ("dining table", 3), ("chair", 3), ("potted plant", 1), ("tv", 1),
+            ("refrigerator", 5),
+            ("microwave", 4),
+            ("oven", 3),
+            ("sink", 4),
+            ("cup", 5),
+            ("bottle", 4),
+            ("dining table", 3),
+            ("chair", 3),
+            ("potted plant", 1),
+            ("tv", 1),
         ],
         RoomKind::Office => &[
-            ("laptop", 6), ("keyboard", 5), ("mouse", 4), ("chair", 5), ("book", 3), ("cup", 3),
-            ("tv", 2), ("potted plant", 2), ("cell phone", 2), ("clock", 1),
+            ("laptop", 6),
+            ("keyboard", 5),
+            ("mouse", 4),
+            ("chair", 5),
+            ("book", 3),
+            ("cup", 3),
+            ("tv", 2),
+            ("potted plant", 2),
+            ("cell phone", 2),
+            ("clock", 1),
         ],
         RoomKind::Meeting => &[
-            ("tv", 5), ("chair", 6), ("dining table", 3), ("laptop", 3), ("cup", 3),
-            ("potted plant", 2), ("bottle", 2), ("clock", 1),
+            ("tv", 5),
+            ("chair", 6),
+            ("dining table", 3),
+            ("laptop", 3),
+            ("cup", 3),
+            ("potted plant", 2),
+            ("bottle", 2),
+            ("clock", 1),
         ],
-        RoomKind::Corridor => &[("potted plant", 3), ("clock", 1), ("umbrella", 1), ("backpack", 1), ("chair", 1)],
+        RoomKind::Corridor => &[
+            ("potted plant", 3),
+            ("clock", 1),
+            ("umbrella", 1),
+            ("backpack", 1),
+            ("chair", 1),
+        ],
         RoomKind::Storage => &[
-            ("book", 3), ("bottle", 2), ("backpack", 2), ("umbrella", 2), ("teddy bear", 1), ("vase", 1),
+            ("book", 3),
+            ("bottle", 2),
+            ("backpack", 2),
+            ("umbrella", 2),
+            ("teddy bear", 1),
+            ("vase", 1),
         ],
     }
 }
@@ -221,7 +275,10 @@ pub fn generate(seed: u64, cfg: &GenConfig) -> Result<Floor, GenError> {
         )));
     }
     if !(0.05..=1.0).contains(&cfg.resolution) {
-        return Err(GenError::Config(format!("resolution {} is not in 0.05..1 m", cfg.resolution)));
+        return Err(GenError::Config(format!(
+            "resolution {} is not in 0.05..1 m",
+            cfg.resolution
+        )));
     }
     for attempt in 0..ATTEMPTS {
         let mut rng = Rng::with_stream(seed, GEN_STREAM + attempt);
@@ -303,8 +360,11 @@ pub fn write(floor: &Floor, dir: &Path) -> Result<Written, GenError> {
     let stem = &floor.name;
     let yaml = dir.join(format!("{stem}.yaml"));
     let pgm = dir.join(format!("{stem}.pgm"));
-    let mut img = format!("P5\n# objsearch generate, seed {}\n{} {}\n255\n", floor.seed, floor.width, floor.height)
-        .into_bytes();
+    let mut img = format!(
+        "P5\n# objsearch generate, seed {}\n{} {}\n255\n",
+        floor.seed, floor.width, floor.height
+    )
+    .into_bytes();
     for y in (0..floor.height).rev() {
         for x in 0..floor.width {
             img.push(match floor.cells[y * floor.width + x] {
@@ -366,7 +426,10 @@ pub fn preview(floor: &Floor, path: &Path) -> Result<(), GenError> {
     }
     let eval = coco_id(&floor.objects.eval_target);
     for o in &floor.objects.objects {
-        let (x, y) = ((o.x / floor.resolution) as usize, (o.y / floor.resolution) as usize);
+        let (x, y) = (
+            (o.x / floor.resolution) as usize,
+            (o.y / floor.resolution) as usize,
+        );
         if x < w && y < h {
             let id = coco_id(&o.class);
             colour[y * w + x] = if id == eval {
@@ -423,11 +486,17 @@ impl Plan {
         }
         // An L-shape: a corner cut away.
         if w >= 30 && h >= 30 && rng.unit() < 0.35 {
-            let (cw, ch) = (w / 3 + rng.below((w / 6) as u32) as usize, h / 3 + rng.below((h / 6) as u32) as usize);
+            let (cw, ch) = (
+                w / 3 + rng.below((w / 6) as u32) as usize,
+                h / 3 + rng.below((h / 6) as u32) as usize,
+            );
             let (right, top) = (rng.below(2) == 1, rng.below(2) == 1);
             for y in 0..ch {
                 for x in 0..cw {
-                    let (x, y) = (if right { w - 1 - x } else { x }, if top { h - 1 - y } else { y });
+                    let (x, y) = (
+                        if right { w - 1 - x } else { x },
+                        if top { h - 1 - y } else { y },
+                    );
                     inside[y * w + x] = false;
                 }
             }
@@ -438,8 +507,16 @@ impl Plan {
                 if !inside[y * w + x] {
                     continue;
                 }
-                let edge = neighbours8(w, h, x, y).any(|j| !inside[j]) || x == 0 || y == 0 || x == w - 1 || y == h - 1;
-                cells[y * w + x] = if edge { CellState::Occupied } else { CellState::Free };
+                let edge = neighbours8(w, h, x, y).any(|j| !inside[j])
+                    || x == 0
+                    || y == 0
+                    || x == w - 1
+                    || y == h - 1;
+                cells[y * w + x] = if edge {
+                    CellState::Occupied
+                } else {
+                    CellState::Free
+                };
             }
         }
         let mut plan = Plan {
@@ -451,7 +528,12 @@ impl Plan {
             furniture: Vec::new(),
             doors: Vec::new(),
         };
-        let interior = Rect { x0: 2, y0: 2, x1: w - 3, y1: h - 3 };
+        let interior = Rect {
+            x0: 2,
+            y0: 2,
+            x1: w - 3,
+            y1: h - 3,
+        };
         let corridor = interior.w().max(interior.h()) >= 36 && rng.unit() < 0.7;
         plan.split(interior, corridor, rng);
         // Label the free cells by room, and drop rooms with no free cell.
@@ -484,16 +566,37 @@ impl Plan {
             let cw = 3 + rng.below(2) as usize;
             if len >= 2 * MIN_ROOM + cw + 2 {
                 // Walls at a and a + cw + 1; the corridor between them.
-                let a = r_start(r, vertical) + MIN_ROOM + rng.below((len - 2 * MIN_ROOM - cw - 1) as u32) as usize;
+                let a = r_start(r, vertical)
+                    + MIN_ROOM
+                    + rng.below((len - 2 * MIN_ROOM - cw - 1) as u32) as usize;
                 let b = a + cw + 1;
                 self.wall(r, vertical, a);
                 self.wall(r, vertical, b);
                 let (lo, mid, hi) = if vertical {
-                    (Rect { x1: a - 1, ..r }, Rect { x0: a + 1, x1: b - 1, ..r }, Rect { x0: b + 1, ..r })
+                    (
+                        Rect { x1: a - 1, ..r },
+                        Rect {
+                            x0: a + 1,
+                            x1: b - 1,
+                            ..r
+                        },
+                        Rect { x0: b + 1, ..r },
+                    )
                 } else {
-                    (Rect { y1: a - 1, ..r }, Rect { y0: a + 1, y1: b - 1, ..r }, Rect { y0: b + 1, ..r })
+                    (
+                        Rect { y1: a - 1, ..r },
+                        Rect {
+                            y0: a + 1,
+                            y1: b - 1,
+                            ..r
+                        },
+                        Rect { y0: b + 1, ..r },
+                    )
                 };
-                self.rooms.push(Room { rect: mid, kind: RoomKind::Corridor });
+                self.rooms.push(Room {
+                    rect: mid,
+                    kind: RoomKind::Corridor,
+                });
                 self.split(lo, false, rng);
                 self.split(hi, false, rng);
                 return;
@@ -600,7 +703,11 @@ impl Plan {
         let w = self.w;
         let step = if vertical { w } else { 1 };
         let is_site = |p: &Plan, i: usize| {
-            let (a, b) = if vertical { (i - 1, i + 1) } else { (i - w, i + w) };
+            let (a, b) = if vertical {
+                (i - 1, i + 1)
+            } else {
+                (i - w, i + w)
+            };
             p.cells[i] == CellState::Occupied && {
                 let (la, lb) = (p.label[a], p.label[b]);
                 (la.min(lb), la.max(lb)) == pair
@@ -660,7 +767,10 @@ impl Plan {
     /// Set `cells` to `state` if they are all free, off the doors' fronts,
     /// and the free space stays connected; else leave the plan as it was.
     fn try_fill(&mut self, cells: &[usize], state: CellState) -> bool {
-        if cells.iter().any(|&i| self.cells[i] != CellState::Free || self.near_door(i, 1)) {
+        if cells
+            .iter()
+            .any(|&i| self.cells[i] != CellState::Free || self.near_door(i, 1))
+        {
             return false;
         }
         for &i in cells {
@@ -682,7 +792,11 @@ impl Plan {
             let room = self.rooms[r];
             let rect = room.rect;
             let area = rect.w() * rect.h();
-            let blobs = if room.kind == RoomKind::Corridor { area / 60 } else { 1 + area / 30 };
+            let blobs = if room.kind == RoomKind::Corridor {
+                area / 60
+            } else {
+                1 + area / 30
+            };
             for _ in 0..blobs {
                 let (mut a, mut b) = (1 + rng.below(2) as usize, 2 + rng.below(3) as usize);
                 if rng.below(2) == 0 {
@@ -694,10 +808,22 @@ impl Plan {
                 // Against a wall (70%) or free-standing.
                 let (x, y) = if rng.unit() < 0.7 {
                     match rng.below(4) {
-                        0 => (rect.x0, rect.y0 + rng.below((rect.h() - b + 1) as u32) as usize),
-                        1 => (rect.x1 + 1 - a, rect.y0 + rng.below((rect.h() - b + 1) as u32) as usize),
-                        2 => (rect.x0 + rng.below((rect.w() - a + 1) as u32) as usize, rect.y0),
-                        _ => (rect.x0 + rng.below((rect.w() - a + 1) as u32) as usize, rect.y1 + 1 - b),
+                        0 => (
+                            rect.x0,
+                            rect.y0 + rng.below((rect.h() - b + 1) as u32) as usize,
+                        ),
+                        1 => (
+                            rect.x1 + 1 - a,
+                            rect.y0 + rng.below((rect.h() - b + 1) as u32) as usize,
+                        ),
+                        2 => (
+                            rect.x0 + rng.below((rect.w() - a + 1) as u32) as usize,
+                            rect.y0,
+                        ),
+                        _ => (
+                            rect.x0 + rng.below((rect.w() - a + 1) as u32) as usize,
+                            rect.y1 + 1 - b,
+                        ),
                     }
                 } else {
                     (
@@ -705,8 +831,12 @@ impl Plan {
                         rect.y0 + 1 + rng.below((rect.h() - b - 1) as u32) as usize,
                     )
                 };
-                let cells: Vec<usize> = (y..y + b).flat_map(|yy| (x..x + a).map(move |xx| yy * w + xx)).collect();
-                if cells.iter().all(|&i| self.label[i] == r) && self.try_fill(&cells, CellState::Occupied) {
+                let cells: Vec<usize> = (y..y + b)
+                    .flat_map(|yy| (x..x + a).map(move |xx| yy * w + xx))
+                    .collect();
+                if cells.iter().all(|&i| self.label[i] == r)
+                    && self.try_fill(&cells, CellState::Occupied)
+                {
                     self.furniture.extend(cells);
                 }
             }
@@ -715,18 +845,26 @@ impl Plan {
                 let (a, b) = (2 + rng.below(2) as usize, 2 + rng.below(3) as usize);
                 let x = rect.x0 + 1 + rng.below((rect.w() - a - 1) as u32) as usize;
                 let y = rect.y0 + 1 + rng.below((rect.h() - b - 1) as u32) as usize;
-                let cells: Vec<usize> = (y..y + b).flat_map(|yy| (x..x + a).map(move |xx| yy * w + xx)).collect();
+                let cells: Vec<usize> = (y..y + b)
+                    .flat_map(|yy| (x..x + a).map(move |xx| yy * w + xx))
+                    .collect();
                 if cells.iter().all(|&i| self.label[i] == r) {
                     self.try_fill(&cells, CellState::Unknown);
                 }
             }
         }
         // Ragged walls: bumps into rooms, holes and thickening outside.
-        let walls: Vec<usize> = (0..self.cells.len()).filter(|&i| self.cells[i] == CellState::Occupied).collect();
+        let walls: Vec<usize> = (0..self.cells.len())
+            .filter(|&i| self.cells[i] == CellState::Occupied)
+            .collect();
         for i in walls {
             let (x, y) = (i % w, i / w);
-            let free: Vec<usize> = neighbours4(w, self.h, x, y).filter(|&j| self.cells[j] == CellState::Free).collect();
-            let outside: Vec<usize> = neighbours4(w, self.h, x, y).filter(|&j| self.cells[j] == CellState::Unknown).collect();
+            let free: Vec<usize> = neighbours4(w, self.h, x, y)
+                .filter(|&j| self.cells[j] == CellState::Free)
+                .collect();
+            let outside: Vec<usize> = neighbours4(w, self.h, x, y)
+                .filter(|&j| self.cells[j] == CellState::Unknown)
+                .collect();
             let u = rng.unit();
             if !free.is_empty() && u < 0.03 {
                 let j = free[rng.below(free.len() as u32) as usize];
@@ -745,7 +883,11 @@ impl Plan {
     /// Objects on the finished plan, checked against the world the map
     /// loader would build; `None` if a target found no site with enough
     /// strong viewpoints.
-    fn place_objects(&self, rng: &mut Rng, cfg: &GenConfig) -> Result<Option<ObjectsFile>, GenError> {
+    fn place_objects(
+        &self,
+        rng: &mut Rng,
+        cfg: &GenConfig,
+    ) -> Result<Option<ObjectsFile>, GenError> {
         let floor = Floor {
             name: String::new(),
             seed: 0,
@@ -755,7 +897,11 @@ impl Plan {
             cells: self.cells.clone(),
             rooms: Vec::new(),
             furniture: Vec::new(),
-            objects: ObjectsFile { eval_target: String::new(), training_targets: Vec::new(), objects: Vec::new() },
+            objects: ObjectsFile {
+                eval_target: String::new(),
+                training_targets: Vec::new(),
+                objects: Vec::new(),
+            },
         };
         let path = PathBuf::from("generated");
         let resampled = rosmap::resample(&fine_map(&floor), cfg.resolution as f32 as f64, &path)?;
@@ -772,7 +918,10 @@ impl Plan {
         let res = cfg.resolution;
         // The world grid's cell of plan cell i.
         let grid_cell = |i: usize| {
-            let (x, y) = (((i % self.w) as f64 + 0.5) * res - origin[0], ((i / self.w) as f64 + 0.5) * res - origin[1]);
+            let (x, y) = (
+                ((i % self.w) as f64 + 0.5) * res - origin[0],
+                ((i / self.w) as f64 + 0.5) * res - origin[1],
+            );
             shell.grid.cell_at(x as f32, y as f32)
         };
         // Object sites per room: occupied cells 4-next to its free cells,
@@ -784,12 +933,15 @@ impl Plan {
                 continue;
             }
             let (x, y) = (i % self.w, i / self.w);
-            let mut rooms: Vec<usize> =
-                neighbours4(self.w, self.h, x, y).map(|j| self.label[j]).filter(|&l| l != NONE).collect();
+            let mut rooms: Vec<usize> = neighbours4(self.w, self.h, x, y)
+                .map(|j| self.label[j])
+                .filter(|&l| l != NONE)
+                .collect();
             rooms.sort_unstable();
             rooms.dedup();
             for r in rooms {
-                if r < self.rooms.len() && grid_cell(i).is_some_and(|c| shell.grid.is_candidate(c)) {
+                if r < self.rooms.len() && grid_cell(i).is_some_and(|c| shell.grid.is_candidate(c))
+                {
                     sites[r].push((i, if furniture.contains(&i) { 3 } else { 1 }));
                 }
             }
@@ -815,18 +967,27 @@ impl Plan {
                     if sites[r].is_empty() {
                         0
                     } else {
-                        1 + 10 * class_weights(room.kind).iter().find(|c| c.0 == name).map_or(0, |c| c.1)
+                        1 + 10
+                            * class_weights(room.kind)
+                                .iter()
+                                .find(|c| c.0 == name)
+                                .map_or(0, |c| c.1)
                     }
                 })
                 .collect();
             let mut placed = false;
             for _ in 0..60 {
                 let Some(r) = draw(&weights, rng) else { break };
-                let sw: Vec<u32> = sites[r].iter().map(|s| if used.contains(&s.0) { 0 } else { s.1 }).collect();
+                let sw: Vec<u32> = sites[r]
+                    .iter()
+                    .map(|s| if used.contains(&s.0) { 0 } else { s.1 })
+                    .collect();
                 let Some(k) = draw(&sw, rng) else { continue };
                 let i = sites[r][k].0;
                 let Some(c) = grid_cell(i) else { continue };
-                let views = crate::sensor::strong_viewpoints(&shell, c, VIEW_RANGE, VIEW_MIN_VISIBILITY).len();
+                let views =
+                    crate::sensor::strong_viewpoints(&shell, c, VIEW_RANGE, VIEW_MIN_VISIBILITY)
+                        .len();
                 if views >= MIN_VIEWPOINTS {
                     used.insert(i);
                     put(i, name, rng, &mut objects);
@@ -848,8 +1009,13 @@ impl Plan {
             let area = room.rect.w() * room.rect.h();
             let n = (1 + area / 60).min(6);
             for _ in 0..n {
-                let Some(c) = draw(&table.iter().map(|c| c.1).collect::<Vec<_>>(), rng) else { break };
-                let sw: Vec<u32> = sites[r].iter().map(|s| if used.contains(&s.0) { 0 } else { s.1 }).collect();
+                let Some(c) = draw(&table.iter().map(|c| c.1).collect::<Vec<_>>(), rng) else {
+                    break;
+                };
+                let sw: Vec<u32> = sites[r]
+                    .iter()
+                    .map(|s| if used.contains(&s.0) { 0 } else { s.1 })
+                    .collect();
                 let Some(k) = draw(&sw, rng) else { break };
                 let i = sites[r][k].0;
                 used.insert(i);
@@ -858,7 +1024,10 @@ impl Plan {
         }
         Ok(Some(ObjectsFile {
             eval_target: "tv".into(),
-            training_targets: crate::TRACKED.iter().map(|&t| COCO_CLASSES[t as usize].to_string()).collect(),
+            training_targets: crate::TRACKED
+                .iter()
+                .map(|&t| COCO_CLASSES[t as usize].to_string())
+                .collect(),
             objects,
         }))
     }
@@ -889,7 +1058,13 @@ fn room_kind(r: Rect, rng: &mut Rng) -> RoomKind {
     let table: &[(RoomKind, u32)] = if area <= 80 {
         &[(Bathroom, 4), (Storage, 2), (Office, 2), (Bedroom, 2)]
     } else if area <= 250 {
-        &[(Bedroom, 3), (Office, 3), (Kitchen, 2), (Meeting, 1), (Living, 1)]
+        &[
+            (Bedroom, 3),
+            (Office, 3),
+            (Kitchen, 2),
+            (Meeting, 1),
+            (Living, 1),
+        ]
     } else {
         &[(Living, 7), (Meeting, 5), (Office, 4), (Kitchen, 4)]
     };

@@ -269,14 +269,14 @@ impl FloatNet {
                     f[C0 + ch] = h[ch * half + (r / 2) * hw + c / 2];
                 }
                 let mut out = self.b[7][0];
-                for o in 0..objsearch_core::nn::CH {
+                for (o, hm) in h6max.iter_mut().enumerate() {
                     let w = &self.w[6][o * (C0 + CM)..(o + 1) * (C0 + CM)];
                     let mut acc = self.b[6][o];
                     for (wi, xi) in w.iter().zip(f.iter()) {
                         acc += wi * xi;
                     }
                     let a = acc.max(0.0);
-                    h6max[o] = h6max[o].max(a);
+                    *hm = hm.max(a);
                     out += self.w[7][o] * a;
                 }
                 q[r * width + c] = out;

@@ -80,14 +80,21 @@ pub fn quantize(
     let s_in = 1.0f64 / 255.0;
     let floor = 1e-6f64;
     if ranges.0.len() != LAYERS || ranges.0.iter().zip(&sh).any(|(r, s)| r.len() != s.cout) {
-        return Err(QuantError::Network("activation ranges do not have the network's shape".into()));
+        return Err(QuantError::Network(
+            "activation ranges do not have the network's shape".into(),
+        ));
     }
     // Per layer and output channel: the activation scale (ReLU outputs in
     // [0, 127]). A channel's scale is folded into the next layer's weights
     // for that input channel, so the engine needs nothing per channel but
     // the requantisation multipliers it already has.
     let out_ch: Vec<Vec<f64>> = (0..LAYERS - 1)
-        .map(|l| ranges.0[l].iter().map(|&r| (r as f64).max(floor) / 127.0).collect())
+        .map(|l| {
+            ranges.0[l]
+                .iter()
+                .map(|&r| (r as f64).max(floor) / 127.0)
+                .collect()
+        })
         .collect();
     let in_ch = |l: usize| -> Vec<f64> {
         match l {
@@ -106,6 +113,7 @@ pub fn quantize(
         let taps = s.k * s.k;
         let s_in_l = in_ch(l);
         let (mut wq, mut bq, mut mq, mut sq) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        #[allow(clippy::needless_range_loop)] // `o` indexes four arrays
         for o in 0..s.cout {
             // The weights times their input's scale: int8 weights at one
             // scale per output channel against integer inputs.
@@ -385,7 +393,11 @@ pub fn quant_check(
     let overall = overall_agreement(&agreement);
     let eval = float_vs_int8_eval(worlds, &floats, &int8s, episodes, seed, base)?;
     Ok(QuantReport {
-        variant: if general { "general".to_string() } else { variant.name().to_string() },
+        variant: if general {
+            "general".to_string()
+        } else {
+            variant.name().to_string()
+        },
         top1_goal_met: overall.top1 >= 0.995,
         sr_goal_met: eval
             .iter()
@@ -503,12 +515,26 @@ pub fn calibrate_general(
     let mut ranges = ActivationMax::zeros(net.channels);
     let mut n = 0;
     for (i, w) in worlds.iter().enumerate() {
-        let states = crate::train::decision_states(w, net, episodes, seed ^ EXPORT_SEED ^ (i as u64) << 20, base)?;
-        let r = activation_ranges(net, &states, w.grid.width() as usize, w.grid.height() as usize);
+        let states = crate::train::decision_states(
+            w,
+            net,
+            episodes,
+            seed ^ EXPORT_SEED ^ (i as u64) << 20,
+            base,
+        )?;
+        let r = activation_ranges(
+            net,
+            &states,
+            w.grid.width() as usize,
+            w.grid.height() as usize,
+        );
         ranges.merge(&r);
         n += states.len();
     }
-    Ok((quantize(net, &ranges, crate::store::GENERAL_TRAINED_FOR)?, n))
+    Ok((
+        quantize(net, &ranges, crate::store::GENERAL_TRAINED_FOR)?,
+        n,
+    ))
 }
 
 /// What [`WeightsStore::export`] wrote.

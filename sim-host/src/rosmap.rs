@@ -848,7 +848,12 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
     let objects_path = objects_path(yaml);
     let objects = if objects_path.exists() {
         Some(files::read_json::<ObjectsFile>(&objects_path).map_err(|e| {
-            err(&objects_path, json_line(&e), None, reason(&objects_path, &e))
+            err(
+                &objects_path,
+                json_line(&e),
+                None,
+                reason(&objects_path, &e),
+            )
         })?)
     } else {
         None
@@ -859,7 +864,9 @@ pub fn load_world_with(yaml: &Path, opts: &MapOptions) -> Result<World, MapError
     let name = yaml.display().to_string();
     match objects {
         Some(file) => world_with_objects(resampled, &file, &objects_path, name, weights_name(yaml)),
-        None => world_with_seeded_objects(resampled, opts.object_seed, yaml, name, weights_name(yaml)),
+        None => {
+            world_with_seeded_objects(resampled, opts.object_seed, yaml, name, weights_name(yaml))
+        }
     }
 }
 
@@ -891,7 +898,10 @@ fn grid_cell(yaml: &Path, opts: &MapOptions) -> Result<f64, MapError> {
 
 /// The objects file of a map: `<stem>.objects.json` beside its YAML.
 pub fn objects_path(yaml: &Path) -> PathBuf {
-    let stem = yaml.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = yaml
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     yaml.with_file_name(format!("{stem}.objects.json"))
 }
 
@@ -938,10 +948,20 @@ pub fn world_with_objects(
     for (i, o) in file.objects.iter().enumerate() {
         let field = |f: &str| format!("objects[{i}].{f}");
         let class = coco_id(&o.class).ok_or_else(|| {
-            err(path, None, Some(&field("class")), format!("unknown COCO class {:?}", o.class))
+            err(
+                path,
+                None,
+                Some(&field("class")),
+                format!("unknown COCO class {:?}", o.class),
+            )
         })?;
         if !(o.z.is_finite() && (0.0..=3.0).contains(&o.z)) {
-            return Err(err(path, None, Some(&field("z")), format!("height {} is not in 0..3 m", o.z)));
+            return Err(err(
+                path,
+                None,
+                Some(&field("z")),
+                format!("height {} is not in 0..3 m", o.z),
+            ));
         }
         let (x, y) = (o.x - origin[0], o.y - origin[1]);
         let cell = (x.is_finite() && y.is_finite())
@@ -959,15 +979,31 @@ pub fn world_with_objects(
                     ),
                 )
             })?;
-        objects.push(Object { class, cell, z: o.z });
+        objects.push(Object {
+            class,
+            cell,
+            z: o.z,
+        });
     }
     let target = |field: &str, n: &str| -> Result<u8, MapError> {
         let id = coco_id(n)
             .filter(|id| crate::TRACKED.contains(id))
-            .ok_or_else(|| err(path, None, Some(field), format!("{n:?} is not a tracked class")))?;
+            .ok_or_else(|| {
+                err(
+                    path,
+                    None,
+                    Some(field),
+                    format!("{n:?} is not a tracked class"),
+                )
+            })?;
         let count = objects.iter().filter(|o| o.class == id).count();
         if count != 1 {
-            return Err(err(path, None, Some(field), format!("{n:?} has {count} instances; a target needs exactly 1")));
+            return Err(err(
+                path,
+                None,
+                Some(field),
+                format!("{n:?} has {count} instances; a target needs exactly 1"),
+            ));
         }
         Ok(id)
     };

@@ -239,12 +239,14 @@ impl WeightsStore {
 impl WeightsStore {
     /// `<dir>/general[-<variant>].bin`.
     pub fn general_int8_path(&self, variant: Variant) -> PathBuf {
-        self.dir.join(format!("{}.{INT8_EXT}", Self::stem(GENERAL, variant)))
+        self.dir
+            .join(format!("{}.{INT8_EXT}", Self::stem(GENERAL, variant)))
     }
 
     /// `<dir>/general[-<variant>].float.json`.
     pub fn general_float_path(&self, variant: Variant) -> PathBuf {
-        self.dir.join(format!("{}.{FLOAT_EXT}", Self::stem(GENERAL, variant)))
+        self.dir
+            .join(format!("{}.{FLOAT_EXT}", Self::stem(GENERAL, variant)))
     }
 
     /// Read and check the general int8 network (it must record
@@ -380,7 +382,12 @@ mod tests {
     }
 
     fn int8_bytes(net: &FloatNet, world: &World) -> Vec<u8> {
-        quantize(net, &crate::qnet::ActivationMax::uniform(net.channels, 1.0), world.trained_for()).unwrap()
+        quantize(
+            net,
+            &crate::qnet::ActivationMax::uniform(net.channels, 1.0),
+            world.trained_for(),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -392,12 +399,20 @@ mod tests {
         let bytes = quantize(&net, &ranges, GENERAL_TRAINED_FOR).unwrap();
         let (bin, fl) = store.write_general(Variant::Paper, &net, &bytes).unwrap();
         assert!(bin.ends_with("general.bin") && fl.ends_with("general.float.json"));
-        assert_eq!(store.load_general_int8(Variant::Paper).unwrap().trained_for(), GENERAL_TRAINED_FOR);
+        assert_eq!(
+            store
+                .load_general_int8(Variant::Paper)
+                .unwrap()
+                .trained_for(),
+            GENERAL_TRAINED_FOR
+        );
         assert_eq!(store.load_general_float(Variant::Paper).unwrap(), net);
         // The office's network is not the general one, under either name.
         let o = office();
         let office_bytes = int8_bytes(&net, &o);
-        let e = store.write_general(Variant::Paper, &net, &office_bytes).unwrap_err();
+        let e = store
+            .write_general(Variant::Paper, &net, &office_bytes)
+            .unwrap_err();
         assert!(e.to_string().contains("field `trained_for`"), "{e}");
         std::fs::write(store.general_int8_path(Variant::Paper), &office_bytes).unwrap();
         let e = store.load_general_int8(Variant::Paper).unwrap_err();

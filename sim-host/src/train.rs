@@ -843,7 +843,16 @@ where
     E: Into<Box<dyn std::error::Error + Send + Sync>>,
 {
     let worlds = [Arc::new(world.clone())];
-    train_on(&worlds, &world.name, world.trained_for(), cfg, base, resume, save, progress)
+    train_on(
+        &worlds,
+        &world.name,
+        world.trained_for(),
+        cfg,
+        base,
+        resume,
+        save,
+        progress,
+    )
 }
 
 #[cfg(feature = "train")]
@@ -880,7 +889,10 @@ where
         ..EnvConfig::default()
     };
     let per_world = (cfg.buffer / worlds.len()).max(cfg.batch);
-    let mut replay: Vec<ReplayBuffer> = worlds.iter().map(|_| ReplayBuffer::new(per_world)).collect();
+    let mut replay: Vec<ReplayBuffer> = worlds
+        .iter()
+        .map(|_| ReplayBuffer::new(per_world))
+        .collect();
     let mut sampler = Rng::with_stream(cfg.seed, SAMPLE_STREAM ^ ck.episode as u64);
     let mut recent = Recent::default();
     // New transitions not yet paid for with a training step.
@@ -912,7 +924,10 @@ where
             } else {
                 pick_world(&replay, stored, &mut sampler)
             };
-            let (w, h) = (worlds[wi].grid.width() as usize, worlds[wi].grid.height() as usize);
+            let (w, h) = (
+                worlds[wi].grid.width() as usize,
+                worlds[wi].grid.height() as usize,
+            );
             let batch = replay[wi].sample(cfg.batch, &mut sampler);
             let (online, adam) = (&mut ck.online, &mut ck.adam);
             losses.push(train_step(online, &ck.target, adam, &batch, w, h, cfg));

@@ -46,15 +46,24 @@ fn plans_are_deterministic_connected_and_hold_every_target_once() {
         assert_eq!(w.grid.reachable_count(), free, "seed {seed}");
         assert!(free >= 100, "seed {seed}: {free} free cells");
         for &t in objsearch_sim::TRACKED.iter() {
-            let o = w.target(t).unwrap_or_else(|| panic!("seed {seed}: class {t} not exactly once"));
+            let o = w
+                .target(t)
+                .unwrap_or_else(|| panic!("seed {seed}: class {t} not exactly once"));
             assert!(w.grid.is_candidate(o.cell));
         }
         assert_eq!(w.eval_target, 62);
         // Furniture, walls and unknown all occur; rooms have doors.
         let count = |s: CellState| f.cells.iter().filter(|&&c| c == s).count();
         assert!(count(CellState::Occupied) > 0 && count(CellState::Unknown) > 0);
-        assert!(f.rooms.len() >= 2 || f.width * f.height < 900, "seed {seed}: {} rooms", f.rooms.len());
-        assert!(w.objects.len() > objsearch_sim::TRACKED.len(), "seed {seed}: no distractors");
+        assert!(
+            f.rooms.len() >= 2 || f.width * f.height < 900,
+            "seed {seed}: {} rooms",
+            f.rooms.len()
+        );
+        assert!(
+            w.objects.len() > objsearch_sim::TRACKED.len(),
+            "seed {seed}: no distractors"
+        );
         digests.push(w.grid.digest());
     }
     digests.sort_unstable();
@@ -65,7 +74,10 @@ fn plans_are_deterministic_connected_and_hold_every_target_once() {
 #[test]
 fn written_files_load_as_the_generated_world_and_search() {
     let dir = scratch("generate-files");
-    let cfg = GenConfig { max_side: 60, ..GenConfig::default() };
+    let cfg = GenConfig {
+        max_side: 60,
+        ..GenConfig::default()
+    };
     for seed in [3u64, 11] {
         let f = generate::generate(seed, &cfg).unwrap();
         let written = generate::write(&f, &dir).unwrap();
@@ -81,14 +93,27 @@ fn written_files_load_as_the_generated_world_and_search() {
 #[test]
 fn a_damaged_objects_file_is_refused_naming_the_object() {
     let dir = scratch("generate-bad");
-    let f = generate::generate(5, &GenConfig { max_side: 40, ..GenConfig::default() }).unwrap();
+    let f = generate::generate(
+        5,
+        &GenConfig {
+            max_side: 40,
+            ..GenConfig::default()
+        },
+    )
+    .unwrap();
     let written = generate::write(&f, &dir).unwrap();
     let objects = rosmap::objects_path(&written.yaml);
     let text = std::fs::read_to_string(&objects).unwrap();
     let cases = [
         (text.replace("\"tv\"", "\"tvv\""), "objects["),
-        (text.replacen("\"x\":", "\"_x\":1,\"x\":", 1), "unknown field"),
-        (text.replacen("\"eval_target\":\"tv\"", "\"eval_target\":\"chair\"", 1), "eval_target"),
+        (
+            text.replacen("\"x\":", "\"_x\":1,\"x\":", 1),
+            "unknown field",
+        ),
+        (
+            text.replacen("\"eval_target\":\"tv\"", "\"eval_target\":\"chair\"", 1),
+            "eval_target",
+        ),
     ];
     for (bad, want) in cases {
         std::fs::write(&objects, &bad).unwrap();

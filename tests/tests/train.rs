@@ -76,7 +76,14 @@ fn the_target_syncs_on_the_decision_clock_whatever_train_every_is() {
 #[test]
 fn training_accepts_a_generated_floor_plan() {
     use objsearch_sim::generate::{self, GenConfig};
-    let w = generate::world(4, &GenConfig { max_side: 30, ..GenConfig::default() }).unwrap();
+    let w = generate::world(
+        4,
+        &GenConfig {
+            max_side: 30,
+            ..GenConfig::default()
+        },
+    )
+    .unwrap();
     assert_eq!(w.training_targets.len(), 6);
     let ck = train(&w, &cfg(), &base(), None, &mut no_save, &mut |_| {}).unwrap();
     assert!(ck.steps > 0 && ck.transitions > 0, "{} steps", ck.steps);

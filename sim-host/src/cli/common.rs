@@ -4,7 +4,6 @@
 
 use anyhow::bail;
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
-use objsearch_sim::generate::{self, GenConfig};
 use objsearch_core::nn::Variant;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::policy::{BbumsWeights, Method};
@@ -12,6 +11,7 @@ use objsearch_core::Pose;
 use objsearch_sim::calibrate::Calibration;
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{episode_seed, start_poses, MethodSpec};
+use objsearch_sim::generate::{self, GenConfig};
 use objsearch_sim::qnet::HostNet;
 use objsearch_sim::rosmap::{self, MapOptions};
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
@@ -222,10 +222,7 @@ impl MethodArg {
     /// For BBDPS: the network variant and whether it is the float one.
     pub fn network(self) -> Option<(Variant, bool)> {
         match self {
-            MethodArg::Rws
-            | MethodArg::Pcss
-            | MethodArg::Bbums
-            | MethodArg::BbumsRatio => None,
+            MethodArg::Rws | MethodArg::Pcss | MethodArg::Bbums | MethodArg::BbumsRatio => None,
             MethodArg::Bbdps => Some((Variant::Paper, false)),
             MethodArg::BbdpsFloat => Some((Variant::Paper, true)),
             MethodArg::BbdpsGeodesic5 => Some((Variant::Geodesic, false)),
@@ -325,6 +322,20 @@ impl MethodArg {
     }
 }
 
+/// Calibration maps of the general network: the first eight of its
+/// training maps (`generated:<map_seed>` on, sides up to `max_side`).
+/// Calibrating on sixteen larger generated maps (sides to 128) instead was
+/// measured and is worse (quant-check top-1 over seven maps 0.82 -> 0.76).
+pub fn general_calibration_worlds(map_seed: u64, max_side: usize) -> anyhow::Result<Vec<World>> {
+    let gen = GenConfig {
+        max_side,
+        ..GenConfig::default()
+    };
+    (map_seed..map_seed + 8)
+        .map(|s| Ok(generate::world(s, &gen)?))
+        .collect()
+}
+
 /// The network variant: the paper's four input channels, or five with the
 /// geodesic distance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -375,7 +386,10 @@ pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
             bail!("--world {spec}: the seed after `generated:` must be a whole number");
         };
         if opts.resolution as f32 != DEFAULT_RESOLUTION {
-            bail!("--resolution {}: generated maps are drawn at {DEFAULT_RESOLUTION} m", opts.resolution);
+            bail!(
+                "--resolution {}: generated maps are drawn at {DEFAULT_RESOLUTION} m",
+                opts.resolution
+            );
         }
         return Ok(generate::world(seed, &GenConfig::default())?);
     }

@@ -2,10 +2,11 @@
 //! the int8 file next to it, with the calibration `train` ends with.
 
 use super::common::{
-    check_overwrite, episode_config, load_world, Common, VariantArg, CALIBRATION_EPISODES,
-    OUT_WEIGHTS,
+    check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
+    CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
 use anyhow::bail;
+use objsearch_sim::quant::calibrate_general;
 use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
@@ -32,6 +33,17 @@ pub struct ExportArgs {
     /// Overwrite an existing `.bin`.
     #[arg(long)]
     force: bool,
+    /// Re-quantise the general network (`general.float.json`), calibrated on
+    /// generated maps, instead of --world's.
+    #[arg(long)]
+    general: bool,
+    /// With --general: the first training map's seed (calibration uses
+    /// eight training maps from it).
+    #[arg(long, default_value_t = 1000)]
+    map_seed: u64,
+    /// With --general: the training maps' largest side.
+    #[arg(long, default_value_t = 64)]
+    max_side: usize,
     #[command(flatten)]
     common: Common,
 }
@@ -41,6 +53,25 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
     }
     let base = episode_config(&a.common)?;
+    if a.general {
+        let v = a.variant.core();
+        let out = WeightsStore::new(&a.out);
+        check_overwrite(
+            &[out.general_int8_path(v), out.general_float_path(v)],
+            a.force,
+        )?;
+        let net = WeightsStore::new(&a.weights).load_general_float(v)?;
+        let maps = general_calibration_worlds(a.map_seed, a.max_side)?;
+        let per_map = a.calibration_episodes.div_ceil(maps.len());
+        let (bytes, states) = calibrate_general(&maps, &net, per_map, a.seed, &base)?;
+        let (bin, _) = out.write_general(v, &net, &bytes)?;
+        println!(
+            "wrote {} ({} bytes, {states} calibration states)",
+            bin.display(),
+            bytes.len()
+        );
+        return Ok(());
+    }
     let w = load_world(&a.world, &a.common.map_options())?;
     let v = a.variant.per_world("export")?;
     let out = WeightsStore::new(a.out);

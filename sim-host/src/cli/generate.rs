@@ -31,7 +31,10 @@ pub fn run(a: GenerateArgs) -> anyhow::Result<()> {
         ..GenConfig::default()
     };
     for i in 0..a.count {
-        let seed = a.seed.checked_add(i).ok_or_else(|| anyhow::anyhow!("--seed + --count overflows"))?;
+        let seed = a
+            .seed
+            .checked_add(i)
+            .ok_or_else(|| anyhow::anyhow!("--seed + --count overflows"))?;
         let floor = generate::generate(seed, &cfg)?;
         let written = generate::write(&floor, &a.out)?;
         let world = generate::floor_world(&floor)?;

@@ -17,8 +17,9 @@ pub struct QuantCheckArgs {
     /// Network variant.
     #[arg(long, value_enum, default_value_t = VariantArg::Paper4)]
     variant: VariantArg,
-    /// Episodes per world for sampling states (120 gives > 1000 states).
-    #[arg(long, default_value_t = 120)]
+    /// Episodes per world for sampling states (380: the office has 388 start cells
+    /// out of the target's view).
+    #[arg(long, default_value_t = 380)]
     sample_episodes: usize,
     /// Eval episodes per world for the SR comparison.
     #[arg(long, default_value_t = 100)]

@@ -5,16 +5,16 @@
 //! it (configuration, checkpoint files, progress, export) is the CLI's.
 
 use super::common::{
-    check_overwrite, episode_config, load_world, progress_bar, Common, VariantArg,
-    CALIBRATION_EPISODES, OUT_WEIGHTS,
+    check_overwrite, episode_config, general_calibration_worlds, load_world, progress_bar, Common,
+    VariantArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
+use objsearch_core::nn::format::TrainedFor;
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::files;
-use objsearch_sim::render::plot_png;
-use objsearch_sim::store::WeightsStore;
-use objsearch_core::nn::format::TrainedFor;
 use objsearch_sim::generate::{self, GenConfig};
 use objsearch_sim::quant::calibrate_general;
+use objsearch_sim::render::plot_png;
+use objsearch_sim::store::WeightsStore;
 use objsearch_sim::store::{GENERAL, GENERAL_TRAINED_FOR};
 use objsearch_sim::train::{self, Checkpoint, Progress, TrainConfig};
 use objsearch_sim::world::World;
@@ -126,8 +126,17 @@ fn train_loop(
             );
         }
     };
-    let ck = train::train_on(worlds, name, trained_for, cfg, base, resume, &mut save, &mut progress)
-        .map_err(anyhow::Error::msg)?;
+    let ck = train::train_on(
+        worlds,
+        name,
+        trained_for,
+        cfg,
+        base,
+        resume,
+        &mut save,
+        &mut progress,
+    )
+    .map_err(anyhow::Error::msg)?;
     bar.finish();
     Ok(ck)
 }
@@ -142,9 +151,6 @@ fn general_worlds(a: &TrainArgs) -> anyhow::Result<Vec<World>> {
         .map(|i| Ok(generate::world(a.map_seed + i, &gen)?))
         .collect()
 }
-
-/// Calibration maps of the general network: the first few training maps.
-const GENERAL_CALIBRATION_MAPS: usize = 8;
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common)?;
@@ -165,15 +171,26 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         let outs = [store.int8_path(w, v), store.float_path(w, v)];
         (w.name.clone(), w.trained_for(), outs)
     };
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/train/{}-{}", worlds_label(&a, &worlds), v.name())));
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "out/train/{}-{}",
+            worlds_label(&a, &worlds),
+            v.name()
+        ))
+    });
     check_overwrite(&outputs, a.force)?;
     files::create_dir_all(&out)?;
     let resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
     let shared: Vec<Arc<World>> = worlds.iter().cloned().map(Arc::new).collect();
-    let ck = train_loop(&shared, &name, trained_for, &cfg, &base, resume, &out.join("checkpoint.json"))?;
+    let ck = train_loop(
+        &shared,
+        &name,
+        trained_for,
+        &cfg,
+        &base,
+        resume,
+        &out.join("checkpoint.json"),
+    )?;
     let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
     let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
     plot_png(
@@ -184,9 +201,9 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     )?;
     // int8 calibration on decisions of greedy episodes on the training targets.
     let (bin, bytes, states, fl) = if a.general {
-        let maps = &worlds[..worlds.len().min(GENERAL_CALIBRATION_MAPS)];
+        let maps = general_calibration_worlds(a.map_seed, a.max_side)?;
         let per_map = CALIBRATION_EPISODES.div_ceil(maps.len());
-        let (bytes, states) = calibrate_general(maps, &ck.online, per_map, a.seed, &base)?;
+        let (bytes, states) = calibrate_general(&maps, &ck.online, per_map, a.seed, &base)?;
         let (bin, fl) = store.write_general(v, &ck.online, &bytes)?;
         (bin, bytes.len(), states, fl)
     } else {

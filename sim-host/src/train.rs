@@ -574,6 +574,33 @@ impl Checkpoint {
         Ok(())
     }
 
+    /// A fresh run (episode 0, new optimiser) that starts from the weights
+    /// of `net` instead of a random initialisation: fine-tuning, e.g. of the
+    /// general network on one world. The network is recorded as trained for
+    /// `trained_for`.
+    pub fn start_from(
+        net: &FloatNet,
+        name: &str,
+        trained_for: objsearch_core::nn::format::TrainedFor<'_>,
+        cfg: &TrainConfig,
+    ) -> Checkpoint {
+        let mut online = net.clone();
+        online.trained_for = Some(trained_for.into());
+        Checkpoint {
+            world: name.to_string(),
+            config: cfg.clone(),
+            episode: 0,
+            steps: 0,
+            transitions: 0,
+            syncs: 0,
+            target: online.clone(),
+            adam: Adam::new(&online),
+            online,
+            curve: Vec::new(),
+            wall_s: 0.0,
+        }
+    }
+
     /// Read a checkpoint JSON file (as `train --resume` does) and
     /// [`Checkpoint::check`] it; errors name the file.
     pub fn read(path: &Path) -> Result<Self, TrainError> {
@@ -770,21 +797,12 @@ fn initial(
     }
     let variant =
         Variant::from_channels(cfg.channels).ok_or(ConfigError::Channels(cfg.channels))?;
-    let mut online = FloatNet::new(variant, cfg.seed);
-    online.trained_for = Some(trained_for.into());
-    Ok(Checkpoint {
-        world: name.to_string(),
-        config: cfg.clone(),
-        episode: 0,
-        steps: 0,
-        transitions: 0,
-        syncs: 0,
-        target: online.clone(),
-        adam: Adam::new(&online),
-        online,
-        curve: Vec::new(),
-        wall_s: 0.0,
-    })
+    Ok(Checkpoint::start_from(
+        &FloatNet::new(variant, cfg.seed),
+        name,
+        trained_for,
+        cfg,
+    ))
 }
 
 #[cfg(feature = "train")]

@@ -85,7 +85,12 @@ fn training_accepts_a_generated_floor_plan() {
     )
     .unwrap();
     assert_eq!(w.training_targets.len(), 6);
-    let ck = train(&w, &cfg(), &base(), None, &mut no_save, &mut |_| {}).unwrap();
+    // A small plan has short episodes: more of them to pass the warm-up.
+    let c = TrainConfig {
+        episodes: 24,
+        ..cfg()
+    };
+    let ck = train(&w, &c, &base(), None, &mut no_save, &mut |_| {}).unwrap();
     assert!(ck.steps > 0 && ck.transitions > 0, "{} steps", ck.steps);
     assert_eq!(ck.world, w.name);
 }

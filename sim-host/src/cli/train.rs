@@ -51,6 +51,13 @@ pub struct TrainArgs {
     /// Resume from this checkpoint.
     #[arg(long)]
     resume: Option<PathBuf>,
+    /// Start from this float network (`*.float.json`, e.g. the general
+    /// network) instead of a random one: fine-tuning.
+    #[arg(long, conflicts_with = "resume")]
+    init: Option<PathBuf>,
+    /// Initial ε (paper: 1.0; lower when fine-tuning with --init).
+    #[arg(long, default_value_t = 1.0)]
+    eps_start: f32,
     /// Weights directory to export into: by default out/weights, never the
     /// committed weights/ unless named here (with --force if the files exist).
     #[arg(long, default_value = OUT_WEIGHTS)]
@@ -88,6 +95,7 @@ impl TrainArgs {
             batch: self.batch,
             buffer: self.buffer,
             warmup: self.warmup,
+            eps_start: self.eps_start,
             ..Default::default()
         }
     }
@@ -180,7 +188,22 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     });
     check_overwrite(&outputs, a.force)?;
     files::create_dir_all(&out)?;
-    let resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
+    let mut resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
+    if let Some(path) = &a.init {
+        let net: objsearch_sim::qnet::FloatNet = files::read_json(path)?;
+        net.check()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        if net.channels != v.channels() {
+            anyhow::bail!(
+                "{}: field `channels`: {} input channels, --variant {} needs {}",
+                path.display(),
+                net.channels,
+                v.name(),
+                v.channels()
+            );
+        }
+        resume = Some(Checkpoint::start_from(&net, &name, trained_for, &cfg));
+    }
     let shared: Vec<Arc<World>> = worlds.iter().cloned().map(Arc::new).collect();
     let ck = train_loop(
         &shared,

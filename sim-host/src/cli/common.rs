@@ -550,7 +550,15 @@ mod tests {
         }
         for v in VariantArg::value_variants() {
             let value = v.to_possible_value().expect("every variant is listed");
-            assert_eq!(value.get_name(), v.core().name());
+            if *v == VariantArg::General {
+                // The general network reads the paper's four channels.
+                assert_eq!(value.get_name(), "general");
+                assert_eq!(v.core(), Variant::Paper);
+                assert!(v.per_world("train").is_err());
+            } else {
+                assert_eq!(value.get_name(), v.core().name());
+                assert_eq!(v.per_world("train").unwrap(), v.core());
+            }
         }
     }
 

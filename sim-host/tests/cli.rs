@@ -239,11 +239,31 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
     let d = scratch("office").join("office");
     std::fs::create_dir_all(&d).unwrap();
     let y = map(&d, "room.pgm", YAML);
-    let e = fails(
-        &["episode", "--world", &y, "--method", "bbdps"],
-        &["map.yaml"],
+    // Without weights of its own the map gets the general network, never
+    // the office's, and says so.
+    let o = run(&["episode", "--world", &y, "--method", "bbdps"]);
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("using the general network weights/general.bin"),
+        "{e}"
     );
     assert!(!e.contains("weights/office.bin"), "{e}");
+    // With a weights directory that holds neither, it is an error naming
+    // the map's file.
+    let empty = scratch("office-empty");
+    fails(
+        &[
+            "episode",
+            "--world",
+            &y,
+            "--method",
+            "bbdps",
+            "--weights",
+            &empty.display().to_string(),
+        ],
+        &["map-office-map.bin", "no bbdps network"],
+    );
     // Even the office's network under the map's weights name is refused:
     // it records the world it was trained for.
     let wd = scratch("office-weights");

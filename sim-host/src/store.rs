@@ -165,32 +165,16 @@ impl WeightsStore {
         world: &World,
         variant: Variant,
     ) -> Result<Int8Net<'static>, StoreError> {
-        let path = self.int8_path(world, variant);
-        let bytes = files::read(&path)?;
-        let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
-            path: path.clone(),
-            error,
-        })?;
-        check_variant(&path, net.variant().channels(), variant)?;
-        check_fit(&path, net.trained_for(), world)?;
-        Ok(net)
+        read_int8(&self.int8_path(world, variant), variant, |p, t| {
+            check_fit(p, t, world)
+        })
     }
 
     /// Read and check the float reference network for `world`.
     pub fn load_float(&self, world: &World, variant: Variant) -> Result<FloatNet, StoreError> {
-        let path = self.float_path(world, variant);
-        let net: FloatNet = files::read_json(&path)?;
-        net.check().map_err(|e| StoreError::Invalid {
-            path: path.clone(),
-            reason: e.to_string(),
-        })?;
-        check_variant(&path, net.channels, variant)?;
-        check_magnitude(&path, &net)?;
-        let Some(t) = &net.trained_for else {
-            return Err(StoreError::Untagged { path });
-        };
-        check_fit(&path, t.as_core(), world)?;
-        Ok(net)
+        read_float(&self.float_path(world, variant), variant, |p, t| {
+            check_fit(p, t, world)
+        })
     }
 
     /// Write int8 bytes to `<dir>/<name>.bin` (creating the directory);
@@ -252,32 +236,12 @@ impl WeightsStore {
     /// Read and check the general int8 network (it must record
     /// [`GENERAL_TRAINED_FOR`]).
     pub fn load_general_int8(&self, variant: Variant) -> Result<Int8Net<'static>, StoreError> {
-        let path = self.general_int8_path(variant);
-        let bytes = files::read(&path)?;
-        let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
-            path: path.clone(),
-            error,
-        })?;
-        check_variant(&path, net.variant().channels(), variant)?;
-        check_general(&path, net.trained_for())?;
-        Ok(net)
+        read_int8(&self.general_int8_path(variant), variant, check_general)
     }
 
     /// Read and check the general float network.
     pub fn load_general_float(&self, variant: Variant) -> Result<FloatNet, StoreError> {
-        let path = self.general_float_path(variant);
-        let net: FloatNet = files::read_json(&path)?;
-        net.check().map_err(|e| StoreError::Invalid {
-            path: path.clone(),
-            reason: e.to_string(),
-        })?;
-        check_variant(&path, net.channels, variant)?;
-        check_magnitude(&path, &net)?;
-        let Some(t) = &net.trained_for else {
-            return Err(StoreError::Untagged { path });
-        };
-        check_general(&path, t.as_core())?;
-        Ok(net)
+        read_float(&self.general_float_path(variant), variant, check_general)
     }
 
     /// Write the general network: int8 `bytes` and the float reference
@@ -306,6 +270,46 @@ impl WeightsStore {
         files::write_atomic(&fl, files::to_json(&fl, net)?)?;
         Ok((bin, fl))
     }
+}
+
+/// Read an int8 file, check its variant, then what it was trained for with
+/// `fit` (a world's name and digest, or the general network).
+fn read_int8(
+    path: &Path,
+    variant: Variant,
+    fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
+) -> Result<Int8Net<'static>, StoreError> {
+    let bytes = files::read(path)?;
+    let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    check_variant(path, net.variant().channels(), variant)?;
+    fit(path, net.trained_for())?;
+    Ok(net)
+}
+
+/// Read a float reference file, check its shapes, variant and magnitudes,
+/// then what it was trained for with `fit`.
+fn read_float(
+    path: &Path,
+    variant: Variant,
+    fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
+) -> Result<FloatNet, StoreError> {
+    let net: FloatNet = files::read_json(path)?;
+    net.check().map_err(|e| StoreError::Invalid {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    check_variant(path, net.channels, variant)?;
+    check_magnitude(path, &net)?;
+    let Some(t) = &net.trained_for else {
+        return Err(StoreError::Untagged {
+            path: path.to_path_buf(),
+        });
+    };
+    fit(path, t.as_core())?;
+    Ok(net)
 }
 
 /// A general network records [`GENERAL`] and no map digest.

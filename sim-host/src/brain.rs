@@ -87,6 +87,10 @@ pub enum BrainError {
     /// The in-process searcher refused to start or step.
     #[error("searcher: {0}")]
     Search(SearchError),
+    /// The caller of a driven episode ([`crate::drive`]) left, or its
+    /// frame could not be built.
+    #[error("driven episode: {0}")]
+    Driven(&'static str),
     /// A remote brain runs BBUMS only with its default weights and reading.
     #[error("the MCU runs BBUMS only with the default weights and {} reading (asked for {})", BbumsWeights::DEFAULT.normalisation.name(), .0.normalisation.name())]
     BbumsWeights(BbumsWeights),

@@ -18,11 +18,13 @@
 //! when it shares its counters (the native one does), else they are 0.
 
 use crate::brain::{Brain, BrainError, Native, Setup};
-use crate::qnet::HostNet;
+use crate::qnet::{EpisodeKey, ExternalFrame, ExternalPolicy, HostNet};
 use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
 use objsearch_core::map::planner::{DistanceField, Planner};
 use objsearch_core::motion::{apply, Primitive};
+use objsearch_core::perception::observation::{calibrate, locate, Detection};
+use objsearch_core::perception::visibility::for_each_visible;
 use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::searcher::{Goal, SearchConfig, Step};
 use objsearch_core::util::rng::Rng;
@@ -188,6 +190,8 @@ pub struct Episode<'w, B = Native> {
     pub error: Option<BrainError>,
     /// Goal decisions, asked of the brain once the episode has ended.
     decisions: Option<u32>,
+    /// An external policy that observes every frame, and its episode.
+    observer: Option<(std::sync::Arc<dyn ExternalPolicy>, EpisodeKey)>,
 }
 
 impl<'w> Episode<'w, Native> {
@@ -244,6 +248,12 @@ impl<'w, B: Brain> Episode<'w, B> {
             bbums: cfg.bbums,
         };
         let error = brain.start(&setup).err();
+        let observer = match &cfg.net {
+            HostNet::External(p, _, key) if method == Method::Bbdps && p.wants_frames() => {
+                Some((p.clone(), *key))
+            }
+            _ => None,
+        };
         Self {
             world,
             brain,
@@ -263,6 +273,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             t0,
             error,
             decisions: None,
+            observer,
         }
     }
 
@@ -286,6 +297,9 @@ impl<'w, B: Brain> Episode<'w, B> {
         );
         let dets: Vec<_> = frame.iter().map(|d| d.detection).collect();
         self.last_frame = frame;
+        if let Some((p, key)) = &self.observer {
+            p.observe(*key, &self.external_frame(&dets));
+        }
         let step = match self.brain.step(self.pose, &dets) {
             Ok(step) => step,
             Err(e) => {
@@ -316,9 +330,36 @@ impl<'w, B: Brain> Episode<'w, B> {
         Some(step)
     }
 
+    /// This frame as an external policy sees it ([`ExternalFrame`]): the
+    /// core's visibility and detection placement at the current pose.
+    fn external_frame(&self, dets: &[Detection]) -> ExternalFrame {
+        let grid = self.world.grid.view();
+        let perception = &self.search.perception;
+        let mut visible = Vec::new();
+        for_each_visible(grid, &perception.camera, &self.pose, |c, rho| {
+            visible.push((c as u16, rho))
+        });
+        let detections = dets
+            .iter()
+            .filter_map(|d| {
+                let cell = locate(grid, perception, &self.pose, d).ok()?;
+                let p = calibrate(d, perception.temperature).ok()?;
+                Some((cell as u16, p[self.search.target as usize]))
+            })
+            .collect();
+        ExternalFrame {
+            pose: (self.pose.x, self.pose.y, self.pose.yaw),
+            visible,
+            detections,
+        }
+    }
+
     /// Ask the brain for the episode's decisions (a remote brain counts them
     /// on the MCU); a brain that cannot answer ends the episode in an error.
     fn finish(&mut self) {
+        if let Some((p, key)) = &self.observer {
+            p.finish(*key);
+        }
         match self.brain.decisions() {
             Ok(n) => self.decisions = Some(n),
             Err(e) => {

@@ -382,13 +382,20 @@ fn run_tasks(
                 .par_iter()
                 .map(|&(wi, mi, e)| {
                     let (w, t) = &spec.worlds[wi];
+                    let mut cfg = cfg_of(wi, mi);
+                    if let crate::qnet::HostNet::External(_, _, key) = &mut cfg.net {
+                        *key = crate::qnet::EpisodeKey {
+                            world: wi,
+                            episode: e,
+                        };
+                    }
                     let r = run_episode(
                         w,
                         spec.methods[mi].method,
                         *t,
                         starts[wi][e],
                         episode_seed(spec.seed, wi, e),
-                        &cfg_of(wi, mi),
+                        &cfg,
                         None,
                     );
                     progress();

@@ -12,15 +12,19 @@
 //! - [`episode`]: one episode of one method, decided by any brain;
 //! - [`boards`]: the firmware's boards (f405, m7): capacity, QEMU machine, ELF, the fit check;
 //! - [`brain`]: who decides: the core in-process, or a board's firmware in-process or in QEMU;
+//! - [`drive`]: primitive-level stepping (the caller drives, the core keeps the belief);
 //! - [`env`], [`replay`], [`train`]: BBDPS's DQN training (environment, replay buffer, loop);
 //! - [`eval`]: the protocol, metrics and tables;
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
-//! - [`render`]: PNG pictures of a step.
+//! - [`render`]: PNG pictures of a step;
+//! - [`cli`]: the `objsearch` subcommands (arguments and `run`), shared with the Python package.
 
 pub mod boards;
 pub mod brain;
 pub mod calibrate;
+pub mod cli;
+pub mod drive;
 pub mod env;
 pub mod episode;
 pub mod eval;

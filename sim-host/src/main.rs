@@ -1,9 +1,8 @@
 //! `objsearch`: the host CLI. Thin over the library: parse, call, print.
 //! Each subcommand is a module of [`cli`] with its arguments and its `run`.
 
-mod cli;
-
 use clap::{Parser, Subcommand};
+use objsearch_sim::cli;
 use std::process::ExitCode;
 
 #[derive(Parser)]

@@ -70,6 +70,7 @@ const EXPLORE_STREAM: u64 = 0xe9_5100;
 #[cfg(feature = "train")]
 const SAMPLE_STREAM: u64 = 0x7a1e;
 /// RNG stream of each episode's world in a multi-world run.
+#[cfg(feature = "train")]
 const WORLD_STREAM: u64 = 0x3041_0000;
 const CALIBRATION_STREAM: u64 = 0xca1_0000;
 

@@ -2,9 +2,9 @@
 //! validation detections and write the calibration file.
 
 use super::common::CALIBRATION;
-use objsearch_sim::calibrate::calibrate;
-use objsearch_sim::sensor::SensorConfig;
-use objsearch_sim::world::{apartment, office};
+use crate::calibrate::calibrate;
+use crate::sensor::SensorConfig;
+use crate::world::{apartment, office};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -21,7 +21,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
-    objsearch_sim::files::check_writable_file(&a.out)?;
+    crate::files::check_writable_file(&a.out)?;
     let worlds = vec![office(), apartment()];
     let c = calibrate(&worlds, &SensorConfig::default(), a.samples, a.seed)?;
     println!(

@@ -2,21 +2,21 @@
 //! they share: loading worlds and the calibration, choosing a method's
 //! networks from the weights store.
 
+use crate::calibrate::Calibration;
+use crate::episode::EpisodeConfig;
+use crate::eval::{episode_seed, start_poses, MethodSpec};
+use crate::generate::{self, GenConfig};
+use crate::qnet::HostNet;
+use crate::rosmap::{self, MapOptions};
+use crate::store::{WeightsStore, DEFAULT_DIR};
+use crate::world::World;
+use crate::TRACKED;
 use anyhow::bail;
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
 use objsearch_core::nn::Variant;
 use objsearch_core::perception::classes::coco_id;
 use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::Pose;
-use objsearch_sim::calibrate::Calibration;
-use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::eval::{episode_seed, start_poses, MethodSpec};
-use objsearch_sim::generate::{self, GenConfig};
-use objsearch_sim::qnet::HostNet;
-use objsearch_sim::rosmap::{self, MapOptions};
-use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
-use objsearch_sim::world::World;
-use objsearch_sim::TRACKED;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -34,7 +34,7 @@ pub const OUT_WEIGHTS: &str = "out/weights";
 /// Refuse to overwrite existing weights files unless `force`, before any work.
 pub fn check_overwrite(paths: &[PathBuf], force: bool) -> anyhow::Result<()> {
     for p in paths {
-        objsearch_sim::files::check_writable_file(p)?;
+        crate::files::check_writable_file(p)?;
         if !force && p.exists() {
             bail!(
                 "{} exists; pass --force to overwrite it (or choose another --out)",
@@ -69,7 +69,7 @@ pub struct Common {
     /// Most clusters at any refinement level (`ClusterConfig::max_clusters`;
     /// the host holds up to 254).
     #[arg(long, default_value_t = objsearch_core::map::cluster::MAX_CLUSTERS as u16,
-          value_parser = clap::value_parser!(u16).range(1..=objsearch_sim::CLUSTERS as i64))]
+          value_parser = clap::value_parser!(u16).range(1..=crate::CLUSTERS as i64))]
     pub clusters: u16,
     /// How a refinement builds the next cluster level: `rebuild` (k-means
     /// over all free cells again, the paper's) or `split` (each cluster in
@@ -564,7 +564,7 @@ mod tests {
 
     #[test]
     fn target_must_be_a_tracked_class_with_one_instance() {
-        let w = objsearch_sim::world::office();
+        let w = crate::world::office();
         assert_eq!(target_of(&w, &None).unwrap(), w.eval_target);
         assert_eq!(target_of(&w, &Some("laptop".into())).unwrap(), 63);
         let e = target_of(&w, &Some("zebra".into())).unwrap_err();

@@ -1,8 +1,8 @@
 //! `objsearch episode`: one protocol episode, its trace on stdout.
 
 use super::common::{EpisodeArgs, EpisodeSetup};
+use crate::episode::{run_episode, TraceStep};
 use objsearch_core::COCO_CLASSES;
-use objsearch_sim::episode::{run_episode, TraceStep};
 
 #[derive(clap::Args)]
 pub struct EpisodeCmdArgs {

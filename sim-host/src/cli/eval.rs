@@ -2,14 +2,15 @@
 //! and `results.json` + `episodes.csv` in the output directory.
 
 use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
+use crate::boards::Board;
+use crate::brain::Faults;
+use crate::episode::EpisodeConfig;
+use crate::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec, MethodSpec};
+use crate::files;
+use crate::store::{WeightsStore, DEFAULT_DIR};
+use crate::world::World;
 use anyhow::{bail, Context};
 use objsearch_core::nn::Variant;
-use objsearch_sim::boards::Board;
-use objsearch_sim::brain::Faults;
-use objsearch_sim::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec};
-use objsearch_sim::files;
-use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
-use objsearch_sim::world::World;
 use std::path::{Path, PathBuf};
 
 /// Who decides.
@@ -86,7 +87,7 @@ pub struct EvalArgs {
     elf: Option<PathBuf>,
     /// Byte fault rate on the simulated link of `--brain firmware`: each
     /// byte is flipped with this probability and dropped with it (at most
-    /// 0.02, `objsearch_sim::brain::MAX_FAULT_RATE`).
+    /// 0.02, `crate::brain::MAX_FAULT_RATE`).
     #[arg(long, default_value_t = 0.0)]
     link_faults: f32,
     #[command(flatten)]
@@ -143,34 +144,90 @@ fn methods_or_default(
     v
 }
 
+/// What an `eval` runs, built from its arguments: the worlds with their
+/// targets, the methods with their networks, and the protocol's settings.
+/// Front ends other than the CLI (the Python package) build it the same way
+/// and may add methods of their own to `methods` before [`EvalPlan::spec`].
+pub struct EvalPlan {
+    /// Worlds, each with its target.
+    pub worlds: Vec<(World, u8)>,
+    /// Methods, in table order.
+    pub methods: Vec<MethodSpec>,
+    /// Episodes per world.
+    pub episodes: usize,
+    /// The eval seed.
+    pub seed: u64,
+    /// The episode configuration (calibrated temperature, cluster options).
+    pub cfg: EpisodeConfig,
+    /// Who decides.
+    pub brain: BrainSpec,
+}
+
+impl EvalPlan {
+    /// The spec [`evaluate`] runs.
+    pub fn spec(&self) -> EvalSpec<'_> {
+        EvalSpec {
+            worlds: &self.worlds,
+            methods: &self.methods,
+            episodes: self.episodes,
+            seed: self.seed,
+            cfg: self.cfg.clone(),
+            brain: self.brain.clone(),
+        }
+    }
+}
+
+impl EvalArgs {
+    /// The plan: worlds, calibration, weights and methods loaded and checked.
+    /// With `defaults` and no `--method`, the CLI's default methods.
+    pub fn plan(self, defaults: bool) -> anyhow::Result<EvalPlan> {
+        if self.episodes == 0 {
+            bail!("--episodes must be at least 1");
+        }
+        let cfg = episode_config(&self.common)?;
+        let brain = brain_spec(
+            self.brain,
+            self.board.into(),
+            self.elf,
+            self.link_faults,
+            &self.out,
+        )?;
+        let worlds = load_worlds(&self.worlds, &self.common)?;
+        let store = WeightsStore::new(self.weights);
+        let asked = if defaults {
+            methods_or_default(self.methods, &worlds, &store)
+        } else {
+            self.methods
+        };
+        let methods = asked
+            .into_iter()
+            .map(|m| m.spec(&worlds, &store))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(EvalPlan {
+            worlds,
+            methods,
+            episodes: self.episodes,
+            seed: self.seed,
+            cfg,
+            brain,
+        })
+    }
+}
+
 pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     // Refuse an unusable output directory before the episodes, not after.
     files::check_writable_dir(&a.out)?;
     for f in ["results.json", "episodes.csv"] {
         files::check_writable_file(&a.out.join(f))?;
     }
-    let cfg = episode_config(&a.common)?;
-    let brain = brain_spec(a.brain, a.board.into(), a.elf, a.link_faults, &a.out)?;
-    let ws = load_worlds(&a.worlds, &a.common)?;
-    let store = WeightsStore::new(a.weights);
-    let methods = methods_or_default(a.methods, &ws, &store)
-        .into_iter()
-        .map(|m| m.spec(&ws, &store))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if a.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
-    let total = (ws.len() * methods.len() * a.episodes) as u64;
+    let out = a.out.clone();
+    let ahead = a.common.ahead;
+    let plan = a.plan(true)?;
+    let (ws, methods) = (&plan.worlds, &plan.methods);
+    let total = (ws.len() * methods.len() * plan.episodes) as u64;
     let bar = progress_bar(total, "{elapsed_precise} [{bar:40}] {pos}/{len} episodes")?;
     let t0 = std::time::Instant::now();
-    let spec = EvalSpec {
-        worlds: &ws,
-        methods: &methods,
-        episodes: a.episodes,
-        seed: a.seed,
-        cfg,
-        brain,
-    };
+    let spec = plan.spec();
     let r = evaluate(&spec, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
@@ -179,10 +236,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "{} episodes in {wall:.2} s on {} threads (seed {}, T = {:.3})",
         total,
         rayon::current_num_threads(),
-        a.seed,
+        plan.seed,
         r.temperature
     );
-    if let Some(ahead) = a.common.ahead {
+    if let Some(ahead) = ahead {
         let late: u32 = r.episodes.iter().map(|e| e.3.late_refinements as u32).sum();
         let eps = r
             .episodes
@@ -197,11 +254,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     if let Some(m) = &r.mcu {
         println!("\n{}", mcu_table(m));
     }
-    let out = &a.out;
+    let out = &out;
     files::create_dir_all(out)?;
     let results = out.join("results.json");
     let json = files::to_json_pretty(&results, &r)?;
-    let csv = episodes_csv(&r, &ws, &methods);
+    let csv = episodes_csv(&r, ws, methods);
     // Both files or neither: never a new results.json beside an old CSV.
     files::write_all_atomic(&[
         (&results, json.as_bytes()),

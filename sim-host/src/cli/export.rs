@@ -5,9 +5,9 @@ use super::common::{
     check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
     CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
+use crate::quant::calibrate_general;
+use crate::store::{WeightsStore, DEFAULT_DIR};
 use anyhow::bail;
-use objsearch_sim::quant::calibrate_general;
-use objsearch_sim::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -1,7 +1,7 @@
 //! `objsearch generate`: procedural floor plans as ROS maps with their
-//! objects and a preview (see `objsearch_sim::generate`).
+//! objects and a preview (see `crate::generate`).
 
-use objsearch_sim::generate::{self, GenConfig};
+use crate::generate::{self, GenConfig};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

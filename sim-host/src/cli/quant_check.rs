@@ -3,10 +3,10 @@
 //! report.
 
 use super::common::{episode_config, load_worlds, Common, VariantArg};
+use crate::files;
+use crate::quant::quant_check;
+use crate::store::DEFAULT_DIR;
 use anyhow::bail;
-use objsearch_sim::files;
-use objsearch_sim::quant::quant_check;
-use objsearch_sim::store::DEFAULT_DIR;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

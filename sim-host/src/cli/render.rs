@@ -1,10 +1,10 @@
 //! `objsearch render`: a step of a protocol episode as a PNG.
 
 use super::common::{EpisodeArgs, EpisodeSetup};
+use crate::episode::Episode;
+use crate::files;
+use crate::render::render;
 use anyhow::bail;
-use objsearch_sim::episode::Episode;
-use objsearch_sim::files;
-use objsearch_sim::render::render;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -8,16 +8,16 @@ use super::common::{
     check_overwrite, episode_config, general_calibration_worlds, load_world, progress_bar, Common,
     VariantArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
+use crate::episode::EpisodeConfig;
+use crate::files;
+use crate::generate::{self, GenConfig};
+use crate::quant::calibrate_general;
+use crate::render::plot_png;
+use crate::store::WeightsStore;
+use crate::store::{GENERAL, GENERAL_TRAINED_FOR};
+use crate::train::{self, Checkpoint, Progress, TrainConfig};
+use crate::world::World;
 use objsearch_core::nn::format::TrainedFor;
-use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::files;
-use objsearch_sim::generate::{self, GenConfig};
-use objsearch_sim::quant::calibrate_general;
-use objsearch_sim::render::plot_png;
-use objsearch_sim::store::WeightsStore;
-use objsearch_sim::store::{GENERAL, GENERAL_TRAINED_FOR};
-use objsearch_sim::train::{self, Checkpoint, Progress, TrainConfig};
-use objsearch_sim::world::World;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -190,7 +190,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     files::create_dir_all(&out)?;
     let mut resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
     if let Some(path) = &a.init {
-        let net: objsearch_sim::qnet::FloatNet = files::read_json(path)?;
+        let net: crate::qnet::FloatNet = files::read_json(path)?;
         net.check()
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         if net.channels != v.channels() {

@@ -18,15 +18,15 @@ def root() -> Path:
 
 @pytest.fixture(scope="session")
 def cli() -> str:
-    """The `objsearch` binary: $OBJSEARCH_CLI, else one built in target/, else
-    built now with cargo."""
+    """The `objsearch` binary: $OBJSEARCH_CLI, else the newer one built in
+    target/, else built now with cargo."""
     env = os.environ.get("OBJSEARCH_CLI")
     if env:
         return env
-    for profile in ("release", "debug"):
-        p = ROOT / "target" / profile / "objsearch"
-        if p.exists():
-            return str(p)
+    built = [ROOT / "target" / p / "objsearch" for p in ("release", "debug")]
+    built = [p for p in built if p.exists()]
+    if built:
+        return str(max(built, key=lambda p: p.stat().st_mtime))
     cargo = shutil.which("cargo")
     assert cargo, "no objsearch binary in target/ and no cargo to build one (set OBJSEARCH_CLI)"
     subprocess.run([cargo, "build", "-q", "-p", "objsearch-sim", "--bin", "objsearch"], cwd=ROOT, check=True)

@@ -4,7 +4,8 @@
 //!
 //! - `test [ARGS]`: set-up (rustup target and `llvm-tools`, `qemu-system-arm`),
 //!   then `cargo test --workspace ARGS` (without `--workspace` when ARGS pick a
-//!   package with `-p`).
+//!   package with `-p`); without ARGS also the Python package's tests (a venv
+//!   in `target/python-venv`, `pip install ./python pytest`, `pytest python/tests`).
 //! - `check`: format, lints, the no_std core builds, the core's dependency
 //!   allowlist and both boards' firmware builds (f405, m7).
 //! - `budget`: both boards' firmware memory budgets (`scripts/memory-budget.sh`).
@@ -19,6 +20,7 @@ mod setup;
 
 use cmd::{cargo, command, run, section, TaskError};
 use std::path::Path;
+use std::process::Command;
 
 /// The help text.
 pub const USAGE: &str = "\
@@ -27,7 +29,9 @@ usage: cargo xtask <task> [ARGS]
 tasks:
   test [ARGS]  set up (rustup target + llvm-tools, qemu-system-arm), then run
                `cargo test --workspace ARGS`; ARGS with -p/--package test only
-               those packages, e.g. `cargo xtask test -p objsearch-tests --test maps`
+               those packages, e.g. `cargo xtask test -p objsearch-tests --test maps`;
+               without ARGS, then the Python package: a venv in target/python-venv,
+               `pip install ./python pytest`, `pytest python/tests`
   check        cargo fmt --check, clippy (host and Cortex-M, both boards), no_std
                core builds, core dependency allowlist, firmware builds (f405, m7)
   budget       firmware memory budget of both boards (scripts/memory-budget.sh;
@@ -86,10 +90,41 @@ fn test(args: &[String]) -> Result<(), TaskError> {
     section("tests");
     let mut c = cargo();
     c.arg("test");
-    if !picks_packages(args) {
+    let whole = !picks_packages(args);
+    if whole {
         c.arg("--workspace");
     }
-    run(c.args(args))
+    run(c.args(args))?;
+    if whole && args.is_empty() {
+        python()?;
+    }
+    Ok(())
+}
+
+/// The Python package's tests, as its issue states them: a venv
+/// (`target/python-venv`), `pip install ./python pytest`, `pytest
+/// python/tests`, comparing with the CLI `cargo test` just built.
+fn python() -> Result<(), TaskError> {
+    section("python package (pip install ./python, pytest python/tests)");
+    let python = setup::find_on_path("python3").ok_or_else(|| {
+        TaskError::Rule(
+            "python3 not found: the python/ package tests need Python 3.9+ with venv and pip"
+                .into(),
+        )
+    })?;
+    let venv = cmd::root().join("target").join("python-venv");
+    if !venv.join("bin").join("pip").exists() {
+        run(Command::new(python).args(["-m", "venv"]).arg(&venv))?;
+    }
+    let bin = venv.join("bin");
+    run(Command::new(bin.join("pip"))
+        .args(["install", "--quiet", "./python", "pytest"])
+        .current_dir(cmd::root()))?;
+    let cli = cmd::root().join("target").join("debug").join("objsearch");
+    run(Command::new(bin.join("pytest"))
+        .args(["-q", "python/tests"])
+        .env("OBJSEARCH_CLI", cli)
+        .current_dir(cmd::root()))
 }
 
 /// Report the map variables; fail early if one names a missing folder (the

@@ -42,7 +42,7 @@ def main() -> None:
         r = objsearch.evaluate(worlds, METHODS + [pouct], episodes=a.episodes, seed=seed)
         times += pouct.plan_times
         r["pouct_plan_times_s"] = pouct.plan_times
-        (out / f"results-{seed}.json").write_text(json.dumps(r, indent=1))
+        (out / f"results-{seed}.json").write_text(json.dumps(r, separators=(",", ":")))
         for e in r["episodes"]:
             d = rows.setdefault((e["world"], e["method"]), {})
             d[(seed, e["episode"])] = e["primitives"] if e["outcome"] == "Success" else None

@@ -288,7 +288,10 @@ def export_int8(
     of the world's training targets (seeds from ``seed``), the same checks,
     written as ``<out_dir>/<world's weights name>.bin`` so that
     ``evaluate(..., weights=out_dir, methods=["bbdps"])`` and the firmware
-    load it. Returns the path."""
+    load it. ``world="general"``: the general network, calibrated on the first
+    eight of its generated training maps as ``objsearch export --general``
+    does, written as ``<out_dir>/general.bin`` with ``general.float.json``.
+    Returns the path."""
     opts = _options(calibration, None, object_seed, resolution)
     path, _, _ = _objsearch.export_int8(
         _float_json(layers), str(out_dir), world, opts, int(calibration_episodes), int(seed)

@@ -14,7 +14,10 @@ use objsearch_core::motion::Primitive;
 use objsearch_core::nn::{shapes, Planes};
 use objsearch_core::policy::{Method, QNetwork};
 use objsearch_core::util::rng::Rng;
-use objsearch_sim::cli::common::{episode_config, load_world, target_of, Common};
+use objsearch_sim::cli::common::{
+    episode_config, general_calibration_worlds, load_world, target_of, Common,
+};
+use objsearch_sim::quant::calibrate_general;
 use objsearch_sim::cli::eval::EvalArgs;
 use objsearch_sim::drive::{DriveEnv as SimDrive, Frame};
 use objsearch_sim::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
@@ -30,6 +33,11 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::sync::{Arc, Mutex};
+
+/// The general network's training maps (`scripts/train-general.sh`'s
+/// defaults, and `objsearch export --general`'s).
+const GENERAL_MAP_SEED: u64 = 1000;
+const GENERAL_MAX_SIDE: usize = 64;
 
 /// Seed stream of a start drawn for a named target.
 const TARGET_STREAM: u64 = 0x7a76;
@@ -508,9 +516,12 @@ fn export_int8(
         return Err(value_error("calibration episodes must be at least 1"));
     }
     let net = float_net(float_json)?;
-    let (w, _, base) = world_and_config(world, &args)?;
     let out = out_dir.to_string();
     let v = net.variant();
+    if world == "general" {
+        return export_general(py, net, out, &args, episodes, seed);
+    }
+    let (w, _, base) = world_and_config(world, &args)?;
     let ex = py
         .detach(move || {
             on_big_stack(move || {
@@ -525,6 +536,36 @@ fn export_int8(
         ex.bytes,
         ex.calibration_states,
     ))
+}
+
+/// The general network: calibrated on the first eight of its training maps
+/// (`generated:1000` on, sides to 64), as `objsearch export --general` does,
+/// written as `<out>/general.bin` beside its float reference.
+fn export_general(
+    py: Python<'_>,
+    mut net: FloatNet,
+    out: String,
+    args: &[String],
+    episodes: usize,
+    seed: u64,
+) -> PyResult<(String, usize, usize)> {
+    let o: Options = parse(args)?;
+    let base = episode_config(&o.common).map_err(anyhow_error)?;
+    // A network from Python records what it is for here, as `train` does.
+    net.trained_for = Some(objsearch_sim::store::GENERAL_TRAINED_FOR.into());
+    let (bin, bytes, states) = py
+        .detach(move || {
+            on_big_stack(move || -> anyhow::Result<_> {
+                let maps = general_calibration_worlds(GENERAL_MAP_SEED, GENERAL_MAX_SIDE)?;
+                let per_map = episodes.div_ceil(maps.len());
+                let (bytes, states) = calibrate_general(&maps, &net, per_map, seed, &base)?;
+                let store = WeightsStore::new(out);
+                let (bin, _) = store.write_general(net.variant(), &net, &bytes)?;
+                Ok((bin, bytes.len(), states))
+            })
+        })?
+        .map_err(anyhow_error)?;
+    Ok((bin.display().to_string(), bytes, states))
 }
 
 /// Q values of an int8 weights file (its bytes) at `cells`, for a tensor of

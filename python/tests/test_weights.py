@@ -57,3 +57,17 @@ def test_wrong_shapes_and_values_are_refused_naming_the_layer(root, tmp_path):
     with pytest.raises(ValueError, match="layers"):
         objsearch.export_int8(layers[:-1], tmp_path, "office")
     assert not (tmp_path / "office.bin").exists()
+
+
+def test_the_general_network_exports_as_the_cli_does(cli, root, tmp_path):
+    layers = objsearch.load_float_weights(root / "weights" / "general.float.json")
+    path = objsearch.export_int8(layers, tmp_path / "py", "general", calibration_episodes=8)
+    subprocess.run(
+        [cli, "export", "--general", "--calibration-episodes", "8", "--out", str(tmp_path / "cli")],
+        cwd=root, check=True, capture_output=True,
+    )
+    assert path.name == "general.bin"
+    assert path.read_bytes() == (tmp_path / "cli" / "general.bin").read_bytes()
+    assert (tmp_path / "py" / "general.float.json").exists()
+    r = objsearch.evaluate(["generated:3"], ["bbdps-general"], episodes=2, weights=tmp_path / "py")
+    assert r["worlds"][0]["methods"][0]["method"] == "bbdps-general"

@@ -17,7 +17,6 @@ use objsearch_core::util::rng::Rng;
 use objsearch_sim::cli::common::{
     episode_config, general_calibration_worlds, load_world, target_of, Common,
 };
-use objsearch_sim::quant::calibrate_general;
 use objsearch_sim::cli::eval::EvalArgs;
 use objsearch_sim::drive::{DriveEnv as SimDrive, Frame};
 use objsearch_sim::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
@@ -27,6 +26,7 @@ use objsearch_sim::eval::{BrainSpec, MethodSpec};
 use objsearch_sim::qnet::{
     int8_from_bytes, EpisodeKey, ExternalFrame, ExternalPolicy, FloatNet, HostNet,
 };
+use objsearch_sim::quant::calibrate_general;
 use objsearch_sim::store::WeightsStore;
 use objsearch_sim::world::World;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};

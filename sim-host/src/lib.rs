@@ -17,9 +17,10 @@
 //! - [`eval`]: the protocol, metrics and tables;
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
-//! - [`render`]: PNG pictures of a step;
+//! - [`render`]: PNG pictures of a step; [`animation`]: replays (GIF, APNG); [`text`]: captions and labels;
 //! - [`cli`]: the `objsearch` subcommands (arguments and `run`), shared with the Python package.
 
+pub mod animation;
 pub mod boards;
 pub mod brain;
 pub mod calibrate;
@@ -37,6 +38,7 @@ pub mod replay;
 pub mod rosmap;
 pub mod sensor;
 pub mod store;
+pub mod text;
 pub mod train;
 pub mod world;
 

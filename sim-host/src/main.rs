@@ -31,6 +31,8 @@ enum Cmd {
     Episode(cli::episode::EpisodeCmdArgs),
     /// Render a step of an episode to PNG.
     Render(cli::render::RenderArgs),
+    /// Replay protocol episodes as an animated GIF or APNG (methods side by side).
+    Replay(cli::replay::ReplayArgs),
     /// Write procedural floor plans (ROS map YAML + PGM, objects, PNG preview).
     Generate(cli::generate::GenerateArgs),
     /// Fit the softmax temperature on simulated validation detections.
@@ -48,6 +50,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::QuantCheck(a) => cli::quant_check::run(a),
         Cmd::Episode(a) => cli::episode::run(a),
         Cmd::Render(a) => cli::render::run(a),
+        Cmd::Replay(a) => cli::replay::run(a),
         Cmd::Calibrate(a) => cli::calibrate::run(a),
         Cmd::Generate(a) => cli::generate::run(a),
         Cmd::Weights(a) => cli::weights::run(a),

@@ -14,29 +14,51 @@ use crate::files::FileError;
 use objsearch_core::perception::observation::locate;
 use std::path::{Path, PathBuf};
 
-/// Pixels per cell.
+/// Pixels per cell of `objsearch render`.
 pub const CELL_PX: usize = 12;
 
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<[u8; 3]>,
+/// Fewest pixels per cell a picture is drawn with (the marks need room).
+pub const MIN_CELL_PX: usize = 4;
+
+/// An RGB picture, row-major from the top-left.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Canvas {
+    /// Width, pixels.
+    pub w: usize,
+    /// Height, pixels.
+    pub h: usize,
+    /// Pixels.
+    pub px: Vec<[u8; 3]>,
 }
 
 impl Canvas {
-    fn new(w: usize, h: usize) -> Self {
+    /// A white picture.
+    pub fn new(w: usize, h: usize) -> Self {
         Self {
             w,
             h,
             px: vec![[255, 255, 255]; w * h],
         }
     }
+    /// Copy `other` with its top-left corner at (`x0`, `y0`), clipped.
+    pub fn blit(&mut self, other: &Canvas, x0: usize, y0: usize) {
+        for y in 0..other.h.min(self.h.saturating_sub(y0)) {
+            let n = other.w.min(self.w.saturating_sub(x0));
+            let (a, b) = ((y0 + y) * self.w + x0, y * other.w);
+            self.px[a..a + n].copy_from_slice(&other.px[b..b + n]);
+        }
+    }
+    /// The pixels as RGB bytes.
+    pub fn rgb(&self) -> Vec<u8> {
+        self.px.iter().flatten().copied().collect()
+    }
     fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
         if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
             self.px[y as usize * self.w + x as usize] = c;
         }
     }
-    fn rect(&mut self, x0: i64, y0: i64, w: i64, h: i64, c: [u8; 3]) {
+    /// Fill a rectangle (clipped).
+    pub fn rect(&mut self, x0: i64, y0: i64, w: i64, h: i64, c: [u8; 3]) {
         for y in y0..y0 + h {
             for x in x0..x0 + w {
                 self.set(x, y, c);
@@ -112,29 +134,37 @@ fn tint(label: u16) -> [u8; 3] {
 
 /// Render the episode's current state to `path`.
 pub fn render(ep: &Episode, path: &Path) -> Result<(), RenderError> {
-    let g = ep.brain.searcher.grid();
-    let (gw, gh) = (g.width() as usize, g.height() as usize);
-    let mut cv = Canvas::new(2 * gw * CELL_PX + CELL_PX, gh * CELL_PX);
-    paint_cells(&mut cv, ep);
-    paint_marks(&mut cv, ep);
+    let cv = picture(ep, CELL_PX);
     write_png(path, cv.w, cv.h, &cv.px)
 }
 
+/// The episode's current state as the two panels, `cell_px` pixels per cell
+/// (at least [`MIN_CELL_PX`]; the marks scale with it).
+pub fn picture(ep: &Episode, cell_px: usize) -> Canvas {
+    let px = cell_px.max(MIN_CELL_PX);
+    let g = ep.brain.searcher.grid();
+    let (gw, gh) = (g.width() as usize, g.height() as usize);
+    let mut cv = Canvas::new(2 * gw * px + px, gh * px);
+    paint_cells(&mut cv, ep, px);
+    paint_marks(&mut cv, ep, px);
+    cv
+}
+
 /// Top-left pixel of `cell` in the panel starting at `x_off`.
-fn cell_box(g: &crate::HostGrid, cell: usize, x_off: usize) -> (i64, i64) {
+fn cell_box(g: &crate::HostGrid, cell: usize, x_off: usize, px: usize) -> (i64, i64) {
     let (c, r) = g.coords(cell);
     let gh = g.height() as usize;
     (
-        (c as usize * CELL_PX + x_off) as i64,
-        ((gh - 1 - r as usize) * CELL_PX) as i64,
+        (c as usize * px + x_off) as i64,
+        ((gh - 1 - r as usize) * px) as i64,
     )
 }
 
 /// Both panels' cell colours: map, clusters and posterior on the left,
 /// entropy on the right.
-fn paint_cells(cv: &mut Canvas, ep: &Episode) {
+fn paint_cells(cv: &mut Canvas, ep: &Episode, px: usize) {
     let g = ep.brain.searcher.grid();
-    let panel = g.width() as usize * CELL_PX;
+    let panel = g.width() as usize * px;
     let belief = ep.brain.searcher.belief();
     let k = ep.brain.searcher.target_index();
     let prior = 1.0 / (crate::K as f32 + 1.0);
@@ -144,7 +174,7 @@ fn paint_cells(cv: &mut Canvas, ep: &Episode) {
         .fold(prior, f32::max);
     let clusters = ep.brain.searcher.clusters();
     for cell in 0..g.len() {
-        let (x0, y0) = cell_box(g, cell, 0);
+        let (x0, y0) = cell_box(g, cell, 0, px);
         let left = if let Some(b) = belief.at(cell) {
             posterior_colour(b.posterior(k), prior, pmax)
         } else {
@@ -161,7 +191,7 @@ fn paint_cells(cv: &mut Canvas, ep: &Episode) {
                 objsearch_core::CellState::Unknown => [160, 160, 160],
             }
         };
-        cv.rect(x0, y0, CELL_PX as i64, CELL_PX as i64, left);
+        cv.rect(x0, y0, px as i64, px as i64, left);
         let right = match belief.at(cell) {
             Some(b) => {
                 let v = (b.entropy() * 255.0) as u8;
@@ -170,37 +200,34 @@ fn paint_cells(cv: &mut Canvas, ep: &Episode) {
             None if g.is_free(cell) => [200, 220, 255],
             None => [90, 60, 60],
         };
-        cv.rect(
-            x0 + (panel + CELL_PX) as i64,
-            y0,
-            CELL_PX as i64,
-            CELL_PX as i64,
-            right,
-        );
+        cv.rect(x0 + (panel + px) as i64, y0, px as i64, px as i64, right);
     }
 }
 
 /// Centroids, trajectory, goal, detections, target and robot.
-fn paint_marks(cv: &mut Canvas, ep: &Episode) {
+fn paint_marks(cv: &mut Canvas, ep: &Episode, px: usize) {
     let g = ep.brain.searcher.grid();
     let gh = g.height() as usize;
-    let panel = g.width() as usize * CELL_PX;
+    let panel = g.width() as usize * px;
+    // Mark sizes in twelfths of a cell (the 12-pixel originals).
+    let u = |twelfths: i64| (twelfths * px as i64 / 12).max(1);
+    let uf = |twelfths: f64| twelfths * px as f64 / 12.0;
     let to_px = |x: f32, y: f32| -> (f64, f64) {
         let (ox, oy) = g.origin();
-        let fx = (x - ox) / g.resolution() * CELL_PX as f32;
-        let fy = (y - oy) / g.resolution() * CELL_PX as f32;
-        (fx as f64, (gh * CELL_PX) as f64 - fy as f64)
+        let fx = (x - ox) / g.resolution() * px as f32;
+        let fy = (y - oy) / g.resolution() * px as f32;
+        (fx as f64, (gh * px) as f64 - fy as f64)
     };
     let clusters = ep.brain.searcher.clusters();
     for m in 0..clusters.len() {
         let Some(c) = clusters.centroid(m) else {
             continue;
         };
-        let (x, y) = cell_box(g, c, 0);
+        let (x, y) = cell_box(g, c, 0, px);
         if clusters.is_admissible(m) {
-            cv.rect(x + 3, y + 3, 6, 6, [0, 160, 0]);
+            cv.rect(x + u(3), y + u(3), u(6), u(6), [0, 160, 0]);
         } else {
-            cv.frame(x + 3, y + 3, 6, 6, 1, [120, 120, 120]);
+            cv.frame(x + u(3), y + u(3), u(6), u(6), 1, [120, 120, 120]);
         }
     }
     for w in ep.trajectory.windows(2) {
@@ -208,29 +235,34 @@ fn paint_marks(cv: &mut Canvas, ep: &Episode) {
         cv.line(a, b, [30, 80, 230]);
     }
     if let Some(goal) = ep.brain.searcher.goal() {
-        let (x, y) = cell_box(g, goal.cell.index(), 0);
-        cv.ring(x as f64 + 6.0, y as f64 + 6.0, 9.0, [0, 200, 0]);
+        let (x, y) = cell_box(g, goal.cell.index(), 0, px);
+        cv.ring(x as f64 + uf(6.0), y as f64 + uf(6.0), uf(9.0), [0, 200, 0]);
     }
     let pose = ep.trajectory.last().copied().unwrap_or(ep.pose);
     for d in &ep.last_frame {
         if let Ok(cell) = locate(g.view(), &ep.search.perception, &pose, &d.detection) {
-            let (x, y) = cell_box(g, cell, 0);
-            cv.ring(x as f64 + 6.0, y as f64 + 6.0, 7.0, [255, 220, 0]);
+            let (x, y) = cell_box(g, cell, 0, px);
+            cv.ring(
+                x as f64 + uf(6.0),
+                y as f64 + uf(6.0),
+                uf(7.0),
+                [255, 220, 0],
+            );
         }
     }
     if let Some(t) = ep.world.target(ep.search.target) {
-        for off in [0, panel + CELL_PX] {
-            let (x, y) = cell_box(g, t.cell, off);
-            cv.frame(x, y, CELL_PX as i64, CELL_PX as i64, 2, [230, 0, 230]);
+        for off in [0, panel + px] {
+            let (x, y) = cell_box(g, t.cell, off, px);
+            cv.frame(x, y, px as i64, px as i64, u(2), [230, 0, 230]);
         }
     }
     let (rx, ry) = to_px(pose.x, pose.y);
-    cv.rect(rx as i64 - 3, ry as i64 - 3, 7, 7, [220, 0, 0]);
+    cv.rect(rx as i64 - u(3), ry as i64 - u(3), u(7), u(7), [220, 0, 0]);
     cv.line(
         (rx, ry),
         (
-            rx + 10.0 * pose.yaw.cos() as f64,
-            ry - 10.0 * pose.yaw.sin() as f64,
+            rx + uf(10.0) * pose.yaw.cos() as f64,
+            ry - uf(10.0) * pose.yaw.sin() as f64,
         ),
         [220, 0, 0],
     );

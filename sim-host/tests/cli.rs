@@ -2,52 +2,11 @@
 //! each case must exit with code 1 (never a panic's 101, never a hang) and a
 //! message naming the file, line or option at fault.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Command;
 
-/// The repository root (where `weights/` and `config/` are).
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// A fresh scratch directory for one test.
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("objsearch-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Run `objsearch args` from the repository root.
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_objsearch"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("objsearch runs")
-}
-
-/// Assert exit code 1 with every `needles` in stderr; returns stderr.
-fn fails(args: &[&str], needles: &[&str]) -> String {
-    let o = run(args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
-    }
-    err
-}
-
-/// Assert success; returns stdout.
-fn succeeds(args: &[&str]) -> String {
-    let o = run(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+mod common;
+use common::{fails, root, run, scratch, succeeds};
 
 /// A 10 x 8 m room at 0.1 m/pixel: walls round the edge and two pillars, as
 /// a P5 PGM (254 free, 0 occupied).

@@ -12,6 +12,7 @@ pub mod export;
 pub mod generate;
 pub mod quant_check;
 pub mod render;
+pub mod replay;
 #[cfg(feature = "train")]
 pub mod train;
 pub mod weights;

@@ -14,7 +14,7 @@
 //! - [`brain`]: who decides: the core in-process, or a board's firmware in-process or in QEMU;
 //! - [`drive`]: primitive-level stepping (the caller drives, the core keeps the belief);
 //! - [`env`], [`replay`], [`train`]: BBDPS's DQN training (environment, replay buffer, loop);
-//! - [`eval`]: the protocol, metrics and tables;
+//! - [`eval`]: the protocol, metrics and tables; [`plots`]: its charts;
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
 //! - [`render`]: PNG pictures of a step; [`animation`]: replays (GIF, APNG); [`text`]: captions and labels;
@@ -31,6 +31,7 @@ pub mod episode;
 pub mod eval;
 pub mod files;
 pub mod generate;
+pub mod plots;
 pub mod qnet;
 pub mod quant;
 pub mod render;

@@ -147,3 +147,48 @@ fn bad_replay_options_are_refused() {
     fails(&["replay", "--every", "0"], &["--every"]);
     fails(&["replay", "--index", "100000"], &["--index"]);
 }
+
+#[test]
+fn eval_plots_writes_the_three_charts() {
+    let dir = scratch("plots");
+    let plots = dir.join("plots");
+    let out = dir.join("eval");
+    succeeds(&[
+        "eval",
+        "--world",
+        "office",
+        "--method",
+        "pcss",
+        "--method",
+        "bbums",
+        "--episodes",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    for f in ["sr.png", "actions.png", "spl.png"] {
+        let d = png::Decoder::new(std::io::BufReader::new(
+            std::fs::File::open(plots.join(f)).unwrap(),
+        ));
+        let r = d.read_info().expect(f);
+        let (w, h) = objsearch_sim::plots::SIZE;
+        assert_eq!((r.info().width, r.info().height), (w, h), "{f}");
+    }
+    // A file where the folder should be is refused before the episodes.
+    let file = dir.join("file");
+    std::fs::write(&file, b"x").unwrap();
+    fails(
+        &[
+            "eval",
+            "--episodes",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+            "--plots",
+            file.to_str().unwrap(),
+        ],
+        &["not a directory"],
+    );
+}

@@ -16,6 +16,10 @@ pub struct Setup {
     pub qemu: &'static str,
     /// The Debian/Ubuntu package that has it.
     pub qemu_apt_package: &'static str,
+    /// The font replays and charts draw text with (`objsearch_sim::text`).
+    pub font: &'static str,
+    /// The Debian/Ubuntu package that has it.
+    pub font_apt_package: &'static str,
 }
 
 impl Default for Setup {
@@ -25,6 +29,8 @@ impl Default for Setup {
             component: "llvm-tools",
             qemu: "qemu-system-arm",
             qemu_apt_package: "qemu-system-arm",
+            font: "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+            font_apt_package: "fonts-dejavu-core",
         }
     }
 }
@@ -48,9 +54,11 @@ impl Setup {
         Ok(())
     }
 
-    /// Everything the workspace tests need: [`Setup::toolchain`] and QEMU.
+    /// Everything the workspace tests need: [`Setup::toolchain`], the font
+    /// and QEMU.
     pub fn all(&self) -> Result<(), TaskError> {
         self.toolchain()?;
+        self.font()?;
         section("set-up: QEMU");
         if let Some(p) = find_on_path(self.qemu) {
             eprintln!("{} is {}", self.qemu, p.display());
@@ -69,6 +77,38 @@ impl Setup {
         }
         Err(TaskError::MissingTool {
             help: self.qemu_help(),
+        })
+    }
+
+    /// The font for replay captions and chart labels (`$OBJSEARCH_FONT`
+    /// overrides it): installed with apt as root when missing.
+    fn font(&self) -> Result<(), TaskError> {
+        section("set-up: font");
+        if let Some(f) = std::env::var_os("OBJSEARCH_FONT") {
+            eprintln!("OBJSEARCH_FONT = {}", Path::new(&f).display());
+            return Ok(());
+        }
+        if Path::new(self.font).is_file() {
+            eprintln!("font {} is there", self.font);
+            return Ok(());
+        }
+        if is_root() && find_on_path("apt-get").is_some() {
+            eprintln!(
+                "{} is missing; installing the apt package {}",
+                self.font, self.font_apt_package
+            );
+            run(command("apt-get").arg("update"))?;
+            run(command("apt-get").args(["install", "-y", self.font_apt_package]))?;
+            if Path::new(self.font).is_file() {
+                return Ok(());
+            }
+        }
+        Err(TaskError::MissingTool {
+            help: format!(
+                "{} is missing: replays and charts draw text with it. Install it \
+                 (Debian/Ubuntu: sudo apt-get install -y {}) or set OBJSEARCH_FONT to a .ttf file",
+                self.font, self.font_apt_package
+            ),
         })
     }
 

@@ -90,6 +90,11 @@ pub struct EvalArgs {
     /// 0.02, `crate::brain::MAX_FAULT_RATE`).
     #[arg(long, default_value_t = 0.0)]
     link_faults: f32,
+    /// Also write charts into this folder (`sr.png` with Wilson intervals,
+    /// `actions.png` box plots over the pairwise joint episodes with BBUMS,
+    /// `spl.png`).
+    #[arg(long)]
+    plots: Option<PathBuf>,
     #[command(flatten)]
     common: Common,
 }
@@ -222,6 +227,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     }
     let out = a.out.clone();
     let ahead = a.common.ahead;
+    let plots = a.plots.clone();
+    if let Some(p) = &plots {
+        files::check_writable_dir(p)?;
+        crate::text::ensure_font()?;
+    }
     let plan = a.plan(true)?;
     let (ws, methods) = (&plan.worlds, &plan.methods);
     let total = (ws.len() * methods.len() * plan.episodes) as u64;
@@ -265,5 +275,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         (&out.join("episodes.csv"), csv.as_bytes()),
     ])?;
     eprintln!("wrote {}/results.json and episodes.csv", out.display());
+    if let Some(p) = &plots {
+        let written = crate::plots::write_plots(&r, p)?;
+        let names: Vec<String> = written.iter().map(|f| f.display().to_string()).collect();
+        eprintln!("wrote {}", names.join(", "));
+    }
     Ok(())
 }

@@ -80,11 +80,11 @@ pub enum AnimationError {
 pub fn record(ep: &mut Episode, method: &str, every: usize, cell_px: usize) -> Vec<Shot> {
     let every = every.max(1);
     let mut shots = vec![shot(ep, method, 0, None, cell_px)];
-    let mut step = 0;
+    let mut step = 0usize;
     while !ep.is_done() {
         let Some(answer) = ep.advance() else { break };
         step += 1;
-        if step % every == 0 || ep.is_done() {
+        if step.is_multiple_of(every) || ep.is_done() {
             shots.push(shot(ep, method, step, Some(answer), cell_px));
         }
     }
@@ -228,8 +228,7 @@ pub fn write_gif(path: &Path, frames: &[Canvas], delay_ms: u32) -> Result<(), An
         for y in y0..y1 {
             rgb.extend(cv.px[y * cv.w + x0..y * cv.w + x1].iter().flatten());
         }
-        let mut frame =
-            gif::Frame::from_rgb_speed((x1 - x0) as u16, (y1 - y0) as u16, &mut rgb, 10);
+        let mut frame = gif::Frame::from_rgb_speed((x1 - x0) as u16, (y1 - y0) as u16, &rgb, 10);
         frame.left = x0 as u16;
         frame.top = y0 as u16;
         frame.dispose = gif::DisposalMethod::Keep;

@@ -33,6 +33,9 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(227, 119, 194),
 ];
 
+/// One bar: its value and, optionally, its interval.
+type Bar = (f64, Option<(f64, f64)>);
+
 /// Why the charts were not written.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -143,7 +146,7 @@ fn bars(
     y_desc: &str,
     worlds: &[String],
     methods: &[String],
-    values: &[Vec<(f64, Option<(f64, f64)>)>],
+    values: &[Vec<Bar>],
     y_max: f64,
 ) -> Result<(), PlotError> {
     let e = draw_err("bars");

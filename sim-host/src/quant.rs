@@ -350,7 +350,8 @@ impl QuantReport {
 
 /// Run the check: load `<dir>/<name>.float.json` and `<dir>/<name>.bin` per
 /// world (named as in [`crate::store`]; with `general`, the general network
-/// for every world), sample states, compare, and evaluate both.
+/// for every world), sample states, compare, and evaluate both. `progress`
+/// is called once per finished eval episode (`2 · episodes` per world).
 #[allow(clippy::too_many_arguments)]
 pub fn quant_check(
     worlds: &[(World, u8)],
@@ -361,6 +362,7 @@ pub fn quant_check(
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
+    progress: &(dyn Fn() + Sync),
 ) -> Result<QuantReport, QuantError> {
     let store = WeightsStore::new(dir);
     let mut floats = Vec::new();
@@ -391,7 +393,7 @@ pub fn quant_check(
         ));
     }
     let overall = overall_agreement(&agreement);
-    let eval = float_vs_int8_eval(worlds, &floats, &int8s, episodes, seed, base)?;
+    let eval = float_vs_int8_eval(worlds, &floats, &int8s, episodes, seed, base, progress)?;
     Ok(QuantReport {
         variant: if general {
             "general".to_string()
@@ -438,6 +440,7 @@ fn float_vs_int8_eval(
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
+    progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<QuantEval>, EvalError> {
     let methods = vec![
         MethodSpec {
@@ -461,7 +464,7 @@ fn float_vs_int8_eval(
         cfg: base.clone(),
         brain: BrainSpec::Native,
     };
-    let r = evaluate(&spec, &|| {})?;
+    let r = evaluate(&spec, progress)?;
     Ok(r.worlds
         .iter()
         .map(|w| QuantEval {

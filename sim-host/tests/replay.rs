@@ -107,7 +107,7 @@ fn a_replay_has_exactly_the_protocol_episodes_steps() {
         every.to_str().unwrap(),
     ]);
     let frames = prims[1] as usize + 1;
-    let kept = 1 + frames / 5 + usize::from(frames % 5 != 0);
+    let kept = 1 + frames / 5 + usize::from(!frames.is_multiple_of(5));
     let (n, w, h) = gif_frames(&every);
     assert_eq!(n, kept);
     assert_eq!((w as usize, h as usize), office_size(1, 4));

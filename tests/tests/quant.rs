@@ -66,7 +66,18 @@ fn small_quant_check_runs_end_to_end() {
     store
         .write_float(&worlds[0].0, Variant::Paper, &net)
         .unwrap();
-    let r = quant_check(&worlds, Variant::Paper, false, &dir, 4, 6, 2, &base()).unwrap();
+    let r = quant_check(
+        &worlds,
+        Variant::Paper,
+        false,
+        &dir,
+        4,
+        6,
+        2,
+        &base(),
+        &|| {},
+    )
+    .unwrap();
     assert!(r.overall.states > 10);
     assert_eq!(r.eval.len(), 1);
     assert_eq!(r.eval[0].episodes, 6);
@@ -75,9 +86,19 @@ fn small_quant_check_runs_end_to_end() {
     let mut bytes = std::fs::read(dir.join("office.bin")).unwrap();
     bytes[40] ^= 0x10;
     std::fs::write(dir.join("office.bin"), &bytes).unwrap();
-    let e = quant_check(&worlds, Variant::Paper, false, &dir, 2, 2, 2, &base())
-        .unwrap_err()
-        .to_string();
+    let e = quant_check(
+        &worlds,
+        Variant::Paper,
+        false,
+        &dir,
+        2,
+        2,
+        2,
+        &base(),
+        &|| {},
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("office.bin") && e.contains("CRC mismatch"),
         "{e}"

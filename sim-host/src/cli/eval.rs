@@ -235,7 +235,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let plan = a.plan(true)?;
     let (ws, methods) = (&plan.worlds, &plan.methods);
     let total = (ws.len() * methods.len() * plan.episodes) as u64;
-    let bar = progress_bar(total, "{elapsed_precise} [{bar:40}] {pos}/{len} episodes")?;
+    let bar = progress_bar(
+        total,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
+    )?;
     let t0 = std::time::Instant::now();
     let spec = plan.spec();
     let r = evaluate(&spec, &|| bar.inc(1))?;

@@ -1,6 +1,7 @@
 //! `objsearch generate`: procedural floor plans as ROS maps with their
 //! objects and a preview (see `crate::generate`).
 
+use super::common::progress_bar;
 use crate::generate::{self, GenConfig};
 use std::path::PathBuf;
 
@@ -30,6 +31,10 @@ pub fn run(a: GenerateArgs) -> anyhow::Result<()> {
         max_side: a.max_side,
         ..GenConfig::default()
     };
+    let bar = progress_bar(
+        a.count,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} maps, ETA {eta}",
+    )?;
     for i in 0..a.count {
         let seed = a
             .seed
@@ -38,16 +43,20 @@ pub fn run(a: GenerateArgs) -> anyhow::Result<()> {
         let floor = generate::generate(seed, &cfg)?;
         let written = generate::write(&floor, &a.out)?;
         let world = generate::floor_world(&floor)?;
-        println!(
-            "{}: {} x {} cells, {} rooms, {} free cells, {} objects; preview {}",
-            written.yaml.display(),
-            floor.width,
-            floor.height,
-            floor.rooms.len(),
-            world.grid.reachable_count(),
-            world.objects.len(),
-            written.png.display()
-        );
+        bar.inc(1);
+        bar.suspend(|| {
+            println!(
+                "{}: {} x {} cells, {} rooms, {} free cells, {} objects; preview {}",
+                written.yaml.display(),
+                floor.width,
+                floor.height,
+                floor.rooms.len(),
+                world.grid.reachable_count(),
+                world.objects.len(),
+                written.png.display()
+            )
+        });
     }
+    bar.finish_and_clear();
     Ok(())
 }

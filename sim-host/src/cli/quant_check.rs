@@ -2,7 +2,7 @@
 //! decision states and in the eval protocol; a table on stdout and a JSON
 //! report.
 
-use super::common::{episode_config, load_worlds, Common, VariantArg};
+use super::common::{episode_config, load_worlds, progress_bar, Common, VariantArg};
 use crate::files;
 use crate::quant::quant_check;
 use crate::store::DEFAULT_DIR;
@@ -45,6 +45,10 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common)?;
     let v = a.variant.core();
     let ws = load_worlds(&a.worlds, &a.common)?;
+    let bar = progress_bar(
+        (ws.len() * 2 * a.episodes) as u64,
+        "{elapsed_precise} [{bar:40}] {pos}/{len} eval episodes (float, int8), ETA {eta}",
+    )?;
     let report = quant_check(
         &ws,
         v,
@@ -54,7 +58,9 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
         a.episodes,
         a.seed,
         &base,
+        &|| bar.inc(1),
     )?;
+    bar.finish_and_clear();
     println!("{}", report.table());
     files::create_parent(&a.out)?;
     files::write_atomic(&a.out, files::to_json_pretty(&a.out, &report)?)?;

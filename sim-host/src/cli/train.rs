@@ -115,11 +115,30 @@ fn train_loop(
 ) -> anyhow::Result<Checkpoint> {
     let bar = progress_bar(
         cfg.episodes as u64,
-        "{elapsed_precise} [{bar:30}] {pos}/{len} ep {msg}",
+        "{elapsed_precise} [{bar:30}] {pos}/{len} ep, ETA {eta} {msg}",
     )?;
     let mut save = |ck: &Checkpoint| -> Result<(), String> {
         let json = files::to_json(ck_path, ck).map_err(|e| e.to_string())?;
-        files::write_atomic(ck_path, json).map_err(|e| e.to_string())
+        files::write_atomic(ck_path, json).map_err(|e| e.to_string())?;
+        // One line per checkpoint, above the bar on a terminal.
+        let last = ck.curve.last().map_or(String::new(), |c| {
+            format!(" return {:+.3} train SR {:.2}", c.2, c.3)
+        });
+        let line = format!(
+            "checkpoint {}: episode {} transitions {} gradient steps {} syncs {}{last} ({:.0} s)",
+            ck_path.display(),
+            ck.episode,
+            ck.transitions,
+            ck.steps,
+            ck.syncs,
+            ck.wall_s
+        );
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
+        Ok(())
     };
     let mut progress = |p: &Progress| {
         bar.set_position(p.episode as u64);

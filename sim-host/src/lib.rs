@@ -18,6 +18,7 @@
 //! - [`store`]: the weights directory (naming, loading, export);
 //! - [`files`]: file I/O with errors that name the file;
 //! - [`render`]: PNG pictures of a step; [`animation`]: replays (GIF, APNG); [`text`]: captions and labels;
+//! - [`record`]: episodes as MCAP recordings with Foxglove's schemas;
 //! - [`cli`]: the `objsearch` subcommands (arguments and `run`), shared with the Python package.
 
 pub mod animation;
@@ -34,6 +35,7 @@ pub mod generate;
 pub mod plots;
 pub mod qnet;
 pub mod quant;
+pub mod record;
 pub mod render;
 pub mod replay;
 pub mod rosmap;

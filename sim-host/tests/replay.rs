@@ -192,3 +192,104 @@ fn eval_plots_writes_the_three_charts() {
         &["not a directory"],
     );
 }
+
+/// Messages per topic, and each topic's schema name, of an MCAP file (read
+/// with the crate that wrote it).
+fn mcap_topics(path: &std::path::Path) -> std::collections::BTreeMap<String, (String, usize)> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let mut out = std::collections::BTreeMap::new();
+    for ch in summary.channels.values() {
+        let schema = ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        assert_eq!(ch.message_encoding, "json");
+        out.insert(ch.topic.clone(), (schema, 0));
+    }
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON messages");
+        assert_eq!(v["frame_id"], "map");
+        out.get_mut(&m.channel.topic).unwrap().1 += 1;
+    }
+    out
+}
+
+#[test]
+fn episode_record_writes_an_mcap_with_foxglove_schemas() {
+    let dir = scratch("record");
+    let prims = primitives(&["bbums"], 1, &dir)[0] as usize;
+    let path = dir.join("ep.mcap");
+    succeeds(&[
+        "episode",
+        "--world",
+        "office",
+        "--method",
+        "bbums",
+        "--index",
+        "1",
+        "--record",
+        path.to_str().unwrap(),
+    ]);
+    let topics = mcap_topics(&path);
+    let steps = prims + 2; // the start and one per frame
+    let expect = |t: &str, schema: &str, n: usize| {
+        assert_eq!(
+            topics.get(t),
+            Some(&(schema.to_string(), n)),
+            "{t}: {topics:?}"
+        );
+    };
+    expect("/map", "foxglove.Grid", 1);
+    expect("/bbums/belief/target", "foxglove.Grid", steps);
+    expect("/bbums/belief/entropy", "foxglove.Grid", steps);
+    expect("/bbums/robot/pose", "foxglove.PoseInFrame", steps);
+    expect("/bbums/detections", "foxglove.PosesInFrame", steps);
+    let traj = (steps - 1) / objsearch_sim::record::TRAJECTORY_EVERY
+        + 1
+        + usize::from(!(steps - 1).is_multiple_of(10));
+    expect("/bbums/robot/trajectory", "foxglove.PosesInFrame", traj);
+    let goals = topics["/bbums/goal"].1;
+    assert!(goals > 0 && goals <= steps, "{goals}");
+    // The map grid holds every cell: 33 x 20 bytes.
+    let bytes = std::fs::read(&path).unwrap();
+    let map = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/map")
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&map.data).unwrap();
+    assert_eq!(v["column_count"], 33);
+    let data = v["data"].as_str().unwrap();
+    assert_eq!(
+        data.len(),
+        (33 * 20usize).div_ceil(3) * 4,
+        "base64 of 660 bytes"
+    );
+
+    // replay --record: one file, each method under its own topics.
+    let gif = dir.join("r.gif");
+    let rec = dir.join("r.mcap");
+    succeeds(&[
+        "replay",
+        "--world",
+        "office",
+        "--method",
+        "pcss",
+        "--method",
+        "bbums",
+        "--index",
+        "1",
+        "--every",
+        "50",
+        "--out",
+        gif.to_str().unwrap(),
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    let topics = mcap_topics(&rec);
+    assert_eq!(topics["/bbums/robot/pose"].1, steps);
+    assert!(topics.contains_key("/pcss/robot/pose") && topics["/map"].1 == 1);
+}

@@ -1,16 +1,24 @@
 //! `objsearch episode`: one protocol episode, its trace on stdout.
 
 use super::common::{EpisodeArgs, EpisodeSetup};
-use crate::episode::{run_episode, TraceStep};
+use crate::episode::{run_episode, Episode, TraceStep};
+use crate::record::Recording;
 use objsearch_core::COCO_CLASSES;
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct EpisodeCmdArgs {
     #[command(flatten)]
     ep: EpisodeArgs,
+    /// Also record the episode (every step) as an MCAP file for Foxglove.
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
+    if let Some(r) = &a.record {
+        crate::files::check_writable_file(r)?;
+    }
     let EpisodeSetup {
         world: w,
         target: t,
@@ -45,5 +53,14 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
         "{:?}: {} primitives, {:.2} m, {} decisions, SPL {:.3}",
         r.outcome, r.primitives, r.distance, r.decisions, r.spl
     );
+    if let Some(path) = &a.record {
+        // The same episode again (it is a function of its start and seed).
+        crate::files::create_parent(path)?;
+        let mut rec = Recording::create(path, &w)?;
+        let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
+        rec.run(a.ep.method.name(), &mut ep)?;
+        rec.finish()?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }

@@ -5,6 +5,7 @@ use super::common::{Common, EpisodeArgs, EpisodeSetup, MethodArg};
 use crate::animation::{compose, record, write_apng, write_gif, Shot};
 use crate::episode::Episode;
 use crate::files;
+use crate::record::Recording;
 use crate::render::MIN_CELL_PX;
 use crate::store::DEFAULT_DIR;
 use anyhow::bail;
@@ -49,6 +50,9 @@ pub struct ReplayArgs {
     pub format: Option<FormatArg>,
     #[arg(long, default_value = "out/replay.gif")]
     pub out: PathBuf,
+    /// Also record the episodes (every step) as an MCAP file for Foxglove.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     #[command(flatten)]
     pub common: Common,
 }
@@ -58,30 +62,57 @@ pub fn shots(a: &ReplayArgs) -> anyhow::Result<Vec<Vec<Shot>>> {
     if a.cell_px < MIN_CELL_PX {
         bail!("--cell-px {}: at least {MIN_CELL_PX}", a.cell_px);
     }
-    let methods = if a.methods.is_empty() {
-        vec![MethodArg::Bbums]
-    } else {
-        a.methods.clone()
-    };
     let mut columns = Vec::new();
-    for m in methods {
-        let setup = EpisodeSetup::new(&EpisodeArgs {
-            world: a.world.clone(),
-            method: m,
-            index: a.index,
-            seed: a.seed,
-            weights: a.weights.clone(),
-            common: a.common.clone(),
-        })?;
-        let s = &setup;
+    for (m, s) in setups(a)? {
         let mut ep = Episode::new(&s.world, s.method, s.target, s.start, s.seed, &s.cfg);
         columns.push(record(&mut ep, m.name(), a.every as usize, a.cell_px));
     }
     Ok(columns)
 }
 
+/// Each method's protocol episode `a.index` (default method: BBUMS).
+fn setups(a: &ReplayArgs) -> anyhow::Result<Vec<(MethodArg, EpisodeSetup)>> {
+    let methods = if a.methods.is_empty() {
+        vec![MethodArg::Bbums]
+    } else {
+        a.methods.clone()
+    };
+    methods
+        .into_iter()
+        .map(|m| {
+            let s = EpisodeSetup::new(&EpisodeArgs {
+                world: a.world.clone(),
+                method: m,
+                index: a.index,
+                seed: a.seed,
+                weights: a.weights.clone(),
+                common: a.common.clone(),
+            })?;
+            Ok((m, s))
+        })
+        .collect()
+}
+
+/// Record every method's episode into one MCAP file (topics per method).
+fn record_all(a: &ReplayArgs, path: &std::path::Path) -> anyhow::Result<()> {
+    let all = setups(a)?;
+    let Some((_, first)) = all.first() else {
+        bail!("no method to record");
+    };
+    let mut rec = Recording::create(path, &first.world)?;
+    for (m, s) in &all {
+        let mut ep = Episode::new(&s.world, s.method, s.target, s.start, s.seed, &s.cfg);
+        rec.run(m.name(), &mut ep)?;
+    }
+    rec.finish()?;
+    Ok(())
+}
+
 pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     files::check_writable_file(&a.out)?;
+    if let Some(r) = &a.record {
+        files::check_writable_file(r)?;
+    }
     let format = a
         .format
         .unwrap_or_else(|| match a.out.extension().and_then(|e| e.to_str()) {
@@ -94,6 +125,11 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     match format {
         FormatArg::Gif => write_gif(&a.out, &frames, a.delay_ms)?,
         FormatArg::Apng => write_apng(&a.out, &frames, a.delay_ms)?,
+    }
+    if let Some(r) = &a.record {
+        files::create_parent(r)?;
+        record_all(&a, r)?;
+        println!("wrote {}", r.display());
     }
     let steps: Vec<String> = columns
         .iter()

@@ -133,7 +133,8 @@ class _Method:
         self.wants_frames = self.is_method and type(m).observe is not Method.observe
 
     def decide(self, key, tensor: bytes, width: int, height: int, channels: int, admissible: List[int]) -> int:
-        obs = np.frombuffer(tensor, dtype=np.uint8).reshape(channels, height, width)
+        # A writable copy: the policy may keep or change it.
+        obs = np.frombuffer(tensor, dtype=np.uint8).reshape(channels, height, width).copy()
         mask = np.zeros(width * height, dtype=bool)
         mask[admissible] = True
         if self.is_method:

@@ -113,6 +113,8 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
     if let Some(r) = &a.record {
         files::check_writable_file(r)?;
     }
+    // The captions need the font: say so before the episodes run.
+    crate::text::ensure_font()?;
     let format = a
         .format
         .unwrap_or_else(|| match a.out.extension().and_then(|e| e.to_str()) {

@@ -371,7 +371,7 @@ mod tests {
             "{lo} {hi}"
         );
         let (lo, hi) = wilson(100, 100);
-        assert!(hi == 1.0 && lo > 0.95 && lo < 0.97, "{lo}");
+        assert!((hi - 1.0).abs() < 1e-9 && lo > 0.95 && lo < 0.97, "{lo} {hi}");
         assert_eq!(wilson(0, 0), (0.0, 1.0));
     }
 

@@ -371,7 +371,10 @@ mod tests {
             "{lo} {hi}"
         );
         let (lo, hi) = wilson(100, 100);
-        assert!((hi - 1.0).abs() < 1e-9 && lo > 0.95 && lo < 0.97, "{lo} {hi}");
+        assert!(
+            (hi - 1.0).abs() < 1e-9 && lo > 0.95 && lo < 0.97,
+            "{lo} {hi}"
+        );
         assert_eq!(wilson(0, 0), (0.0, 1.0));
     }
 

@@ -703,7 +703,12 @@ impl<
             Some(end) => end,
             None => {
                 let decisions = self.searcher.counters().decisions;
-                let step = self.searcher.act(pose).map_err(search_code)?;
+                // The board's policies choose themselves: a hand-out
+                // (`Step::Decide`) cannot happen here; refuse it as an error.
+                let step = match self.searcher.act(pose).map_err(search_code)? {
+                    Step::Decide => return Err(ErrorCode::NotReady),
+                    step => step,
+                };
                 let t2 = now();
                 if self.searcher.counters().decisions != decisions {
                     let ins = self.insns(t2.wrapping_sub(t1));
@@ -727,7 +732,7 @@ impl<
         s.step_max = s.step_max.max(ins.min(u32::MAX as u64) as u32);
         let last = Cached { seq, step };
         self.session = match step {
-            Step::Act(_) => Session::Running {
+            Step::Act(_) | Step::Decide => Session::Running {
                 episode,
                 last: Some(last),
             },
@@ -765,6 +770,7 @@ fn reply(step: Step) -> McuMsg {
             confidence,
         },
         Step::GaveUp => McuMsg::GaveUp,
+        Step::Decide => McuMsg::Error(ErrorCode::NotReady as u8),
     }
 }
 
@@ -777,7 +783,10 @@ fn search_code(e: SearchError) -> ErrorCode {
         }
         SearchError::TargetNotTracked | SearchError::BadConfig => ErrorCode::BadConfig,
         SearchError::Finished => ErrorCode::Finished,
-        SearchError::NotReady => ErrorCode::NotReady,
+        SearchError::NotReady
+        | SearchError::Deciding
+        | SearchError::NoDecision
+        | SearchError::NotSelectable => ErrorCode::NotReady,
     }
 }
 

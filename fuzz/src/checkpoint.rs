@@ -22,8 +22,8 @@
 //!   digits can round twice, to the neighbouring `f32`, on its first load.)
 
 use objsearch_core::nn::{shapes, Variant, LAYERS};
-use objsearch_sim::qnet::FloatNet;
-use objsearch_sim::train::{Adam, Checkpoint, TrainConfig};
+use objsearch_sim::net::qnet::FloatNet;
+use objsearch_sim::learn::train::{Adam, Checkpoint, TrainConfig};
 
 /// The checks a checkpoint passes before `train --resume` uses it:
 /// `files::read_json` parses it, `Checkpoint::check` checks every shape

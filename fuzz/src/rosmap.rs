@@ -18,7 +18,7 @@
 
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
 use objsearch_core::CellState;
-use objsearch_sim::rosmap::{classify, decode_pgm, decode_png, parse_yaml, resample, FineMap};
+use objsearch_sim::maps::rosmap::{classify, decode_pgm, decode_png, parse_yaml, resample, FineMap};
 use objsearch_sim::HOST_CELLS;
 use std::path::Path;
 

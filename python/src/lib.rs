@@ -18,16 +18,15 @@ use objsearch_sim::cli::common::{
     episode_config, general_calibration_worlds, load_world, target_of, Common,
 };
 use objsearch_sim::cli::eval::EvalArgs;
-use objsearch_sim::drive::{DriveEnv as SimDrive, Frame};
-use objsearch_sim::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
+use objsearch_sim::episode::drive::{DriveEnv as SimDrive, Frame};
+use objsearch_sim::episode::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
+use objsearch_sim::episode::external::{EpisodeKey, External, ExternalFrame, ExternalPolicy};
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{episode_seed, episodes_csv, evaluate as sim_evaluate, start_poses};
 use objsearch_sim::eval::{BrainSpec, MethodSpec};
-use objsearch_sim::qnet::{
-    int8_from_bytes, EpisodeKey, ExternalFrame, ExternalPolicy, FloatNet, HostNet,
-};
-use objsearch_sim::quant::calibrate_general;
-use objsearch_sim::store::WeightsStore;
+use objsearch_sim::learn::quant::calibrate_general;
+use objsearch_sim::net::qnet::{int8_from_bytes, FloatNet, HostNet};
+use objsearch_sim::net::store::WeightsStore;
 use objsearch_sim::world::World;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -159,7 +158,7 @@ impl Shared {
     }
 }
 
-/// The decision-level environment (`objsearch_sim::env::SearchEnv`).
+/// The decision-level environment (`objsearch_sim::episode::env::SearchEnv`).
 #[pyclass(unsendable)]
 struct SearchEnv {
     shared: Shared,
@@ -250,7 +249,7 @@ fn py_frame(py: Python<'_>, f: Frame) -> PyFrame {
     )
 }
 
-/// The primitive-level environment (`objsearch_sim::drive::DriveEnv`).
+/// The primitive-level environment (`objsearch_sim::episode::drive::DriveEnv`).
 #[pyclass(unsendable)]
 struct DriveEnv {
     shared: Shared,
@@ -459,11 +458,9 @@ fn evaluate(
             error: Mutex::new(None),
         });
         policies.push(p.clone());
-        let net = HostNet::External(p, channels, EpisodeKey::default());
         let spec = MethodSpec {
             name,
-            method: Method::Bbdps,
-            nets: vec![net; plan.worlds.len()],
+            external: Some(External::new(p, channels)),
             ..MethodSpec::plain(Method::Bbdps)
         };
         plan.methods.insert(pos.min(plan.methods.len()), spec);
@@ -552,7 +549,7 @@ fn export_general(
     let o: Options = parse(args)?;
     let base = episode_config(&o.common).map_err(anyhow_error)?;
     // A network from Python records what it is for here, as `train` does.
-    net.trained_for = Some(objsearch_sim::store::GENERAL_TRAINED_FOR.into());
+    net.trained_for = Some(objsearch_sim::net::store::GENERAL_TRAINED_FOR.into());
     let (bin, bytes, states) = py
         .detach(move || {
             on_big_stack(move || -> anyhow::Result<_> {

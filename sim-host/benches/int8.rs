@@ -5,8 +5,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use objsearch_core::nn::format::TrainedFor;
 use objsearch_core::nn::{scratch_len, Int8Net, Variant};
-use objsearch_sim::qnet::FloatNet;
-use objsearch_sim::quant::{activation_ranges, quantize};
+use objsearch_sim::learn::quant::{activation_ranges, quantize};
+use objsearch_sim::net::qnet::FloatNet;
 
 fn forward(c: &mut Criterion) {
     let (w, h) = (46usize, 46usize);

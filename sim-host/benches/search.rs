@@ -11,7 +11,7 @@ use objsearch_core::policy::Method;
 use objsearch_core::{CellState, Grid, Pose};
 use objsearch_sim::brain::Native;
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::qnet::HostNet;
+use objsearch_sim::net::qnet::HostNet;
 use objsearch_sim::world::{apartment, World};
 
 /// A `w × h` floor of 16 × 16-cell rooms with 2-cell doors in every wall.

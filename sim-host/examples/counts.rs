@@ -6,7 +6,7 @@ fn main() {
         objsearch_sim::world::apartment(),
     ];
     for a in std::env::args().skip(1) {
-        match objsearch_sim::rosmap::load_world(std::path::Path::new(&a), 0) {
+        match objsearch_sim::maps::rosmap::load_world(std::path::Path::new(&a), 0) {
             Ok(w) => worlds.push(w),
             Err(e) => eprintln!("{e}"),
         }

@@ -7,7 +7,7 @@ use objsearch_core::map::cluster::{AheadBudget, ClusterConfig, Clusters};
 
 fn main() {
     for a in std::env::args().skip(1) {
-        let w = match objsearch_sim::rosmap::load_world(std::path::Path::new(&a), 0) {
+        let w = match objsearch_sim::maps::rosmap::load_world(std::path::Path::new(&a), 0) {
             Ok(w) => w,
             Err(e) => {
                 eprintln!("{e}");

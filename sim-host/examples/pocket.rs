@@ -4,11 +4,11 @@
 //! `cargo run --release -p objsearch-sim --example pocket -- MAP.yaml METHOD INDEX [SEED] [OBJSEED]`
 use objsearch_core::perception::visibility::for_each_visible;
 use objsearch_core::policy::Method;
-use objsearch_sim::calibrate::Calibration;
 use objsearch_sim::episode::{Episode, EpisodeConfig};
 use objsearch_sim::eval::{episode_seed, start_poses};
-use objsearch_sim::rosmap::{load_world_with, MapOptions};
-use objsearch_sim::sensor::{sample_visibility, strong_viewpoints};
+use objsearch_sim::maps::rosmap::{load_world_with, MapOptions};
+use objsearch_sim::world::calibrate::Calibration;
+use objsearch_sim::world::sensor::{sample_visibility, strong_viewpoints};
 use std::path::Path;
 
 fn main() {

@@ -6,8 +6,8 @@
 
 use objsearch_core::nn::{scratch_len, shapes, Variant, LAYERS};
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::quant::{activation_ranges, quantize, sample_states};
-use objsearch_sim::store::WeightsStore;
+use objsearch_sim::learn::quant::{activation_ranges, quantize, sample_states};
+use objsearch_sim::net::store::WeightsStore;
 use objsearch_sim::world::World;
 use std::sync::Arc;
 

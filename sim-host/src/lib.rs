@@ -5,44 +5,32 @@
 //! YOLO-like detector model, and runs the paper's evaluation protocol
 //! (Sec. IV-A, V).
 //!
-//! - [`world`]: built-in office and apartment, objects and targets;
-//! - [`rosmap`]: ROS `map_server` YAML + PGM/PNG maps, resampled to 0.30 m;
-//! - [`sensor`]: the camera and detector simulation;
-//! - [`calibrate`]: temperature fitting and ECE;
-//! - [`episode`]: one episode of one method, decided by any brain;
-//! - [`boards`]: the firmware's boards (f405, m7): capacity, QEMU machine, ELF, the fit check;
-//! - [`brain`]: who decides: the core in-process, or a board's firmware in-process or in QEMU;
-//! - [`drive`]: primitive-level stepping (the caller drives, the core keeps the belief);
-//! - [`env`], [`replay`], [`train`]: BBDPS's DQN training (environment, replay buffer, loop);
-//! - [`eval`]: the protocol, metrics and tables; [`plots`]: its charts;
-//! - [`store`]: the weights directory (naming, loading, export);
-//! - [`files`]: file I/O with errors that name the file;
-//! - [`render`]: PNG pictures of a step; [`animation`]: replays (GIF, APNG); [`text`]: captions and labels;
-//! - [`record`]: episodes as MCAP recordings with Foxglove's schemas;
+//! Its modules are layers, bottom to top (each uses only those above it in
+//! this list):
+//! - [`io`]: file I/O with errors that name the file;
+//! - [`world`]: built-in office and apartment, objects and targets; the camera and
+//!   detector simulation ([`world::sensor`]); temperature fitting ([`world::calibrate`]);
+//! - [`maps`]: ROS `map_server` maps ([`maps::rosmap`]) and procedural floor plans
+//!   ([`maps::generate`]);
+//! - [`net`]: the float and host int8 networks ([`net::qnet`]), the weights store ([`net::store`]);
+//! - [`brain`]: who decides: the core in-process, or a board's firmware in-process or in
+//!   QEMU; the firmware's boards ([`brain::boards`]);
+//! - [`episode`]: one episode of one method, decided by any brain; the decision-level
+//!   environment ([`episode::env`]) and primitive-level stepping ([`episode::drive`]);
+//! - [`viz`]: PNG pictures, GIF/APNG replays, captions, MCAP recordings;
+//! - [`eval`]: the protocol, metrics and tables; its charts ([`eval::plots`]);
+//! - [`learn`]: BBDPS's DQN training (replay buffer, loop) and int8 quantisation;
 //! - [`cli`]: the `objsearch` subcommands (arguments and `run`), shared with the Python package.
 
-pub mod animation;
-pub mod boards;
 pub mod brain;
-pub mod calibrate;
 pub mod cli;
-pub mod drive;
-pub mod env;
 pub mod episode;
 pub mod eval;
-pub mod files;
-pub mod generate;
-pub mod plots;
-pub mod qnet;
-pub mod quant;
-pub mod record;
-pub mod render;
-pub mod replay;
-pub mod rosmap;
-pub mod sensor;
-pub mod store;
-pub mod text;
-pub mod train;
+pub mod io;
+pub mod learn;
+pub mod maps;
+pub mod net;
+pub mod viz;
 pub mod world;
 
 use objsearch_core::policy::AnyPolicy;
@@ -74,7 +62,7 @@ pub const CLUSTERS: usize = 254;
 /// The host grid type.
 pub type HostGrid = objsearch_core::Grid<HOST_CELLS, HOST_WORDS>;
 /// The host policy type (BBDPS's network plugs in here).
-pub type HostPolicy = AnyPolicy<qnet::HostNet, CLUSTERS>;
+pub type HostPolicy = AnyPolicy<net::qnet::HostNet, CLUSTERS>;
 /// The host searcher type.
 pub type HostSearcher = Searcher<HostPolicy, K, HOST_CELLS, HOST_WORDS, HOST_CANDIDATES, CLUSTERS>;
 

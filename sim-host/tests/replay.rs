@@ -50,8 +50,8 @@ fn gif_frames(path: &std::path::Path) -> (usize, u16, u16) {
 /// The picture size: per method two panels of `2 * 33 + 1` cells of the
 /// 33 x 20 office, an 8 px gap, and the caption strip under the 20 rows.
 fn office_size(methods: usize, px: usize) -> (usize, usize) {
-    let strip = objsearch_sim::animation::CAPTION_LINES
-        * (objsearch_sim::animation::CAPTION_PX as usize + 2)
+    let strip = objsearch_sim::viz::animation::CAPTION_LINES
+        * (objsearch_sim::viz::animation::CAPTION_PX as usize + 2)
         + 6;
     (
         methods * (2 * 33 + 1) * px + 8 * (methods - 1),
@@ -173,7 +173,7 @@ fn eval_plots_writes_the_three_charts() {
             std::fs::File::open(plots.join(f)).unwrap(),
         ));
         let r = d.read_info().expect(f);
-        let (w, h) = objsearch_sim::plots::SIZE;
+        let (w, h) = objsearch_sim::eval::plots::SIZE;
         assert_eq!((r.info().width, r.info().height), (w, h), "{f}");
     }
     // A file where the folder should be is refused before the episodes.
@@ -247,7 +247,7 @@ fn episode_record_writes_an_mcap_with_foxglove_schemas() {
     expect("/bbums/belief/entropy", "foxglove.Grid", steps);
     expect("/bbums/robot/pose", "foxglove.PoseInFrame", steps);
     expect("/bbums/detections", "foxglove.PosesInFrame", steps);
-    let traj = (steps - 1) / objsearch_sim::record::TRAJECTORY_EVERY
+    let traj = (steps - 1) / objsearch_sim::viz::record::TRAJECTORY_EVERY
         + 1
         + usize::from(!(steps - 1).is_multiple_of(10));
     expect("/bbums/robot/trajectory", "foxglove.PosesInFrame", traj);

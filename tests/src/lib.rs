@@ -9,7 +9,7 @@ pub mod fixtures;
 use objsearch_core::policy::Method;
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{evaluate, EvalSpec, MethodResult, MethodSpec};
-use objsearch_sim::rosmap::{load_fine, load_world, FineMap};
+use objsearch_sim::maps::rosmap::{load_fine, load_world, FineMap};
 use objsearch_sim::world::World;
 use std::io::Write;
 use std::path::{Path, PathBuf};

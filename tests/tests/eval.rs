@@ -2,10 +2,10 @@
 //! counts, and the baselines' ordering on a small office eval.
 
 use objsearch_core::policy::Method;
-use objsearch_sim::calibrate::calibrate;
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{evaluate, EvalResult, EvalSpec, MethodSpec};
-use objsearch_sim::sensor::SensorConfig;
+use objsearch_sim::world::calibrate::calibrate;
+use objsearch_sim::world::sensor::SensorConfig;
 use objsearch_sim::world::{apartment, office};
 
 #[test]

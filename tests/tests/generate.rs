@@ -5,8 +5,8 @@
 //! is refused with the object and field named.
 
 use objsearch_core::CellState;
-use objsearch_sim::generate::{self, GenConfig};
-use objsearch_sim::rosmap::{self, MapOptions};
+use objsearch_sim::maps::generate::{self, GenConfig};
+use objsearch_sim::maps::rosmap::{self, MapOptions};
 use objsearch_sim::world::World;
 use objsearch_tests::short_eval;
 use std::path::PathBuf;

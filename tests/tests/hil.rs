@@ -9,14 +9,14 @@
 use objsearch_core::policy::Method;
 use objsearch_core::searcher::Step;
 use objsearch_core::Pose;
-use objsearch_sim::boards::{Board, Quantity};
+use objsearch_sim::brain::boards::{Board, Quantity};
 use objsearch_sim::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu, MAX_FAULT_RATE};
 use objsearch_sim::episode::{run_episode_on, EpisodeConfig, EpisodeResult, TraceStep};
 use objsearch_sim::eval::{
     episode_seed, evaluate, start_poses, BrainSpec, EvalError, EvalSpec, MethodSpec,
 };
-use objsearch_sim::qnet::{int8_from_bytes, HostNet};
-use objsearch_sim::store::WeightsStore;
+use objsearch_sim::net::qnet::{int8_from_bytes, HostNet};
+use objsearch_sim::net::store::WeightsStore;
 use objsearch_sim::world::{apartment, office, World};
 use objsearch_tests::{load_map, third_party_maps, MapSet};
 use std::path::{Path, PathBuf};

@@ -4,10 +4,12 @@
 
 use objsearch_core::nn::{Int8Net, Variant};
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::qnet::FloatNet;
-use objsearch_sim::quant::{activation_ranges, compare, quant_check, quantize, sample_states};
-use objsearch_sim::store::WeightsStore;
-use objsearch_sim::train::TrainConfig;
+use objsearch_sim::learn::quant::{
+    activation_ranges, compare, quant_check, quantize, sample_states,
+};
+use objsearch_sim::learn::train::TrainConfig;
+use objsearch_sim::net::qnet::FloatNet;
+use objsearch_sim::net::store::WeightsStore;
 use objsearch_sim::world::office;
 use std::sync::Arc;
 

@@ -5,12 +5,12 @@
 use objsearch_core::nn::Variant;
 use objsearch_core::policy::Method;
 use objsearch_core::util::rng::Rng;
-use objsearch_sim::env::{EnvConfig, EnvError, SearchEnv, Start};
+use objsearch_sim::episode::env::{EnvConfig, EnvError, SearchEnv, Start};
 use objsearch_sim::episode::{run_episode, EpisodeConfig, Outcome};
-use objsearch_sim::qnet::{FloatNet, HostNet};
-use objsearch_sim::train::{
+use objsearch_sim::learn::train::{
     act, rollout, train, Checkpoint, CheckpointError, TrainConfig, TrainError,
 };
+use objsearch_sim::net::qnet::{FloatNet, HostNet};
 use objsearch_sim::world::{office, World};
 use std::sync::Arc;
 
@@ -75,7 +75,7 @@ fn the_target_syncs_on_the_decision_clock_whatever_train_every_is() {
 
 #[test]
 fn training_accepts_a_generated_floor_plan() {
-    use objsearch_sim::generate::{self, GenConfig};
+    use objsearch_sim::maps::generate::{self, GenConfig};
     let w = generate::world(
         4,
         &GenConfig {
@@ -97,7 +97,7 @@ fn training_accepts_a_generated_floor_plan() {
 
 #[test]
 fn sync_counts_the_multiples_crossed() {
-    use objsearch_sim::train::syncs_due;
+    use objsearch_sim::learn::train::syncs_due;
     assert_eq!(syncs_due(0, 9, 10), 0);
     assert_eq!(syncs_due(9, 10, 10), 1);
     assert_eq!(syncs_due(10, 19, 10), 0);

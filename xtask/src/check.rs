@@ -94,7 +94,7 @@ impl Check {
         run(cargo()
             .args(fw)
             .args(["--no-default-features", "--features", "rtt,board-f405"]))?;
-        // The m7's ELF in its own target directory (`objsearch_sim::boards::
+        // The m7's ELF in its own target directory (`objsearch_sim::brain::boards::
         // Board::default_elf`), where the f405's cannot overwrite it.
         run(cargo()
             .args(fw)

@@ -16,7 +16,7 @@ pub struct Setup {
     pub qemu: &'static str,
     /// The Debian/Ubuntu package that has it.
     pub qemu_apt_package: &'static str,
-    /// The font replays and charts draw text with (`objsearch_sim::text`).
+    /// The font replays and charts draw text with (`objsearch_sim::viz::text`).
     pub font: &'static str,
     /// The Debian/Ubuntu package that has it.
     pub font_apt_package: &'static str,

@@ -10,6 +10,8 @@
 //! - [`Bbums`]: `c* = argmax_m w_H H̄_m + w_d (1 - d̄_m) + w_p p̄_m`.
 //! - [`Bbdps`]: a Q-map from a [`QNetwork`] over the tensor `T_t`, masked to
 //!   the admissible centroids, eq. (q_mask).
+//! - [`Deferred`]: no choice of its own: the searcher hands each decision to
+//!   its caller (training environments, policies outside the core).
 //!
 //! Every goal policy selects ε-greedily ([`epsilon_greedy`]): with
 //! probability ε a uniformly random admissible reachable cluster, otherwise the
@@ -25,6 +27,7 @@ use crate::util::rng::Rng;
 
 pub mod bbdps;
 pub mod bbums;
+pub mod deferred;
 pub mod pcss;
 pub mod rws;
 pub mod tensor;
@@ -33,6 +36,7 @@ pub mod tensor;
 pub use crate::nn::{NoNetwork, QNetwork};
 pub use bbdps::Bbdps;
 pub use bbums::{Bbums, BbumsWeights, Normalisation};
+pub use deferred::Deferred;
 pub use pcss::Pcss;
 pub use rws::Rws;
 
@@ -111,6 +115,14 @@ pub trait Policy<const K: usize> {
     /// centroid's distance is final ([`crate::map::planner::Planner::compute_to_all`]):
     /// the same distances, without the far side of the map.
     fn reads_robot_field(&self) -> bool {
+        false
+    }
+
+    /// Whether it hands its decisions out instead of choosing: the
+    /// searcher then returns [`crate::searcher::Step::Decide`] where it
+    /// would call [`Policy::choose`], and the caller answers with
+    /// [`crate::searcher::Searcher::choose`] ([`Deferred`]).
+    fn defers(&self) -> bool {
         false
     }
 }
@@ -205,6 +217,9 @@ pub enum AnyPolicy<Q, const M: usize> {
     Bbums(Bbums<M>),
     /// BBDPS.
     Bbdps(Bbdps<Q, M>),
+    /// Goals chosen by the caller in BBDPS's place ([`Deferred`]): the
+    /// decision-level training environment, external policies.
+    Deferred(Deferred),
 }
 
 impl<Q, const M: usize> AnyPolicy<Q, M> {
@@ -214,7 +229,7 @@ impl<Q, const M: usize> AnyPolicy<Q, M> {
             AnyPolicy::Rws(_) => Method::Rws,
             AnyPolicy::Pcss(_) => Method::Pcss,
             AnyPolicy::Bbums(_) => Method::Bbums,
-            AnyPolicy::Bbdps(_) => Method::Bbdps,
+            AnyPolicy::Bbdps(_) | AnyPolicy::Deferred(_) => Method::Bbdps,
         }
     }
 }
@@ -226,6 +241,7 @@ impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for AnyPolicy<Q, M> 
             AnyPolicy::Pcss(p) => p.choose(ctx, rng),
             AnyPolicy::Bbums(p) => p.choose(ctx, rng),
             AnyPolicy::Bbdps(p) => p.choose(ctx, rng),
+            AnyPolicy::Deferred(p) => Policy::<K>::choose(p, ctx, rng),
         }
     }
 
@@ -234,6 +250,10 @@ impl<Q: QNetwork, const K: usize, const M: usize> Policy<K> for AnyPolicy<Q, M> 
     }
 
     fn reads_robot_field(&self) -> bool {
-        matches!(self, AnyPolicy::Bbdps(_))
+        matches!(self, AnyPolicy::Bbdps(_) | AnyPolicy::Deferred(_))
+    }
+
+    fn defers(&self) -> bool {
+        matches!(self, AnyPolicy::Deferred(_))
     }
 }

@@ -2,8 +2,8 @@
 //! validation detections and write the calibration file.
 
 use super::common::CALIBRATION;
-use crate::calibrate::calibrate;
-use crate::sensor::SensorConfig;
+use crate::world::calibrate::calibrate;
+use crate::world::sensor::SensorConfig;
 use crate::world::{apartment, office};
 use std::path::PathBuf;
 
@@ -21,7 +21,7 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
-    crate::files::check_writable_file(&a.out)?;
+    crate::io::files::check_writable_file(&a.out)?;
     let worlds = vec![office(), apartment()];
     let c = calibrate(&worlds, &SensorConfig::default(), a.samples, a.seed)?;
     println!(

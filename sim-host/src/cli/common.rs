@@ -2,13 +2,13 @@
 //! they share: loading worlds and the calibration, choosing a method's
 //! networks from the weights store.
 
-use crate::calibrate::Calibration;
 use crate::episode::EpisodeConfig;
 use crate::eval::{episode_seed, start_poses, MethodSpec};
-use crate::generate::{self, GenConfig};
-use crate::qnet::HostNet;
-use crate::rosmap::{self, MapOptions};
-use crate::store::{WeightsStore, DEFAULT_DIR};
+use crate::maps::generate::{self, GenConfig};
+use crate::maps::rosmap::{self, MapOptions};
+use crate::net::qnet::HostNet;
+use crate::net::store::{WeightsStore, DEFAULT_DIR};
+use crate::world::calibrate::Calibration;
 use crate::world::World;
 use crate::TRACKED;
 use anyhow::bail;
@@ -34,7 +34,7 @@ pub const OUT_WEIGHTS: &str = "out/weights";
 /// Refuse to overwrite existing weights files unless `force`, before any work.
 pub fn check_overwrite(paths: &[PathBuf], force: bool) -> anyhow::Result<()> {
     for p in paths {
-        crate::files::check_writable_file(p)?;
+        crate::io::files::check_writable_file(p)?;
         if !force && p.exists() {
             bail!(
                 "{} exists; pass --force to overwrite it (or choose another --out)",
@@ -318,6 +318,7 @@ impl MethodArg {
             method: Method::Bbdps,
             bbums: BbumsWeights::DEFAULT,
             nets,
+            external: None,
         })
     }
 }

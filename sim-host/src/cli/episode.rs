@@ -2,7 +2,7 @@
 
 use super::common::{EpisodeArgs, EpisodeSetup};
 use crate::episode::{run_episode, Episode, TraceStep};
-use crate::record::Recording;
+use crate::viz::record::Recording;
 use objsearch_core::COCO_CLASSES;
 use std::path::PathBuf;
 
@@ -17,7 +17,7 @@ pub struct EpisodeCmdArgs {
 
 pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
     if let Some(r) = &a.record {
-        crate::files::check_writable_file(r)?;
+        crate::io::files::check_writable_file(r)?;
     }
     let EpisodeSetup {
         world: w,
@@ -55,7 +55,7 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
     );
     if let Some(path) = &a.record {
         // The same episode again (it is a function of its start and seed).
-        crate::files::create_parent(path)?;
+        crate::io::files::create_parent(path)?;
         let mut rec = Recording::create(path, &w)?;
         let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
         rec.run(a.ep.method.name(), &mut ep)?;

@@ -2,12 +2,12 @@
 //! and `results.json` + `episodes.csv` in the output directory.
 
 use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
-use crate::boards::Board;
+use crate::brain::boards::Board;
 use crate::brain::Faults;
 use crate::episode::EpisodeConfig;
 use crate::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec, MethodSpec};
-use crate::files;
-use crate::store::{WeightsStore, DEFAULT_DIR};
+use crate::io::files;
+use crate::net::store::{WeightsStore, DEFAULT_DIR};
 use crate::world::World;
 use anyhow::{bail, Context};
 use objsearch_core::nn::Variant;
@@ -230,7 +230,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let plots = a.plots.clone();
     if let Some(p) = &plots {
         files::check_writable_dir(p)?;
-        crate::text::ensure_font()?;
+        crate::viz::text::ensure_font()?;
     }
     let plan = a.plan(true)?;
     let (ws, methods) = (&plan.worlds, &plan.methods);
@@ -279,7 +279,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     ])?;
     eprintln!("wrote {}/results.json and episodes.csv", out.display());
     if let Some(p) = &plots {
-        let written = crate::plots::write_plots(&r, p)?;
+        let written = crate::eval::plots::write_plots(&r, p)?;
         let names: Vec<String> = written.iter().map(|f| f.display().to_string()).collect();
         eprintln!("wrote {}", names.join(", "));
     }

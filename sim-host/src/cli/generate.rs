@@ -1,8 +1,8 @@
 //! `objsearch generate`: procedural floor plans as ROS maps with their
-//! objects and a preview (see `crate::generate`).
+//! objects and a preview (see `crate::maps::generate`).
 
 use super::common::progress_bar;
-use crate::generate::{self, GenConfig};
+use crate::maps::generate::{self, GenConfig};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

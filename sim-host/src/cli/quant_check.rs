@@ -3,9 +3,9 @@
 //! report.
 
 use super::common::{episode_config, load_worlds, progress_bar, Common, VariantArg};
-use crate::files;
-use crate::quant::quant_check;
-use crate::store::DEFAULT_DIR;
+use crate::io::files;
+use crate::learn::quant::quant_check;
+use crate::net::store::DEFAULT_DIR;
 use anyhow::bail;
 use std::path::PathBuf;
 

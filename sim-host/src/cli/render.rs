@@ -2,8 +2,8 @@
 
 use super::common::{EpisodeArgs, EpisodeSetup};
 use crate::episode::Episode;
-use crate::files;
-use crate::render::render;
+use crate::io::files;
+use crate::viz::render::render;
 use anyhow::bail;
 use std::path::PathBuf;
 

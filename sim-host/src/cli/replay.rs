@@ -2,12 +2,12 @@
 //! APNG), one column per method of the same start.
 
 use super::common::{Common, EpisodeArgs, EpisodeSetup, MethodArg};
-use crate::animation::{compose, record, write_apng, write_gif, Shot};
 use crate::episode::Episode;
-use crate::files;
-use crate::record::Recording;
-use crate::render::MIN_CELL_PX;
-use crate::store::DEFAULT_DIR;
+use crate::io::files;
+use crate::net::store::DEFAULT_DIR;
+use crate::viz::animation::{compose, record, write_apng, write_gif, Shot};
+use crate::viz::record::Recording;
+use crate::viz::render::MIN_CELL_PX;
 use anyhow::bail;
 use std::path::PathBuf;
 
@@ -114,7 +114,7 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
         files::check_writable_file(r)?;
     }
     // The captions need the font: say so before the episodes run.
-    crate::text::ensure_font()?;
+    crate::viz::text::ensure_font()?;
     let format = a
         .format
         .unwrap_or_else(|| match a.out.extension().and_then(|e| e.to_str()) {

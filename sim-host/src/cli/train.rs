@@ -9,13 +9,13 @@ use super::common::{
     VariantArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
 use crate::episode::EpisodeConfig;
-use crate::files;
-use crate::generate::{self, GenConfig};
-use crate::quant::calibrate_general;
-use crate::render::plot_png;
-use crate::store::WeightsStore;
-use crate::store::{GENERAL, GENERAL_TRAINED_FOR};
-use crate::train::{self, Checkpoint, Progress, TrainConfig};
+use crate::io::files;
+use crate::learn::quant::calibrate_general;
+use crate::learn::train::{self, Checkpoint, Progress, TrainConfig};
+use crate::maps::generate::{self, GenConfig};
+use crate::net::store::WeightsStore;
+use crate::net::store::{GENERAL, GENERAL_TRAINED_FOR};
+use crate::viz::render::plot_png;
 use crate::world::World;
 use objsearch_core::nn::format::TrainedFor;
 use std::path::{Path, PathBuf};
@@ -209,7 +209,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     files::create_dir_all(&out)?;
     let mut resume: Option<Checkpoint> = a.resume.as_deref().map(Checkpoint::read).transpose()?;
     if let Some(path) = &a.init {
-        let net: crate::qnet::FloatNet = files::read_json(path)?;
+        let net: crate::net::qnet::FloatNet = files::read_json(path)?;
         net.check()
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         if net.channels != v.channels() {

@@ -4,8 +4,8 @@
 //! scripts can check what training wrote without knowing the naming rule.
 
 use super::common::{load_world, VariantArg};
-use crate::rosmap::MapOptions;
-use crate::store::{WeightsStore, DEFAULT_DIR};
+use crate::maps::rosmap::MapOptions;
+use crate::net::store::{WeightsStore, DEFAULT_DIR};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -22,7 +22,7 @@
 //! here for the fields these messages use.
 
 use crate::episode::Episode;
-use crate::files::FileError;
+use crate::io::files::FileError;
 use crate::world::World;
 use base64::Engine;
 use objsearch_core::perception::observation::locate;
@@ -177,14 +177,14 @@ impl<W: Write + Seek> Recording<W> {
         self.write(
             ch.target,
             t,
-            &grid_message(ep.world, self.offset, t, "posterior", 7, 4, &bytes),
+            &grid_message(&ep.world, self.offset, t, "posterior", 7, 4, &bytes),
         )?;
         s.belief().entropy_map(&mut v);
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         self.write(
             ch.entropy,
             t,
-            &grid_message(ep.world, self.offset, t, "entropy", 7, 4, &bytes),
+            &grid_message(&ep.world, self.offset, t, "entropy", 7, 4, &bytes),
         )?;
         let off = self.offset;
         self.write(ch.pose, t, &pose_in_frame(t, &ep.pose, off))?;
@@ -197,11 +197,11 @@ impl<W: Write + Seek> Recording<W> {
             .last_frame
             .iter()
             .filter_map(|d| locate(g, &ep.search.perception, &ep.pose, &d.detection).ok())
-            .map(|c| cell_pose(ep.world, c))
+            .map(|c| cell_pose(&ep.world, c))
             .collect();
         self.write(ch.detections, t, &poses_in_frame(t, cells.into_iter(), off))?;
         if let Some(goal) = s.goal() {
-            let p = cell_pose(ep.world, goal.cell.index());
+            let p = cell_pose(&ep.world, goal.cell.index());
             self.write(ch.goal, t, &pose_in_frame(t, &p, off))?;
         }
         Ok(())

@@ -15,23 +15,19 @@
 //! - **Termination**: the searcher's `Found` (success if within the success
 //!   radius, Sec. IV-A) or `GaveUp` at the horizon `0.75 |F|`.
 //!
-//! The searcher asks for its goal from inside its step, so the episode runs
-//! on a thread of its own that pauses at every question: `step` hands the
-//! goal over and waits for the next question or the end. Exactly one side
-//! runs at a time, so an episode is a function of its start and its goals.
+//! The searcher hands each decision out (the core's `Step::Decide`,
+//! answered by `Searcher::choose`), so the episode simply pauses between two
+//! calls: `step` answers the pending decision and runs the episode to the
+//! next one. An episode is a function of its start and its goals.
 
-use crate::brain::Native;
+use crate::brain::{Decision, Native};
 use crate::episode::{Episode, EpisodeConfig, EpisodeResult, Outcome};
 use crate::world::World;
-use objsearch_core::nn::InputRows;
-use objsearch_core::policy::{Method, QNetwork};
+use objsearch_core::policy::{Choice, Method};
+use objsearch_core::searcher::Step;
 use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
-use std::cell::Cell;
-use std::rc::Rc;
-use std::sync::mpsc::{channel, Receiver, Sender};
 use std::sync::Arc;
-use std::thread::JoinHandle;
 
 /// Seed stream of [`Start::draw`].
 const START_STREAM: u64 = 0x5ea7;
@@ -62,12 +58,10 @@ pub enum EnvError {
         /// The admissible centroid cells.
         admissible: Vec<u16>,
     },
-    /// The episode thread could not be started.
-    #[error("starting the episode thread: {0}")]
-    Spawn(String),
-    /// The episode thread ended without a result.
-    #[error("the episode thread ended without a result")]
-    Stopped,
+    /// The episode ended in an error (the searcher refused a frame or a
+    /// goal).
+    #[error("the episode ended in an error: {0}")]
+    Stopped(String),
 }
 
 /// The environment's parameters.
@@ -183,21 +177,11 @@ pub struct SearchEnv {
     result: Option<EpisodeResult>,
 }
 
-/// A running episode: its thread and the two ends of the hand-over.
+/// A running episode and its pending decision (with the primitives executed
+/// when it was handed out).
 struct Run {
-    goals: Sender<u16>,
-    events: Receiver<Event>,
-    thread: JoinHandle<()>,
-    /// The pending decision: its admissible goals and primitives so far.
-    pending: Option<(Vec<u16>, u32)>,
-}
-
-/// What the episode thread reports.
-enum Event {
-    /// The searcher needs a goal; `primitives` executed so far.
-    Decide { state: State, primitives: u32 },
-    /// The episode ended.
-    End(EpisodeResult),
+    ep: Episode<'static, Native>,
+    pending: Option<(Decision, u32)>,
 }
 
 impl SearchEnv {
@@ -226,24 +210,20 @@ impl SearchEnv {
 
     /// Start an episode at `start` (ending any running one).
     pub fn reset_to(&mut self, start: Start) -> Result<Option<State>, EnvError> {
-        self.stop();
         self.result = None;
-        let (goals, goal_rx) = channel();
-        let (event_tx, events) = channel();
-        let (world, mut cfg) = (self.world.clone(), self.cfg.episode.clone());
+        let mut cfg = self.cfg.episode.clone();
         cfg.search.epsilon = 0.0;
-        let channels = self.cfg.channels;
-        let thread = std::thread::Builder::new()
-            .name("search-env".into())
-            .stack_size(crate::THREAD_STACK)
-            .spawn(move || play(&world, &cfg, start, channels, event_tx, goal_rx))
-            .map_err(|e| EnvError::Spawn(e.to_string()))?;
-        self.run = Some(Run {
-            goals,
-            events,
-            thread,
-            pending: None,
-        });
+        let brain = Native::deferred(&self.world);
+        let ep = Episode::with_brain(
+            self.world.clone(),
+            Method::Bbdps,
+            start.target,
+            start.pose,
+            start.seed,
+            &cfg,
+            brain,
+        );
+        self.run = Some(Run { ep, pending: None });
         Ok(self.next(0)?.state)
     }
 
@@ -251,13 +231,16 @@ impl SearchEnv {
     /// primitives until the next decision or the end.
     pub fn step(&mut self, goal: u16) -> Result<EnvStep, EnvError> {
         let run = self.run.as_mut().ok_or(EnvError::NoDecision)?;
-        let (admissible, primitives) = run.pending.take().ok_or(EnvError::NoDecision)?;
-        if !admissible.contains(&goal) {
-            run.pending = Some((admissible.clone(), primitives));
+        let (decision, primitives) = run.pending.take().ok_or(EnvError::NoDecision)?;
+        let Some(m) = decision.cluster_of(goal) else {
+            let admissible = decision.cells.clone();
+            run.pending = Some((decision, primitives));
             return Err(EnvError::Inadmissible { goal, admissible });
+        };
+        if let Err(e) = run.ep.choose(Choice::Goal(m)) {
+            self.run = None;
+            return Err(EnvError::Stopped(e.to_string()));
         }
-        // The thread waits for this goal; if it has gone, `next` says why.
-        let _ = run.goals.send(goal);
         self.next(primitives)
     }
 
@@ -266,154 +249,43 @@ impl SearchEnv {
         self.result.as_ref()
     }
 
-    /// Wait for the thread's next event; `since` primitives had been
-    /// executed at the previous decision.
+    /// Run the episode to its next decision or its end; `since` primitives
+    /// had been executed at the previous decision.
     fn next(&mut self, since: u32) -> Result<EnvStep, EnvError> {
-        let cost = self.cfg.step_cost;
-        let run = self.run.as_mut().ok_or(EnvError::Stopped)?;
-        match run.events.recv() {
-            Ok(Event::Decide { state, primitives }) => {
-                run.pending = Some((state.admissible.clone(), primitives));
-                Ok(EnvStep {
-                    state: Some(state),
-                    reward: -cost * primitives.saturating_sub(since) as f32,
-                })
+        let (cost, channels) = (self.cfg.step_cost, self.cfg.channels);
+        let run = self.run.as_mut().ok_or(EnvError::NoDecision)?;
+        while !run.ep.is_done() {
+            if run.ep.advance() != Some(Step::Decide) {
+                continue;
             }
-            Ok(Event::End(result)) => {
-                let bonus = if result.outcome == Outcome::Success {
-                    self.cfg.success_reward
-                } else {
-                    0.0
-                };
-                let reward = -cost * result.primitives.saturating_sub(since) as f32 + bonus;
-                self.result = Some(result);
-                self.stop();
-                Ok(EnvStep {
-                    state: None,
-                    reward,
-                })
-            }
-            // The thread ended without a result: `stop` passes a panic on.
-            Err(_) => {
-                self.stop();
-                Err(EnvError::Stopped)
-            }
+            let decision = run.ep.decision(channels).ok_or_else(|| {
+                EnvError::Stopped(format!("no {channels}-plane state for the decision"))
+            })?;
+            let primitives = run.ep.primitives();
+            let state = State {
+                tensor: decision.tensor.clone(),
+                admissible: decision.cells.clone(),
+            };
+            run.pending = Some((decision, primitives));
+            return Ok(EnvStep {
+                state: Some(state),
+                reward: -cost * primitives.saturating_sub(since) as f32,
+            });
         }
-    }
-
-    /// End the running episode, if any, and wait for its thread. A panic on
-    /// that thread resumes here.
-    fn stop(&mut self) {
-        if let Some(run) = self.run.take() {
-            drop(run.goals);
-            drop(run.events);
-            if let Err(panic) = run.thread.join() {
-                std::panic::resume_unwind(panic);
-            }
-        }
-    }
-}
-
-impl Drop for SearchEnv {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            self.stop();
-        }
-    }
-}
-
-/// The episode thread: BBDPS on the core in-process, its network replaced
-/// by the hand-over ([`AskCaller`]); reports the result at the end.
-fn play(
-    world: &World,
-    cfg: &EpisodeConfig,
-    start: Start,
-    channels: usize,
-    events: Sender<Event>,
-    goals: Receiver<u16>,
-) {
-    let ask = AskCaller {
-        channels,
-        link: Rc::new(Link {
-            events: events.clone(),
-            goals,
-            primitives: Cell::new(0),
-            gone: Cell::new(false),
-        }),
-    };
-    let link = ask.link.clone();
-    let brain = Native::new(world, Method::Bbdps, ask);
-    let (t, p, s) = (start.target, start.pose, start.seed);
-    let mut ep = Episode::with_brain(world, Method::Bbdps, t, p, s, cfg, brain);
-    while !ep.is_done() && !link.gone.get() {
-        ep.advance();
-        link.primitives.set(ep.primitives());
-    }
-    if !link.gone.get() {
-        // The receiver may have gone meanwhile; then nobody wants the result.
-        let _ = events.send(Event::End(ep.result()));
-    }
-}
-
-/// The episode thread's end of the hand-over.
-struct Link {
-    events: Sender<Event>,
-    goals: Receiver<u16>,
-    /// Primitives executed so far (set by the thread after every frame).
-    primitives: Cell<u32>,
-    /// The environment stopped listening: end the episode.
-    gone: Cell<bool>,
-}
-
-/// The environment left (reset or dropped) while the searcher waited.
-#[derive(Debug)]
-struct Gone;
-
-/// BBDPS's "network" inside the environment: it sends the state to the
-/// caller, waits for the goal and answers a Q-map whose only maximum over
-/// the admissible centroids is that goal (BBDPS's ε is 0, so it takes it).
-#[derive(Clone)]
-struct AskCaller {
-    channels: usize,
-    link: Rc<Link>,
-}
-
-impl QNetwork for AskCaller {
-    type Error = Gone;
-
-    fn channels(&self) -> usize {
-        self.channels
-    }
-
-    fn q_cells(
-        &mut self,
-        input: &dyn InputRows,
-        width: u16,
-        height: u16,
-        cells: &[u16],
-        q: &mut [f32],
-    ) -> Result<(), Gone> {
-        if cells.is_empty() || self.link.gone.get() {
-            return Ok(());
-        }
-        let state = State {
-            tensor: crate::qnet::planes(input, width as usize, height as usize, self.channels),
-            admissible: cells.to_vec(),
+        let run = self.run.take().ok_or(EnvError::NoDecision)?;
+        // An episode that ended in an error (`Outcome::Error`) ends the
+        // transition as a failure, like any other end.
+        let result = run.ep.result();
+        let bonus = if result.outcome == Outcome::Success {
+            self.cfg.success_reward
+        } else {
+            0.0
         };
-        let primitives = self.link.primitives.get();
-        let answer = self
-            .link
-            .events
-            .send(Event::Decide { state, primitives })
-            .ok()
-            .and_then(|()| self.link.goals.recv().ok());
-        let Some(goal) = answer else {
-            self.link.gone.set(true);
-            return Err(Gone);
-        };
-        for (v, &c) in q.iter_mut().zip(cells) {
-            *v = if c == goal { 1.0 } else { 0.0 };
-        }
-        Ok(())
+        let reward = -cost * result.primitives.saturating_sub(since) as f32 + bonus;
+        self.result = Some(result);
+        Ok(EnvStep {
+            state: None,
+            reward,
+        })
     }
 }

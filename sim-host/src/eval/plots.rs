@@ -12,9 +12,9 @@
 //! - `spl.png`: mean SPL per world and method.
 
 use crate::eval::EvalResult;
-use crate::files::FileError;
-use crate::render::{write_png, RenderError};
-use crate::text::{ensure_font, TextError, FAMILY};
+use crate::io::files::FileError;
+use crate::viz::render::{write_png, RenderError};
+use crate::viz::text::{ensure_font, TextError, FAMILY};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -87,7 +87,7 @@ pub fn quartiles(v: &[f64]) -> (f64, f64, f64) {
 /// Write the three charts into `dir`; returns their paths.
 pub fn write_plots(r: &EvalResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     ensure_font()?;
-    crate::files::create_dir_all(dir)?;
+    crate::io::files::create_dir_all(dir)?;
     let worlds: Vec<String> = r.worlds.iter().map(|w| short(&w.name)).collect();
     let methods: Vec<String> = r
         .worlds

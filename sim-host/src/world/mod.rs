@@ -15,6 +15,9 @@
 //!
 //! Targets follow the paper (Sec. IV-C): one instance of each, at fixed places.
 
+pub mod calibrate;
+pub mod sensor;
+
 use crate::{HostGrid, TRACKED};
 use objsearch_core::map::grid::GridError;
 use objsearch_core::nn::format::TrainedFor;

@@ -12,14 +12,20 @@
 //! timeout makes it resend the same frame. Every host message is idempotent
 //! on the MCU (observations by their `seq`), so resending is safe.
 
-pub use crate::boards::Board;
-use crate::boards::{check_fits, CapacityError};
-use crate::qnet::HostNet;
+pub mod boards;
+
+pub use crate::brain::boards::Board;
+use crate::brain::boards::{check_fits, CapacityError};
+use crate::net::qnet::HostNet;
 use crate::world::World;
 use crate::{class_map, CLUSTERS, HOST_CANDIDATES, HOST_CELLS, HOST_WORDS, K};
+use objsearch_core::map::cluster::ClusterId;
 use objsearch_core::map::grid::{CellId, CellState};
 use objsearch_core::nn::format::WeightsError;
-use objsearch_core::policy::{AnyPolicy, Bbdps, Bbums, BbumsWeights, Method, Pcss, QNetwork, Rws};
+use objsearch_core::policy::tensor::TensorRows;
+use objsearch_core::policy::{
+    AnyPolicy, Bbdps, Bbums, BbumsWeights, Choice, Deferred, Method, Pcss, QNetwork, Rws,
+};
 use objsearch_core::searcher::{Counters, Goal, SearchConfig, SearchError, Searcher, Step};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::wire::{
@@ -87,10 +93,10 @@ pub enum BrainError {
     /// The in-process searcher refused to start or step.
     #[error("searcher: {0}")]
     Search(SearchError),
-    /// The caller of a driven episode ([`crate::drive`]) left, or its
-    /// frame could not be built.
-    #[error("driven episode: {0}")]
-    Driven(&'static str),
+    /// This brain does not hand decisions out (only the in-process core
+    /// with a deferring policy does).
+    #[error("this brain does not hand decisions out")]
+    NoHandOff,
     /// A remote brain runs BBUMS only with its default weights and reading.
     #[error("the MCU runs BBUMS only with the default weights and {} reading (asked for {})", BbumsWeights::DEFAULT.normalisation.name(), .0.normalisation.name())]
     BbumsWeights(BbumsWeights),
@@ -169,9 +175,65 @@ pub trait Brain {
     fn late_refinements(&self) -> u16 {
         0
     }
+    /// Answer a decision the brain handed out (`Step::Decide`); the step
+    /// that follows. Only the in-process core hands decisions out.
+    fn choose(&mut self, _choice: Choice) -> Result<Step, BrainError> {
+        Err(BrainError::NoHandOff)
+    }
+    /// The decision handed out, as the DQN would see it (`channels`
+    /// planes), if one is pending.
+    fn decision(&self, _channels: usize) -> Option<Decision> {
+        None
+    }
+}
+
+/// A decision the core handed out (`Step::Decide`, Sec. III-C d's state
+/// `s_t`): the tensor `T_t` BBDPS's network would read and the admissible,
+/// reachable centroids `U(s_t)` it would be masked to, in cluster order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decision {
+    /// `T_t`: `channels` planes of `width × height` bytes (`x · 255`),
+    /// channel-major.
+    pub tensor: Vec<u8>,
+    /// Grid width, cells.
+    pub width: usize,
+    /// Grid height, cells.
+    pub height: usize,
+    /// The admissible, reachable centroids' cells; never empty.
+    pub cells: Vec<u16>,
+    /// Their clusters.
+    pub clusters: Vec<ClusterId>,
+    /// Their path distances from the robot, millicells.
+    pub distance: Vec<u32>,
+}
+
+impl Decision {
+    /// The first admissible cluster whose centroid is `cell`.
+    pub fn cluster_of(&self, cell: u16) -> Option<ClusterId> {
+        let i = self.cells.iter().position(|&c| c == cell)?;
+        self.clusters.get(i).copied()
+    }
+
+    /// The admissible cluster with the nearest centroid (lowest index on
+    /// ties): BBDPS's choice without a network.
+    pub fn nearest(&self) -> Option<ClusterId> {
+        let mut best: Option<(u32, ClusterId)> = None;
+        for (&d, &m) in self.distance.iter().zip(&self.clusters) {
+            if best.is_none_or(|(b, _)| d < b) {
+                best = Some((d, m));
+            }
+        }
+        best.map(|(_, m)| m)
+    }
 }
 
 impl<T: Brain + ?Sized> Brain for &mut T {
+    fn choose(&mut self, choice: Choice) -> Result<Step, BrainError> {
+        (**self).choose(choice)
+    }
+    fn decision(&self, channels: usize) -> Option<Decision> {
+        (**self).decision(channels)
+    }
     fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
         (**self).start(setup)
     }
@@ -193,6 +255,12 @@ impl<T: Brain + ?Sized> Brain for &mut T {
 }
 
 impl<T: Brain + ?Sized> Brain for Box<T> {
+    fn choose(&mut self, choice: Choice) -> Result<Step, BrainError> {
+        (**self).choose(choice)
+    }
+    fn decision(&self, channels: usize) -> Option<Decision> {
+        (**self).decision(channels)
+    }
     fn start(&mut self, setup: &Setup<'_>) -> Result<(), BrainError> {
         (**self).start(setup)
     }
@@ -235,6 +303,8 @@ pub struct Native<Q = HostNet> {
     /// pictures and inspection; [`Brain::start`] resets it.
     pub searcher: Box<NativeSearcher<Q>>,
     net: Q,
+    /// Hand BBDPS's decisions out (`Step::Decide`) instead of asking `net`.
+    deferred: bool,
 }
 
 impl<Q: QNetwork + Clone> Native<Q> {
@@ -247,7 +317,29 @@ impl<Q: QNetwork + Clone> Native<Q> {
                 policy(method, &net, BbumsWeights::DEFAULT),
             )),
             net,
+            deferred: false,
         }
+    }
+
+    /// The policy a start sets up: the method's, or the hand-off.
+    fn policy_for(&self, method: Method, bbums: BbumsWeights) -> AnyPolicy<Q, CLUSTERS> {
+        if self.deferred && method == Method::Bbdps {
+            AnyPolicy::Deferred(Deferred)
+        } else {
+            policy(method, &self.net, bbums)
+        }
+    }
+}
+
+impl Native {
+    /// An unstarted searcher on `world`'s grid that hands BBDPS's decisions
+    /// out ([`Brain::decision`], answered by [`Brain::choose`]): the
+    /// decision-level environment's and external policies' brain.
+    pub fn deferred(world: &World) -> Self {
+        let mut n = Self::new(world, Method::Bbdps, HostNet::None);
+        n.deferred = true;
+        *n.searcher.policy_mut() = AnyPolicy::Deferred(Deferred);
+        n
     }
 }
 
@@ -256,7 +348,7 @@ impl<Q: QNetwork + Clone> Brain for Native<Q> {
     /// method (what a new searcher would be).
     fn start(&mut self, s: &Setup<'_>) -> Result<(), BrainError> {
         self.searcher.set_grid(s.world.grid.clone());
-        *self.searcher.policy_mut() = policy(s.method, &self.net, s.bbums);
+        *self.searcher.policy_mut() = self.policy_for(s.method, s.bbums);
         self.searcher
             .reset(s.search, s.seed, Some(s.start))
             .map_err(BrainError::Search)
@@ -278,6 +370,41 @@ impl<Q: QNetwork + Clone> Brain for Native<Q> {
 
     fn late_refinements(&self) -> u16 {
         self.searcher.clusters().late_refinements()
+    }
+
+    fn choose(&mut self, choice: Choice) -> Result<Step, BrainError> {
+        self.searcher.choose(choice).map_err(BrainError::Search)
+    }
+
+    fn decision(&self, channels: usize) -> Option<Decision> {
+        let ctx = self.searcher.decision()?;
+        let (width, height) = (ctx.grid.width() as usize, ctx.grid.height() as usize);
+        let rows = TensorRows::new(
+            ctx.grid,
+            ctx.belief,
+            ctx.robot_field,
+            ctx.target,
+            ctx.robot_cell,
+            channels,
+        )
+        .ok()?;
+        let tensor = crate::net::qnet::planes(&rows, width, height, channels);
+        let (mut cells, mut clusters, mut distance) = (Vec::new(), Vec::new(), Vec::new());
+        for m in ctx.selectable_clusters() {
+            if let Some(c) = ctx.clusters.centroid(m) {
+                cells.push(c as u16);
+                clusters.push(ClusterId(m as u16));
+                distance.push(ctx.centroid_distance[m]);
+            }
+        }
+        Some(Decision {
+            tensor,
+            width,
+            height,
+            cells,
+            clusters,
+            distance,
+        })
     }
 }
 

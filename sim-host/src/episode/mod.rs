@@ -17,16 +17,21 @@
 //! successive poses); decisions and dropped detections come from the brain
 //! when it shares its counters (the native one does), else they are 0.
 
-use crate::brain::{Brain, BrainError, Native, Setup};
-use crate::qnet::{EpisodeKey, ExternalFrame, ExternalPolicy, HostNet};
-use crate::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
+pub mod drive;
+pub mod env;
+pub mod external;
+
+use crate::brain::{Brain, BrainError, Decision, Native, Setup};
+use crate::net::qnet::HostNet;
+use crate::world::sensor::{observe, partners, viewpoints, SensorConfig, SimDetection};
 use crate::world::World;
+use external::{External, ExternalFrame};
 use objsearch_core::map::planner::{DistanceField, Planner};
 use objsearch_core::motion::{apply, Primitive};
 use objsearch_core::perception::observation::{calibrate, locate, Detection};
 use objsearch_core::perception::visibility::for_each_visible;
-use objsearch_core::policy::{BbumsWeights, Method};
-use objsearch_core::searcher::{Goal, SearchConfig, Step};
+use objsearch_core::policy::{BbumsWeights, Choice, Method};
+use objsearch_core::searcher::{Goal, SearchConfig, SearchError, Step};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::Pose;
 
@@ -44,6 +49,41 @@ pub struct EpisodeConfig {
     /// BBUMS's weights and normalisation (a remote brain runs only the
     /// default).
     pub bbums: BbumsWeights,
+    /// A policy outside the harness that chooses BBDPS's goals (the core
+    /// hands each decision out to it), if any.
+    pub external: Option<External>,
+}
+
+/// The world an episode runs in: borrowed, or shared with its owner (an
+/// environment that outlives each episode).
+#[derive(Clone)]
+pub enum WorldRef<'w> {
+    /// Borrowed for the episode.
+    Borrowed(&'w World),
+    /// Shared.
+    Shared(std::sync::Arc<World>),
+}
+
+impl std::ops::Deref for WorldRef<'_> {
+    type Target = World;
+    fn deref(&self) -> &World {
+        match self {
+            WorldRef::Borrowed(w) => w,
+            WorldRef::Shared(w) => w,
+        }
+    }
+}
+
+impl<'w> From<&'w World> for WorldRef<'w> {
+    fn from(w: &'w World) -> Self {
+        WorldRef::Borrowed(w)
+    }
+}
+
+impl From<std::sync::Arc<World>> for WorldRef<'static> {
+    fn from(w: std::sync::Arc<World>) -> Self {
+        WorldRef::Shared(w)
+    }
 }
 
 impl Default for EpisodeConfig {
@@ -54,6 +94,7 @@ impl Default for EpisodeConfig {
             success_radius: 1.0,
             net: HostNet::None,
             bbums: BbumsWeights::DEFAULT,
+            external: None,
         }
     }
 }
@@ -163,7 +204,7 @@ pub fn shortest_to_view(world: &World, start: &Pose, target: usize, cfg: &Search
 /// robot.
 pub struct Episode<'w, B = Native> {
     /// The world.
-    pub world: &'w World,
+    pub world: WorldRef<'w>,
     /// Who decides.
     pub brain: B,
     /// The searcher configuration in use.
@@ -190,8 +231,10 @@ pub struct Episode<'w, B = Native> {
     pub error: Option<BrainError>,
     /// Goal decisions, asked of the brain once the episode has ended.
     decisions: Option<u32>,
-    /// An external policy that observes every frame, and its episode.
-    observer: Option<(std::sync::Arc<dyn ExternalPolicy>, EpisodeKey)>,
+    /// The external policy that chooses BBDPS's goals, if any.
+    external: Option<External>,
+    /// A decision is handed out and waits for [`Episode::choose`].
+    deciding: bool,
 }
 
 impl<'w> Episode<'w, Native> {
@@ -205,7 +248,10 @@ impl<'w> Episode<'w, Native> {
         seed: u64,
         cfg: &EpisodeConfig,
     ) -> Self {
-        let brain = Native::new(world, method, cfg.net.clone());
+        let brain = match cfg.external {
+            Some(_) if method == Method::Bbdps => Native::deferred(world),
+            _ => Native::new(world, method, cfg.net.clone()),
+        };
         Self::with_brain(world, method, target, start, seed, cfg, brain)
     }
 }
@@ -215,7 +261,7 @@ impl<'w, B: Brain> Episode<'w, B> {
     /// remote brain uses the int8 network of `cfg.net` (by its CRC). A brain
     /// that refuses to start ends the episode at once in `Outcome::Error`.
     pub fn with_brain(
-        world: &'w World,
+        world: impl Into<WorldRef<'w>>,
         method: Method,
         target: u8,
         start: Pose,
@@ -224,12 +270,13 @@ impl<'w, B: Brain> Episode<'w, B> {
         mut brain: B,
     ) -> Self {
         let t0 = std::time::Instant::now();
+        let world = world.into();
         let mut search = cfg.search;
         search.target = target;
         search.perception.camera = cfg.sensor.camera;
         let target_cell = world.target(target).map(|o| o.cell);
         let shortest = target_cell.map_or(f32::INFINITY, |t| {
-            shortest_to_view(world, &start, t, &search)
+            shortest_to_view(&world, &start, t, &search)
         });
         let weights_crc = match &cfg.net {
             HostNet::Int8(n) => n.crc(),
@@ -238,7 +285,7 @@ impl<'w, B: Brain> Episode<'w, B> {
         let dqn_channels = (method == Method::Bbdps && weights_crc != 0)
             .then(|| objsearch_core::policy::QNetwork::channels(&cfg.net));
         let setup = Setup {
-            world,
+            world: &world,
             method,
             search,
             seed,
@@ -248,12 +295,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             bbums: cfg.bbums,
         };
         let error = brain.start(&setup).err();
-        let observer = match &cfg.net {
-            HostNet::External(p, _, key) if method == Method::Bbdps && p.wants_frames() => {
-                Some((p.clone(), *key))
-            }
-            _ => None,
-        };
+        let external = cfg.external.clone().filter(|_| method == Method::Bbdps);
         Self {
             world,
             brain,
@@ -273,7 +315,8 @@ impl<'w, B: Brain> Episode<'w, B> {
             t0,
             error,
             decisions: None,
-            observer,
+            external,
+            deciding: false,
         }
     }
 
@@ -282,14 +325,28 @@ impl<'w, B: Brain> Episode<'w, B> {
         self.outcome.is_some()
     }
 
-    /// One frame: observe, ask the brain, move. Returns the brain's answer,
-    /// or `None` once the episode has ended.
+    /// One frame: observe, ask the brain, move ([`Episode::think`], then
+    /// [`Episode::apply`]). Returns the brain's answer, or `None` once the
+    /// episode has ended. A decision handed out with no external policy to
+    /// answer it stays pending (`Step::Decide`) until [`Episode::choose`].
     pub fn advance(&mut self) -> Option<Step> {
+        let step = self.think()?;
+        self.apply(step)
+    }
+
+    /// The first half of a frame: the camera observes at the current pose
+    /// and the brain answers; the robot has not moved yet. `None` once the
+    /// episode has ended (a brain that fails ends it in `Outcome::Error`);
+    /// `Step::Decide` while a decision is pending.
+    pub fn think(&mut self) -> Option<Step> {
         if self.outcome.is_some() {
             return None;
         }
+        if self.deciding {
+            return Some(Step::Decide);
+        }
         let frame = observe(
-            self.world,
+            &self.world,
             &self.pose,
             &self.sensor,
             &self.partner,
@@ -297,21 +354,22 @@ impl<'w, B: Brain> Episode<'w, B> {
         );
         let dets: Vec<_> = frame.iter().map(|d| d.detection).collect();
         self.last_frame = frame;
-        if let Some((p, key)) = &self.observer {
-            p.observe(*key, &self.external_frame(&dets));
+        if let Some(x) = self.external.as_ref().filter(|x| x.policy.wants_frames()) {
+            x.policy.observe(x.key, &self.external_frame(&dets));
         }
-        let step = match self.brain.step(self.pose, &dets) {
-            Ok(step) => step,
-            Err(e) => {
-                self.outcome = Some(Outcome::Error);
-                self.error = Some(e);
-                return None;
-            }
-        };
+        let step = self.brain.step(self.pose, &dets);
+        self.settle(step)
+    }
+
+    /// The second half: carry out `step` (move, declare, give up). A
+    /// decision handed out goes to the external policy if the episode has
+    /// one, else it waits for [`Episode::choose`]. Returns the step carried
+    /// out, or `None` if the episode ended in an error on the way.
+    pub fn apply(&mut self, step: Step) -> Option<Step> {
         self.last_step = Some(step);
         match step {
             Step::Act(p) => {
-                self.pose = move_robot(self.world, &self.pose, p, &self.search);
+                self.pose = move_robot(&self.world, &self.pose, p, &self.search);
                 self.trajectory.push(self.pose);
             }
             Step::Found { cell, .. } => {
@@ -323,11 +381,77 @@ impl<'w, B: Brain> Episode<'w, B> {
                 });
             }
             Step::GaveUp => self.outcome = Some(Outcome::GaveUp),
+            Step::Decide => {
+                let Some(x) = self.external.clone() else {
+                    self.deciding = true;
+                    return Some(step);
+                };
+                let next = self.ask(&x);
+                let next = self.settle(next)?;
+                return self.apply(next);
+            }
         }
         if self.outcome.is_some() {
             self.finish();
         }
         Some(step)
+    }
+
+    /// Answer the pending decision with the caller's `choice` and carry out
+    /// the step it leads to (as [`Episode::apply`]). A choice the searcher
+    /// refuses (not selectable) leaves the decision pending.
+    pub fn choose(&mut self, choice: Choice) -> Result<Option<Step>, BrainError> {
+        if !self.deciding {
+            return Err(BrainError::Search(SearchError::NoDecision));
+        }
+        let step = match self.brain.choose(choice) {
+            Err(e @ BrainError::Search(SearchError::NotSelectable)) => return Err(e),
+            other => other,
+        };
+        self.deciding = false;
+        Ok(self.settle(step).and_then(|s| self.apply(s)))
+    }
+
+    /// The pending decision as the DQN would see it (`channels` planes).
+    pub fn decision(&self, channels: usize) -> Option<Decision> {
+        self.deciding
+            .then(|| self.brain.decision(channels))
+            .flatten()
+    }
+
+    /// Whether a decision waits for [`Episode::choose`].
+    pub fn is_deciding(&self) -> bool {
+        self.deciding
+    }
+
+    /// The brain's answer, or the end of the episode in an error.
+    fn settle(&mut self, step: Result<Step, BrainError>) -> Option<Step> {
+        match step {
+            Ok(step) => Some(step),
+            Err(e) => {
+                self.outcome = Some(Outcome::Error);
+                self.error = Some(e);
+                None
+            }
+        }
+    }
+
+    /// Ask the external policy `x` for the handed-out decision's goal; one
+    /// that gives none, or one that is not admissible, gets the nearest
+    /// centroid (what BBDPS does when its network fails).
+    fn ask(&mut self, x: &External) -> Result<Step, BrainError> {
+        let d = self
+            .brain
+            .decision(x.channels)
+            .ok_or(BrainError::Search(SearchError::NoDecision))?;
+        let chosen = x
+            .policy
+            .choose(x.key, &d.tensor, d.width, d.height, x.channels, &d.cells)
+            .and_then(|g| d.cluster_of(g));
+        let m = chosen
+            .or_else(|| d.nearest())
+            .ok_or(BrainError::Search(SearchError::NoDecision))?;
+        self.brain.choose(Choice::Goal(m))
     }
 
     /// This frame as an external policy sees it ([`ExternalFrame`]): the
@@ -357,8 +481,8 @@ impl<'w, B: Brain> Episode<'w, B> {
     /// Ask the brain for the episode's decisions (a remote brain counts them
     /// on the MCU); a brain that cannot answer ends the episode in an error.
     fn finish(&mut self) {
-        if let Some((p, key)) = &self.observer {
-            p.finish(*key);
+        if let Some(x) = &self.external {
+            x.policy.finish(x.key);
         }
         match self.brain.decisions() {
             Ok(n) => self.decisions = Some(n),

@@ -40,7 +40,7 @@
 //! **Cropping.** The grid is the bounding box of all known (free or occupied)
 //! pixels, plus one unknown cell of margin, aligned to the pixel grid.
 
-use crate::files::{self, FileError};
+use crate::io::files::{self, FileError};
 use crate::world::{Object, World};
 use crate::{HostGrid, HOST_CELLS};
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
@@ -810,7 +810,7 @@ impl Default for MapOptions {
     }
 }
 
-/// Fewest strong viewpoints ([`crate::sensor::strong_viewpoints`]) a
+/// Fewest strong viewpoints ([`crate::world::sensor::strong_viewpoints`]) a
 /// generated target's cell must have.
 pub const MIN_VIEWPOINTS: usize = 12;
 /// Range of a strong viewpoint, metres.
@@ -1095,7 +1095,7 @@ fn world_with_seeded_objects(
             let cell = cells[i];
             i += 1;
             if !is_target
-                || crate::sensor::strong_viewpoints(
+                || crate::world::sensor::strong_viewpoints(
                     &shell,
                     cell,
                     VIEW_RANGE.min(camera.max_range),

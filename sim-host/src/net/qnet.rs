@@ -61,10 +61,6 @@ pub enum ForwardError {
     /// The int8 engine refused its buffers.
     #[error("int8 engine: {0:?}")]
     Int8(EngineError),
-    /// An [`ExternalPolicy`] failed or chose a goal that is not admissible
-    /// (it keeps its own account of why).
-    #[error("the external policy gave no admissible goal")]
-    External,
 }
 
 /// What a float network was trained for: the owned form of the weights
@@ -455,71 +451,6 @@ pub enum HostNet {
     /// The float network, keeping every input it is asked about with the
     /// cells asked for (`quant-check`'s decision states).
     Recording(std::sync::Arc<FloatNet>, InputLog),
-    /// A policy outside the harness choosing the goal itself (a Python
-    /// callable through the Python package), seeing `channels` planes, for
-    /// the episode of the key (set per episode by the evaluation).
-    External(std::sync::Arc<dyn ExternalPolicy>, usize, EpisodeKey),
-}
-
-/// Which evaluation episode an external policy is asked about: episodes of
-/// one evaluation run in parallel, so a policy with a state of its own (a
-/// belief, a search tree) keeps one per key.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct EpisodeKey {
-    /// World index in the evaluation.
-    pub world: usize,
-    /// Episode index (the protocol's start).
-    pub episode: usize,
-}
-
-/// One frame as an external policy observes it: what the core's perception
-/// makes of the simulated detections (Sec. III-A), not a second projection.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ExternalFrame {
-    /// The robot's pose `(x, y, yaw)`, metres and radians.
-    pub pose: (f32, f32, f32),
-    /// Candidate cells in view, with the camera's distance to each, metres
-    /// (`perception::visibility`, the cells background evidence goes to).
-    pub visible: Vec<(u16, f32)>,
-    /// Detections: the candidate cell each is snapped to
-    /// (`perception::observation::locate`) and its calibrated probability of
-    /// the target class (temperature-scaled softmax).
-    pub detections: Vec<(u16, f32)>,
-}
-
-/// A goal chooser outside the harness, in BBDPS's place: it sees the state
-/// the DQN sees (`T_t` and the admissible centroids, Sec. III-C d) and
-/// returns one of the admissible cells. BBDPS then goes there, so an
-/// external policy runs the same searcher, planner and protocol as every
-/// other method. It is called from the evaluation's worker threads.
-pub trait ExternalPolicy: Send + Sync {
-    /// The goal for a state of `episode`: `tensor` holds `channels` planes of
-    /// `width × height` bytes (`x · 255`, channel-major), `admissible` the
-    /// candidate goal cells (row-major indices, `y · width + x`). `None` is
-    /// a failure (the searcher falls back to the nearest centroid; the policy
-    /// records why).
-    fn choose(
-        &self,
-        episode: EpisodeKey,
-        tensor: &[u8],
-        width: usize,
-        height: usize,
-        channels: usize,
-        admissible: &[u16],
-    ) -> Option<u16>;
-
-    /// Whether [`ExternalPolicy::observe`] wants every frame (building one
-    /// costs a visibility pass).
-    fn wants_frames(&self) -> bool {
-        false
-    }
-
-    /// Every frame of `episode`, before the searcher's step (policies with a
-    /// belief of their own update it here).
-    fn observe(&self, _episode: EpisodeKey, _frame: &ExternalFrame) {}
-
-    /// `episode` ended.
-    fn finish(&self, _episode: EpisodeKey) {}
 }
 
 /// Inputs a [`HostNet::Recording`] was asked about: (channel-major planes,
@@ -547,7 +478,6 @@ impl QNetwork for HostNet {
             HostNet::None => 4,
             HostNet::Float(f) | HostNet::Recording(f, _) => f.channels,
             HostNet::Int8(i) => i.variant().channels(),
-            HostNet::External(_, channels, _) => *channels,
         }
     }
     fn q_cells(
@@ -584,18 +514,6 @@ impl QNetwork for HostNet {
                     .q_cells(input, width, height, cells, q)
                     .map_err(ForwardError::Int8)
             }),
-            HostNet::External(p, channels, key) => {
-                let x = planes(input, w, h, *channels);
-                let goal = p
-                    .choose(*key, &x, w, h, *channels, cells)
-                    .filter(|g| cells.contains(g))
-                    .ok_or(ForwardError::External)?;
-                // The only maximum over the admissible cells is the goal.
-                for (o, &c) in q.iter_mut().zip(cells) {
-                    *o = if c == goal { 1.0 } else { 0.0 };
-                }
-                Ok(())
-            }
         }
     }
 }

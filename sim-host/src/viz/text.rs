@@ -3,7 +3,7 @@
 //! where Debian's `fonts-dejavu-core` puts it (`cargo xtask test` installs
 //! the package when it is missing). No font is committed to the repository.
 
-use crate::render::Canvas;
+use crate::viz::render::Canvas;
 use plotters::prelude::*;
 use std::path::PathBuf;
 use std::sync::OnceLock;

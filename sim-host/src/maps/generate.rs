@@ -27,23 +27,23 @@
 //!    tracked classes get one instance each, in a room drawn by those
 //!    weights, on an object site (an occupied cell next to the room's free
 //!    space; furniture three times as likely as wall) with at least
-//!    [`crate::rosmap::MIN_VIEWPOINTS`] strong viewpoints, like the ROS map
+//!    [`crate::maps::rosmap::MIN_VIEWPOINTS`] strong viewpoints, like the ROS map
 //!    loader's targets; every room gets 1–6 distractors of untracked classes.
 //!    The evaluation target is the tv (as on the ROS maps); all six tracked
 //!    classes are training targets.
 //!
 //! Output ([`write`]): `gen-<seed>.yaml` + `.pgm` (free 254, occupied 0,
 //! unknown 205, `trinary`), `gen-<seed>.objects.json`
-//! ([`crate::rosmap::ObjectsFile`], which the map loader reads beside a
+//! ([`crate::maps::rosmap::ObjectsFile`], which the map loader reads beside a
 //! YAML) and a `gen-<seed>.png` preview. `--world generated:SEED` builds the
 //! same world in memory ([`world`]).
 
-use crate::files::{self, FileError};
-use crate::render::{write_png, RenderError};
-use crate::rosmap::{
+use crate::io::files::{self, FileError};
+use crate::maps::rosmap::{
     self, FineMap, MapError, MapMeta, Mode, ObjectSpec, ObjectsFile, MIN_VIEWPOINTS,
     VIEW_MIN_VISIBILITY, VIEW_RANGE,
 };
+use crate::viz::render::{write_png, RenderError};
 use crate::world::World;
 use objsearch_core::perception::classes::{coco_id, COCO_CLASSES};
 use objsearch_core::util::rng::Rng;
@@ -985,9 +985,13 @@ impl Plan {
                 let Some(k) = draw(&sw, rng) else { continue };
                 let i = sites[r][k].0;
                 let Some(c) = grid_cell(i) else { continue };
-                let views =
-                    crate::sensor::strong_viewpoints(&shell, c, VIEW_RANGE, VIEW_MIN_VISIBILITY)
-                        .len();
+                let views = crate::world::sensor::strong_viewpoints(
+                    &shell,
+                    c,
+                    VIEW_RANGE,
+                    VIEW_MIN_VISIBILITY,
+                )
+                .len();
                 if views >= MIN_VIEWPOINTS {
                     used.insert(i);
                     put(i, name, rng, &mut objects);

@@ -10,7 +10,7 @@
 //! Right: the normalised entropy `H` of candidate cells (black 0 → white 1).
 
 use crate::episode::Episode;
-use crate::files::FileError;
+use crate::io::files::FileError;
 use objsearch_core::perception::observation::locate;
 use std::path::{Path, PathBuf};
 

@@ -12,8 +12,8 @@ use crate::episode::{Episode, EpisodeConfig};
 use crate::eval::{
     episode_seed, evaluate, start_poses, BrainSpec, EvalError, EvalSpec, MethodSpec,
 };
-use crate::qnet::{ActivationMax, FloatNet, HostNet};
-use crate::store::{StoreError, WeightsStore};
+use crate::net::qnet::{ActivationMax, FloatNet, HostNet};
+use crate::net::store::{StoreError, WeightsStore};
 use crate::world::World;
 use objsearch_core::nn::format::{encode, LayerRecord, TrainedFor, WeightsRecord, MAGIC, VERSION};
 use objsearch_core::nn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
@@ -44,7 +44,7 @@ pub enum QuantError {
     Store(#[from] StoreError),
     /// The calibration episodes could not be played.
     #[error("calibration states: {0}")]
-    Calibration(#[from] crate::env::EnvError),
+    Calibration(#[from] crate::episode::env::EnvError),
     /// Sampling states or the eval comparison failed.
     #[error(transparent)]
     Eval(#[from] EvalError),
@@ -349,7 +349,7 @@ impl QuantReport {
 }
 
 /// Run the check: load `<dir>/<name>.float.json` and `<dir>/<name>.bin` per
-/// world (named as in [`crate::store`]; with `general`, the general network
+/// world (named as in [`crate::net::store`]; with `general`, the general network
 /// for every world), sample states, compare, and evaluate both. `progress`
 /// is called once per finished eval episode (`2 · episodes` per world).
 #[allow(clippy::too_many_arguments)]
@@ -488,7 +488,7 @@ pub fn calibrate_and_quantize(
     seed: u64,
     base: &EpisodeConfig,
 ) -> Result<(Vec<u8>, usize), QuantError> {
-    let states = crate::train::decision_states(world, net, episodes, seed, base)?;
+    let states = crate::learn::train::decision_states(world, net, episodes, seed, base)?;
     let ranges = activation_ranges(
         net,
         &states,
@@ -506,7 +506,7 @@ pub fn calibrate_and_quantize(
 
 /// Calibrate the general network on `episodes` greedy training-target
 /// episodes on each of `worlds` (activation maxima pooled over all of them)
-/// and quantise it as [`crate::store::GENERAL_TRAINED_FOR`]: the bytes and
+/// and quantise it as [`crate::net::store::GENERAL_TRAINED_FOR`]: the bytes and
 /// the number of calibration states.
 pub fn calibrate_general(
     worlds: &[World],
@@ -518,7 +518,7 @@ pub fn calibrate_general(
     let mut ranges = ActivationMax::zeros(net.channels);
     let mut n = 0;
     for (i, w) in worlds.iter().enumerate() {
-        let states = crate::train::decision_states(
+        let states = crate::learn::train::decision_states(
             w,
             net,
             episodes,
@@ -535,7 +535,7 @@ pub fn calibrate_general(
         n += states.len();
     }
     Ok((
-        quantize(net, &ranges, crate::store::GENERAL_TRAINED_FOR)?,
+        quantize(net, &ranges, crate::net::store::GENERAL_TRAINED_FOR)?,
         n,
     ))
 }

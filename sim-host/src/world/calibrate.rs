@@ -8,8 +8,8 @@
 //! stream ([`CALIBRATION_STREAM`]), apart from the evaluation's start poses
 //! and episode seeds. False positives are excluded: they have no true label.
 
-use crate::files::{self, FileError};
-use crate::sensor::{observe, partners, SensorConfig};
+use crate::io::files::{self, FileError};
+use crate::world::sensor::{observe, partners, SensorConfig};
 use crate::world::World;
 use objsearch_core::perception::calibration::softmax;
 use objsearch_core::perception::classes::NUM_COCO;

@@ -17,8 +17,8 @@
 //! `WeightsStore::export`, implemented in `quant.rs` beside the
 //! quantiser (the store itself only names, reads and writes files).
 
-use crate::files::{self, FileError};
-use crate::qnet::{int8_from_bytes, FloatNet};
+use crate::io::files::{self, FileError};
+use crate::net::qnet::{int8_from_bytes, FloatNet};
 use crate::world::World;
 use objsearch_core::nn::format::{Mismatch, TrainedFor, WeightsError};
 use objsearch_core::nn::{Int8Net, Variant, WeightsName};
@@ -376,7 +376,7 @@ fn check_variant(path: &Path, found: usize, variant: Variant) -> Result<(), Stor
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quant::quantize;
+    use crate::learn::quant::quantize;
     use crate::world::{apartment, office};
 
     fn temp_store(tag: &str) -> WeightsStore {
@@ -388,7 +388,7 @@ mod tests {
     fn int8_bytes(net: &FloatNet, world: &World) -> Vec<u8> {
         quantize(
             net,
-            &crate::qnet::ActivationMax::uniform(net.channels, 1.0),
+            &crate::net::qnet::ActivationMax::uniform(net.channels, 1.0),
             world.trained_for(),
         )
         .unwrap()
@@ -399,7 +399,7 @@ mod tests {
         let store = temp_store("general");
         let mut net = FloatNet::new(Variant::Paper, 3);
         net.trained_for = Some(GENERAL_TRAINED_FOR.into());
-        let ranges = crate::qnet::ActivationMax::uniform(net.channels, 1.0);
+        let ranges = crate::net::qnet::ActivationMax::uniform(net.channels, 1.0);
         let bytes = quantize(&net, &ranges, GENERAL_TRAINED_FOR).unwrap();
         let (bin, fl) = store.write_general(Variant::Paper, &net, &bytes).unwrap();
         assert!(bin.ends_with("general.bin") && fl.ends_with("general.float.json"));

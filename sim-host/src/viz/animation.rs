@@ -1,5 +1,5 @@
 //! Animated replays of protocol episodes (`objsearch replay`): the render's
-//! two panels ([`crate::render::picture`]) at every step, with a caption
+//! two panels ([`crate::viz::render::picture`]) at every step, with a caption
 //! strip, one column per method of the same start, as an animated GIF or a
 //! lossless animated PNG (APNG).
 //!
@@ -12,9 +12,9 @@
 //! shot until the longest ends.
 
 use crate::episode::Episode;
-use crate::files::FileError;
-use crate::render::{picture, Canvas};
-use crate::text::{draw_lines, TextError};
+use crate::io::files::FileError;
+use crate::viz::render::{picture, Canvas};
+use crate::viz::text::{draw_lines, TextError};
 use objsearch_core::policy::AnyPolicy;
 use objsearch_core::searcher::Step;
 use std::path::{Path, PathBuf};
@@ -114,6 +114,7 @@ fn caption(ep: &Episode, method: &str, step: usize, answer: Option<Step>) -> Vec
             format!("Found {} p={confidence:.2}", at(cell.index()))
         }
         Some(Step::GaveUp) => "GaveUp (horizon)".to_string(),
+        Some(Step::Decide) => "deciding".to_string(),
     };
     let goal = match ep.brain.searcher.goal() {
         Some(goal) => format!(

@@ -2,7 +2,7 @@
 //! transitions, sampled uniformly with replacement from a seeded RNG, so a
 //! seed fixes every batch.
 
-use crate::env::State;
+use crate::episode::env::State;
 use objsearch_core::util::rng::Rng;
 use std::sync::Arc;
 

@@ -14,10 +14,12 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
-use crate::boards::{check_fits, Board, CapacityError};
+pub mod plots;
+
+use crate::brain::boards::{check_fits, Board, CapacityError};
 use crate::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu};
 use crate::episode::{run_episode, run_episode_on, EpisodeConfig, EpisodeResult, Outcome};
-use crate::sensor::viewpoints;
+use crate::world::sensor::viewpoints;
 use crate::world::World;
 use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::util::rng::Rng;
@@ -248,9 +250,12 @@ pub struct MethodSpec {
     /// The policy.
     pub method: Method,
     /// Per world, the BBDPS network (ignored by other methods).
-    pub nets: Vec<crate::qnet::HostNet>,
+    pub nets: Vec<crate::net::qnet::HostNet>,
     /// BBUMS's weights and reading (ignored by other methods).
     pub bbums: BbumsWeights,
+    /// A policy outside the harness choosing BBDPS's goals (Python
+    /// methods), on the native brain only.
+    pub external: Option<crate::episode::external::External>,
 }
 
 impl MethodSpec {
@@ -261,6 +266,7 @@ impl MethodSpec {
             method,
             nets: Vec::new(),
             bbums: BbumsWeights::DEFAULT,
+            external: None,
         }
     }
 
@@ -312,7 +318,7 @@ pub fn check_capacity(spec: &EvalSpec) -> Result<(), CapacityError> {
     for (wi, (w, _)) in spec.worlds.iter().enumerate() {
         for m in spec.methods {
             let channels = match (m.method, m.nets.get(wi)) {
-                (Method::Bbdps, Some(net)) if !matches!(net, crate::qnet::HostNet::None) => {
+                (Method::Bbdps, Some(net)) if !matches!(net, crate::net::qnet::HostNet::None) => {
                     Some(objsearch_core::policy::QNetwork::channels(net))
                 }
                 _ => None,
@@ -372,8 +378,9 @@ fn run_tasks(
             .nets
             .get(wi)
             .cloned()
-            .unwrap_or(crate::qnet::HostNet::None);
+            .unwrap_or(crate::net::qnet::HostNet::None);
         cfg.bbums = spec.methods[mi].bbums;
+        cfg.external = spec.methods[mi].external.clone();
         cfg
     };
     match &spec.brain {
@@ -383,8 +390,8 @@ fn run_tasks(
                 .map(|&(wi, mi, e)| {
                     let (w, t) = &spec.worlds[wi];
                     let mut cfg = cfg_of(wi, mi);
-                    if let crate::qnet::HostNet::External(_, _, key) = &mut cfg.net {
-                        *key = crate::qnet::EpisodeKey {
+                    if let Some(x) = &mut cfg.external {
+                        x.key = crate::episode::external::EpisodeKey {
                             world: wi,
                             episode: e,
                         };

@@ -1,13 +1,13 @@
 //! DQN training of BBDPS on the host (Sec. III-C c-d, IV-C), in the shape of
 //! CleanRL's `dqn.py`: [`train`] is one loop that collects episodes in the
-//! decision-level environment ([`crate::env::SearchEnv`]), stores their
-//! transitions in the replay buffer ([`crate::replay::ReplayBuffer`]),
+//! decision-level environment ([`crate::episode::env::SearchEnv`]), stores their
+//! transitions in the replay buffer ([`crate::learn::buffer::ReplayBuffer`]),
 //! samples batches, takes gradient steps and syncs the target network.
 //!
 //! - **Network**: `objsearch_core::nn`'s architecture, float weights in
 //!   [`FloatNet`]; burn (`=0.22.1`, `flex` + `autodiff`) computes forward and
 //!   backward passes of the batch; Adam runs on the plain weight vectors.
-//! - **Episodes** ([`crate::env::Start::draw`]): one of the world's three
+//! - **Episodes** ([`crate::episode::env::Start::draw`]): one of the world's three
 //!   training targets (uniformly), never the held-out eval target (Sec.
 //!   IV-C); a random reachable start cell and heading; horizon `0.75 |F|`.
 //! - **Transitions** are decisions: `(T_t, g_t, r_t, T_{t+1})` with
@@ -34,11 +34,11 @@
 //!   from one with an empty replay buffer (it is not saved: 50 000 states are
 //!   hundreds of MiB).
 
-use crate::env::{EnvConfig, EnvError, SearchEnv, Start, State};
+use crate::episode::env::{EnvConfig, EnvError, SearchEnv, Start, State};
 use crate::episode::{EpisodeConfig, EpisodeResult};
-use crate::files::{self, FileError};
-use crate::qnet::{FloatNet, NetError};
-use crate::replay::Transition;
+use crate::io::files::{self, FileError};
+use crate::learn::buffer::Transition;
+use crate::net::qnet::{FloatNet, NetError};
 use crate::world::World;
 use objsearch_core::nn::Variant;
 use objsearch_core::util::rng::Rng;
@@ -50,9 +50,9 @@ use std::sync::Arc;
 #[cfg(feature = "train")]
 use crate::episode::Outcome;
 #[cfg(feature = "train")]
-use crate::qnet::{burn_forward, burn_input, burn_params};
+use crate::learn::buffer::ReplayBuffer;
 #[cfg(feature = "train")]
-use crate::replay::ReplayBuffer;
+use crate::net::qnet::{burn_forward, burn_input, burn_params};
 #[cfg(feature = "train")]
 use burn::tensor::{Device, Tensor, TensorData};
 #[cfg(feature = "train")]
@@ -411,7 +411,7 @@ pub fn rollout(
         });
         state = next;
     }
-    let result = env.result().cloned().ok_or(EnvError::Stopped)?;
+    let result = env.result().cloned().ok_or(EnvError::NoDecision)?;
     let ret = transitions.iter().map(|t| t.reward).sum();
     Ok(Rollout {
         transitions,

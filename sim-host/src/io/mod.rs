@@ -1,0 +1,3 @@
+//! Files: reading and writing with errors that name the file.
+
+pub mod files;

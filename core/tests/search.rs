@@ -428,3 +428,70 @@ fn border_viewpoints_look_into_a_pocket_the_centroids_do_not_see() {
     assert!(matches!(with, Step::Found { .. }), "{with:?} after {n1}");
     assert_eq!(without, Step::GaveUp, "after {n0}");
 }
+
+/// A deferred run answered with PCSS's own rule (the nearest selectable
+/// centroid, lowest index on ties): the decisions handed out, their
+/// selectable clusters, and the primitives.
+fn run_deferred(target_class: u8, seed: u64) -> (Step, Vec<Primitive>, u32) {
+    use objsearch_core::policy::{Choice, Deferred};
+    let g = world();
+    let target = g.index(15, 8).unwrap();
+    let mut s = Searcher::<Deferred, 2, N, W, C, M>::new(g.clone(), classes(), Deferred);
+    let cfg = SearchConfig {
+        target: TV,
+        ..SearchConfig::default()
+    };
+    s.reset(cfg, seed, Some(start())).unwrap();
+    let (mut pose, mut prims, mut handed) = (start(), vec![], 0);
+    loop {
+        let dets = detect(&g, &pose, target, target_class);
+        let mut step = s.step(pose, &dets).unwrap();
+        while step == Step::Decide {
+            handed += 1;
+            // Nothing else may happen while a decision is pending.
+            assert_eq!(
+                s.step(pose, &dets),
+                Err(objsearch_core::SearchError::Deciding)
+            );
+            let ctx = s.decision().expect("a pending decision has a context");
+            let nearest = ctx
+                .selectable_clusters()
+                .min_by_key(|&m| (ctx.centroid_distance[m], m))
+                .expect("a decision is handed out only with something selectable");
+            let refused = (0..ctx.clusters.len()).find(|&m| !ctx.selectable(m));
+            if let Some(m) = refused {
+                let bad = Choice::Goal(ClusterId(m as u16));
+                assert_eq!(
+                    s.choose(bad),
+                    Err(objsearch_core::SearchError::NotSelectable)
+                );
+                assert!(s.decision().is_some(), "still pending after a refusal");
+            }
+            step = s.choose(Choice::Goal(ClusterId(nearest as u16))).unwrap();
+        }
+        assert_eq!(
+            s.choose(Choice::Nothing),
+            Err(objsearch_core::SearchError::NoDecision)
+        );
+        match step {
+            Step::Act(p) => {
+                prims.push(p);
+                pose = step_world(&g, &pose, p);
+            }
+            other => return (other, prims, handed),
+        }
+    }
+}
+
+#[test]
+fn a_deferring_policy_hands_out_every_decision_and_replays_pcss_exactly() {
+    for (class, seed) in [(TV, 1), (LAPTOP, 3), (LAPTOP, 7)] {
+        let (end, prims, s) = run(Pcss, class, seed);
+        let (d_end, d_prims, handed) = run_deferred(class, seed);
+        assert_eq!(d_end, end, "class {class} seed {seed}");
+        assert_eq!(d_prims, prims, "class {class} seed {seed}");
+        // One hand-out per decision PCSS made.
+        assert_eq!(handed, s.counters().decisions, "class {class} seed {seed}");
+        assert!(handed >= 1);
+    }
+}

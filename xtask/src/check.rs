@@ -72,6 +72,9 @@ impl Check {
             .args(M7_FEATURES)
             .args(["--", "-D", "warnings"]))?;
 
+        section("file and function sizes (xtask/src/sizes.rs)");
+        self.sizes()?;
+
         section("no_std core for Cortex-M4F");
         run(cargo().args(["build", "-p", "objsearch-core", "--target", t, "--release"]))?;
         run(cargo()
@@ -102,6 +105,21 @@ impl Check {
             .args(["--target-dir", "target/m7"]))?;
         // The default (f405, semihosting) ELF is the one QEMU runs: build it last.
         run(cargo().args(fw))
+    }
+
+    /// Fail if a product source file or function is over the size rule.
+    fn sizes(&self) -> Result<(), TaskError> {
+        let breaches = crate::sizes::breaches(&crate::cmd::root())
+            .map_err(|e| TaskError::Rule(format!("reading the sources: {e}")))?;
+        if breaches.is_empty() {
+            return Ok(());
+        }
+        let list: Vec<String> = breaches.iter().map(|b| format!("  {b}")).collect();
+        Err(TaskError::Rule(format!(
+            "{} over the size rule:\n{}",
+            breaches.len(),
+            list.join("\n")
+        )))
     }
 
     /// Fail if `objsearch-core` depends directly on a crate not allowed.

@@ -17,6 +17,7 @@
 mod check;
 mod cmd;
 mod setup;
+mod sizes;
 
 use cmd::{cargo, command, run, section, TaskError};
 use std::path::Path;

@@ -16,7 +16,7 @@ const MULT: u64 = 6364136223846793005;
 impl Rng {
     /// A generator for `seed` on the default stream.
     pub const fn new(seed: u64) -> Self {
-        Self::with_stream(seed, 0x5851_f42d_4c95_7f2d)
+        Self::with_stream(seed, super::streams::SEARCHER)
     }
 
     /// A generator for `seed` on stream `stream` (streams are independent).

@@ -26,11 +26,9 @@ use crate::world::World;
 use objsearch_core::policy::{Choice, Method};
 use objsearch_core::searcher::Step;
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use objsearch_core::Pose;
 use std::sync::Arc;
-
-/// Seed stream of [`Start::draw`].
-const START_STREAM: u64 = 0x5ea7;
 
 /// Why the environment could not reset or step.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -163,7 +161,7 @@ impl Start {
                 world: world.name.clone(),
             });
         }
-        let mut rng = Rng::with_stream(seed, START_STREAM);
+        let mut rng = Rng::with_stream(seed, streams::TRAINING_START);
         let target = targets[rng.below(targets.len() as u32) as usize];
         Self::random(world, target, &mut rng)
     }

@@ -33,6 +33,7 @@ use objsearch_core::perception::visibility::for_each_visible;
 use objsearch_core::policy::{BbumsWeights, Choice, Method};
 use objsearch_core::searcher::{Goal, SearchConfig, SearchError, Step};
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use objsearch_core::Pose;
 
 /// Everything an episode needs besides the world.
@@ -308,7 +309,7 @@ impl<'w, B: Brain> Episode<'w, B> {
             target_cell,
             success_radius: cfg.success_radius,
             partner: partners(),
-            rng: Rng::with_stream(seed, 0x5e50),
+            rng: Rng::with_stream(seed, streams::SENSOR),
             outcome: error.as_ref().map(|_| Outcome::Error),
             found_cell: None,
             shortest,

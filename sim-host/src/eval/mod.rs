@@ -23,14 +23,12 @@ use crate::world::sensor::viewpoints;
 use crate::world::World;
 use objsearch_core::policy::{BbumsWeights, Method};
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use objsearch_core::wire::Stats;
 use objsearch_core::Pose;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
-
-/// Seed stream for start poses.
-const START_STREAM: u64 = 0x57a7;
 
 /// Why an evaluation could not run or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -95,7 +93,7 @@ pub fn start_poses(
             asked: n,
         });
     }
-    let mut rng = Rng::with_stream(seed, START_STREAM);
+    let mut rng = Rng::with_stream(seed, streams::EVAL_STARTS);
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
         let j = i + rng.below((cells.len() - i) as u32) as usize;

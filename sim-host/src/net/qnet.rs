@@ -19,6 +19,7 @@ use objsearch_core::nn::{
 };
 use objsearch_core::nn::{scratch_len, InputRows, QNetwork};
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use serde::{Deserialize, Serialize};
 
 /// Why float weights do not fit the architecture.
@@ -149,7 +150,7 @@ impl ActivationMax {
 impl FloatNet {
     /// He-uniform initialisation from `seed`.
     pub fn new(variant: Variant, seed: u64) -> Self {
-        let mut rng = Rng::with_stream(seed, 0x1e77);
+        let mut rng = Rng::with_stream(seed, streams::NET_INIT);
         let sh = shapes(variant.channels());
         let mut w: Vec<Vec<f32>> = Vec::new();
         let mut b: Vec<Vec<f32>> = Vec::new();

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Seed stream of the calibration set.
-pub const CALIBRATION_STREAM: u64 = 0xca1b;
+pub const CALIBRATION_STREAM: u64 = objsearch_core::util::streams::CALIBRATION;
 
 /// Labelled raw logits.
 #[derive(Clone, Debug, Default)]

@@ -107,18 +107,27 @@ impl Check {
         run(cargo().args(fw))
     }
 
-    /// Fail if a product source file or function is over the size rule.
+    /// Fail if a product source file or function is over the size rule
+    /// and not in the exceptions file ([`crate::sizes::EXCEPTIONS`]), or if
+    /// an exception no longer breaches it (the list only shrinks).
     fn sizes(&self) -> Result<(), TaskError> {
-        let breaches = crate::sizes::breaches(&crate::cmd::root())
-            .map_err(|e| TaskError::Rule(format!("reading the sources: {e}")))?;
-        if breaches.is_empty() {
+        let root = crate::cmd::root();
+        let rule = |e: std::io::Error| TaskError::Rule(format!("size rule: {e}"));
+        let breaches = crate::sizes::breaches(&root).map_err(rule)?;
+        let listed = std::fs::read_to_string(root.join(crate::sizes::EXCEPTIONS)).map_err(rule)?;
+        let problems = crate::sizes::unexcused(&breaches, &listed);
+        if problems.is_empty() {
+            println!(
+                "{} known exceptions ({})",
+                breaches.len(),
+                crate::sizes::EXCEPTIONS
+            );
             return Ok(());
         }
-        let list: Vec<String> = breaches.iter().map(|b| format!("  {b}")).collect();
         Err(TaskError::Rule(format!(
-            "{} over the size rule:\n{}",
-            breaches.len(),
-            list.join("\n")
+            "size rule ({}):\n  {}",
+            crate::sizes::EXCEPTIONS,
+            problems.join("\n  ")
         )))
     }
 

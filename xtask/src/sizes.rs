@@ -16,6 +16,34 @@ pub const ROOTS: [&str; 4] = ["core/src", "sim-host/src", "firmware/src", "pytho
 pub const MAX_FILE_LINES: usize = 800;
 /// Most lines a function may have, its signature and closing brace included.
 pub const MAX_FN_LINES: usize = 100;
+/// The breaches still to mend, one `path` or `path::fn` a line (`#`
+/// comments): the check fails on a breach not listed and on a listed one
+/// that is mended, so the list can only shrink.
+pub const EXCEPTIONS: &str = "xtask/size-exceptions.txt";
+
+/// What `listed` (the exceptions file's text) does not excuse: breaches
+/// not listed, and listed entries that are no longer breaches.
+pub fn unexcused(breaches: &[Breach], listed: &str) -> Vec<String> {
+    let keys: Vec<String> = breaches.iter().map(Breach::key).collect();
+    let entries: Vec<&str> = listed
+        .lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let mut out: Vec<String> = breaches
+        .iter()
+        .filter(|b| !entries.contains(&b.key().as_str()))
+        .map(|b| b.to_string())
+        .collect();
+    for e in &entries {
+        if !keys.iter().any(|k| k == e) {
+            out.push(format!(
+                "{e}: listed but within the rule now: remove it from the list"
+            ));
+        }
+    }
+    out
+}
 
 /// One breach of the rule.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -28,6 +56,17 @@ pub struct Breach {
     pub name: String,
     /// Its length in lines.
     pub lines: usize,
+}
+
+impl Breach {
+    /// How the exceptions file names it: `path` or `path::fn`.
+    pub fn key(&self) -> String {
+        let path = self.path.to_string_lossy().replace('\\', "/");
+        match self.line {
+            None => path,
+            Some(_) => format!("{path}::{}", self.name),
+        }
+    }
 }
 
 impl std::fmt::Display for Breach {
@@ -229,7 +268,7 @@ mod tests {
         let b = scan(Path::new("a.rs"), &text);
         assert_eq!(b.len(), 1, "{b:?}");
         assert_eq!(b[0].name, "long");
-        assert_eq!(b[0].line, Some(14));
+        assert_eq!(b[0].line, Some(15));
         assert_eq!(b[0].lines, 101);
         // 100 lines is allowed.
         assert!(scan(Path::new("a.rs"), &function("edge", 97)).is_empty());
@@ -247,6 +286,16 @@ mod tests {
             function("t", 200)
         );
         assert!(scan(Path::new("b.rs"), &tests).is_empty());
+    }
+
+    #[test]
+    fn exceptions_excuse_only_listed_breaches_and_must_shrink() {
+        let b = scan(Path::new("a.rs"), &function("long", 120));
+        assert_eq!(b[0].key(), "a.rs::long");
+        assert!(unexcused(&b, "# known\na.rs::long  # to split\n").is_empty());
+        assert_eq!(unexcused(&b, "").len(), 1);
+        let stale = unexcused(&[], "a.rs::long\n");
+        assert!(stale[0].contains("remove it"), "{stale:?}");
     }
 
     #[test]

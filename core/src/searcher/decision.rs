@@ -11,6 +11,48 @@
 //! answer and returns the step. A search with nothing selectable is not
 //! handed out (it refines, as with any policy). No thread, no callback:
 //! the searcher pauses between two calls.
+//!
+//! ```
+//! use objsearch_core::motion::apply;
+//! use objsearch_core::policy::{Choice, Deferred};
+//! use objsearch_core::presets::{ApartmentGrid, TRACKED};
+//! use objsearch_core::{CellState, ClassMap, Pose, SearchConfig, Step};
+//! use objsearch_core::map::cluster::ClusterId;
+//!
+//! let mut grid = ApartmentGrid::new(12, 8, 0.30, (0.0, 0.0))?;
+//! for c in 0..12 {
+//!     grid.set(c, 0, CellState::Occupied)?;
+//!     grid.set(c, 7, CellState::Occupied)?;
+//! }
+//! for r in 0..8 {
+//!     grid.set(0, r, CellState::Occupied)?;
+//!     grid.set(11, r, CellState::Occupied)?;
+//! }
+//! type S = objsearch_core::presets::ApartmentSearcher<Deferred>;
+//! let mut s = S::new(grid, ClassMap::new(TRACKED)?, Deferred);
+//! let mut pose = Pose { x: 1.5, y: 1.2, yaw: 0.0 };
+//! s.reset(SearchConfig { target: 63, ..Default::default() }, 7, Some(pose))?;
+//! let mut handed = 0;
+//! for _ in 0..30 {
+//!     let mut step = s.step(pose, &[])?;
+//!     while step == Step::Decide {
+//!         // Your planner's turn: here, the farthest selectable centroid.
+//!         let ctx = s.decision().expect("pending");
+//!         let far = ctx
+//!             .selectable_clusters()
+//!             .max_by_key(|&m| ctx.centroid_distance[m])
+//!             .expect("a decision is handed out only with a choice");
+//!         handed += 1;
+//!         step = s.choose(Choice::Goal(ClusterId(far as u16)))?;
+//!     }
+//!     match step {
+//!         Step::Act(p) => pose = apply(&pose, p, &s.config().motion),
+//!         _ => break,
+//!     }
+//! }
+//! assert!(handed >= 1 && s.counters().decisions == handed);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use super::{Phase, SearchError, Searcher, Step};
 use crate::map::grid::CellId;

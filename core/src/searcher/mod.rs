@@ -36,6 +36,18 @@
 //! the policy still chooses every cluster, and the cluster stays visited.
 //! Off by default (`goals = 0`): it fixes the pocket maps and costs SR on
 //! others (see [`BorderConfig::goals`]).
+//!
+//! **Decisions handed out** (`decision`). With a policy that
+//! [`Policy::defers`], step 7 does not call the policy: [`Searcher::act`]
+//! returns [`Step::Decide`], [`Searcher::decision`] shows the policy's
+//! context and [`Searcher::choose`] answers it, so a goal can be chosen
+//! outside the core (a training environment, Python, a planner) with the
+//! same searcher, planner and protocol.
+//!
+//! The modules: `config` ([`SearchConfig`], [`BorderConfig`]),
+//! `navigate` (the action half: follow-ups at a reached goal, the planning
+//! loop, path following), `look_around`, `border` (border viewpoints) and
+//! `decision` (the policy call and the hand-off).
 
 use crate::belief::{Belief, BeliefError};
 use crate::map::cluster::{ClusterError, ClusterId, Clusters};

@@ -205,7 +205,7 @@ pub fn sample_states(
         // selectable centroids it asks about.
         let log = Arc::new(std::sync::Mutex::new(Vec::new()));
         let mut cfg = base.clone();
-        cfg.net = HostNet::Recording(nets[wi].clone(), log.clone());
+        cfg.net = HostNet::Logging(nets[wi].clone(), log.clone());
         for (e, s) in starts.iter().enumerate() {
             let mut ep = Episode::new(w, Method::Bbdps, *t, *s, episode_seed(seed, wi, e), &cfg);
             while ep.advance().is_some() {}

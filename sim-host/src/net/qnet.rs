@@ -450,10 +450,10 @@ pub enum HostNet {
     Int8(std::sync::Arc<Int8Net<'static>>),
     /// The float network, keeping every input it is asked about with the
     /// cells asked for (`quant-check`'s decision states).
-    Recording(std::sync::Arc<FloatNet>, InputLog),
+    Logging(std::sync::Arc<FloatNet>, InputLog),
 }
 
-/// Inputs a [`HostNet::Recording`] was asked about: (channel-major planes,
+/// Inputs a [`HostNet::Logging`] was asked about: (channel-major planes,
 /// the cells asked for), in order.
 pub type InputLog = std::sync::Arc<std::sync::Mutex<Vec<(Vec<u8>, Vec<u16>)>>>;
 
@@ -476,7 +476,7 @@ impl QNetwork for HostNet {
     fn channels(&self) -> usize {
         match self {
             HostNet::None => 4,
-            HostNet::Float(f) | HostNet::Recording(f, _) => f.channels,
+            HostNet::Float(f) | HostNet::Logging(f, _) => f.channels,
             HostNet::Int8(i) => i.variant().channels(),
         }
     }
@@ -491,13 +491,13 @@ impl QNetwork for HostNet {
         let (w, h) = (width as usize, height as usize);
         match self {
             HostNet::None => Err(ForwardError::NoNetwork),
-            HostNet::Float(f) | HostNet::Recording(f, _) => {
+            HostNet::Float(f) | HostNet::Logging(f, _) => {
                 let x = planes(input, w, h, f.channels);
                 let out = f.forward(&x, w, h, None);
                 for (o, &c) in q.iter_mut().zip(cells) {
                     *o = out[c as usize];
                 }
-                if let HostNet::Recording(_, log) = self {
+                if let HostNet::Logging(_, log) = self {
                     log.lock()
                         .expect("no thread panicked holding the log")
                         .push((x, cells.to_vec()));

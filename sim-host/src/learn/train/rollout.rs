@@ -1,0 +1,132 @@
+//! Played episodes: the seed of each training episode, BBDPS's ε-greedy
+//! choice over the admissible centroids ([`act`], Sec. III-C d), one
+//! episode's transitions ([`rollout`]), and the decision states int8
+//! calibration runs on ([`decision_states`]).
+
+use crate::episode::env::{EnvConfig, EnvError, SearchEnv, Start, State};
+use crate::episode::{EpisodeConfig, EpisodeResult};
+use crate::learn::buffer::Transition;
+use crate::net::qnet::FloatNet;
+use crate::world::World;
+use objsearch_core::util::rng::Rng;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Seed stream of the per-episode seeds.
+const EPISODE_STREAM: u64 = 0x5eed_0000;
+/// Seed stream of the starts of calibration episodes.
+const CALIBRATION_STREAM: u64 = 0xca1_0000;
+
+/// The seed of training episode `e` of a run seeded `seed`.
+pub fn episode_seed(seed: u64, e: usize) -> u64 {
+    let mut r = Rng::with_stream(seed, EPISODE_STREAM + e as u64);
+    ((r.next_u32() as u64) << 32) | r.next_u32() as u64
+}
+
+/// The goal for `state` under `net`, ε-greedily: with probability ε a
+/// uniform admissible centroid (drawn from `rng`), else the one with the
+/// largest Q, the first on ties, NaN never winning (BBDPS's greedy choice).
+pub fn act(
+    net: &FloatNet,
+    state: &State,
+    width: usize,
+    height: usize,
+    epsilon: f32,
+    rng: &mut Rng,
+) -> u16 {
+    let u = &state.admissible;
+    if epsilon > 0.0 && rng.unit() < epsilon {
+        return u[rng.below(u.len() as u32) as usize];
+    }
+    let q = net.forward(&state.tensor, width, height, None);
+    let mut best = (u[0], q[u[0] as usize]);
+    for &c in &u[1..] {
+        let s = q[c as usize];
+        if s > best.1 || (best.1.is_nan() && !s.is_nan()) {
+            best = (c, s);
+        }
+    }
+    best.0
+}
+
+/// One played episode.
+#[derive(Clone, Debug)]
+pub struct Rollout {
+    /// Its transitions, in order; the last is terminal.
+    pub transitions: Vec<Transition>,
+    /// How it ended.
+    pub result: EpisodeResult,
+    /// The sum of its rewards.
+    pub ret: f32,
+}
+
+/// Play the episode `env` was reset to (its first state `first`) to the
+/// end with `net` at ε, exploring from `rng`.
+pub fn rollout(
+    env: &mut SearchEnv,
+    first: Option<State>,
+    net: &FloatNet,
+    epsilon: f32,
+    rng: &mut Rng,
+) -> Result<Rollout, EnvError> {
+    let (w, h) = (env.world().grid.width(), env.world().grid.height());
+    let mut transitions: Vec<Transition> = Vec::new();
+    let mut state = first.map(Arc::new);
+    while let Some(s) = state {
+        let goal = act(net, &s, w as usize, h as usize, epsilon, rng);
+        let step = env.step(goal)?;
+        let next = step.state.map(Arc::new);
+        transitions.push(Transition {
+            state: s,
+            action: goal,
+            reward: step.reward,
+            next: next.clone(),
+        });
+        state = next;
+    }
+    let result = env.result().cloned().ok_or(EnvError::NoDecision)?;
+    let ret = transitions.iter().map(|t| t.reward).sum();
+    Ok(Rollout {
+        transitions,
+        result,
+        ret,
+    })
+}
+
+/// Decision states for int8 calibration: greedy (ε = 0) episodes on the
+/// training targets in turn, from random starts on their own seed stream.
+pub fn decision_states(
+    world: &World,
+    net: &FloatNet,
+    episodes: usize,
+    seed: u64,
+    base: &EpisodeConfig,
+) -> Result<Vec<Vec<u8>>, EnvError> {
+    let env = EnvConfig {
+        episode: base.clone(),
+        channels: net.channels,
+        ..EnvConfig::default()
+    };
+    let world = Arc::new(world.clone());
+    let targets = &world.training_targets;
+    if targets.is_empty() {
+        return Err(EnvError::NoTargets {
+            world: world.name.clone(),
+        });
+    }
+    let runs: Vec<Rollout> = (0..episodes)
+        .into_par_iter()
+        .map(|e| {
+            let mut r = Rng::with_stream(seed, CALIBRATION_STREAM + e as u64);
+            let start = Start::random(&world, targets[e % targets.len()], &mut r)?;
+            let mut env = SearchEnv::new(world.clone(), env.clone());
+            let first = env.reset_to(start)?;
+            rollout(&mut env, first, net, 0.0, &mut r)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(runs
+        .into_iter()
+        .flat_map(|r| r.transitions)
+        .map(|t| t.state.tensor.clone())
+        .collect())
+}

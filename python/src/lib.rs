@@ -24,6 +24,7 @@ use objsearch_sim::episode::external::{EpisodeKey, External, ExternalFrame, Exte
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::{episode_seed, episodes_csv, evaluate as sim_evaluate, start_poses};
 use objsearch_sim::eval::{BrainSpec, MethodSpec};
+use objsearch_sim::learn::export::Export;
 use objsearch_sim::learn::quant::calibrate_general;
 use objsearch_sim::net::qnet::{int8_from_bytes, FloatNet, HostNet};
 use objsearch_sim::net::store::WeightsStore;

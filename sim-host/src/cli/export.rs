@@ -5,6 +5,7 @@ use super::common::{
     check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
     CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
+use crate::learn::export::Export;
 use crate::learn::quant::calibrate_general;
 use crate::net::store::{WeightsStore, DEFAULT_DIR};
 use anyhow::bail;

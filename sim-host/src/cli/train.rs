@@ -10,6 +10,7 @@ use super::common::{
 };
 use crate::episode::EpisodeConfig;
 use crate::io::files;
+use crate::learn::export::Export;
 use crate::learn::quant::calibrate_general;
 use crate::learn::train::{self, Checkpoint, Progress, TrainConfig};
 use crate::maps::generate::{self, GenConfig};

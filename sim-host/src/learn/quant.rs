@@ -16,10 +16,12 @@ use crate::net::qnet::{ActivationMax, FloatNet, HostNet};
 use crate::net::store::{StoreError, WeightsStore};
 use crate::world::World;
 use objsearch_core::nn::format::{encode, LayerRecord, TrainedFor, WeightsRecord, MAGIC, VERSION};
-use objsearch_core::nn::{quantize_multiplier, scratch_len, shapes, Int8Net, Variant, LAYERS};
+use objsearch_core::nn::{
+    quantize_multiplier, scratch_len, shapes, Int8Net, LayerShape, Variant, LAYERS,
+};
 use objsearch_core::policy::Method;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 /// Why a network could not be quantised, exported or checked.
@@ -53,6 +55,10 @@ pub enum QuantError {
 /// Largest encoded weights file.
 const ENCODE_BUFFER: usize = 64 * 1024;
 
+/// Seeds of export calibration episodes: the training seed, on a stream of
+/// their own (also the general network's, per world).
+pub(crate) const EXPORT_SEED: u64 = 0xca11;
+
 /// Largest activations over a calibration set of tensors.
 pub fn activation_ranges(
     net: &FloatNet,
@@ -67,6 +73,20 @@ pub fn activation_ranges(
     m
 }
 
+/// The input's scale: the input bytes are used as they are.
+const INPUT_SCALE: f64 = 1.0 / 255.0;
+
+/// The smallest activation maximum counted (a channel that never fires).
+const SCALE_FLOOR: f64 = 1e-6;
+
+/// One layer's quantised arrays, as the file's bytes.
+struct LayerBytes {
+    weights: Vec<u8>,
+    bias: Vec<u8>,
+    multiplier: Vec<u8>,
+    shift: Vec<u8>,
+}
+
 /// Quantise a float network into weights-file bytes that record
 /// `trained_for`.
 pub fn quantize(
@@ -77,81 +97,117 @@ pub fn quantize(
     net.check()
         .map_err(|e| QuantError::Network(e.to_string()))?;
     let sh = shapes(net.channels);
-    let s_in = 1.0f64 / 255.0;
-    let floor = 1e-6f64;
     if ranges.0.len() != LAYERS || ranges.0.iter().zip(&sh).any(|(r, s)| r.len() != s.cout) {
         return Err(QuantError::Network(
             "activation ranges do not have the network's shape".into(),
         ));
     }
-    // Per layer and output channel: the activation scale (ReLU outputs in
-    // [0, 127]). A channel's scale is folded into the next layer's weights
-    // for that input channel, so the engine needs nothing per channel but
-    // the requantisation multipliers it already has.
-    let out_ch: Vec<Vec<f64>> = (0..LAYERS - 1)
-        .map(|l| {
-            ranges.0[l]
-                .iter()
-                .map(|&r| (r as f64).max(floor) / 127.0)
-                .collect()
-        })
-        .collect();
-    let in_ch = |l: usize| -> Vec<f64> {
-        match l {
-            0 => vec![s_in; sh[0].cin],
-            // The head reads layer 0's output and layer 5's, concatenated.
-            6 => out_ch[0].iter().chain(&out_ch[5]).copied().collect(),
-            _ => out_ch[l - 1].clone(),
-        }
-    };
-    // Per layer: weights, biases, multipliers, shifts (as file bytes).
-    type LayerBytes = (Vec<u8>, Vec<u8>, Vec<u8>, Vec<u8>);
+    let out_ch = activation_scales(ranges);
     let mut bufs: Vec<LayerBytes> = Vec::new();
     let mut q_scale = 1.0f64;
     for (l, s) in sh.iter().enumerate() {
-        let per = s.cin * s.k * s.k;
-        let taps = s.k * s.k;
-        let s_in_l = in_ch(l);
-        let (mut wq, mut bq, mut mq, mut sq) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        #[allow(clippy::needless_range_loop)] // `o` indexes four arrays
-        for o in 0..s.cout {
-            // The weights times their input's scale: int8 weights at one
-            // scale per output channel against integer inputs.
-            let w: Vec<f64> = net.w[l][o * per..(o + 1) * per]
-                .iter()
-                .enumerate()
-                .map(|(j, &x)| x as f64 * s_in_l[j / taps])
-                .collect();
-            let acc_scale = w.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-30) / 127.0;
-            for &x in &w {
-                wq.push(((x / acc_scale).round().clamp(-127.0, 127.0) as i8) as u8);
-            }
-            let b = (net.b[l][o] as f64 / acc_scale)
-                .round()
-                .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
-            bq.extend_from_slice(&b.to_le_bytes());
-            if l + 1 < LAYERS {
-                let (m, shift) = quantize_multiplier(acc_scale / out_ch[l][o]).ok_or(
-                    QuantError::Multiplier {
-                        layer: l,
-                        channel: o,
-                    },
-                )?;
-                mq.extend_from_slice(&m.to_le_bytes());
-                sq.push(shift);
-            } else {
-                q_scale = acc_scale;
-                mq.extend_from_slice(&(1i32 << 30).to_le_bytes());
-                sq.push(0);
-            }
+        let (bytes, last) = quantize_layer(net, l, s, &input_scales(l, &sh, &out_ch), &out_ch)?;
+        if let Some(scale) = last {
+            q_scale = scale;
         }
-        bufs.push((wq, bq, mq, sq));
+        bufs.push(bytes);
     }
-    // The file's per-layer scales: the largest channel's (informational
-    // but the last, which turns accumulators into Q values).
+    encode_weights(net.channels, trained_for, &sh, &bufs, &out_ch, q_scale)
+}
+
+/// Per layer (but the last) and output channel: the activation scale (ReLU
+/// outputs in [0, 127]). A channel's scale is folded into the next layer's
+/// weights for that input channel, so the engine needs nothing per channel
+/// but the requantisation multipliers it already has.
+fn activation_scales(ranges: &ActivationMax) -> Vec<Vec<f64>> {
+    (0..LAYERS - 1)
+        .map(|l| {
+            ranges.0[l]
+                .iter()
+                .map(|&r| (r as f64).max(SCALE_FLOOR) / 127.0)
+                .collect()
+        })
+        .collect()
+}
+
+/// The scales of layer `l`'s input channels.
+fn input_scales(l: usize, sh: &[LayerShape], out_ch: &[Vec<f64>]) -> Vec<f64> {
+    match l {
+        0 => vec![INPUT_SCALE; sh[0].cin],
+        // The head reads layer 0's output and layer 5's, concatenated.
+        6 => out_ch[0].iter().chain(&out_ch[5]).copied().collect(),
+        _ => out_ch[l - 1].clone(),
+    }
+}
+
+/// Layer `l` (shape `s`, input channel scales `s_in_l`) quantised: its
+/// bytes and, for the last layer, the accumulator scale of its (last)
+/// output channel, which turns accumulators into Q values.
+fn quantize_layer(
+    net: &FloatNet,
+    l: usize,
+    s: &LayerShape,
+    s_in_l: &[f64],
+    out_ch: &[Vec<f64>],
+) -> Result<(LayerBytes, Option<f64>), QuantError> {
+    let per = s.cin * s.k * s.k;
+    let taps = s.k * s.k;
+    let (mut wq, mut bq, mut mq, mut sq) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut q_scale = None;
+    #[allow(clippy::needless_range_loop)] // `o` indexes the weights, biases and scales
+    for o in 0..s.cout {
+        // The weights times their input's scale: int8 weights at one
+        // scale per output channel against integer inputs.
+        let w: Vec<f64> = net.w[l][o * per..(o + 1) * per]
+            .iter()
+            .enumerate()
+            .map(|(j, &x)| x as f64 * s_in_l[j / taps])
+            .collect();
+        let acc_scale = w.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-30) / 127.0;
+        for &x in &w {
+            wq.push(((x / acc_scale).round().clamp(-127.0, 127.0) as i8) as u8);
+        }
+        let b = (net.b[l][o] as f64 / acc_scale)
+            .round()
+            .clamp(i32::MIN as f64, i32::MAX as f64) as i32;
+        bq.extend_from_slice(&b.to_le_bytes());
+        if l + 1 < LAYERS {
+            let (m, shift) =
+                quantize_multiplier(acc_scale / out_ch[l][o]).ok_or(QuantError::Multiplier {
+                    layer: l,
+                    channel: o,
+                })?;
+            mq.extend_from_slice(&m.to_le_bytes());
+            sq.push(shift);
+        } else {
+            q_scale = Some(acc_scale);
+            mq.extend_from_slice(&(1i32 << 30).to_le_bytes());
+            sq.push(0);
+        }
+    }
+    let bytes = LayerBytes {
+        weights: wq,
+        bias: bq,
+        multiplier: mq,
+        shift: sq,
+    };
+    Ok((bytes, q_scale))
+}
+
+/// The weights file of `channels` input channels: the layers' bytes and
+/// the per-layer scales, the largest channel's (informational but the
+/// last, `q_scale`, which turns accumulators into Q values).
+fn encode_weights(
+    channels: usize,
+    trained_for: TrainedFor<'_>,
+    sh: &[LayerShape; LAYERS],
+    bufs: &[LayerBytes],
+    out_ch: &[Vec<f64>],
+    q_scale: f64,
+) -> Result<Vec<u8>, QuantError> {
     let mut out_scale = [0f64; LAYERS];
     for l in 0..LAYERS - 1 {
-        out_scale[l] = out_ch[l].iter().fold(floor / 127.0, |m, &v| m.max(v));
+        out_scale[l] = out_ch[l].iter().fold(SCALE_FLOOR / 127.0, |m, &v| m.max(v));
     }
     out_scale[LAYERS - 1] = q_scale;
     let layers: [LayerRecord<'_>; LAYERS] = std::array::from_fn(|l| LayerRecord {
@@ -159,17 +215,17 @@ pub fn quantize(
         cout: sh[l].cout as u16,
         k: sh[l].k as u8,
         dilation: sh[l].dilation as u8,
-        weights: &bufs[l].0,
-        bias: &bufs[l].1,
-        multiplier: &bufs[l].2,
-        shift: &bufs[l].3,
+        weights: &bufs[l].weights,
+        bias: &bufs[l].bias,
+        multiplier: &bufs[l].multiplier,
+        shift: &bufs[l].shift,
     });
     let rec = WeightsRecord {
         magic: MAGIC,
         version: VERSION,
-        channels: net.channels as u8,
+        channels: channels as u8,
         trained_for,
-        input_scale: s_in as f32,
+        input_scale: INPUT_SCALE as f32,
         scales: out_scale.map(|x| x as f32),
         layers,
     };
@@ -538,51 +594,4 @@ pub fn calibrate_general(
         quantize(net, &ranges, crate::net::store::GENERAL_TRAINED_FOR)?,
         n,
     ))
-}
-
-/// What [`WeightsStore::export`] wrote.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Exported {
-    /// The int8 file.
-    pub path: PathBuf,
-    /// Its size in bytes.
-    pub bytes: usize,
-    /// Decision states the activation scales were calibrated on.
-    pub calibration_states: usize,
-}
-
-/// Seeds of export calibration episodes: the training seed, on a stream of
-/// their own.
-const EXPORT_SEED: u64 = 0xca11;
-
-impl WeightsStore {
-    /// Quantise-and-write: calibrate `net` on `episodes` greedy episodes of
-    /// `world`'s training targets (seeds derived from `training_seed`),
-    /// quantise, and write `<dir>/<name>.bin`.
-    pub fn export(
-        &self,
-        world: &World,
-        variant: Variant,
-        net: &FloatNet,
-        episodes: usize,
-        training_seed: u64,
-        base: &EpisodeConfig,
-    ) -> Result<Exported, QuantError> {
-        if net.channels != variant.channels() {
-            return Err(StoreError::Variant {
-                path: self.float_path(world, variant),
-                found: net.channels,
-                variant,
-            }
-            .into());
-        }
-        let (bytes, calibration_states) =
-            calibrate_and_quantize(world, net, episodes, training_seed ^ EXPORT_SEED, base)?;
-        let path = self.write_int8(world, variant, &bytes)?;
-        Ok(Exported {
-            path,
-            bytes: bytes.len(),
-            calibration_states,
-        })
-    }
 }

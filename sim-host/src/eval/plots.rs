@@ -15,7 +15,9 @@ use crate::eval::EvalResult;
 use crate::io::files::FileError;
 use crate::viz::render::{write_png, RenderError};
 use crate::viz::text::{ensure_font, TextError, FAMILY};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 /// Chart size, pixels.
@@ -138,6 +140,73 @@ fn draw_err(chart: &'static str) -> impl Fn(String) -> PlotError {
     move |reason| PlotError::Draw { chart, reason }
 }
 
+/// A chart's drawing area: worlds along x, a value along y.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// What differs between the charts' frames.
+struct Frame<'a> {
+    /// The chart, in a drawing error.
+    name: &'static str,
+    /// The caption, and its font size.
+    title: &'a str,
+    title_size: u32,
+    /// The y axis: its name, the width of its labels, its range.
+    y_desc: &'a str,
+    y_label_area: u32,
+    y: Range<f64>,
+}
+
+/// Draw a chart into `path`: the caption, one x group per world (its name
+/// under the middle), the y axis, what `series` draws (each series labelled
+/// for the legend), and the legend in the upper right.
+fn chart(
+    path: &Path,
+    frame: &Frame<'_>,
+    worlds: &[String],
+    series: impl FnOnce(&mut Chart<'_, '_>) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
+    let e = draw_err(frame.name);
+    let (w, h) = SIZE;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(frame.title, (FAMILY, frame.title_size))
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(frame.y_label_area)
+            .build_cartesian_2d(0.0..worlds.len() as f64, frame.y.clone())
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(worlds.len() * 2 + 1)
+            .x_label_formatter(&|x| label_at(worlds, *x))
+            .y_desc(frame.y_desc)
+            .label_style((FAMILY, 14))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        series(&mut chart)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 14))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    save(path, &buf)
+}
+
+/// A method's legend entry: a square of its colour.
+fn swatch(colour: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
+    move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+}
+
 /// Grouped bars: one group per world, one bar per method, with optional
 /// intervals.
 fn bars(
@@ -149,29 +218,17 @@ fn bars(
     values: &[Vec<Bar>],
     y_max: f64,
 ) -> Result<(), PlotError> {
-    let e = draw_err("bars");
-    let (w, h) = SIZE;
-    let mut buf = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FAMILY, 20))
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(50)
-            // Headroom above the bars for the legend.
-            .build_cartesian_2d(0.0..worlds.len() as f64, 0.0..y_max * 1.3)
-            .map_err(|x| e(x.to_string()))?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(worlds.len() * 2 + 1)
-            .x_label_formatter(&|x| label_at(worlds, *x))
-            .y_desc(y_desc)
-            .label_style((FAMILY, 14))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+    let frame = Frame {
+        name: "bars",
+        title,
+        title_size: 20,
+        y_desc,
+        y_label_area: 50,
+        // Headroom above the bars for the legend.
+        y: 0.0..y_max * 1.3,
+    };
+    chart(path, &frame, worlds, |chart| {
+        let e = draw_err("bars");
         let nm = methods.len().max(1) as f64;
         let bw = 0.8 / nm;
         for (mi, m) in methods.iter().enumerate() {
@@ -188,9 +245,7 @@ fn bars(
                 .draw_series(rects)
                 .map_err(|x| e(x.to_string()))?
                 .label(m.as_str())
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
-                });
+                .legend(swatch(colour));
             let whiskers = values.iter().enumerate().filter_map(|(wi, row)| {
                 let (_, iv) = *row.get(mi)?;
                 let (lo, hi) = iv?;
@@ -202,17 +257,8 @@ fn bars(
             });
             chart.draw_series(whiskers).map_err(|x| e(x.to_string()))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
-        root.present().map_err(|x| e(x.to_string()))?;
-    }
-    save(path, &buf)
+        Ok(())
+    })
 }
 
 /// The world name under the middle of its group (`x = i + 0.5`).
@@ -225,19 +271,18 @@ fn label_at(worlds: &[String], x: f64) -> String {
     }
 }
 
-/// Box plots of actions over the pairwise joint episodes with the reference.
-fn boxes(
-    path: &Path,
+/// Per world and method: the sorted actions over the episodes both it and
+/// method `reference` solved (paired by episode index); and the largest
+/// (at least 1).
+fn joint_actions(
     r: &EvalResult,
-    worlds: &[String],
-    methods: &[String],
-) -> Result<(), PlotError> {
-    let e = draw_err("actions");
-    let reference = methods.iter().position(|m| m == "bbums").unwrap_or(0);
-    // Per world and method: sorted actions over episodes both solved.
+    worlds: usize,
+    methods: usize,
+    reference: usize,
+) -> (Vec<Vec<Vec<f64>>>, f64) {
     let mut data: Vec<Vec<Vec<f64>>> = Vec::new();
     let mut top = 1.0f64;
-    for wi in 0..worlds.len() {
+    for wi in 0..worlds {
         let of = |mi: usize| {
             let mut v: Vec<_> = r
                 .episodes
@@ -249,7 +294,7 @@ fn boxes(
         };
         let refs = of(reference);
         let mut row = Vec::new();
-        for mi in 0..methods.len() {
+        for mi in 0..methods {
             let mut v: Vec<f64> = of(mi)
                 .iter()
                 .zip(&refs)
@@ -262,94 +307,88 @@ fn boxes(
         }
         data.push(row);
     }
-    let (w, h) = SIZE;
-    let mut buf = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-        let title = format!(
-            "Actions over the episodes each method and {} both solved",
-            methods
-                .get(reference)
-                .map_or("the first method", String::as_str)
-        );
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FAMILY, 18))
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..worlds.len() as f64, 0.0..top * 1.05)
-            .map_err(|x| e(x.to_string()))?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(worlds.len() * 2 + 1)
-            .x_label_formatter(&|x| label_at(worlds, *x))
-            .y_desc("primitives")
-            .label_style((FAMILY, 14))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
+    (data, top)
+}
+
+/// One box of sorted, non-empty `v` from `x0`, `bw` wide in all: the
+/// quartiles' box and the median, whiskers to the most extreme values
+/// within 1.5 IQR, dots for the rest.
+fn box_shapes<'b>(
+    v: &[f64],
+    x0: f64,
+    bw: f64,
+    colour: RGBColor,
+) -> Vec<DynElement<'static, BitMapBackend<'b>, (f64, f64)>> {
+    let (x1, xc) = (x0 + bw * 0.8, x0 + bw * 0.4);
+    let (q1, med, q3) = quartiles(v);
+    let iqr = q3 - q1;
+    let lo = v
+        .iter()
+        .copied()
+        .find(|&x| x >= q1 - 1.5 * iqr)
+        .unwrap_or(q1);
+    let hi = v
+        .iter()
+        .rev()
+        .copied()
+        .find(|&x| x <= q3 + 1.5 * iqr)
+        .unwrap_or(q3);
+    let mut shapes = vec![
+        Rectangle::new([(x0, q1), (x1, q3)], colour.mix(0.35).filled()).into_dyn(),
+        Rectangle::new([(x0, q1), (x1, q3)], colour.stroke_width(2)).into_dyn(),
+        PathElement::new(vec![(x0, med), (x1, med)], BLACK.stroke_width(2)).into_dyn(),
+        PathElement::new(vec![(xc, q3), (xc, hi)], colour.stroke_width(1)).into_dyn(),
+        PathElement::new(vec![(xc, q1), (xc, lo)], colour.stroke_width(1)).into_dyn(),
+    ];
+    for &x in v.iter().filter(|&&x| x < lo || x > hi) {
+        shapes.push(Circle::new((xc, x), 2, colour.filled()).into_dyn());
+    }
+    shapes
+}
+
+/// Box plots of actions over the pairwise joint episodes with the reference.
+fn boxes(
+    path: &Path,
+    r: &EvalResult,
+    worlds: &[String],
+    methods: &[String],
+) -> Result<(), PlotError> {
+    let reference = methods.iter().position(|m| m == "bbums").unwrap_or(0);
+    let (data, top) = joint_actions(r, worlds.len(), methods.len(), reference);
+    let title = format!(
+        "Actions over the episodes each method and {} both solved",
+        methods
+            .get(reference)
+            .map_or("the first method", String::as_str)
+    );
+    let frame = Frame {
+        name: "actions",
+        title: &title,
+        title_size: 18,
+        y_desc: "primitives",
+        y_label_area: 60,
+        y: 0.0..top * 1.05,
+    };
+    chart(path, &frame, worlds, |chart| {
+        let e = draw_err("actions");
         let bw = 0.8 / methods.len().max(1) as f64;
         for (mi, m) in methods.iter().enumerate() {
             let colour = PALETTE[mi % PALETTE.len()];
-            let mut shapes: Vec<DynElement<'static, BitMapBackend, (f64, f64)>> = Vec::new();
+            let mut shapes = Vec::new();
             for (wi, row) in data.iter().enumerate() {
-                let v = &row[mi];
-                if v.is_empty() {
-                    continue;
-                }
-                let x0 = wi as f64 + 0.1 + mi as f64 * bw;
-                let (x1, xc) = (x0 + bw * 0.8, x0 + bw * 0.4);
-                let (q1, med, q3) = quartiles(v);
-                let iqr = q3 - q1;
-                let lo = v
-                    .iter()
-                    .copied()
-                    .find(|&x| x >= q1 - 1.5 * iqr)
-                    .unwrap_or(q1);
-                let hi = v
-                    .iter()
-                    .rev()
-                    .copied()
-                    .find(|&x| x <= q3 + 1.5 * iqr)
-                    .unwrap_or(q3);
-                shapes.push(
-                    Rectangle::new([(x0, q1), (x1, q3)], colour.mix(0.35).filled()).into_dyn(),
-                );
-                shapes
-                    .push(Rectangle::new([(x0, q1), (x1, q3)], colour.stroke_width(2)).into_dyn());
-                shapes.push(
-                    PathElement::new(vec![(x0, med), (x1, med)], BLACK.stroke_width(2)).into_dyn(),
-                );
-                shapes.push(
-                    PathElement::new(vec![(xc, q3), (xc, hi)], colour.stroke_width(1)).into_dyn(),
-                );
-                shapes.push(
-                    PathElement::new(vec![(xc, q1), (xc, lo)], colour.stroke_width(1)).into_dyn(),
-                );
-                for &x in v.iter().filter(|&&x| x < lo || x > hi) {
-                    shapes.push(Circle::new((xc, x), 2, colour.filled()).into_dyn());
+                if !row[mi].is_empty() {
+                    let x0 = wi as f64 + 0.1 + mi as f64 * bw;
+                    shapes.extend(box_shapes(&row[mi], x0, bw, colour));
                 }
             }
             chart
                 .draw_series(shapes)
                 .map_err(|x| e(x.to_string()))?
                 .label(m.as_str())
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
-                });
+                .legend(swatch(colour));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()
-            .map_err(|x| e(x.to_string()))?;
-        root.present().map_err(|x| e(x.to_string()))?;
-    }
-    save(path, &buf)
+        Ok(())
+    })
 }
 
 fn save(path: &Path, buf: &[u8]) -> Result<(), PlotError> {

@@ -101,7 +101,12 @@ impl InProcess {
         Ok(Self {
             server,
             rx: VecDeque::new(),
-            faults: faults.map(|f| (f, Rng::with_stream(f.seed, 0xfa17))),
+            faults: faults.map(|f| {
+                (
+                    f,
+                    Rng::with_stream(f.seed, objsearch_core::util::streams::LINK_FAULTS),
+                )
+            }),
             faulted: 0,
         })
     }

@@ -30,7 +30,7 @@ pub use faults::{FaultRateError, Faults, MAX_FAULT_RATE, ROUND_TRIP_BYTES};
 pub use inprocess::InProcess;
 pub use link::{map_bytes, LinkBrain, Wire, DEFAULT_ATTEMPTS};
 pub use native::{policy, Native, NativeSearcher};
-pub use qemu::{qemu_command, Qemu, DEFAULT_ELF};
+pub use qemu::{qemu_command, Qemu};
 
 use crate::brain::boards::CapacityError;
 use crate::world::World;

@@ -19,11 +19,6 @@ pub struct Qemu {
     pub log: PathBuf,
 }
 
-/// Where the f405's release firmware ELF is built by
-/// `cargo build -p objsearch-firmware --release --target thumbv7em-none-eabihf`
-/// (the m7's: [`Board::default_elf`]).
-pub const DEFAULT_ELF: &str = "target/thumbv7em-none-eabihf/release/objsearch-firmware";
-
 /// `qemu-system-arm` for `board`'s machine with `elf` loaded, counting
 /// instructions (`-icount shift=0`) and semihosting on (defmt goes to QEMU's
 /// stdout). The caller adds the `-serial` ports ([`Board::serial_args`]).

@@ -9,17 +9,13 @@ use crate::learn::buffer::Transition;
 use crate::net::qnet::FloatNet;
 use crate::world::World;
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use rayon::prelude::*;
 use std::sync::Arc;
 
-/// Seed stream of the per-episode seeds.
-const EPISODE_STREAM: u64 = 0x5eed_0000;
-/// Seed stream of the starts of calibration episodes.
-const CALIBRATION_STREAM: u64 = 0xca1_0000;
-
 /// The seed of training episode `e` of a run seeded `seed`.
 pub fn episode_seed(seed: u64, e: usize) -> u64 {
-    let mut r = Rng::with_stream(seed, EPISODE_STREAM + e as u64);
+    let mut r = Rng::with_stream(seed, streams::TRAINING_EPISODE + e as u64);
     ((r.next_u32() as u64) << 32) | r.next_u32() as u64
 }
 
@@ -117,7 +113,7 @@ pub fn decision_states(
     let runs: Vec<Rollout> = (0..episodes)
         .into_par_iter()
         .map(|e| {
-            let mut r = Rng::with_stream(seed, CALIBRATION_STREAM + e as u64);
+            let mut r = Rng::with_stream(seed, streams::EXPORT_CALIBRATION + e as u64);
             let start = Start::random(&world, targets[e % targets.len()], &mut r)?;
             let mut env = SearchEnv::new(world.clone(), env.clone());
             let first = env.reset_to(start)?;

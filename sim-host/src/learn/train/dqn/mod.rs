@@ -17,19 +17,13 @@ use crate::net::qnet::FloatNet;
 use crate::world::World;
 use objsearch_core::nn::Variant;
 use objsearch_core::util::rng::Rng;
+use objsearch_core::util::streams;
 use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Seed stream of exploration (per episode).
-const EXPLORE_STREAM: u64 = 0xe9_5100;
-/// Seed stream of batch sampling.
-const SAMPLE_STREAM: u64 = 0x7a1e;
-/// RNG stream of each episode's world in a multi-world run.
-const WORLD_STREAM: u64 = 0x3041_0000;
 
 /// Progress report after each collected batch.
 pub struct Progress {
@@ -107,7 +101,7 @@ pub fn episode_world(seed: u64, e: usize, n: usize) -> usize {
     if n <= 1 {
         return 0;
     }
-    Rng::with_stream(seed, WORLD_STREAM + e as u64).below(n as u32) as usize
+    Rng::with_stream(seed, streams::TRAINING_WORLD + e as u64).below(n as u32) as usize
 }
 
 /// Play training episodes `episodes` in parallel, each in its own
@@ -133,7 +127,7 @@ fn collect(
                 first,
                 net,
                 epsilon,
-                &mut Rng::with_stream(seed, EXPLORE_STREAM),
+                &mut Rng::with_stream(seed, streams::EXPLORE),
             )?;
             Ok((wi, r))
         })
@@ -249,7 +243,7 @@ impl<'a> Run<'a> {
             .iter()
             .map(|_| ReplayBuffer::new(per_world))
             .collect();
-        let sampler = Rng::with_stream(cfg.seed, SAMPLE_STREAM ^ ck.episode as u64);
+        let sampler = Rng::with_stream(cfg.seed, streams::REPLAY_SAMPLE + ck.episode as u64);
         Ok(Self {
             worlds,
             cfg,

@@ -110,7 +110,7 @@ impl Check {
     /// Fail if a product source file or function is over the size rule
     /// and not in the exceptions file ([`crate::sizes::EXCEPTIONS`]), or if
     /// an exception no longer breaches it (the list only shrinks).
-    fn sizes(&self) -> Result<(), TaskError> {
+    pub fn sizes(&self) -> Result<(), TaskError> {
         let root = crate::cmd::root();
         let rule = |e: std::io::Error| TaskError::Rule(format!("size rule: {e}"));
         let breaches = crate::sizes::breaches(&root).map_err(rule)?;

@@ -38,6 +38,8 @@ tasks:
   budget       firmware memory budget of both boards (scripts/memory-budget.sh;
                SKIP_HIL=1 reuses the stack figures of the last HIL tests)
   fixtures     redraw the map fixtures in tests/fixtures/maps/
+  sizes        the size rule of `check` alone (files <= 800 lines, functions <= 100;
+               exceptions in xtask/size-exceptions.txt, a list that only shrinks)
   setup        only the set-up of `test`
 
 environment:
@@ -74,6 +76,7 @@ fn dispatch(args: &[String]) -> Result<(), TaskError> {
         "check" => no_args().and_then(|()| check::Check::default().run()),
         "budget" => no_args().and_then(|()| budget()),
         "fixtures" => no_args().and_then(|()| fixtures()),
+        "sizes" => no_args().and_then(|()| check::Check::default().sizes()),
         "setup" => no_args().and_then(|()| setup::Setup::default().all()),
         "help" | "-h" | "--help" => {
             println!("{USAGE}");

@@ -78,7 +78,10 @@ pub mod presets {
     /// The COCO ids of the tracked classes: the union of the paper's training
     /// and evaluation targets (Sec. IV-C): potted plant, laptop, teddy bear,
     /// tv, couch, toilet. The simulator and the firmware share this order.
-    pub const TRACKED: [u8; K] = [58, 63, 77, 62, 57, 61];
+    pub const TRACKED: [u8; K] = {
+        use crate::perception::classes::coco::*;
+        [POTTED_PLANT, LAPTOP, TEDDY_BEAR, TV, COUCH, TOILET]
+    };
     /// Cluster capacity.
     pub const M: usize = crate::map::cluster::MAX_CLUSTERS;
 

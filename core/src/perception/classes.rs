@@ -16,6 +16,28 @@
 /// Number of MS COCO detection classes.
 pub const NUM_COCO: usize = 80;
 
+/// COCO ids of the classes the paper searches for (Sec. IV-C), by name:
+/// the detector's output index of each ([`COCO_CLASSES`]).
+pub mod coco {
+    /// couch
+    pub const COUCH: u8 = 57;
+    /// potted plant
+    pub const POTTED_PLANT: u8 = 58;
+    /// toilet
+    pub const TOILET: u8 = 61;
+    /// tv
+    pub const TV: u8 = 62;
+    /// laptop
+    pub const LAPTOP: u8 = 63;
+    /// teddy bear
+    pub const TEDDY_BEAR: u8 = 77;
+    /// The paper's training targets in the office (Sec. IV-C), the default
+    /// training targets of maps that name none.
+    pub const TRAINING_TARGETS: [u8; 3] = [POTTED_PLANT, LAPTOP, TEDDY_BEAR];
+    /// The office's evaluation target, the default target of a search.
+    pub const EVAL_TARGET: u8 = TV;
+}
+
 /// The 80 MS COCO class names, in the detector's output order.
 pub const COCO_CLASSES: [&str; NUM_COCO] = [
     "person",
@@ -190,6 +212,16 @@ mod tests {
     #[test]
     fn names_and_ids() {
         assert_eq!(coco_id("tv"), Some(62));
+        for (name, id) in [
+            ("couch", coco::COUCH),
+            ("potted plant", coco::POTTED_PLANT),
+            ("toilet", coco::TOILET),
+            ("tv", coco::TV),
+            ("laptop", coco::LAPTOP),
+            ("teddy bear", coco::TEDDY_BEAR),
+        ] {
+            assert_eq!(coco_id(name), Some(id), "{name}");
+        }
         assert_eq!(coco_id("laptop"), Some(63));
         assert_eq!(coco_id("potted plant"), Some(58));
         assert_eq!(coco_id("teddy bear"), Some(77));

@@ -157,7 +157,7 @@ impl SearchConfig {
         horizon_factor: 0.75,
         epsilon: 0.0,
         max_blocked: 3,
-        target: 62, // tv
+        target: crate::perception::classes::coco::EVAL_TARGET,
         look_around: true,
         border: BorderConfig::DEFAULT,
     };

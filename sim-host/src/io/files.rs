@@ -132,7 +132,12 @@ pub fn read_text_capped(path: &Path, cap: u64) -> Result<String, FileError> {
 /// Parse `path` as JSON.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
     let text = read_to_string(path)?;
-    serde_json::from_str(&text).map_err(|error| FileError::Json {
+    parse_json(path, text.as_bytes())
+}
+
+/// Parse `bytes` as the JSON of `path` (errors name it).
+pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, FileError> {
+    serde_json::from_slice(bytes).map_err(|error| FileError::Json {
         path: path.to_path_buf(),
         line: error.line(),
         error,

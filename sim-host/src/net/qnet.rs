@@ -430,13 +430,54 @@ pub fn burn_input(
     Tensor::<4>::from_data(TensorData::new(v, [states.len(), channels, he, we]), device)
 }
 
-/// Parse int8 weights from bytes, leaking them to `'static` (weights are
-/// loaded once per process and shared by every episode).
+/// Parse int8 weights from bytes as a `'static` borrow: the bytes are kept
+/// for the process, one copy per distinct content (loading the same file
+/// again does not grow the process). For a network freed with its last
+/// user, use [`OwnedInt8`].
 pub fn int8_from_bytes(
     bytes: Vec<u8>,
 ) -> Result<Int8Net<'static>, objsearch_core::nn::format::WeightsError> {
-    let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    Int8Net::from_bytes(leaked)
+    static KEPT: std::sync::Mutex<Vec<&'static [u8]>> = std::sync::Mutex::new(Vec::new());
+    Int8Net::from_bytes(&bytes)?;
+    let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+    let bytes: &'static [u8] = match kept.iter().find(|k| **k == bytes.as_slice()) {
+        Some(k) => k,
+        None => {
+            let k: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            kept.push(k);
+            k
+        }
+    };
+    Int8Net::from_bytes(bytes)
+}
+
+/// An int8 network that owns its weights-file bytes (freed with it): the
+/// bytes are checked once, and [`OwnedInt8::net`] borrows them.
+#[derive(Clone, Debug)]
+pub struct OwnedInt8 {
+    bytes: std::sync::Arc<[u8]>,
+}
+
+impl OwnedInt8 {
+    /// Check `bytes` as a weights file and keep them.
+    pub fn new(
+        bytes: impl Into<std::sync::Arc<[u8]>>,
+    ) -> Result<Self, objsearch_core::nn::format::WeightsError> {
+        let bytes = bytes.into();
+        Int8Net::from_bytes(&bytes)?;
+        Ok(Self { bytes })
+    }
+
+    /// The network, borrowing the bytes (parsed again: a header and a CRC
+    /// over a few KiB, small beside one forward pass).
+    pub fn net(&self) -> Int8Net<'_> {
+        Int8Net::from_bytes(&self.bytes).expect("checked in OwnedInt8::new")
+    }
+
+    /// The weights-file bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
 }
 
 /// The network behind the host's BBDPS policy.
@@ -446,8 +487,11 @@ pub enum HostNet {
     None,
     /// The float reference network.
     Float(std::sync::Arc<FloatNet>),
-    /// The int8 engine (scratch is per thread).
+    /// The int8 engine (scratch is per thread) on `'static` bytes (built
+    /// in, or kept for the process).
     Int8(std::sync::Arc<Int8Net<'static>>),
+    /// The int8 engine on bytes the network owns.
+    Int8Owned(std::sync::Arc<OwnedInt8>),
     /// The float network, keeping every input it is asked about with the
     /// cells asked for (`quant-check`'s decision states).
     Recording(std::sync::Arc<FloatNet>, InputLog),
@@ -478,6 +522,7 @@ impl QNetwork for HostNet {
             HostNet::None => 4,
             HostNet::Float(f) | HostNet::Recording(f, _) => f.channels,
             HostNet::Int8(i) => i.variant().channels(),
+            HostNet::Int8Owned(i) => i.net().variant().channels(),
         }
     }
     fn q_cells(
@@ -504,18 +549,32 @@ impl QNetwork for HostNet {
                 }
                 Ok(())
             }
-            HostNet::Int8(i) => SCRATCH.with(|s| {
-                let (scratch, acc) = &mut *s.borrow_mut();
-                let need = scratch_len(i.variant().channels(), w, h, cells.len());
-                scratch.resize(need, 0);
-                acc.resize(cells.len(), 0);
-                // The core's adapter, exactly as the firmware uses it.
-                objsearch_core::nn::Int8Q::new(**i, scratch, acc)
-                    .q_cells(input, width, height, cells, q)
-                    .map_err(ForwardError::Int8)
-            }),
+            HostNet::Int8(i) => int8_q_cells(**i, input, width, height, cells, q),
+            HostNet::Int8Owned(i) => int8_q_cells(i.net(), input, width, height, cells, q),
         }
     }
+}
+
+/// Q at `cells` from the int8 engine (scratch per thread), through the
+/// core's adapter exactly as the firmware uses it.
+pub fn int8_q_cells(
+    net: Int8Net<'_>,
+    input: &dyn InputRows,
+    width: u16,
+    height: u16,
+    cells: &[u16],
+    q: &mut [f32],
+) -> Result<(), ForwardError> {
+    let (w, h) = (width as usize, height as usize);
+    SCRATCH.with(|s| {
+        let (scratch, acc) = &mut *s.borrow_mut();
+        let need = scratch_len(net.variant().channels(), w, h, cells.len());
+        scratch.resize(need, 0);
+        acc.resize(cells.len(), 0);
+        objsearch_core::nn::Int8Q::new(net, scratch, acc)
+            .q_cells(input, width, height, cells, q)
+            .map_err(ForwardError::Int8)
+    })
 }
 
 #[cfg(test)]

@@ -16,13 +16,21 @@
 //! or a map edited since training, is refused with words, never run. Quantise-and-write is
 //! `WeightsStore::export`, implemented in `quant.rs` beside the
 //! quantiser (the store itself only names, reads and writes files).
+//!
+//! **The built-in store.** The committed `weights/` are compiled into the
+//! library ([`EMBEDDED`]): [`WeightsStore::embedded`] (its directory is the
+//! name [`EMBEDDED_DIR`]) reads them from memory, so the CLI and the Python
+//! package run the same networks from any working directory. It is
+//! read-only; any other directory is a store on disk.
 
 use crate::io::files::{self, FileError};
-use crate::net::qnet::{int8_from_bytes, FloatNet};
+use crate::net::qnet::{int8_from_bytes, FloatNet, HostNet, OwnedInt8};
 use crate::world::World;
 use objsearch_core::nn::format::{Mismatch, TrainedFor, WeightsError};
 use objsearch_core::nn::{Int8Net, Variant, WeightsName};
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Extension of int8 files.
 pub const INT8_EXT: &str = "bin";
@@ -40,8 +48,41 @@ pub const GENERAL_TRAINED_FOR: TrainedFor<'static> = TrainedFor {
     map_digest: None,
 };
 
-/// The default store directory (the committed weights).
+/// The committed store directory in the repository (what [`EMBEDDED`]
+/// holds, and where `objsearch train --out weights --force` would write).
 pub const DEFAULT_DIR: &str = "weights";
+
+/// The name of the built-in store's directory: no folder on disk, the
+/// committed `weights/` compiled in ([`EMBEDDED`]). Its files display as
+/// `<built-in>/weights/office.bin`.
+pub const EMBEDDED_DIR: &str = "<built-in>/weights";
+
+/// Variable naming a weights directory on disk to use instead of the
+/// built-in store (the CLI's `--weights` overrides it).
+pub const WEIGHTS_VAR: &str = "OBJSEARCH_WEIGHTS";
+
+macro_rules! committed {
+    ($name:literal) => {
+        (
+            $name,
+            include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../weights/", $name)).as_slice(),
+        )
+    };
+}
+
+/// The committed weights, compiled in: (file name in `weights/`, bytes).
+pub const EMBEDDED: [(&str, &[u8]); 10] = [
+    committed!("office.bin"),
+    committed!("office.float.json"),
+    committed!("apartment.bin"),
+    committed!("apartment.float.json"),
+    committed!("office-geodesic5.bin"),
+    committed!("office-geodesic5.float.json"),
+    committed!("apartment-geodesic5.bin"),
+    committed!("apartment-geodesic5.float.json"),
+    committed!("general.bin"),
+    committed!("general.float.json"),
+];
 
 /// Why a weights file could not be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -90,6 +131,15 @@ pub enum StoreError {
         /// The world it was asked to run on.
         world: String,
     },
+    /// A write to the built-in store, which is read-only.
+    #[error(
+        "{}: the built-in weights are read-only; write to a folder on disk (--out DIR)",
+        path.display()
+    )]
+    ReadOnly {
+        /// The file.
+        path: PathBuf,
+    },
     /// A float file that records no world (written before the weights
     /// format recorded one).
     #[error(
@@ -120,15 +170,77 @@ pub struct WeightsStore {
 }
 
 impl Default for WeightsStore {
+    /// The built-in store.
     fn default() -> Self {
-        Self::new(DEFAULT_DIR)
+        Self::embedded()
     }
 }
 
 impl WeightsStore {
-    /// The store in `dir`.
+    /// The store in `dir` ([`EMBEDDED_DIR`] names the built-in one).
     pub fn new(dir: impl Into<PathBuf>) -> Self {
         Self { dir: dir.into() }
+    }
+
+    /// The built-in store: the committed `weights/`, compiled in.
+    pub fn embedded() -> Self {
+        Self::new(EMBEDDED_DIR)
+    }
+
+    /// `dir` if given, else `$OBJSEARCH_WEIGHTS` if set and not empty, else
+    /// the built-in store.
+    pub fn from_option(dir: Option<&Path>) -> Self {
+        match dir {
+            Some(d) => Self::new(d),
+            None => match std::env::var_os(WEIGHTS_VAR).filter(|v| !v.is_empty()) {
+                Some(d) => Self::new(PathBuf::from(d)),
+                None => Self::embedded(),
+            },
+        }
+    }
+
+    /// Whether this is the built-in store.
+    pub fn is_embedded(&self) -> bool {
+        self.dir == Path::new(EMBEDDED_DIR)
+    }
+
+    /// The built-in bytes of `path` (a file of the built-in store).
+    fn embedded_bytes(&self, path: &Path) -> Option<&'static [u8]> {
+        if !self.is_embedded() || path.parent() != Some(self.dir.as_path()) {
+            return None;
+        }
+        let name = path.file_name()?.to_str()?;
+        EMBEDDED.iter().find(|(n, _)| *n == name).map(|(_, b)| *b)
+    }
+
+    /// Whether the store holds `path` (one of its paths, e.g. from
+    /// [`Self::int8_path`]).
+    pub fn exists(&self, path: &Path) -> bool {
+        if self.is_embedded() {
+            self.embedded_bytes(path).is_some()
+        } else {
+            path.exists()
+        }
+    }
+
+    /// The bytes of `path`: built in, or read from disk.
+    pub fn read(&self, path: &Path) -> Result<Cow<'static, [u8]>, FileError> {
+        if self.is_embedded() {
+            return self
+                .embedded_bytes(path)
+                .map(Cow::Borrowed)
+                .ok_or_else(|| FileError::io(path, std::io::ErrorKind::NotFound.into()));
+        }
+        Ok(Cow::Owned(files::read(path)?))
+    }
+
+    fn writable(&self, path: &Path) -> Result<(), StoreError> {
+        if self.is_embedded() {
+            return Err(StoreError::ReadOnly {
+                path: path.to_path_buf(),
+            });
+        }
+        Ok(())
     }
 
     /// The file stem for weights name `world` and `variant` ([`WeightsName`]).
@@ -155,24 +267,36 @@ impl WeightsStore {
 
     /// Whether the int8 file exists.
     pub fn has_int8(&self, world: &World, variant: Variant) -> bool {
-        self.int8_path(world, variant).exists()
+        self.exists(&self.int8_path(world, variant))
     }
 
-    /// Read and check the int8 network for `world` (the bytes live for the
-    /// process, as [`int8_from_bytes`] explains).
+    /// Read and check the int8 network for `world` as the host runs it:
+    /// built-in bytes are borrowed, bytes from disk are owned by the network
+    /// (freed with it).
+    pub fn int8_net(&self, world: &World, variant: Variant) -> Result<HostNet, StoreError> {
+        self.read_int8(&self.int8_path(world, variant), variant, |p, t| {
+            check_fit(p, t, world)
+        })
+    }
+
+    /// Read and check the int8 network for `world` as a `'static` borrow:
+    /// built-in bytes as they are, bytes from disk kept for the process (one
+    /// copy per distinct file content, [`int8_from_bytes`]). Prefer
+    /// [`Self::int8_net`].
     pub fn load_int8(
         &self,
         world: &World,
         variant: Variant,
     ) -> Result<Int8Net<'static>, StoreError> {
-        read_int8(&self.int8_path(world, variant), variant, |p, t| {
-            check_fit(p, t, world)
-        })
+        static_int8(
+            self.int8_net(world, variant)?,
+            &self.int8_path(world, variant),
+        )
     }
 
     /// Read and check the float reference network for `world`.
     pub fn load_float(&self, world: &World, variant: Variant) -> Result<FloatNet, StoreError> {
-        read_float(&self.float_path(world, variant), variant, |p, t| {
+        self.read_float(&self.float_path(world, variant), variant, |p, t| {
             check_fit(p, t, world)
         })
     }
@@ -186,6 +310,7 @@ impl WeightsStore {
         bytes: &[u8],
     ) -> Result<PathBuf, StoreError> {
         let path = self.int8_path(world, variant);
+        self.writable(&path)?;
         let net = Int8Net::from_bytes(bytes).map_err(|error| StoreError::Refused {
             path: path.clone(),
             error,
@@ -208,6 +333,7 @@ impl WeightsStore {
         net: &FloatNet,
     ) -> Result<PathBuf, StoreError> {
         let path = self.float_path(world, variant);
+        self.writable(&path)?;
         check_variant(&path, net.channels, variant)?;
         let mut net = net.clone();
         let t = net
@@ -234,14 +360,23 @@ impl WeightsStore {
     }
 
     /// Read and check the general int8 network (it must record
-    /// [`GENERAL_TRAINED_FOR`]).
+    /// [`GENERAL_TRAINED_FOR`]) as the host runs it (see [`Self::int8_net`]).
+    pub fn general_int8_net(&self, variant: Variant) -> Result<HostNet, StoreError> {
+        self.read_int8(&self.general_int8_path(variant), variant, check_general)
+    }
+
+    /// The general int8 network as a `'static` borrow (see
+    /// [`Self::load_int8`]).
     pub fn load_general_int8(&self, variant: Variant) -> Result<Int8Net<'static>, StoreError> {
-        read_int8(&self.general_int8_path(variant), variant, check_general)
+        static_int8(
+            self.general_int8_net(variant)?,
+            &self.general_int8_path(variant),
+        )
     }
 
     /// Read and check the general float network.
     pub fn load_general_float(&self, variant: Variant) -> Result<FloatNet, StoreError> {
-        read_float(&self.general_float_path(variant), variant, check_general)
+        self.read_float(&self.general_float_path(variant), variant, check_general)
     }
 
     /// Write the general network: int8 `bytes` and the float reference
@@ -253,6 +388,7 @@ impl WeightsStore {
         bytes: &[u8],
     ) -> Result<(PathBuf, PathBuf), StoreError> {
         let bin = self.general_int8_path(variant);
+        self.writable(&bin)?;
         let parsed = Int8Net::from_bytes(bytes).map_err(|error| StoreError::Refused {
             path: bin.clone(),
             error,
@@ -272,44 +408,75 @@ impl WeightsStore {
     }
 }
 
-/// Read an int8 file, check its variant, then what it was trained for with
-/// `fit` (a world's name and digest, or the general network).
-fn read_int8(
-    path: &Path,
-    variant: Variant,
-    fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
-) -> Result<Int8Net<'static>, StoreError> {
-    let bytes = files::read(path)?;
-    let net = int8_from_bytes(bytes).map_err(|error| StoreError::Refused {
-        path: path.to_path_buf(),
-        error,
-    })?;
-    check_variant(path, net.variant().channels(), variant)?;
-    fit(path, net.trained_for())?;
-    Ok(net)
+impl WeightsStore {
+    /// Read an int8 file, check its variant, then what it was trained for
+    /// with `fit` (a world's name and digest, or the general network).
+    fn read_int8(
+        &self,
+        path: &Path,
+        variant: Variant,
+        fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
+    ) -> Result<HostNet, StoreError> {
+        let refused = |error| StoreError::Refused {
+            path: path.to_path_buf(),
+            error,
+        };
+        let net = match self.read(path)? {
+            Cow::Borrowed(b) => HostNet::Int8(Arc::new(Int8Net::from_bytes(b).map_err(refused)?)),
+            Cow::Owned(v) => HostNet::Int8Owned(Arc::new(OwnedInt8::new(v).map_err(refused)?)),
+        };
+        let (channels, trained_for) = match &net {
+            HostNet::Int8(n) => (n.variant().channels(), n.trained_for()),
+            HostNet::Int8Owned(n) => (n.net().variant().channels(), n.net().trained_for()),
+            _ => unreachable!("an int8 network"),
+        };
+        check_variant(path, channels, variant)?;
+        fit(path, trained_for)?;
+        Ok(net)
+    }
+
+    /// Read a float reference file, check its shapes, variant and
+    /// magnitudes, then what it was trained for with `fit`.
+    fn read_float(
+        &self,
+        path: &Path,
+        variant: Variant,
+        fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
+    ) -> Result<FloatNet, StoreError> {
+        let net: FloatNet = if self.is_embedded() {
+            files::parse_json(path, &self.read(path)?)?
+        } else {
+            files::read_json(path)?
+        };
+        net.check().map_err(|e| StoreError::Invalid {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        check_variant(path, net.channels, variant)?;
+        check_magnitude(path, &net)?;
+        let Some(t) = &net.trained_for else {
+            return Err(StoreError::Untagged {
+                path: path.to_path_buf(),
+            });
+        };
+        fit(path, t.as_core())?;
+        Ok(net)
+    }
 }
 
-/// Read a float reference file, check its shapes, variant and magnitudes,
-/// then what it was trained for with `fit`.
-fn read_float(
-    path: &Path,
-    variant: Variant,
-    fit: impl Fn(&Path, TrainedFor<'_>) -> Result<(), StoreError>,
-) -> Result<FloatNet, StoreError> {
-    let net: FloatNet = files::read_json(path)?;
-    net.check().map_err(|e| StoreError::Invalid {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    check_variant(path, net.channels, variant)?;
-    check_magnitude(path, &net)?;
-    let Some(t) = &net.trained_for else {
-        return Err(StoreError::Untagged {
-            path: path.to_path_buf(),
-        });
-    };
-    fit(path, t.as_core())?;
-    Ok(net)
+/// A checked int8 network as a `'static` borrow: built-in bytes as they are,
+/// owned ones kept for the process by [`int8_from_bytes`].
+fn static_int8(net: HostNet, path: &Path) -> Result<Int8Net<'static>, StoreError> {
+    match net {
+        HostNet::Int8(n) => Ok(*n),
+        HostNet::Int8Owned(n) => {
+            int8_from_bytes(n.bytes().to_vec()).map_err(|error| StoreError::Refused {
+                path: path.to_path_buf(),
+                error,
+            })
+        }
+        _ => unreachable!("an int8 network"),
+    }
 }
 
 /// A general network records [`GENERAL`] and no map digest.
@@ -422,6 +589,46 @@ mod tests {
         let e = store.load_general_int8(Variant::Paper).unwrap_err();
         assert!(e.to_string().contains("not the general network"), "{e}");
         let _ = std::fs::remove_dir_all(&store.dir);
+    }
+
+    #[test]
+    fn the_built_in_store_is_the_committed_weights_and_read_only() {
+        let s = WeightsStore::embedded();
+        assert_eq!(WeightsStore::default(), s);
+        let disk = WeightsStore::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../weights"));
+        for (name, bytes) in EMBEDDED {
+            let on_disk = std::fs::read(disk.dir.join(name)).unwrap();
+            assert_eq!(on_disk, bytes, "{name}");
+            assert!(s.exists(&s.dir.join(name)), "{name}");
+        }
+        assert!(!s.exists(&s.dir.join("nowhere.bin")));
+        assert!(!s.exists(Path::new("weights/office.bin")));
+        for w in [office(), apartment()] {
+            for v in [Variant::Paper, Variant::Geodesic] {
+                let (a, b) = (s.int8_net(&w, v).unwrap(), disk.int8_net(&w, v).unwrap());
+                // Built-in bytes are borrowed, bytes from disk owned.
+                assert!(matches!(a, HostNet::Int8(_)) && matches!(b, HostNet::Int8Owned(_)));
+                assert_eq!(
+                    s.load_float(&w, v).unwrap(),
+                    disk.load_float(&w, v).unwrap()
+                );
+                assert_eq!(
+                    s.load_int8(&w, v).unwrap().crc(),
+                    disk.load_int8(&w, v).unwrap().crc()
+                );
+            }
+        }
+        assert!(s.load_general_int8(Variant::Paper).is_ok());
+        let net = s.load_float(&office(), Variant::Paper).unwrap();
+        let e = s.write_float(&office(), Variant::Paper, &net).unwrap_err();
+        assert!(matches!(e, StoreError::ReadOnly { .. }), "{e}");
+        assert!(
+            e.to_string()
+                .contains("<built-in>/weights/office.float.json"),
+            "{e}"
+        );
+        let e = s.load_int8(&office(), Variant::Paper);
+        assert!(e.is_ok());
     }
 
     #[test]

@@ -212,6 +212,19 @@ pub enum CalibrateError {
     },
 }
 
+/// The committed calibration (`config/calibration.json`), compiled in.
+pub const EMBEDDED: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../config/calibration.json"
+));
+
+/// The name the built-in calibration goes by in messages.
+pub const EMBEDDED_NAME: &str = "<built-in>/config/calibration.json";
+
+/// Variable naming a calibration file to use instead of the built-in one
+/// (the CLI's `--calibration` overrides it).
+pub const CALIBRATION_VAR: &str = "OBJSEARCH_CALIBRATION";
+
 impl Calibration {
     /// Read a calibration file; `Ok(None)` if there is none.
     pub fn load(path: &Path) -> Result<Option<Calibration>, CalibrateError> {
@@ -220,13 +233,41 @@ impl Calibration {
             Err(e) if e.is_not_found() => return Ok(None),
             Err(e) => return Err(e.into()),
         };
-        if !(MIN_TEMPERATURE..=MAX_TEMPERATURE).contains(&c.temperature) {
+        c.checked(path).map(Some)
+    }
+
+    /// The built-in calibration: the committed `config/calibration.json`.
+    pub fn embedded() -> Calibration {
+        let path = Path::new(EMBEDDED_NAME);
+        files::parse_json::<Calibration>(path, EMBEDDED.as_bytes())
+            .map_err(CalibrateError::from)
+            .and_then(|c| c.checked(path))
+            .expect("the committed calibration parses and is in range")
+    }
+
+    /// `path` if given, else `$OBJSEARCH_CALIBRATION` if set and not empty
+    /// (a file that must exist), else the built-in calibration. Returns it
+    /// with the name of where it came from.
+    pub fn from_option(path: Option<&Path>) -> Result<(Calibration, PathBuf), CalibrateError> {
+        let path = match path {
+            Some(p) => p.to_path_buf(),
+            None => match std::env::var_os(CALIBRATION_VAR).filter(|v| !v.is_empty()) {
+                Some(p) => PathBuf::from(p),
+                None => return Ok((Self::embedded(), PathBuf::from(EMBEDDED_NAME))),
+            },
+        };
+        let c: Calibration = files::read_json(&path)?;
+        Ok((c.checked(&path)?, path))
+    }
+
+    fn checked(self, path: &Path) -> Result<Calibration, CalibrateError> {
+        if !(MIN_TEMPERATURE..=MAX_TEMPERATURE).contains(&self.temperature) {
             return Err(CalibrateError::BadTemperature {
                 path: path.to_path_buf(),
-                found: c.temperature,
+                found: self.temperature,
             });
         }
-        Ok(Some(c))
+        Ok(self)
     }
 
     /// Write as indented JSON with a final newline, creating the directory.

@@ -17,9 +17,11 @@
 //! successive poses); decisions and dropped detections come from the brain
 //! when it shares its counters (the native one does), else they are 0.
 
+pub mod config;
 pub mod drive;
 pub mod env;
 pub mod external;
+pub mod setup;
 
 use crate::brain::{Brain, BrainError, Decision, Native, Setup};
 use crate::net::qnet::HostNet;
@@ -136,7 +138,7 @@ pub struct EpisodeResult {
     /// Wall time, seconds (not part of determinism checks).
     #[serde(skip)]
     pub wall: f64,
-    /// Cluster refinements not built ahead in time (with `--ahead`; not
+    /// Cluster refinements not built ahead in time (with `search.cluster.ahead`; not
     /// in the CSV).
     #[serde(skip)]
     pub late_refinements: u16,
@@ -280,6 +282,7 @@ impl<'w, B: Brain> Episode<'w, B> {
         });
         let weights_crc = match &cfg.net {
             HostNet::Int8(n) => n.crc(),
+            HostNet::Int8Owned(n) => n.net().crc(),
             _ => 0,
         };
         let dqn_channels = (method == Method::Bbdps && weights_crc != 0)

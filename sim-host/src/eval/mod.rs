@@ -14,7 +14,9 @@
 //! - Episodes run in parallel (rayon); each result is stored at its own index,
 //!   so results do not depend on the thread count.
 
+pub mod methods;
 pub mod plots;
+pub mod setup;
 
 use crate::brain::boards::{check_fits, Board, CapacityError};
 use crate::brain::{Brain, BrainError, Faults, InProcess, LinkBrain, Qemu};

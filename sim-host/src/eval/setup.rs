@@ -1,0 +1,402 @@
+//! Typed set-up of what the front ends run (the CLI parses into these, the
+//! Python package builds them from keyword arguments): one protocol episode
+//! ([`EpisodeSetup`]), or a whole evaluation ([`EvalOptions`] ->
+//! [`EvalPlan`] -> [`EvalPlan::run`]), and the per-episode rows of its CSV
+//! as values ([`episode_rows`]).
+
+use super::methods::MethodName;
+use super::{episode_seed, evaluate, start_poses, BrainSpec, EvalResult, EvalSpec, MethodSpec};
+use crate::brain::boards::Board;
+use crate::brain::Faults;
+use crate::episode::setup::SetupOptions;
+use crate::episode::EpisodeConfig;
+use crate::io::files;
+use crate::net::qnet::HostNet;
+use crate::net::store::WeightsStore;
+use crate::world::World;
+use anyhow::{bail, Context};
+use objsearch_core::policy::Method;
+use objsearch_core::Pose;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Largest episode index of the eval protocol accepted: the start poses of
+/// the episodes before it are drawn too, so the index is bounded like an
+/// episode count.
+pub const MAX_INDEX: usize = 100_000;
+
+/// Everything to start one protocol episode.
+pub struct EpisodeSetup {
+    /// The world.
+    pub world: World,
+    /// Its target.
+    pub target: u8,
+    /// The policy.
+    pub method: Method,
+    /// Episode `index`'s start pose.
+    pub start: Pose,
+    /// Its searcher and sensor seed.
+    pub seed: u64,
+    /// The configuration, with the method's network.
+    pub cfg: EpisodeConfig,
+}
+
+impl EpisodeSetup {
+    /// Episode `index` of the eval protocol of `seed` for one world and
+    /// method, its network from `store`.
+    pub fn new(
+        opts: &SetupOptions,
+        world: &str,
+        method: MethodName,
+        index: usize,
+        seed: u64,
+        store: &WeightsStore,
+    ) -> anyhow::Result<Self> {
+        if index >= MAX_INDEX {
+            bail!("--index {index}: must be below {MAX_INDEX} (episodes of the eval protocol)");
+        }
+        let mut cfg = opts.episode_config()?;
+        let worlds = [opts.world(world)?];
+        let spec = method.spec(&worlds, store)?;
+        cfg.net = spec.nets.first().cloned().unwrap_or(HostNet::None);
+        cfg.bbums = spec.bbums;
+        let [(world, target)] = worlds;
+        let starts = start_poses(&world, target, index + 1, seed, &cfg)?;
+        Ok(Self {
+            start: starts[index],
+            seed: episode_seed(seed, 0, index),
+            world,
+            target,
+            method: spec.method,
+            cfg,
+        })
+    }
+}
+
+/// Who decides, as the front ends name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum BrainKind {
+    /// The core in-process.
+    #[default]
+    #[value(name = "native")]
+    Native,
+    /// The firmware app in-process over a simulated serial link.
+    #[value(name = "firmware")]
+    Firmware,
+    /// The firmware ELF in qemu-system-arm (the board's machine).
+    #[value(name = "qemu")]
+    Qemu,
+}
+
+/// The firmware's board, for [`BrainKind::Firmware`] and [`BrainKind::Qemu`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum BoardName {
+    /// STM32F405, 128 KiB SRAM (QEMU netduinoplus2).
+    #[default]
+    #[value(name = "f405")]
+    F405,
+    /// Cortex-M7, 1 MiB SRAM (QEMU mps2-an500).
+    #[value(name = "m7")]
+    M7,
+}
+
+impl From<BoardName> for Board {
+    fn from(b: BoardName) -> Board {
+        match b {
+            BoardName::F405 => Board::F405,
+            BoardName::M7 => Board::M7,
+        }
+    }
+}
+
+/// The brain to run, checking the fault rate (and making the QEMU log's
+/// directory `out`).
+pub fn brain_spec(
+    brain: BrainKind,
+    board: Board,
+    elf: Option<PathBuf>,
+    faults: f32,
+    out: &Path,
+) -> anyhow::Result<BrainSpec> {
+    let faults = Faults::symmetric(faults, 1).context("--link-faults")?;
+    Ok(match brain {
+        BrainKind::Native => BrainSpec::Native,
+        BrainKind::Firmware => BrainSpec::Firmware {
+            board,
+            faults: (faults.flip > 0.0).then_some(faults),
+        },
+        BrainKind::Qemu => {
+            files::create_dir_all(out)?;
+            BrainSpec::Qemu {
+                board,
+                elf: elf.unwrap_or_else(|| board.default_elf()),
+                log: out.join("qemu.log"),
+            }
+        }
+    })
+}
+
+/// What an evaluation runs, as typed options.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Worlds by name (empty: office and apartment).
+    pub worlds: Vec<String>,
+    /// Methods in table order (empty with `defaults`: the default ones).
+    pub methods: Vec<MethodName>,
+    /// With no `methods`, run the default ones.
+    pub defaults: bool,
+    /// Episodes per world.
+    pub episodes: usize,
+    /// The eval seed.
+    pub seed: u64,
+    /// Weights directory (`None`: `$OBJSEARCH_WEIGHTS`, else built in).
+    pub weights: Option<PathBuf>,
+    /// Who decides.
+    pub brain: BrainKind,
+    /// The firmware's board.
+    pub board: BoardName,
+    /// Firmware ELF for QEMU (default: the board's release ELF).
+    pub elf: Option<PathBuf>,
+    /// Byte fault rate on the simulated link.
+    pub link_faults: f32,
+    /// Where QEMU's log goes (`<out>/qemu.log`).
+    pub out: PathBuf,
+    /// Worlds, calibration and configuration.
+    pub setup: SetupOptions,
+}
+
+impl Default for EvalOptions {
+    /// The CLI's defaults.
+    fn default() -> Self {
+        Self {
+            worlds: Vec::new(),
+            methods: Vec::new(),
+            defaults: true,
+            episodes: 100,
+            seed: 2024,
+            weights: None,
+            brain: BrainKind::Native,
+            board: BoardName::F405,
+            elf: None,
+            link_faults: 0.0,
+            out: PathBuf::from("out/eval"),
+            setup: SetupOptions::default(),
+        }
+    }
+}
+
+/// What an evaluation runs: the worlds with their targets, the methods with
+/// their networks, and the protocol's settings. Front ends may add methods
+/// of their own to `methods` before [`EvalPlan::run`].
+pub struct EvalPlan {
+    /// Worlds, each with its target.
+    pub worlds: Vec<(World, u8)>,
+    /// Methods, in table order.
+    pub methods: Vec<MethodSpec>,
+    /// Episodes per world.
+    pub episodes: usize,
+    /// The eval seed.
+    pub seed: u64,
+    /// The episode configuration (calibrated temperature, search file).
+    pub cfg: EpisodeConfig,
+    /// Who decides.
+    pub brain: BrainSpec,
+}
+
+impl EvalOptions {
+    /// The plan: worlds, calibration, configuration, weights and methods
+    /// loaded and checked.
+    pub fn plan(self) -> anyhow::Result<EvalPlan> {
+        if self.episodes == 0 {
+            bail!("--episodes must be at least 1");
+        }
+        let cfg = self.setup.episode_config()?;
+        let brain = brain_spec(
+            self.brain,
+            self.board.into(),
+            self.elf,
+            self.link_faults,
+            &self.out,
+        )?;
+        let worlds = self.setup.worlds(&self.worlds)?;
+        let store = WeightsStore::from_option(self.weights.as_deref());
+        let asked = if self.defaults {
+            MethodName::or_defaults(self.methods, &worlds, &store)
+        } else {
+            self.methods
+        };
+        let methods = asked
+            .into_iter()
+            .map(|m| m.spec(&worlds, &store))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(EvalPlan {
+            worlds,
+            methods,
+            episodes: self.episodes,
+            seed: self.seed,
+            cfg,
+            brain,
+        })
+    }
+}
+
+impl EvalPlan {
+    /// The spec [`evaluate`] runs.
+    pub fn spec(&self) -> EvalSpec<'_> {
+        EvalSpec {
+            worlds: &self.worlds,
+            methods: &self.methods,
+            episodes: self.episodes,
+            seed: self.seed,
+            cfg: self.cfg.clone(),
+            brain: self.brain.clone(),
+        }
+    }
+
+    /// Run it on worker threads of its own ([`crate::on_pool`], `threads`
+    /// of them or rayon's default); `progress` is called once per finished
+    /// episode. The result does not depend on the thread count.
+    pub fn run(
+        &self,
+        threads: Option<usize>,
+        progress: &(dyn Fn() + Sync),
+    ) -> anyhow::Result<EvalResult> {
+        Ok(crate::on_pool(threads, || {
+            evaluate(&self.spec(), progress)
+        })??)
+    }
+
+    /// Write `<out>/results.json` and `<out>/episodes.csv` of result `r` of
+    /// this plan (both or neither), creating `out`.
+    pub fn write(&self, r: &EvalResult, out: &Path) -> anyhow::Result<()> {
+        files::create_dir_all(out)?;
+        let results = out.join("results.json");
+        let json = files::to_json_pretty(&results, r)?;
+        let csv = super::episodes_csv(r, &self.worlds, &self.methods);
+        files::write_all_atomic(&[
+            (&results, json.as_bytes()),
+            (&out.join("episodes.csv"), csv.as_bytes()),
+        ])?;
+        Ok(())
+    }
+
+    /// The rows of `episodes.csv` of result `r` of this plan.
+    pub fn rows(&self, r: &EvalResult) -> Vec<EpisodeRow> {
+        episode_rows(r, &self.worlds, &self.methods)
+    }
+}
+
+/// One row of `episodes.csv` as values (numbers rounded as the CSV writes
+/// them, so that a row equals the CSV's row read back).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeRow {
+    /// World name.
+    pub world: String,
+    /// Method name.
+    pub method: String,
+    /// Episode index.
+    pub episode: usize,
+    /// `Success`, `FalseDeclaration`, `GaveUp` or `Error`.
+    pub outcome: String,
+    /// Primitives executed.
+    pub primitives: u32,
+    /// Distance travelled, metres (3 decimals).
+    pub distance_m: f64,
+    /// Decisions.
+    pub decisions: u32,
+    /// The declared cell, if any.
+    pub found_cell: Option<usize>,
+    /// Geodesic distance to the nearest viewpoint, metres (3 decimals).
+    pub shortest_m: f64,
+    /// SPL (4 decimals).
+    pub spl: f64,
+    /// Dropped detections.
+    pub dropped: u32,
+}
+
+/// `x` as the CSV prints it with `digits` decimals, read back.
+fn as_printed(x: f32, digits: usize) -> f64 {
+    format!("{x:.digits$}").parse().unwrap_or(f64::NAN)
+}
+
+/// The rows of [`super::episodes_csv`] as values.
+pub fn episode_rows(
+    r: &EvalResult,
+    worlds: &[(World, u8)],
+    methods: &[MethodSpec],
+) -> Vec<EpisodeRow> {
+    r.episodes
+        .iter()
+        .map(|(wi, m, e, ep)| EpisodeRow {
+            world: worlds[*wi].0.name.clone(),
+            method: methods[*m].name.clone(),
+            episode: *e,
+            outcome: format!("{:?}", ep.outcome),
+            primitives: ep.primitives,
+            distance_m: as_printed(ep.distance, 3),
+            decisions: ep.decisions,
+            found_cell: ep.found_cell,
+            shortest_m: as_printed(ep.shortest, 3),
+            spl: as_printed(ep.spl, 4),
+            dropped: ep.dropped,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> EvalPlan {
+        EvalOptions {
+            worlds: vec!["office".into()],
+            methods: vec![MethodName::Pcss, MethodName::Bbdps],
+            episodes: 4,
+            seed: 3,
+            ..EvalOptions::default()
+        }
+        .plan()
+        .unwrap()
+    }
+
+    #[test]
+    fn results_do_not_depend_on_the_thread_count_and_rows_are_the_csv() {
+        let p = plan();
+        let strip = |mut r: EvalResult| {
+            r.episodes.iter_mut().for_each(|e| e.3.wall = 0.0);
+            r.worlds
+                .iter_mut()
+                .flat_map(|w| w.methods.iter_mut())
+                .for_each(|m| m.wall_time_s = 0.0);
+            r
+        };
+        let one = strip(p.run(Some(1), &|| {}).unwrap());
+        let three = strip(p.run(Some(3), &|| {}).unwrap());
+        assert_eq!(one, three);
+        let csv = super::super::episodes_csv(&one, &p.worlds, &p.methods);
+        let rows = p.rows(&one);
+        assert_eq!(rows.len() + 1, csv.lines().count());
+        for (row, line) in rows.iter().zip(csv.lines().skip(1)) {
+            let f: Vec<&str> = line.split(',').collect();
+            assert_eq!(f[0], row.world);
+            assert_eq!(f[3], row.outcome);
+            assert_eq!(f[5].parse::<f64>().unwrap(), row.distance_m);
+            assert_eq!(f[9].parse::<f64>().unwrap(), row.spl);
+            assert_eq!(
+                f[7],
+                row.found_cell.map_or(String::new(), |c| c.to_string())
+            );
+        }
+    }
+
+    #[test]
+    fn an_episode_setup_is_the_protocols_episode() {
+        let opts = SetupOptions::default();
+        let store = WeightsStore::embedded();
+        let s = EpisodeSetup::new(&opts, "office", MethodName::Bbdps, 2, 3, &store).unwrap();
+        assert!(matches!(s.cfg.net, HostNet::Int8(_)));
+        assert_eq!(s.seed, episode_seed(3, 0, 2));
+        let e = EpisodeSetup::new(&opts, "office", MethodName::Pcss, MAX_INDEX, 3, &store);
+        assert!(e.err().unwrap().to_string().contains("must be below"));
+    }
+}

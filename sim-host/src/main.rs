@@ -40,6 +40,8 @@ enum Cmd {
     /// List the weights store's files for each world and variant, and
     /// check that they load.
     Weights(cli::weights::WeightsArgs),
+    /// Show the search configuration in effect (`--print`), as TOML.
+    Config(cli::config::ConfigArgs),
 }
 
 fn run(cmd: Cmd) -> anyhow::Result<()> {
@@ -54,6 +56,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Calibrate(a) => cli::calibrate::run(a),
         Cmd::Generate(a) => cli::generate::run(a),
         Cmd::Weights(a) => cli::weights::run(a),
+        Cmd::Config(a) => cli::config::run(a),
     }
 }
 
@@ -79,15 +82,16 @@ fn main() -> ExitCode {
             };
         }
     };
-    // Searches at the host capacity need more stack than rayon's default.
-    if let Err(e) = rayon::ThreadPoolBuilder::new()
-        .stack_size(objsearch_sim::THREAD_STACK)
-        .build_global()
-    {
-        eprintln!("error: starting the worker threads: {e}");
-        return ExitCode::FAILURE;
-    }
-    match run(cli.cmd) {
+    // Searches at the host capacity need more stack than rayon's default:
+    // the command runs on the library's pool (its stack size per worker).
+    let result = match objsearch_sim::on_pool(None, || run(cli.cmd)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: starting the worker threads: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -204,7 +204,7 @@ fn a_ros_map_in_a_folder_named_office_is_not_the_office() {
     let e = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "{e}");
     assert!(
-        e.contains("using the general network weights/general.bin"),
+        e.contains("using the general network <built-in>/weights/general.bin"),
         "{e}"
     );
     assert!(!e.contains("weights/office.bin"), "{e}");

@@ -1,7 +1,6 @@
 //! `objsearch calibrate`: fit the softmax temperature on simulated
 //! validation detections and write the calibration file.
 
-use super::common::CALIBRATION;
 use crate::world::calibrate::calibrate;
 use crate::world::sensor::SensorConfig;
 use crate::world::{apartment, office};
@@ -15,8 +14,10 @@ pub struct CalibrateArgs {
     /// Seed of the validation set.
     #[arg(long, default_value_t = 77)]
     seed: u64,
-    /// Where to write the result.
-    #[arg(long, default_value = CALIBRATION)]
+    /// Where to write the result (the committed file is config/calibration.json,
+    /// compiled into the binary: pass it to other commands with --calibration
+    /// until they are rebuilt).
+    #[arg(long, default_value = "config/calibration.json")]
     out: PathBuf,
 }
 

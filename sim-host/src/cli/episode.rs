@@ -26,7 +26,7 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
         start,
         seed,
         cfg,
-    } = EpisodeSetup::new(&a.ep)?;
+    } = a.ep.setup()?;
     let mut trace: Vec<TraceStep> = Vec::new();
     let r = run_episode(&w, m, t, start, seed, &cfg, Some(&mut trace));
     for (i, s) in trace.iter().enumerate() {

@@ -1,51 +1,11 @@
 //! `objsearch eval`: the paper's evaluation protocol, its tables on stdout,
 //! and `results.json` + `episodes.csv` in the output directory.
 
-use super::common::{episode_config, load_worlds, progress_bar, Common, MethodArg};
-use crate::brain::boards::Board;
-use crate::brain::Faults;
-use crate::episode::EpisodeConfig;
-use crate::eval::{episodes_csv, evaluate, mcu_table, tables, BrainSpec, EvalSpec, MethodSpec};
+use super::common::{progress_bar, Common, MethodArg, WeightsArg};
+use crate::eval::setup::{BoardName, BrainKind, EvalOptions, EvalPlan};
+use crate::eval::{mcu_table, tables};
 use crate::io::files;
-use crate::net::store::{WeightsStore, DEFAULT_DIR};
-use crate::world::World;
-use anyhow::{bail, Context};
-use objsearch_core::nn::Variant;
-use std::path::{Path, PathBuf};
-
-/// Who decides.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BrainArg {
-    /// The core in-process.
-    #[value(name = "native")]
-    Native,
-    /// The firmware app in-process over a simulated serial link.
-    #[value(name = "firmware")]
-    Firmware,
-    /// The firmware ELF in qemu-system-arm (the board's machine).
-    #[value(name = "qemu")]
-    Qemu,
-}
-
-/// The firmware's board, for `--brain firmware|qemu`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BoardArg {
-    /// STM32F405, 128 KiB SRAM (QEMU netduinoplus2).
-    #[value(name = "f405")]
-    F405,
-    /// Cortex-M7, 1 MiB SRAM (QEMU mps2-an500).
-    #[value(name = "m7")]
-    M7,
-}
-
-impl From<BoardArg> for Board {
-    fn from(b: BoardArg) -> Board {
-        match b {
-            BoardArg::F405 => Board::F405,
-            BoardArg::M7 => Board::M7,
-        }
-    }
-}
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct EvalArgs {
@@ -65,21 +25,18 @@ pub struct EvalArgs {
     /// Output directory for results.json and episodes.csv.
     #[arg(long, default_value = "out/eval")]
     out: PathBuf,
-    /// Where BBDPS weights live: `<dir>/<world>.bin` (int8) for `bbdps`,
-    /// `<dir>/<world>-geodesic5.bin` for `bbdps-geodesic5`, and
-    /// `<dir>/<world>.float.json` for `bbdps-float`.
-    #[arg(long, default_value = DEFAULT_DIR)]
-    weights: PathBuf,
+    #[command(flatten)]
+    weights: WeightsArg,
     /// Who decides: `native` (the core in-process), `firmware` (the
     /// board's firmware app in-process over a simulated serial link) or
     /// `qemu` (the board's firmware ELF in qemu-system-arm).
-    #[arg(long, value_enum, default_value_t = BrainArg::Native)]
-    brain: BrainArg,
+    #[arg(long, value_enum, default_value_t = BrainKind::Native)]
+    brain: BrainKind,
     /// The firmware's board for `--brain firmware|qemu`: `f405` (128 KiB,
     /// QEMU netduinoplus2) or `m7` (1 MiB, QEMU mps2-an500). A map larger
     /// than the board holds is refused before the run.
-    #[arg(long, value_enum, default_value_t = BoardArg::F405)]
-    board: BoardArg,
+    #[arg(long, value_enum, default_value_t = BoardName::F405)]
+    board: BoardName,
     /// Firmware ELF for `--brain qemu` (default: the board's release ELF,
     /// target/thumbv7em-none-eabihf/release/objsearch-firmware for the f405,
     /// target/m7/thumbv7em-none-eabihf/release/objsearch-firmware for the m7).
@@ -99,123 +56,28 @@ pub struct EvalArgs {
     common: Common,
 }
 
-/// The brain to run, checking the fault rate (and making the QEMU log's
-/// directory).
-fn brain_spec(
-    brain: BrainArg,
-    board: Board,
-    elf: Option<PathBuf>,
-    faults: f32,
-    out: &Path,
-) -> anyhow::Result<BrainSpec> {
-    let faults = Faults::symmetric(faults, 1).context("--link-faults")?;
-    Ok(match brain {
-        BrainArg::Native => BrainSpec::Native,
-        BrainArg::Firmware => BrainSpec::Firmware {
-            board,
-            faults: (faults.flip > 0.0).then_some(faults),
-        },
-        BrainArg::Qemu => {
-            files::create_dir_all(out)?;
-            BrainSpec::Qemu {
-                board,
-                elf: elf.unwrap_or_else(|| board.default_elf()),
-                log: out.join("qemu.log"),
-            }
-        }
-    })
-}
-
-/// The methods asked for, or the baselines plus `bbdps` when every world
-/// has its int8 network.
-fn methods_or_default(
-    asked: Vec<MethodArg>,
-    ws: &[(World, u8)],
-    store: &WeightsStore,
-) -> Vec<MethodArg> {
-    if !asked.is_empty() {
-        return asked;
-    }
-    let mut v = MethodArg::BASELINES.to_vec();
-    let general = store.general_int8_path(Variant::Paper).exists();
-    if general || ws.iter().all(|(w, _)| store.has_int8(w, Variant::Paper)) {
-        v.push(MethodArg::Bbdps);
-    } else {
-        eprintln!(
-            "note: no {}/<world>.bin for every world and no general.bin; bbdps left out (run `objsearch train`)",
-            store.dir.display()
-        );
-    }
-    v
-}
-
-/// What an `eval` runs, built from its arguments: the worlds with their
-/// targets, the methods with their networks, and the protocol's settings.
-/// Front ends other than the CLI (the Python package) build it the same way
-/// and may add methods of their own to `methods` before [`EvalPlan::spec`].
-pub struct EvalPlan {
-    /// Worlds, each with its target.
-    pub worlds: Vec<(World, u8)>,
-    /// Methods, in table order.
-    pub methods: Vec<MethodSpec>,
-    /// Episodes per world.
-    pub episodes: usize,
-    /// The eval seed.
-    pub seed: u64,
-    /// The episode configuration (calibrated temperature, cluster options).
-    pub cfg: EpisodeConfig,
-    /// Who decides.
-    pub brain: BrainSpec,
-}
-
-impl EvalPlan {
-    /// The spec [`evaluate`] runs.
-    pub fn spec(&self) -> EvalSpec<'_> {
-        EvalSpec {
-            worlds: &self.worlds,
-            methods: &self.methods,
-            episodes: self.episodes,
-            seed: self.seed,
-            cfg: self.cfg.clone(),
-            brain: self.brain.clone(),
-        }
-    }
-}
-
 impl EvalArgs {
-    /// The plan: worlds, calibration, weights and methods loaded and checked.
-    /// With `defaults` and no `--method`, the CLI's default methods.
-    pub fn plan(self, defaults: bool) -> anyhow::Result<EvalPlan> {
-        if self.episodes == 0 {
-            bail!("--episodes must be at least 1");
-        }
-        let cfg = episode_config(&self.common)?;
-        let brain = brain_spec(
-            self.brain,
-            self.board.into(),
-            self.elf,
-            self.link_faults,
-            &self.out,
-        )?;
-        let worlds = load_worlds(&self.worlds, &self.common)?;
-        let store = WeightsStore::new(self.weights);
-        let asked = if defaults {
-            methods_or_default(self.methods, &worlds, &store)
-        } else {
-            self.methods
-        };
-        let methods = asked
-            .into_iter()
-            .map(|m| m.spec(&worlds, &store))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        Ok(EvalPlan {
-            worlds,
-            methods,
+    /// The library's typed options.
+    pub fn options(self) -> EvalOptions {
+        EvalOptions {
+            worlds: self.worlds,
+            methods: self.methods,
+            defaults: true,
             episodes: self.episodes,
             seed: self.seed,
-            cfg,
-            brain,
-        })
+            weights: self.weights.weights,
+            brain: self.brain,
+            board: self.board,
+            elf: self.elf,
+            link_faults: self.link_faults,
+            out: self.out,
+            setup: self.common.options(),
+        }
+    }
+
+    /// The plan: worlds, calibration, weights and methods loaded and checked.
+    pub fn plan(self) -> anyhow::Result<EvalPlan> {
+        self.options().plan()
     }
 }
 
@@ -226,13 +88,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         files::check_writable_file(&a.out.join(f))?;
     }
     let out = a.out.clone();
-    let ahead = a.common.ahead;
     let plots = a.plots.clone();
     if let Some(p) = &plots {
         files::check_writable_dir(p)?;
         crate::viz::text::ensure_font()?;
     }
-    let plan = a.plan(true)?;
+    let plan = a.plan()?;
+    let ahead = plan.cfg.search.cluster.ahead;
     let (ws, methods) = (&plan.worlds, &plan.methods);
     let total = (ws.len() * methods.len() * plan.episodes) as u64;
     let bar = progress_bar(
@@ -240,8 +102,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
     )?;
     let t0 = std::time::Instant::now();
-    let spec = plan.spec();
-    let r = evaluate(&spec, &|| bar.inc(1))?;
+    let r = plan.run(None, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     println!("{}", tables(&r));
@@ -267,16 +128,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     if let Some(m) = &r.mcu {
         println!("\n{}", mcu_table(m));
     }
-    let out = &out;
-    files::create_dir_all(out)?;
-    let results = out.join("results.json");
-    let json = files::to_json_pretty(&results, &r)?;
-    let csv = episodes_csv(&r, ws, methods);
     // Both files or neither: never a new results.json beside an old CSV.
-    files::write_all_atomic(&[
-        (&results, json.as_bytes()),
-        (&out.join("episodes.csv"), csv.as_bytes()),
-    ])?;
+    plan.write(&r, &out)?;
     eprintln!("wrote {}/results.json and episodes.csv", out.display());
     if let Some(p) = &plots {
         let written = crate::eval::plots::write_plots(&r, p)?;

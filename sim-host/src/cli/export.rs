@@ -3,10 +3,10 @@
 
 use super::common::{
     check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
-    CALIBRATION_EPISODES, OUT_WEIGHTS,
+    WeightsArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
 use crate::learn::quant::calibrate_general;
-use crate::net::store::{WeightsStore, DEFAULT_DIR};
+use crate::net::store::WeightsStore;
 use anyhow::bail;
 use std::path::PathBuf;
 
@@ -24,8 +24,8 @@ pub struct ExportArgs {
     #[arg(long, default_value_t = CALIBRATION_EPISODES)]
     calibration_episodes: usize,
     /// Where the float network is read from.
-    #[arg(long, default_value = DEFAULT_DIR)]
-    weights: PathBuf,
+    #[command(flatten)]
+    weights: WeightsArg,
     /// Where the int8 `.bin` is written: by default out/weights, never the
     /// committed weights/ unless named here (with --force if it exists).
     #[arg(long, default_value = OUT_WEIGHTS)]
@@ -60,7 +60,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
             &[out.general_int8_path(v), out.general_float_path(v)],
             a.force,
         )?;
-        let net = WeightsStore::new(&a.weights).load_general_float(v)?;
+        let net = a.weights.store().load_general_float(v)?;
         let maps = general_calibration_worlds(a.map_seed, a.max_side)?;
         let per_map = a.calibration_episodes.div_ceil(maps.len());
         let (bytes, states) = calibrate_general(&maps, &net, per_map, a.seed, &base)?;
@@ -76,7 +76,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     let v = a.variant.per_world("export")?;
     let out = WeightsStore::new(a.out);
     check_overwrite(&[out.int8_path(&w, v)], a.force)?;
-    let net = WeightsStore::new(a.weights).load_float(&w, v)?;
+    let net = a.weights.store().load_float(&w, v)?;
     let bin = out.export(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
     println!(
         "wrote {} ({} bytes, {} calibration states)",

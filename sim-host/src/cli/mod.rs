@@ -1,11 +1,13 @@
 //! The CLI's subcommands (the `objsearch` binary is `main.rs` over these):
 //! one module each, with its arguments (`XArgs`) and its `run`. Shared
-//! argument groups and value types are in [`common`]. In the library so that
-//! other front ends (the Python package, `python/`) build worlds, methods and
-//! evaluations exactly as the CLI does. `train` needs the `train` feature.
+//! argument groups and value types are in [`common`]. Each parses into the
+//! library's typed set-up ([`crate::episode::setup`], [`crate::eval::setup`],
+//! [`crate::eval::methods`]), which the Python package (`python/`) calls too.
+//! `train` needs the `train` feature.
 
 pub mod calibrate;
 pub mod common;
+pub mod config;
 pub mod episode;
 pub mod eval;
 pub mod export;

@@ -2,10 +2,9 @@
 //! decision states and in the eval protocol; a table on stdout and a JSON
 //! report.
 
-use super::common::{episode_config, load_worlds, progress_bar, Common, VariantArg};
+use super::common::{episode_config, load_worlds, progress_bar, Common, VariantArg, WeightsArg};
 use crate::io::files;
 use crate::learn::quant::quant_check;
-use crate::net::store::DEFAULT_DIR;
 use anyhow::bail;
 use std::path::PathBuf;
 
@@ -26,8 +25,8 @@ pub struct QuantCheckArgs {
     episodes: usize,
     #[arg(long, default_value_t = 2024)]
     seed: u64,
-    #[arg(long, default_value = DEFAULT_DIR)]
-    weights: PathBuf,
+    #[command(flatten)]
+    weights: WeightsArg,
     #[arg(long, default_value = "out/quant-check.json")]
     out: PathBuf,
     #[command(flatten)]
@@ -53,7 +52,7 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
         &ws,
         v,
         a.variant == VariantArg::General,
-        &a.weights,
+        &a.weights.store().dir,
         a.sample_episodes,
         a.episodes,
         a.seed,

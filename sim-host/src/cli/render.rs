@@ -27,7 +27,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         start,
         seed,
         cfg,
-    } = EpisodeSetup::new(&a.ep)?;
+    } = a.ep.setup()?;
     files::check_writable_file(&a.out)?;
     let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
     let mut n = 0;

@@ -1,10 +1,9 @@
 //! `objsearch replay`: protocol episodes as an animated GIF (or a lossless
 //! APNG), one column per method of the same start.
 
-use super::common::{Common, EpisodeArgs, EpisodeSetup, MethodArg};
+use super::common::{Common, EpisodeSetup, MethodArg, WeightsArg};
 use crate::episode::Episode;
 use crate::io::files;
-use crate::net::store::DEFAULT_DIR;
 use crate::viz::animation::{compose, record, write_apng, write_gif, Shot};
 use crate::viz::record::Recording;
 use crate::viz::render::MIN_CELL_PX;
@@ -34,8 +33,8 @@ pub struct ReplayArgs {
     pub index: usize,
     #[arg(long, default_value_t = 2024)]
     pub seed: u64,
-    #[arg(long, default_value = DEFAULT_DIR)]
-    pub weights: PathBuf,
+    #[command(flatten)]
+    pub weights: WeightsArg,
     /// Keep every N-th step (and the last).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub every: u32,
@@ -77,17 +76,11 @@ fn setups(a: &ReplayArgs) -> anyhow::Result<Vec<(MethodArg, EpisodeSetup)>> {
     } else {
         a.methods.clone()
     };
+    let (opts, store) = (a.common.options(), a.weights.store());
     methods
         .into_iter()
         .map(|m| {
-            let s = EpisodeSetup::new(&EpisodeArgs {
-                world: a.world.clone(),
-                method: m,
-                index: a.index,
-                seed: a.seed,
-                weights: a.weights.clone(),
-                common: a.common.clone(),
-            })?;
+            let s = EpisodeSetup::new(&opts, &a.world, m, a.index, a.seed, &store)?;
             Ok((m, s))
         })
         .collect()

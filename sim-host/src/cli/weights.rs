@@ -3,10 +3,8 @@
 //! map: name and digest). Exits 1 if one is missing or refused, so that
 //! scripts can check what training wrote without knowing the naming rule.
 
-use super::common::{load_world, VariantArg};
+use super::common::{load_world, VariantArg, WeightsArg};
 use crate::maps::rosmap::MapOptions;
-use crate::net::store::{WeightsStore, DEFAULT_DIR};
-use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct WeightsArgs {
@@ -20,12 +18,12 @@ pub struct WeightsArgs {
     /// Variants (repeatable; default: paper4 and geodesic5).
     #[arg(long = "variant", value_enum)]
     variants: Vec<VariantArg>,
-    #[arg(long, default_value = DEFAULT_DIR)]
-    weights: PathBuf,
+    #[command(flatten)]
+    weights: WeightsArg,
 }
 
 pub fn run(a: WeightsArgs) -> anyhow::Result<()> {
-    let store = WeightsStore::new(a.weights);
+    let store = a.weights.store();
     let worlds = if a.worlds.is_empty() {
         vec!["office".to_string(), "apartment".to_string()]
     } else {
@@ -50,7 +48,7 @@ pub fn run(a: WeightsArgs) -> anyhow::Result<()> {
             w.grid.digest()
         );
         for v in variants.iter().map(|v| v.core()) {
-            let int8 = store.load_int8(w, v).map(|n| n.variant());
+            let int8 = store.int8_net(w, v).map(|_| v);
             let float = store.load_float(w, v).map(|n| n.variant());
             for (path, r) in [
                 (store.int8_path(w, v), int8),

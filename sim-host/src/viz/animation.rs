@@ -4,7 +4,7 @@
 //! lossless animated PNG (APNG).
 //!
 //! A replay is the eval episode itself: the same start pose and seed
-//! ([`crate::cli::common::EpisodeSetup`]), advanced one frame at a time. Shot
+//! ([`crate::eval::setup::EpisodeSetup`]), advanced one frame at a time. Shot
 //! `k` shows the state after `k` frames (shot 0 the start, before any
 //! observation), so an episode of `n` frames (`primitives + 1`: the last
 //! frame ends it) has `n + 1` shots; `every` keeps shots `0, every, 2 every,

@@ -3,7 +3,7 @@
 # object seed 0, with the wall time per map (the README's "Real buildings"
 # and "Clusters at scale" tables). From the repository root:
 #   bash results/all-maps.sh results/all-maps                       # default (rebuild)
-#   bash results/all-maps.sh results/all-maps-split --refine split  # the split refinement
+#   bash results/all-maps.sh results/all-maps-split --config config/split.toml  # the split refinement
 # Maps come from OBJSEARCH_MAPS / OBJSEARCH_MAPS_LARGE (default ../shared/...).
 set -euo pipefail
 out="${1:?usage: all-maps.sh OUT_DIR [eval options]}"

@@ -16,9 +16,7 @@ goes to the same library code the ``objsearch`` CLI runs).
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import os
 import tempfile
@@ -42,9 +40,10 @@ Policy = Callable[[np.ndarray, np.ndarray], int]
 
 
 def data_dir() -> Path:
-    """The committed weights and calibration this build embeds, written once
-    to a cache folder (``$OBJSEARCH_DATA`` if set): ``weights/`` and
-    ``config/calibration.json`` as in the repository, the CLI's defaults."""
+    """The committed weights and calibration this build embeds (the library's
+    built-in defaults, which every call uses unless told otherwise), written
+    once to a cache folder (``$OBJSEARCH_DATA`` if set): ``weights/`` and
+    ``config/calibration.json`` as in the repository."""
     env = os.environ.get("OBJSEARCH_DATA")
     if env:
         return Path(env)
@@ -67,19 +66,19 @@ def data_dir() -> Path:
 
 def _options(
     calibration: Optional[Union[str, Path]] = None,
-    target: Optional[str] = None,
     object_seed: int = 0,
     resolution: Optional[float] = None,
-    args: Sequence[str] = (),
-) -> List[str]:
-    """CLI options shared by every simulating call (``Common`` in the CLI)."""
-    cal = Path(calibration) if calibration is not None else data_dir() / "config" / "calibration.json"
-    out = ["--calibration", str(cal), "--object-seed", str(int(object_seed))]
-    if target is not None:
-        out += ["--target", target]
-    if resolution is not None:
-        out += ["--resolution", repr(float(resolution))]
-    return out + [str(a) for a in args]
+    config: Optional[Union[str, Path]] = None,
+) -> Dict[str, Any]:
+    """Keyword arguments shared by every simulating call of the extension
+    (the CLI's ``--calibration``, ``--object-seed``, ``--resolution``,
+    ``--config``; ``None``: the library's defaults)."""
+    return {
+        "calibration": None if calibration is None else str(calibration),
+        "object_seed": int(object_seed),
+        "resolution": None if resolution is None else float(resolution),
+        "config": None if config is None else str(config),
+    }
 
 
 @dataclass
@@ -157,12 +156,50 @@ _FLOAT = ("distance_m", "shortest_m", "spl")
 
 
 def _row(r: Dict[str, str]) -> Dict[str, Any]:
+    """A row of ``episodes.csv`` (as ``csv.DictReader`` reads it) with its
+    numbers converted: what :func:`evaluate` returns per episode."""
     out: Dict[str, Any] = dict(r)
     for k in _INT:
         out[k] = int(r[k])
     for k in _FLOAT:
         out[k] = float(r[k])
     out["found_cell"] = int(r["found_cell"]) if r["found_cell"] else None
+    return out
+
+
+#: ``objsearch eval`` options ``args`` may still name, and their keywords.
+_EVAL_ARGS = {
+    "--brain": "brain",
+    "--board": "board",
+    "--elf": "elf",
+    "--link-faults": "link_faults",
+    "--config": "config",
+    "--out": "out",
+    "--target": "target",
+    "--weights": "weights",
+    "--calibration": "calibration",
+    "--object-seed": "object_seed",
+    "--resolution": "resolution",
+}
+
+
+def _eval_args(args: Sequence[str]) -> Dict[str, str]:
+    """``args`` (``objsearch eval`` options, ``--name value``) as keywords."""
+    out: Dict[str, str] = {}
+    items = [str(a) for a in args]
+    i = 0
+    while i < len(items):
+        token = name = items[i]
+        value = None
+        if "=" in name:
+            name, value = name.split("=", 1)
+        elif i + 1 < len(items):
+            value = items[i + 1]
+            i += 1
+        if name not in _EVAL_ARGS or value is None:
+            raise ValueError(f"args: {token!r}: not an option evaluate takes ({', '.join(_EVAL_ARGS)})")
+        out[_EVAL_ARGS[name]] = value
+        i += 1
     return out
 
 
@@ -177,10 +214,16 @@ def evaluate(
     *,
     weights: Optional[Union[str, Path]] = None,
     calibration: Optional[Union[str, Path]] = None,
+    config: Optional[Union[str, Path]] = None,
     target: Optional[str] = None,
     object_seed: int = 0,
     resolution: Optional[float] = None,
     channels: int = 4,
+    brain: str = "native",
+    board: str = "f405",
+    link_faults: float = 0.0,
+    out: Optional[Union[str, Path]] = None,
+    threads: Optional[int] = None,
     args: Sequence[str] = (),
 ) -> Dict[str, Any]:
     """Run the paper's evaluation protocol, as ``objsearch eval`` does.
@@ -195,20 +238,28 @@ def evaluate(
     decision it sees the belief tensor ``(channels, H, W)`` uint8 and the mask
     of admissible centroids, and returns one of them; the searcher then goes
     there, so it runs on the same 100 shared starts and seeds as every method.
-    ``weights`` / ``calibration`` default to the committed files
-    (:func:`data_dir`); ``args`` are further ``objsearch eval`` options.
+    ``weights`` / ``calibration`` default to the committed files, built in
+    (``$OBJSEARCH_WEIGHTS`` / ``$OBJSEARCH_CALIBRATION`` if set);
+    ``config``: a search configuration TOML (``objsearch config --print``;
+    default ``$OBJSEARCH_CONFIG``, else the paper's values); ``brain``,
+    ``board``, ``link_faults``: as the CLI's; ``out``: also write
+    ``results.json`` and ``episodes.csv`` there; ``threads``: worker threads
+    (default: one per core; results do not depend on it); ``args``: further
+    ``objsearch eval`` options among those keywords (``["--brain", "firmware"]``).
 
     Returns ``results.json`` as a dict, with ``"episodes"``: the rows of
     ``episodes.csv`` as dicts (numbers converted).
     """
-    wdir = Path(weights) if weights is not None else data_dir() / "weights"
-    argv = ["--episodes", str(int(episodes)), "--seed", str(int(seed)), "--weights", str(wdir)]
-    for w in worlds or []:
-        argv += ["--world", str(w)]
+    kw: Dict[str, Any] = dict(_options(calibration, object_seed, resolution, config))
+    kw.update(target=target, brain=brain, board=board, link_faults=float(link_faults))
+    kw.update(weights=None if weights is None else str(weights), out=None if out is None else str(out))
+    for k, v in _eval_args(args).items():
+        kw[k] = {"object_seed": int, "link_faults": float, "resolution": float}.get(k, str)(v)
+    names: List[str] = []
     externals = []
     for i, m in enumerate(methods or []):
         if isinstance(m, str):
-            argv += ["--method", m]
+            names.append(m)
             continue
         if isinstance(m, tuple):
             name, f = m
@@ -221,10 +272,17 @@ def evaluate(
         if not (callable(f) or isinstance(f, Method)):
             raise TypeError(f"methods[{i}]: {f!r} is not callable")
         externals.append((i, str(name), _Method(f), int(channels)))
-    argv += _options(calibration, target, object_seed, resolution, args)
-    text, rows = _objsearch.evaluate(argv, externals, methods is None)
-    result = json.loads(text)
-    result["episodes"] = [_row(r) for r in csv.DictReader(io.StringIO(rows))]
+    result, rows = _objsearch.evaluate(
+        worlds=[str(w) for w in worlds or []],
+        methods=names,
+        externals=externals,
+        defaults=methods is None,
+        episodes=int(episodes),
+        seed=int(seed),
+        threads=None if threads is None else int(threads),
+        **kw,
+    )
+    result["episodes"] = rows
     return result
 
 
@@ -236,9 +294,10 @@ def layer_shapes(channels: int = 4) -> List[Tuple[int, int, int, int]]:
 Layers = Sequence[Tuple[np.ndarray, np.ndarray]]
 
 
-def _float_json(layers: Layers) -> str:
-    """Float weights ``[(w[cout, cin, k, k], b[cout]), ...]`` as the store's
-    float JSON, checked against the architecture layer by layer."""
+def _float_layers(layers: Layers) -> Tuple[int, List[List[float]], List[List[float]]]:
+    """Float weights ``[(w[cout, cin, k, k], b[cout]), ...]`` as
+    ``(channels, w, b)`` with each layer flattened, checked against the
+    architecture layer by layer."""
     if not layers:
         raise ValueError("no layers")
     channels = int(np.asarray(layers[0][0]).shape[1]) if np.asarray(layers[0][0]).ndim == 4 else -1
@@ -258,6 +317,12 @@ def _float_json(layers: Layers) -> str:
             raise ValueError(f"layer {i}: non-finite weight")
         ws.append([float(x) for x in w.ravel()])
         bs.append([float(x) for x in b])
+    return channels, ws, bs
+
+
+def _float_json(layers: Layers) -> str:
+    """Float weights as the store's float JSON (``*.float.json``)."""
+    channels, ws, bs = _float_layers(layers)
     return json.dumps({"channels": channels, "w": ws, "b": bs})
 
 
@@ -282,6 +347,7 @@ def export_int8(
     calibration: Optional[Union[str, Path]] = None,
     object_seed: int = 0,
     resolution: Optional[float] = None,
+    config: Optional[Union[str, Path]] = None,
 ) -> Path:
     """Quantise float weights (NumPy, the project's architecture) into the
     project's int8 ``.bin`` for ``world``, exactly as ``objsearch export``:
@@ -293,9 +359,16 @@ def export_int8(
     eight of its generated training maps as ``objsearch export --general``
     does, written as ``<out_dir>/general.bin`` with ``general.float.json``.
     Returns the path."""
-    opts = _options(calibration, None, object_seed, resolution)
+    channels, ws, bs = _float_layers(layers)
     path, _, _ = _objsearch.export_int8(
-        _float_json(layers), str(out_dir), world, opts, int(calibration_episodes), int(seed)
+        channels,
+        ws,
+        bs,
+        str(out_dir),
+        world,
+        episodes=int(calibration_episodes),
+        seed=int(seed),
+        **_options(calibration, object_seed, resolution, config),
     )
     return Path(path)
 
@@ -311,7 +384,7 @@ def q_values(weights: Union[str, Path], obs: np.ndarray, cells: Sequence[int]) -
     p = Path(weights)
     cells = [int(c) for c in cells]
     if p.name.endswith(".float.json"):
-        q = _objsearch.q_float(p.read_text(), obs.tobytes(), w, h, cells)
+        q = _objsearch.q_float(str(p), obs.tobytes(), w, h, cells)
     else:
         q = _objsearch.q_int8(p.read_bytes(), obs.tobytes(), w, h, cells)
     return np.asarray(q, dtype=np.float32)

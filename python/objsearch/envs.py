@@ -77,7 +77,8 @@ class SearchEnv(_Base):
     ``.yaml``; ``target``: a COCO class name (default: the world's training
     targets, drawn per episode); ``channels``: 4 (the paper's tensor) or 5
     (with the geodesic-distance plane); ``calibration``, ``object_seed``,
-    ``resolution``: as the CLI's options.
+    ``resolution``, ``config`` (a search configuration TOML): as the CLI's
+    options.
     """
 
     def __init__(
@@ -89,12 +90,13 @@ class SearchEnv(_Base):
         calibration: Optional[str] = None,
         object_seed: int = 0,
         resolution: Optional[float] = None,
+        config: Optional[str] = None,
     ) -> None:
         from . import _options
 
         self.target = target
         self._env = _objsearch.SearchEnv(
-            world, _options(calibration, None, object_seed, resolution), channels
+            world, channels=channels, **_options(calibration, object_seed, resolution, config)
         )
         self._setup(self._env.info())
         self.channels = channels
@@ -152,7 +154,7 @@ class SearchEnv(_Base):
             return self._obs.copy(), float(reward), False, False, info
         import json
 
-        self._result = json.loads(self._env.result())
+        self._result = self._env.result()
         self._admissible = []
         info.update(
             {"action_mask": self.action_masks(), "admissible": [], "outcome": self._result["outcome"],
@@ -176,11 +178,12 @@ class DriveEnv(_Base):
         calibration: Optional[str] = None,
         object_seed: int = 0,
         resolution: Optional[float] = None,
+        config: Optional[str] = None,
     ) -> None:
         from . import _options
 
         self.target = target
-        self._env = _objsearch.DriveEnv(world, _options(calibration, None, object_seed, resolution))
+        self._env = _objsearch.DriveEnv(world, **_options(calibration, object_seed, resolution, config))
         self._setup(self._env.info())
         shape = (4, self.height, self.width)
         self.observation_space = spaces.Dict(
@@ -229,7 +232,7 @@ class DriveEnv(_Base):
         import json
 
         self._live = False
-        result = json.loads(self._env.result())
+        result = self._env.result()
         truncated = result["outcome"] == "gave_up"
         info = {"outcome": result["outcome"], "result": result}
         return self._copy(), float(reward), not truncated, truncated, info

@@ -1,42 +1,47 @@
 //! `objsearch._objsearch`: the Python extension over the workspace crates.
 //!
-//! Nothing here re-implements the simulator or the protocol: worlds,
-//! calibration, methods and evaluations are built by the CLI's own library
-//! code (`objsearch_sim::cli`), from the same arguments the CLI parses, so
+//! Nothing here re-implements the simulator or the protocol, and nothing
+//! goes through the CLI's arguments: worlds, calibration, the search
+//! configuration, methods and evaluations are set up by the library's typed
+//! functions (`objsearch_sim::episode::setup`, `objsearch_sim::eval::setup`,
+//! `objsearch_sim::eval::methods`) that the CLI parses into, so
 //! `objsearch.evaluate(...)` and `objsearch eval ...` run the same episodes.
-//! The Python package (`python/objsearch/`) wraps these functions in
-//! Gymnasium environments and plain functions; this module's API is
-//! private to it (`_objsearch.pyi` types it).
+//! Options come in as keyword arguments, results go out as dicts and lists.
+//! Evaluations and exports run on the library's own thread pool
+//! (`objsearch_sim::on_pool`), never on a global pool another extension may
+//! have built. The Python package (`python/objsearch/`) wraps these
+//! functions; this module's API is private to it (`_objsearch.pyi` types it).
 
-use clap::Parser;
+use clap::ValueEnum;
 use objsearch_core::map::grid::DEFAULT_RESOLUTION;
 use objsearch_core::motion::Primitive;
 use objsearch_core::nn::{shapes, Planes};
 use objsearch_core::policy::{Method, QNetwork};
 use objsearch_core::util::rng::Rng;
-use objsearch_sim::cli::common::{
-    episode_config, general_calibration_worlds, load_world, target_of, Common,
-};
-use objsearch_sim::cli::eval::EvalArgs;
 use objsearch_sim::episode::drive::{DriveEnv as SimDrive, Frame};
 use objsearch_sim::episode::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
 use objsearch_sim::episode::external::{EpisodeKey, External, ExternalFrame, ExternalPolicy};
+use objsearch_sim::episode::setup::{
+    general_calibration_worlds, target_of, SetupOptions, GENERAL_MAP_SEED, GENERAL_MAX_SIDE,
+    RESOLUTION,
+};
 use objsearch_sim::episode::EpisodeConfig;
-use objsearch_sim::eval::{episode_seed, episodes_csv, evaluate as sim_evaluate, start_poses};
-use objsearch_sim::eval::{BrainSpec, MethodSpec};
+use objsearch_sim::eval::methods::MethodName;
+use objsearch_sim::eval::setup::{BoardName, BrainKind, EvalOptions, MAX_INDEX};
+use objsearch_sim::eval::{episode_seed, start_poses, BrainSpec, MethodSpec};
 use objsearch_sim::learn::quant::calibrate_general;
-use objsearch_sim::net::qnet::{int8_from_bytes, FloatNet, HostNet};
-use objsearch_sim::net::store::WeightsStore;
+use objsearch_sim::net::qnet::{FloatNet, HostNet, OwnedInt8};
+use objsearch_sim::net::store::{WeightsStore, EMBEDDED};
+use objsearch_sim::world::calibrate::EMBEDDED as EMBEDDED_CALIBRATION;
 use objsearch_sim::world::World;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+use values::{episode_result, eval_result, to_py};
 
-/// The general network's training maps (`scripts/train-general.sh`'s
-/// defaults, and `objsearch export --general`'s).
-const GENERAL_MAP_SEED: u64 = 1000;
-const GENERAL_MAX_SIDE: usize = 64;
+mod values;
 
 /// Seed stream of a start drawn for a named target.
 const TARGET_STREAM: u64 = 0x7a76;
@@ -49,33 +54,28 @@ fn anyhow_error(e: anyhow::Error) -> PyErr {
     PyValueError::new_err(format!("{e:#}"))
 }
 
-/// Options as the CLI spells them (`--calibration`, `--object-seed`, ...).
-#[derive(Parser)]
-#[command(name = "objsearch")]
-struct Options {
-    #[command(flatten)]
-    common: Common,
+/// The set-up options from the keyword arguments every simulating call
+/// takes (`None`: the library's default, as the CLI's).
+fn setup_options(
+    config: Option<PathBuf>,
+    calibration: Option<PathBuf>,
+    target: Option<String>,
+    object_seed: u64,
+    resolution: Option<f64>,
+) -> SetupOptions {
+    SetupOptions {
+        config,
+        calibration,
+        target,
+        object_seed,
+        resolution: resolution.unwrap_or(RESOLUTION),
+    }
 }
 
-/// `objsearch eval`'s arguments.
-#[derive(Parser)]
-#[command(name = "objsearch-eval")]
-struct Eval {
-    #[command(flatten)]
-    args: EvalArgs,
-}
-
-fn parse<P: Parser>(args: &[String]) -> PyResult<P> {
-    P::try_parse_from(std::iter::once("objsearch".to_string()).chain(args.iter().cloned()))
-        .map_err(|e| value_error(e.render()))
-}
-
-/// A world and the episode configuration, as the CLI's options make them.
-fn world_and_config(world: &str, args: &[String]) -> PyResult<(World, u8, EpisodeConfig)> {
-    let o: Options = parse(args)?;
-    let cfg = episode_config(&o.common).map_err(anyhow_error)?;
-    let w = load_world(world, &o.common.map_options()).map_err(anyhow_error)?;
-    let t = target_of(&w, &o.common.target).map_err(anyhow_error)?;
+/// A world and the episode configuration the options make.
+fn world_and_config(world: &str, opts: &SetupOptions) -> PyResult<(World, u8, EpisodeConfig)> {
+    let cfg = opts.episode_config().map_err(value_error)?;
+    let (w, t) = opts.world(world).map_err(anyhow_error)?;
     Ok((w, t, cfg))
 }
 
@@ -91,8 +91,10 @@ fn start(
     eval_index: Option<usize>,
 ) -> PyResult<Start> {
     if let Some(i) = eval_index {
-        if i >= 100_000 {
-            return Err(value_error(format!("eval_index {i}: must be below 100000")));
+        if i >= MAX_INDEX {
+            return Err(value_error(format!(
+                "eval_index {i}: must be below {MAX_INDEX}"
+            )));
         }
         let poses = start_poses(world, eval_target, i + 1, seed, cfg).map_err(value_error)?;
         return Ok(Start {
@@ -111,14 +113,9 @@ fn start(
     }
 }
 
-/// A searcher is ~2 MB; build it on a thread with the harness's stack.
-fn on_big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> PyResult<T> {
-    std::thread::Builder::new()
-        .stack_size(objsearch_sim::THREAD_STACK)
-        .spawn(f)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-        .join()
-        .map_err(|_| PyRuntimeError::new_err("the simulator panicked"))
+/// Run `f` on the library's worker pool (its stack size per thread).
+fn on_pool<T: Send>(f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    objsearch_sim::on_pool(None, f).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 type PyState = (Py<PyBytes>, Vec<u16>);
@@ -135,8 +132,8 @@ struct Shared {
 }
 
 impl Shared {
-    fn new(world: &str, args: &[String]) -> PyResult<Self> {
-        let (w, eval_target, cfg) = world_and_config(world, args)?;
+    fn new(world: &str, opts: &SetupOptions) -> PyResult<Self> {
+        let (w, eval_target, cfg) = world_and_config(world, opts)?;
         Ok(Self {
             world: Arc::new(w),
             eval_target,
@@ -168,12 +165,20 @@ struct SearchEnv {
 #[pymethods]
 impl SearchEnv {
     #[new]
-    #[pyo3(signature = (world, args, channels=4))]
-    fn new(world: &str, args: Vec<String>, channels: usize) -> PyResult<Self> {
+    #[pyo3(signature = (world, *, channels=4, config=None, calibration=None, object_seed=0, resolution=None))]
+    fn new(
+        world: &str,
+        channels: usize,
+        config: Option<PathBuf>,
+        calibration: Option<PathBuf>,
+        object_seed: u64,
+        resolution: Option<f64>,
+    ) -> PyResult<Self> {
         if !(channels == 4 || channels == 5) {
             return Err(value_error(format!("channels {channels}: 4 or 5")));
         }
-        let shared = Shared::new(world, &args)?;
+        let opts = setup_options(config, calibration, None, object_seed, resolution);
+        let shared = Shared::new(world, &opts)?;
         let cfg = EnvConfig {
             episode: shared.cfg.clone(),
             channels,
@@ -219,10 +224,12 @@ impl SearchEnv {
         Ok((s.state.map(|st| py_state(py, st)), s.reward))
     }
 
-    /// The ended episode's result as JSON, or None.
-    fn result(&self) -> Option<String> {
-        let r = self.env.as_ref()?.result()?;
-        serde_json::to_string(r).ok()
+    /// The ended episode's result as a dict, or None.
+    fn result(&self, py: Python<'_>) -> PyResult<Option<Py<PyAny>>> {
+        match self.env.as_ref().and_then(|e| e.result()) {
+            Some(r) => Ok(Some(episode_result(py, r)?)),
+            None => Ok(None),
+        }
     }
 
     fn close(&mut self) {
@@ -259,8 +266,16 @@ struct DriveEnv {
 #[pymethods]
 impl DriveEnv {
     #[new]
-    fn new(world: &str, args: Vec<String>) -> PyResult<Self> {
-        let shared = Shared::new(world, &args)?;
+    #[pyo3(signature = (world, *, config=None, calibration=None, object_seed=0, resolution=None))]
+    fn new(
+        world: &str,
+        config: Option<PathBuf>,
+        calibration: Option<PathBuf>,
+        object_seed: u64,
+        resolution: Option<f64>,
+    ) -> PyResult<Self> {
+        let opts = setup_options(config, calibration, None, object_seed, resolution);
+        let shared = Shared::new(world, &opts)?;
         let cfg = EnvConfig {
             episode: shared.cfg.clone(),
             ..EnvConfig::default()
@@ -307,9 +322,12 @@ impl DriveEnv {
         Ok((s.frame.map(|f| py_frame(py, f)), s.reward))
     }
 
-    fn result(&self) -> Option<String> {
-        let r = self.env.as_ref()?.result()?;
-        serde_json::to_string(r).ok()
+    /// The ended episode's result as a dict, or None.
+    fn result(&self, py: Python<'_>) -> PyResult<Option<Py<PyAny>>> {
+        match self.env.as_ref().and_then(|e| e.result()) {
+            Some(r) => Ok(Some(episode_result(py, r)?)),
+            None => Ok(None),
+        }
     }
 
     fn close(&mut self) {
@@ -422,31 +440,34 @@ impl ExternalPolicy for PyPolicy {
     }
 }
 
-/// `objsearch eval` with `argv` (its arguments), plus external methods
-/// `(position, name, adapter, channels)` inserted at their positions
-/// (`adapter`: an `objsearch._Method`).
-/// Returns (results.json as JSON, episodes.csv as text).
-#[pyfunction]
-#[pyo3(signature = (argv, externals, defaults))]
-fn evaluate(
+/// A name of a clap value enum (`BrainKind`, `BoardName`), or the error
+/// naming the option and the values.
+fn named<T: ValueEnum>(option: &str, s: &str) -> PyResult<T> {
+    T::from_str(s, false).map_err(|_| {
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        value_error(format!(
+            "invalid value '{s}' for {option}: possible values {}",
+            names.join(", ")
+        ))
+    })
+}
+
+/// The external methods `(position, name, adapter, channels)` inserted into
+/// `methods` at their positions (`adapter`: an `objsearch._Method`).
+fn insert_externals(
     py: Python<'_>,
-    argv: Vec<String>,
+    methods: &mut Vec<MethodSpec>,
     externals: Vec<(usize, String, Py<PyAny>, usize)>,
-    defaults: bool,
-) -> PyResult<(String, String)> {
-    let e: Eval = parse(&argv)?;
-    let mut plan = e.args.plan(defaults).map_err(anyhow_error)?;
-    if !externals.is_empty() && !matches!(plan.brain, BrainSpec::Native) {
-        return Err(value_error(
-            "a Python method runs on the native brain only (no --brain firmware|qemu)",
-        ));
-    }
+) -> PyResult<Vec<Arc<PyPolicy>>> {
     let mut policies = Vec::new();
     for (pos, name, method, channels) in externals {
         if !(channels == 4 || channels == 5) {
             return Err(value_error(format!("{name}: channels {channels}: 4 or 5")));
         }
-        if plan.methods.iter().any(|m| m.name == name) {
+        if methods.iter().any(|m| m.name == name) {
             return Err(value_error(format!("method name {name:?} is used twice")));
         }
         let frames = method
@@ -463,19 +484,83 @@ fn evaluate(
             external: Some(External::new(p, channels)),
             ..MethodSpec::plain(Method::Bbdps)
         };
-        plan.methods.insert(pos.min(plan.methods.len()), spec);
+        methods.insert(pos.min(methods.len()), spec);
     }
+    Ok(policies)
+}
+
+/// The paper's evaluation protocol, as `objsearch eval` runs it: `methods`
+/// by name (with `defaults` and none named, the CLI's default methods),
+/// plus the external methods (see [`insert_externals`]). Options as the
+/// CLI's (`None`: its defaults; `brain` and `board` as it spells them). With
+/// `out`, also writes `results.json` and `episodes.csv` there as the CLI
+/// does. Returns (the results as a dict, the CSV's rows as dicts).
+#[pyfunction]
+#[pyo3(signature = (
+    *, worlds, methods, externals, defaults, episodes, seed, weights=None, config=None,
+    calibration=None, target=None, object_seed=0, resolution=None, brain="native",
+    board="f405", elf=None, link_faults=0.0, out=None, threads=None
+))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    py: Python<'_>,
+    worlds: Vec<String>,
+    methods: Vec<String>,
+    externals: Vec<(usize, String, Py<PyAny>, usize)>,
+    defaults: bool,
+    episodes: usize,
+    seed: u64,
+    weights: Option<PathBuf>,
+    config: Option<PathBuf>,
+    calibration: Option<PathBuf>,
+    target: Option<String>,
+    object_seed: u64,
+    resolution: Option<f64>,
+    brain: &str,
+    board: &str,
+    elf: Option<PathBuf>,
+    link_faults: f32,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+    let methods = methods
+        .iter()
+        .map(|m| m.parse::<MethodName>().map_err(value_error))
+        .collect::<PyResult<Vec<_>>>()?;
+    let opts = EvalOptions {
+        worlds,
+        methods,
+        defaults,
+        episodes,
+        seed,
+        weights,
+        brain: named::<BrainKind>("brain", brain)?,
+        board: named::<BoardName>("board", board)?,
+        elf,
+        link_faults,
+        out: out.clone().unwrap_or_else(|| PathBuf::from("out/eval")),
+        setup: setup_options(config, calibration, target, object_seed, resolution),
+    };
+    let mut plan = opts.plan().map_err(anyhow_error)?;
+    if !externals.is_empty() && !matches!(plan.brain, BrainSpec::Native) {
+        return Err(value_error(
+            "a Python method runs on the native brain only (not brain=\"firmware\" or \"qemu\")",
+        ));
+    }
+    let policies = insert_externals(py, &mut plan.methods, externals)?;
     let r = py
-        .detach(|| sim_evaluate(&plan.spec(), &|| {}))
-        .map_err(value_error)?;
+        .detach(|| plan.run(threads, &|| {}))
+        .map_err(anyhow_error)?;
     for p in &policies {
         if let Some(e) = p.error.lock().ok().and_then(|mut e| e.take()) {
             return Err(e);
         }
     }
-    let json = serde_json::to_string(&r).map_err(value_error)?;
-    let csv = episodes_csv(&r, &plan.worlds, &plan.methods);
-    Ok((json, csv))
+    if let Some(out) = &out {
+        plan.write(&r, out).map_err(anyhow_error)?;
+    }
+    let rows = serde_json::to_value(plan.rows(&r)).map_err(value_error)?;
+    Ok((eval_result(py, &r)?, to_py(py, &rows)?))
 }
 
 /// Per layer `(cout, cin, k, dilation)` of the network for `channels`.
@@ -490,39 +575,56 @@ fn layer_shapes(channels: usize) -> PyResult<Vec<(usize, usize, usize, usize)>> 
         .collect())
 }
 
-fn float_net(json: &str) -> PyResult<FloatNet> {
-    let net: FloatNet = serde_json::from_str(json).map_err(value_error)?;
+/// A float network from its layers: per layer the weights `w` (flattened
+/// `[cout][cin][k][k]`) and biases `b`, checked against the architecture.
+fn float_net(channels: usize, w: Vec<Vec<f32>>, b: Vec<Vec<f32>>) -> PyResult<FloatNet> {
+    let net = FloatNet {
+        channels,
+        trained_for: None,
+        w,
+        b,
+    };
     net.check().map_err(value_error)?;
     Ok(net)
 }
 
-/// Quantise a float network (FloatNet JSON) for `world` with the calibration
-/// `objsearch export` uses, into `<out_dir>/<world's weights name>.bin`.
+/// Quantise a float network (its layers, see [`float_net`]) for `world`
+/// with the calibration `objsearch export` uses, into `<out_dir>/<world's
+/// weights name>.bin`. Returns (the path, its bytes, calibration states).
 #[pyfunction]
-#[pyo3(signature = (float_json, out_dir, world, args, episodes, seed))]
+#[pyo3(signature = (
+    channels, w, b, out_dir, world, *, episodes, seed, config=None, calibration=None,
+    object_seed=0, resolution=None
+))]
+#[allow(clippy::too_many_arguments)]
 fn export_int8(
     py: Python<'_>,
-    float_json: &str,
-    out_dir: &str,
+    channels: usize,
+    w: Vec<Vec<f32>>,
+    b: Vec<Vec<f32>>,
+    out_dir: PathBuf,
     world: &str,
-    args: Vec<String>,
     episodes: usize,
     seed: u64,
+    config: Option<PathBuf>,
+    calibration: Option<PathBuf>,
+    object_seed: u64,
+    resolution: Option<f64>,
 ) -> PyResult<(String, usize, usize)> {
     if episodes == 0 {
         return Err(value_error("calibration episodes must be at least 1"));
     }
-    let net = float_net(float_json)?;
-    let out = out_dir.to_string();
+    let net = float_net(channels, w, b)?;
     let v = net.variant();
+    let opts = setup_options(config, calibration, None, object_seed, resolution);
     if world == "general" {
-        return export_general(py, net, out, &args, episodes, seed);
+        return export_general(py, net, out_dir, &opts, episodes, seed);
     }
-    let (w, _, base) = world_and_config(world, &args)?;
+    let (w, _, base) = world_and_config(world, &opts)?;
     let ex = py
         .detach(move || {
-            on_big_stack(move || {
-                WeightsStore::new(out)
+            on_pool(move || {
+                WeightsStore::new(out_dir)
                     .export(&w, v, &net, episodes, seed, &base)
                     .map_err(|e| e.to_string())
             })
@@ -541,18 +643,17 @@ fn export_int8(
 fn export_general(
     py: Python<'_>,
     mut net: FloatNet,
-    out: String,
-    args: &[String],
+    out: PathBuf,
+    opts: &SetupOptions,
     episodes: usize,
     seed: u64,
 ) -> PyResult<(String, usize, usize)> {
-    let o: Options = parse(args)?;
-    let base = episode_config(&o.common).map_err(anyhow_error)?;
+    let base = opts.episode_config().map_err(value_error)?;
     // A network from Python records what it is for here, as `train` does.
     net.trained_for = Some(objsearch_sim::net::store::GENERAL_TRAINED_FOR.into());
     let (bin, bytes, states) = py
         .detach(move || {
-            on_big_stack(move || -> anyhow::Result<_> {
+            on_pool(move || -> anyhow::Result<_> {
                 let maps = general_calibration_worlds(GENERAL_MAP_SEED, GENERAL_MAX_SIDE)?;
                 let per_map = episodes.div_ceil(maps.len());
                 let (bytes, states) = calibrate_general(&maps, &net, per_map, seed, &base)?;
@@ -567,6 +668,7 @@ fn export_general(
 
 /// Q values of an int8 weights file (its bytes) at `cells`, for a tensor of
 /// `channels × height × width` bytes: the core's engine, as the MCU runs it.
+/// The network owns a copy of the bytes and is freed on return.
 #[pyfunction]
 fn q_int8(
     weights: &[u8],
@@ -575,20 +677,29 @@ fn q_int8(
     height: u16,
     cells: Vec<u16>,
 ) -> PyResult<Vec<f32>> {
-    let net = int8_from_bytes(weights.to_vec()).map_err(|e| value_error(format!("{e:?}")))?;
-    q_of(HostNet::Int8(Arc::new(net)), tensor, width, height, &cells)
+    let net = OwnedInt8::new(weights.to_vec()).map_err(|e| value_error(format!("{e:?}")))?;
+    q_of(
+        HostNet::Int8Owned(Arc::new(net)),
+        tensor,
+        width,
+        height,
+        &cells,
+    )
 }
 
-/// Q values of a float network (FloatNet JSON), like [`q_int8`].
+/// Q values of a float network file (`*.float.json`, read and checked as the
+/// weights store reads it, without the trained-for check), like [`q_int8`].
 #[pyfunction]
 fn q_float(
-    float_json: &str,
+    path: PathBuf,
     tensor: &[u8],
     width: u16,
     height: u16,
     cells: Vec<u16>,
 ) -> PyResult<Vec<f32>> {
-    let net = float_net(float_json)?;
+    let net: FloatNet = objsearch_sim::io::files::read_json(&path).map_err(value_error)?;
+    net.check()
+        .map_err(|e| value_error(format!("{}: {e}", path.display())))?;
     q_of(HostNet::Float(Arc::new(net)), tensor, width, height, &cells)
 }
 
@@ -615,34 +726,19 @@ fn q_of(mut net: HostNet, tensor: &[u8], w: u16, h: u16, cells: &[u16]) -> PyRes
     Ok(q)
 }
 
-/// The files `objsearch` reads by default (committed weights, calibration),
-/// embedded at build time: (path relative to the repository, bytes).
+/// The files the library builds in as its defaults (the committed weights
+/// and calibration, `objsearch_sim::net::store::EMBEDDED` and
+/// `objsearch_sim::world::calibrate::EMBEDDED`): (path relative to the
+/// repository, bytes).
 #[pyfunction]
-fn data_files(py: Python<'_>) -> Vec<(&'static str, Py<PyBytes>)> {
-    macro_rules! file {
-        ($p:literal) => {
-            (
-                $p,
-                include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../", $p)).as_slice(),
-            )
-        };
-    }
-    let files: [(&str, &[u8]); 11] = [
-        file!("config/calibration.json"),
-        file!("weights/office.bin"),
-        file!("weights/office.float.json"),
-        file!("weights/apartment.bin"),
-        file!("weights/apartment.float.json"),
-        file!("weights/office-geodesic5.bin"),
-        file!("weights/office-geodesic5.float.json"),
-        file!("weights/apartment-geodesic5.bin"),
-        file!("weights/apartment-geodesic5.float.json"),
-        file!("weights/general.bin"),
-        file!("weights/general.float.json"),
-    ];
-    files
-        .iter()
-        .map(|(p, b)| (*p, PyBytes::new(py, b).unbind()))
+fn data_files(py: Python<'_>) -> Vec<(String, Py<PyBytes>)> {
+    let calibration = (
+        "config/calibration.json".to_string(),
+        EMBEDDED_CALIBRATION.as_bytes(),
+    );
+    std::iter::once(calibration)
+        .chain(EMBEDDED.iter().map(|(n, b)| (format!("weights/{n}"), *b)))
+        .map(|(p, b)| (p, PyBytes::new(py, b).unbind()))
         .collect()
 }
 
@@ -654,11 +750,6 @@ fn default_resolution() -> f32 {
 
 #[pymodule]
 fn _objsearch(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    // Searches at the host capacity need more stack than rayon's default
-    // (as the CLI's `main`); an already built pool is kept.
-    let _ = rayon::ThreadPoolBuilder::new()
-        .stack_size(objsearch_sim::THREAD_STACK)
-        .build_global();
     m.add_class::<SearchEnv>()?;
     m.add_class::<DriveEnv>()?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;

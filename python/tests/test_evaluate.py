@@ -123,3 +123,21 @@ def test_a_method_object_observes_every_frame_of_its_episodes():
         # One frame per primitive, plus the frame the episode ended on.
         assert n == rows[(names[w], e)]["primitives"] + 1, (w, e)
     assert r["worlds"][0]["methods"][0]["method"] == "counting"
+
+
+def test_a_config_file_is_the_clis_and_the_committed_one_is_the_defaults(cli, root, tmp_path):
+    base = objsearch.evaluate(["office"], ["pcss"], episodes=3, seed=4)
+    same = objsearch.evaluate(["office"], ["pcss"], episodes=3, seed=4, config=root / "config" / "search.toml")
+    assert strip_wall(same) == strip_wall(base)
+    border = root / "config" / "border3.toml"
+    py = objsearch.evaluate(["office"], ["pcss"], episodes=3, seed=4, config=border, out=tmp_path / "py")
+    assert py["episodes"] != base["episodes"]
+    subprocess.run([cli, "eval", "--world", "office", "--method", "pcss", "--episodes", "3", "--seed", "4",
+                    "--config", str(border), "--out", str(tmp_path / "cli")], cwd=root, check=True, capture_output=True)
+    for f in ("episodes.csv",):
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes()
+    with open(tmp_path / "cli" / "episodes.csv") as f:
+        assert py["episodes"] == [objsearch._row(r) for r in csv.DictReader(f)]
+    with pytest.raises(ValueError, match="unknown field `goal`"):
+        (tmp_path / "bad.toml").write_text("[search.border]\ngoal = 3\n")
+        objsearch.evaluate(["office"], ["pcss"], episodes=1, config=tmp_path / "bad.toml")

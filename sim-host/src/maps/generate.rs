@@ -39,11 +39,11 @@
 //! same world in memory ([`world`]).
 
 use crate::io::files::{self, FileError};
+use crate::io::png::{write_png, PngError};
 use crate::maps::rosmap::{
     self, FineMap, MapError, MapMeta, Mode, ObjectSpec, ObjectsFile, MIN_VIEWPOINTS,
     VIEW_MIN_VISIBILITY, VIEW_RANGE,
 };
-use crate::viz::render::{write_png, RenderError};
 use crate::world::World;
 use objsearch_core::perception::classes::{coco_id, COCO_CLASSES};
 use objsearch_core::util::rng::Rng;
@@ -100,7 +100,7 @@ pub enum GenError {
     File(#[from] FileError),
     /// The preview could not be written.
     #[error(transparent)]
-    Render(#[from] RenderError),
+    Png(#[from] PngError),
 }
 
 /// Room kinds; each has its own object frequencies ([`class_weights`]).

@@ -10,9 +10,11 @@
 //! Right: the normalised entropy `H` of candidate cells (black 0 → white 1).
 
 use crate::episode::Episode;
-use crate::io::files::FileError;
+// Re-exported for the callers that name it here (`eval::plots`).
+pub use crate::io::png::write_png;
+use crate::io::png::PngError;
 use objsearch_core::perception::observation::locate;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Pixels per cell of `objsearch render`.
 pub const CELL_PX: usize = 12;
@@ -268,36 +270,8 @@ fn paint_marks(cv: &mut Canvas, ep: &Episode, px: usize) {
     );
 }
 
-/// Why a picture was not written.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// The file could not be created.
-    #[error(transparent)]
-    File(#[from] FileError),
-    /// The PNG encoder failed (while writing the file).
-    #[error("{}: PNG: {error}", path.display())]
-    Png {
-        /// The file.
-        path: PathBuf,
-        /// The encoder's reason.
-        error: png::EncodingError,
-    },
-}
-
-/// Write an RGB image as a PNG file.
-pub fn write_png(path: &Path, w: usize, h: usize, px: &[[u8; 3]]) -> Result<(), RenderError> {
-    let file = std::fs::File::create(path).map_err(|e| FileError::io(path, e))?;
-    let png_err = |error| RenderError::Png {
-        path: path.to_path_buf(),
-        error,
-    };
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut wr = enc.write_header().map_err(png_err)?;
-    let data: Vec<u8> = px.iter().flatten().copied().collect();
-    wr.write_image_data(&data).map_err(png_err)
-}
+/// Why a picture was not written: the PNG file's error ([`PngError`]).
+pub type RenderError = PngError;
 
 /// Write a simple line plot (for training curves): `series` of y values over
 /// x = index, each in its colour, scaled to the joint range.

@@ -70,11 +70,8 @@ impl Default for MapOptions {
 /// classes, on distinct occupied candidate cells (unknown ones if too few).
 /// Targets go only on cells with at least [`MIN_VIEWPOINTS`] strong
 /// viewpoints: reachable cells within [`VIEW_RANGE`] that see at least
-/// [`VIEW_MIN_VISIBILITY`] of the detector's occlusion samples. (Counting
-/// every cell with a line of sight to the centre, as before, let a target
-/// sit on the face of a shelf seen only at grazing angles: on
-/// aws_small_warehouse the tv had 35 such cells but 4 from which it can be
-/// declared, and every method found it in at most 26% of episodes.)
+/// [`VIEW_MIN_VISIBILITY`] of the detector's occlusion samples (why: see
+/// [`super::placement`]).
 pub fn load_world(yaml: &Path, object_seed: u64) -> Result<World, MapError> {
     load_world_with(
         yaml,

@@ -1,7 +1,7 @@
 //! Object placement: the one rule by which objects are put on a map, used
 //! by the ROS map loader (seeded objects on a map without an objects file,
 //! [`world_with_seeded_objects`]) and by the floor-plan generator
-//! ([`crate::maps::generate`]).
+//! (`maps::generate`).
 //!
 //! [`place`] puts objects one at a time, in the order asked. For each it
 //! draws sites from a [`Sites`] until one qualifies: an object of a tracked
@@ -204,10 +204,11 @@ impl Sites for ShuffledCells {
 }
 
 /// The world of a resampled map with objects placed by `object_seed`: one
-/// instance of each of [`SEEDED_CLASSES`] on distinct occupied candidate
-/// cells (any candidate cells if fewer than 12 are occupied), targets only
-/// where they can be declared from (see the module docs and
-/// [`crate::maps::rosmap::load_world`]).
+/// instance of each of the office's targets (potted plant, laptop, teddy
+/// bear, tv; tv is the evaluation target) and eight distractors of
+/// untracked classes, on distinct occupied candidate cells (any candidate
+/// cells if fewer than 12 are occupied), targets only where they can be
+/// declared from (see the module docs and `rosmap::load_world`).
 pub fn world_with_seeded_objects(
     resampled: Resampled,
     object_seed: u64,

@@ -11,7 +11,7 @@
 //! (naming both lines), and unknown keys are ignored. `resolution` must be in
 //! [[`MIN_RESOLUTION`], [`MAX_RESOLUTION`]] m/pixel and each origin
 //! coordinate within ±[`MAX_ORIGIN`] m. (The loader reads at most
-//! [`crate::maps::rosmap::MAX_YAML_BYTES`] of YAML, from a regular file.)
+//! `rosmap::MAX_YAML_BYTES` of YAML, from a regular file.)
 
 use super::error::{err, MapError};
 use std::collections::HashMap;

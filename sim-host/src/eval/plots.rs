@@ -13,7 +13,7 @@
 
 use crate::eval::EvalResult;
 use crate::io::files::FileError;
-use crate::viz::render::{write_png, RenderError};
+use crate::io::png::{write_png, PngError};
 use crate::viz::text::{ensure_font, TextError, FAMILY};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -54,7 +54,7 @@ pub enum PlotError {
     },
     /// The PNG could not be written.
     #[error(transparent)]
-    Png(#[from] RenderError),
+    Png(#[from] PngError),
     /// The folder could not be made.
     #[error(transparent)]
     File(#[from] FileError),

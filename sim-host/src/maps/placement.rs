@@ -35,7 +35,7 @@ use super::error::{err, MapError};
 use super::resample::Resampled;
 use crate::world::{Object, World};
 use crate::HostGrid;
-use objsearch_core::perception::classes::coco_id;
+use objsearch_core::perception::classes::{coco, coco_id};
 use objsearch_core::util::rng::Rng;
 use objsearch_core::{Camera, CellState};
 use std::path::Path;
@@ -119,7 +119,7 @@ pub fn place<S: Sites>(
         grid: grid.clone(),
         objects: Vec::new(),
         training_targets: Vec::new(),
-        eval_target: 62,
+        eval_target: coco::EVAL_TARGET,
     };
     let range = VIEW_RANGE.min(Camera::default().max_range);
     let seen = |cell: usize| {
@@ -166,7 +166,7 @@ const SEEDED_CLASSES: [&str; 12] = [
 ];
 
 /// RNG stream of the seeded objects.
-const SEEDED_STREAM: u64 = 0x0b1e;
+const SEEDED_STREAM: u64 = objsearch_core::util::streams::OBJECT_PLACEMENT;
 
 /// A ROS map's sites: its cells in an order drawn as it goes (a partial
 /// Fisher–Yates shuffle on the seeded RNG), each drawn once.
@@ -263,7 +263,7 @@ pub fn world_with_seeded_objects(
         map_origin: origin,
         grid,
         objects,
-        training_targets: vec![58, 63, 77],
-        eval_target: 62,
+        training_targets: coco::TRAINING_TARGETS.to_vec(),
+        eval_target: coco::EVAL_TARGET,
     })
 }

@@ -11,7 +11,7 @@
 
 use crate::episode::Episode;
 // Re-exported for the callers that name it here (`eval::plots`).
-pub use crate::io::png::write_png;
+use crate::io::png::write_png;
 use crate::io::png::PngError;
 use objsearch_core::perception::observation::locate;
 use std::path::Path;

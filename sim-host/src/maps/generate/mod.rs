@@ -67,7 +67,7 @@ use objsearch_core::util::rng::Rng;
 use std::path::PathBuf;
 
 /// RNG stream of the generator (attempt `a` uses `GEN_STREAM + a`).
-const GEN_STREAM: u64 = 0x6e_f100_0000;
+const GEN_STREAM: u64 = objsearch_core::util::streams::FLOOR_PLAN;
 
 /// The plan of `seed` (deterministic): the first of [`ATTEMPTS`] attempts
 /// whose targets all fit.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Long fuzz run of one target (for the README figures): 10 M executions.
+# Long fuzz run of one target (for the figures in docs/results/fuzzing.md): 10 M executions.
 #   bash fuzz/run-long.sh <target> [executions] [max input bytes]
 # Output in fuzz/out/run/<target>/ (fuzzer_stats, queue, crashes).
 set -euo pipefail

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RWS, PCSS and BBUMS on every third-party map, 50 episodes each, seed 2024,
-# object seed 0, with the wall time per map (the README's "Real buildings"
-# and "Clusters at scale" tables). From the repository root:
+# object seed 0, with the wall time per map (docs/results/real-maps.md
+# and docs/results/clusters.md). From the repository root:
 #   bash results/all-maps.sh results/all-maps                       # default (rebuild)
 #   bash results/all-maps.sh results/all-maps-split --config config/split.toml  # the split refinement
 # Maps come from OBJSEARCH_MAPS / OBJSEARCH_MAPS_LARGE (default ../shared/...).

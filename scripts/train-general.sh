@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p objsearch-sim
 # Defaults reproduce the committed net; MAPS, MAX_SIDE, EPISODES, EVERY and
-# OUT override them for experiments (e.g. the larger run in the README).
+# OUT override them for experiments (e.g. the larger run in docs/guide/training.md).
 out=${OUT:-out/train/general-paper4}
 args=(train --general --maps "${MAPS:-200}" --map-seed 1000 --max-side "${MAX_SIDE:-64}" --episodes "${EPISODES:-5000}" --seed 1 --train-every "${EVERY:-8}" --out "$out" --weights "${WEIGHTS:-out/weights}")
 if [ "${RESUME:-0}" = 1 ] && [ -f "$out/checkpoint.json" ]; then

@@ -1,4 +1,4 @@
-//! Print example frames of the wire protocol (used in docs/protocol.md):
+//! Print example frames of the wire protocol (used in docs/design/protocol.md):
 //! `cargo run -p objsearch-core --example frames`.
 use objsearch_core::wire::*;
 

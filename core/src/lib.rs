@@ -25,7 +25,7 @@
 //!
 //! Determinism: all transcendental functions come from `libm`, no fused
 //! multiply-add is requested anywhere, and every loop runs in index order, so
-//! x86_64 and thumbv7em produce bit-identical results (see `README.md`).
+//! x86_64 and thumbv7em produce bit-identical results (see `docs/design/determinism.md`).
 #![no_std]
 // `unsafe` only in `dsp`, for one Arm DSP instruction behind a feature.
 #![deny(unsafe_code)]

@@ -1,5 +1,5 @@
 //! Criterion benchmarks: the full default eval is timed by the documented
-//! command in the README; here, one episode per method and world.
+//! command in the README (timings: `docs/results/eval.md`, "Speed"); here, one episode per method and world.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use objsearch_core::policy::Method;

@@ -1,5 +1,5 @@
 //! Work units of each cluster level's k-means on the ROS maps given (the
-//! "Clusters at scale" numbers in the README):
+//! "The level build's cost" numbers in `docs/results/clusters.md`):
 //! `cargo run --release -p objsearch-sim --example levels -- ../shared/maps-large/willow_full/willow-full.yaml`.
 //! Level 0 is built as a reset builds it; each finer level is then built
 //! ahead in pieces of 1 000 units, so a count is exact to 1 000.

@@ -50,7 +50,7 @@ pub struct BbumsWeights {
     /// world (seeds 2024 and 7) the same success rate within noise
     /// (office 0.93 vs 0.945, apartment 0.99 vs 0.985) and a third / a
     /// fifth fewer actions on joint episodes (office 105 vs 159, apartment
-    /// 175–198 vs 221–240). See the README's "BBUMS, two readings".
+    /// 175–198 vs 221–240). See `docs/results/bbums-readings.md`.
     pub normalisation: Normalisation,
 }
 

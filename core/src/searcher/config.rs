@@ -50,7 +50,7 @@ pub struct BorderConfig {
     /// lifts PCSS on aws_bookstore and tb3_house at object seed 0 from 0.00
     /// to about 0.9 and 0.5 (800 episodes, seeds 2024 and 7), but loses
     /// about 20 points on nav2_depot and 10 on aws_bookstore at object
-    /// seed 1 (README, "Real buildings"; `results/pocket/`).
+    /// seed 1 (`docs/results/border-viewpoints.md`; `results/pocket/`).
     pub goals: u8,
     /// Nearest a viewpoint may be to the cell it looks at, metres. Default
     /// 0.9 m: closer, an object 0.4–1.2 m high can be above or below the
@@ -58,7 +58,7 @@ pub struct BorderConfig {
     pub min_range: f32,
     /// Farthest a viewpoint may be from the cell it looks at, metres.
     /// Default 2.1 m: well inside the 3 m within which the detector's
-    /// evidence can reach τ (README, "Real buildings").
+    /// evidence can reach τ (`docs/results/real-maps.md`).
     pub max_range: f32,
     /// Gate: border viewpoints only from this cluster refinement level on
     /// ([`Clusters::level`]); 0 allows them from the start. Level 0's

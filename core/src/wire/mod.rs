@@ -1,5 +1,5 @@
 //! The serial wire protocol between the robot's perception computer (or the
-//! simulator) and the MCU running the search. See `docs/protocol.md` for the
+//! simulator) and the MCU running the search. See `docs/design/protocol.md` for the
 //! byte-level description and examples.
 //!
 //! **Frames.** `COBS(postcard(message) ‖ crc32(postcard(message)))` followed
@@ -361,7 +361,7 @@ mod tests {
 
     #[test]
     fn wire_codes_are_fixed_and_round_trip() {
-        // The codes of docs/protocol.md, whatever the order of the lists.
+        // The codes of docs/design/protocol.md, whatever the order of the lists.
         assert_eq!(primitive_code(Primitive::MoveForward), 0);
         assert_eq!(primitive_code(Primitive::TurnLeft), 1);
         assert_eq!(primitive_code(Primitive::TurnRight), 2);

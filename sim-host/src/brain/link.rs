@@ -1,4 +1,4 @@
-//! The host side of the wire protocol (`docs/protocol.md`): [`LinkBrain`],
+//! The host side of the wire protocol (`docs/design/protocol.md`): [`LinkBrain`],
 //! one request and one reply over any byte link ([`Wire`]), resending on
 //! link errors and timeouts; the map as the protocol's 2-bit cells.
 

@@ -1,6 +1,6 @@
 //! Who decides: one [`Brain`] trait for the core in-process ([`Native`]),
 //! and the firmware of a [`Board`] behind the wire protocol
-//! (`docs/protocol.md`), either linked in-process over a simulated serial
+//! (`docs/design/protocol.md`), either linked in-process over a simulated serial
 //! link ([`InProcess`], optionally with faults) or running in QEMU (the
 //! board's machine: `netduinoplus2` or `mps2-an500`) over a loopback TCP
 //! serial port ([`Qemu`]). An episode (`crate::episode`) runs any of them the same

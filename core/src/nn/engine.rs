@@ -1,8 +1,16 @@
-//! The int8 inference engine for the Q-network of [`crate::nn::arch`].
+//! The int8 inference engine for the Q-network of [`crate::nn::arch`]:
+//! the validated network ([`Int8Net`]), its input as rows ([`InputRows`],
+//! [`Planes`]), the [`crate::nn::QNetwork`] adapter ([`Int8Q`]), and the
+//! forward pass in place over one half-resolution buffer, which runs the
+//! layers of `nn::layers` at the outputs a decision needs (`nn::demand`).
+//! Its integers are defined by the plain reference pass
+//! ([`Int8Net::forward_reference`], `nn::reference`).
 
 use crate::nn::arch::*;
-use crate::nn::format::{le_i32, parse, LayerRecord, TrainedFor, WeightsError, WeightsRecord};
-use crate::nn::kernels::{dot3x2, dot3x3, pack, word_at, words_mut};
+use crate::nn::demand::Demand;
+use crate::nn::format::{le_i32, parse, TrainedFor, WeightsError, WeightsRecord};
+use crate::nn::kernels::words_mut;
+use crate::nn::layers::{conv_in_place, Layer0};
 
 /// Why a forward pass could not run.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -131,20 +139,24 @@ impl<'a> Int8Net<'a> {
         self.run(input, width, height, scratch, Some(cells), q)
     }
 
-    /// The forward pass, in place over one half-resolution buffer.
+    /// The forward pass, in place over one half-resolution buffer `T`.
     ///
-    /// 1. Layer 0 and the 2×2 max-pool, two full-resolution rows at a time
-    ///    from a ring of three input rows held as lane words (each input
-    ///    row is read and split once; the ring lives where the dilation
-    ///    ring will): the pooled 8 channels go to the half-resolution buffer
-    ///    `T` (12 bytes per pixel), and layer 0's output at the requested
-    ///    cells is kept for the head's concat.
-    /// 2. Layers 1–5 in place in `T`, row by row: before output row `r`
-    ///    overwrites input row `r`, the input row is saved in a ring of
-    ///    `d + 1` rows, where output rows `r + 1 … r + d` find it (a 3×3
-    ///    tap at dilation `d` reads input rows `r − d`, `r`, `r + d`; row `r
-    ///    + d` is still unwritten).
-    /// 3. The 1×1 head at each cell.
+    /// 1. Layer 0 and the 2×2 max-pool ([`Int8Net::layer0_pooled`]), two
+    ///    full-resolution rows at a time from a ring of three input rows
+    ///    held as lane words (each input row is read and split once; the
+    ///    ring lives where the dilation ring will): the pooled 8 channels
+    ///    go to `T` (12 bytes per pixel), and layer 0's output at the
+    ///    requested cells is kept for the head's concat.
+    /// 2. Layers 1–5 in place in `T`, row by row ([`conv_in_place`]):
+    ///    before output row `r` overwrites input row `r`, the input row is
+    ///    saved in a ring of `d + 1` rows, where output rows `r + 1 … r + d`
+    ///    find it (a 3×3 tap at dilation `d` reads input rows `r − d`, `r`,
+    ///    `r + d`; row `r + d` is still unwritten).
+    /// 3. The 1×1 head at each cell ([`Int8Net::head`]).
+    ///
+    /// Every layer computes only the outputs the head at `cells` depends on
+    /// ([`Demand`]); skipped outputs are never read, so the Q values are
+    /// unchanged.
     fn run<I: InputRows + ?Sized>(
         &self,
         input: &I,
@@ -155,69 +167,47 @@ impl<'a> Int8Net<'a> {
         q: &mut [i32],
     ) -> Result<(), EngineError> {
         let cin = self.variant.channels();
-        if width == 0 || height == 0 {
-            return Err(EngineError::EmptyGrid);
+        let ncells = check_buffers(cin, (width, height), scratch.len(), cells, q.len())?;
+        let shape = Shape::new(width, height);
+        let mut demand = Demand::ALL;
+        if let Some(cells) = cells {
+            demand.restrict(cells, width, (shape.we, shape.he));
         }
-        let n = width * height;
-        let ncells = cells.map_or(n, |c| c.len());
-        if q.len() < ncells || cells.is_some_and(|c| c.iter().any(|&c| c as usize >= n)) {
-            return Err(EngineError::BadBuffer);
+        let mut s = Scratch::split(scratch, cin, shape, ncells);
+        self.layer0_pooled(input, shape, cells, &demand, &mut s);
+        let (ring, t, hs, l) = (s.shared, s.t, (shape.hh, shape.hw), &self.rec.layers);
+        let need = |k: usize| demand.layer(k);
+        conv_in_place::<{ C0 / 4 }, { 6 * C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
+        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
+        for (i, out) in q.iter_mut().enumerate().take(ncells) {
+            let cell = cells.map_or(i, |c| c[i] as usize);
+            let (r, c) = (cell / width, cell % width);
+            let at5 = ((r / 2) * shape.hw + c / 2) * CM;
+            *out = self.head(&s.l0_at[i * C0..(i + 1) * C0], &t[at5..at5 + CM]);
         }
-        if scratch.len() < scratch_len(cin, width, height, ncells) {
-            return Err(EngineError::ScratchTooSmall);
-        }
-        let cell_at = |i: usize| cells.map_or(i, |c| c[i] as usize);
-        let (we, he) = canvas(width, height);
-        let (hw, hh) = (we / 2, he / 2);
-        let half = hw * hh;
-        let l = &self.rec.layers;
-        // Which outputs each layer must produce for the head at `cells`
-        // (all of them for a dense map or a grid beyond the masks): layer 5
-        // at the cells' half-res pixels, each earlier layer at the taps of
-        // the next one's, the pool at the pixels layer 1 reads, layer 0
-        // under those and at the cells themselves. Skipped outputs are
-        // never read, so the Q values are unchanged.
-        let mut masks = [HalfMask::EMPTY; 6];
-        let mut pooled = HalfMask::EMPTY;
-        let mut m0 = FullMask::EMPTY;
-        let sparse = match cells {
-            Some(cells) if we <= 64 && he <= 64 => {
-                for &cell in cells {
-                    let (r, c) = (cell as usize / width, cell as usize % width);
-                    masks[5].set(r / 2, c / 2);
-                }
-                for k in (1..5).rev() {
-                    masks[k] = masks[k + 1].dilate(hh, hw, DILATIONS[k]);
-                }
-                pooled = masks[1].dilate(hh, hw, DILATIONS[0]);
-                for r in 0..hh {
-                    // Each pooled pixel c covers canvas columns 2c and 2c + 1.
-                    let mut bits = pooled.0[r];
-                    let mut wide = 0u64;
-                    while bits != 0 {
-                        let c = bits.trailing_zeros();
-                        bits &= bits - 1;
-                        wide |= 3 << (2 * c);
-                    }
-                    m0.0[2 * r] |= wide;
-                    m0.0[2 * r + 1] |= wide;
-                }
-                for &cell in cells {
-                    let (r, c) = (cell as usize / width, cell as usize % width);
-                    m0.set(r, c);
-                }
-                true
-            }
-            _ => false,
-        };
-        let need = |k: usize| sparse.then_some(&masks[k]);
-        // Scratch: T, then the region that is layer 0's (input row, split
-        // rows, flags, two output rows) and afterwards the dilation ring's,
-        // then layer 0 at the cells.
-        let (t, rest) = scratch.split_at_mut(CM * half);
-        let (shared, rest) = rest.split_at_mut(shared_len(cin, width, height));
-        let l0_at = &mut rest[..C0 * ncells];
-        let layer0 = Layer0::new(&l[0], cin);
+        Ok(())
+    }
+
+    /// Step 1 of [`Int8Net::run`]: layer 0 and the 2×2 max-pool into `T`,
+    /// and layer 0 at the cells, reading each input row once into the
+    /// shared region (the input row, a ring of four split-row slots, their
+    /// flags, two output rows).
+    fn layer0_pooled<I: InputRows + ?Sized>(
+        &self,
+        input: &I,
+        shape: Shape,
+        cells: Option<&[u16]>,
+        demand: &Demand,
+        s: &mut Scratch<'_>,
+    ) {
+        let (shared, t, l0_at) = (&mut *s.shared, &mut *s.t, &mut *s.l0_at);
+        let cin = self.variant.channels();
+        let Shape { width, height, .. } = shape;
+        let we = shape.we;
+        let layer0 = Layer0::new(&self.rec.layers[0], cin);
         let lanes = layer0.lanes();
         let px = width + 3;
         let (raw, rest) = shared.split_at_mut(width * cin);
@@ -230,7 +220,7 @@ impl<'a> Int8Net<'a> {
         flags.iter_mut().for_each(|x| *x = 0);
         let rw = px * lanes;
         let mut produced = 0;
-        for r in 0..hh {
+        for r in 0..shape.hh {
             for dy in 0..2 {
                 let y = 2 * r + dy;
                 // Input rows y − 1 … y + 1 (those on the grid), slot y mod 3.
@@ -250,55 +240,11 @@ impl<'a> Int8Net<'a> {
                 let rows = s.map(|s| &split[s * rw..(s + 1) * rw]);
                 let fl = s.map(|s| &flags[s * px..(s + 1) * px]);
                 let out = &mut l0rows[dy * we * C0..(dy + 1) * we * C0];
-                layer0.row(rows, fl, we, |x| !sparse || m0.get(y, x), out);
+                layer0.row(rows, fl, we, |x| demand.layer0(y, x), out);
             }
-            for c in 0..hw {
-                if sparse && !pooled.get(r, c) {
-                    continue;
-                }
-                let p = |dy: usize, dx: usize| (dy * we + 2 * c + dx) * C0;
-                let (p00, p01, p10, p11) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
-                let o = (r * hw + c) * CM;
-                for ch in 0..C0 {
-                    let a = l0rows[p00 + ch].max(l0rows[p01 + ch]);
-                    t[o + ch] = a.max(l0rows[p10 + ch]).max(l0rows[p11 + ch]);
-                }
-            }
-            // Layer 0 at the cells of rows 2r and 2r + 1.
-            let mut keep = |i: usize, cell: usize| {
-                let (cr, cc) = (cell / width, cell % width);
-                let at = ((cr - 2 * r) * we + cc) * C0;
-                l0_at[i * C0..(i + 1) * C0].copy_from_slice(&l0rows[at..at + C0]);
-            };
-            match cells {
-                None => {
-                    for cell in (2 * r * width)..((2 * r + 2).min(height) * width) {
-                        keep(cell, cell);
-                    }
-                }
-                Some(cs) => {
-                    for (i, &cell) in cs.iter().enumerate() {
-                        if cell as usize / width / 2 == r {
-                            keep(i, cell as usize);
-                        }
-                    }
-                }
-            }
+            pool_rows(l0rows, t, r, shape, demand);
+            keep_cells(l0rows, l0_at, r, shape, cells);
         }
-        let ring = shared;
-        let hs = (hh, hw);
-        conv_in_place::<{ C0 / 4 }, { 6 * C0 / 4 }>(t, ring, hs, &l[1], DILATIONS[0], need(1));
-        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[2], DILATIONS[1], need(2));
-        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[3], DILATIONS[2], need(3));
-        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[4], DILATIONS[3], need(4));
-        conv_in_place::<{ CM / 4 }, { 6 * CM / 4 }>(t, ring, hs, &l[5], DILATIONS[4], need(5));
-        for (i, out) in q.iter_mut().enumerate().take(ncells) {
-            let cell = cell_at(i);
-            let (r, c) = (cell / width, cell % width);
-            let at5 = ((r / 2) * hw + c / 2) * CM;
-            *out = self.head(&l0_at[i * C0..(i + 1) * C0], &t[at5..at5 + CM]);
-        }
-        Ok(())
     }
 
     /// Layers 6–7 at one cell: a 1×1 conv over [layer 0 (8), upsampled
@@ -320,78 +266,124 @@ impl<'a> Int8Net<'a> {
         }
         acc7
     }
+}
 
-    /// The reference forward pass: the architecture's loops written out
-    /// plainly, one multiply-accumulate at a time, over whole planes
-    /// (scratch: [`reference_scratch_len`]). [`Int8Net::forward`] computes
-    /// the same integers faster and in place; a test holds them equal.
-    pub fn forward_reference(
-        &self,
-        input: &[u8],
-        width: usize,
-        height: usize,
-        scratch: &mut [i8],
-        q: &mut [i32],
-    ) -> Result<(), EngineError> {
-        let cin = self.variant.channels();
-        Planes::new(input, width, height, cin)?;
-        if scratch.len() < reference_scratch_len(width, height) {
-            return Err(EngineError::ScratchTooSmall);
-        }
-        if q.len() < width * height {
-            return Err(EngineError::BadBuffer);
-        }
+/// Check [`Int8Net::run`]'s buffers for a `width × height` grid (`wh`)
+/// and `C_in = cin`: the cells on the grid, `q` and the scratch long
+/// enough. Returns the number of outputs (the cells, or every grid cell).
+fn check_buffers(
+    cin: usize,
+    (width, height): (usize, usize),
+    scratch: usize,
+    cells: Option<&[u16]>,
+    q: usize,
+) -> Result<usize, EngineError> {
+    if width == 0 || height == 0 {
+        return Err(EngineError::EmptyGrid);
+    }
+    let n = width * height;
+    let ncells = cells.map_or(n, |c| c.len());
+    if q < ncells || cells.is_some_and(|c| c.iter().any(|&c| c as usize >= n)) {
+        return Err(EngineError::BadBuffer);
+    }
+    if scratch < scratch_len(cin, width, height, ncells) {
+        return Err(EngineError::ScratchTooSmall);
+    }
+    Ok(ncells)
+}
+
+/// The sizes of a forward pass: the grid `width × height`, the even canvas
+/// `we × he` layer 0 writes, and the half-resolution `hw × hh` of layers
+/// 1–5.
+#[derive(Clone, Copy)]
+struct Shape {
+    width: usize,
+    height: usize,
+    we: usize,
+    he: usize,
+    hw: usize,
+    hh: usize,
+}
+
+impl Shape {
+    fn new(width: usize, height: usize) -> Self {
         let (we, he) = canvas(width, height);
-        let full = we * he;
-        let (hw, hh) = (we / 2, he / 2);
-        let half = hw * hh;
-        let (a0, rest) = scratch.split_at_mut(C0 * full);
-        let (ha, rest) = rest.split_at_mut(CM * half);
-        let hb = &mut rest[..CM * half];
-        let l = &self.rec.layers;
-        conv3x3_reference(input, cin, (height, width), (he, we), &l[0], 1, a0);
-        // 2x2 max-pool into ha (first C0 planes).
+        Shape {
+            width,
+            height,
+            we,
+            he,
+            hw: we / 2,
+            hh: he / 2,
+        }
+    }
+}
+
+/// The scratch of [`Int8Net::run`], in order: `T`, then the region that is
+/// layer 0's (input row, split rows, flags, two output rows) and
+/// afterwards the dilation ring's, then layer 0 at the cells.
+struct Scratch<'s> {
+    /// The half-resolution activations, `CM` bytes per pixel.
+    t: &'s mut [i8],
+    /// Layer 0's buffers, then the dilation ring.
+    shared: &'s mut [i8],
+    /// Layer 0 at the cells, `C0` bytes per cell.
+    l0_at: &'s mut [i8],
+}
+
+impl<'s> Scratch<'s> {
+    /// Split `scratch` (at least [`scratch_len`] bytes) for `ncells`
+    /// outputs.
+    fn split(scratch: &'s mut [i8], cin: usize, shape: Shape, ncells: usize) -> Self {
+        let (t, rest) = scratch.split_at_mut(CM * shape.hw * shape.hh);
+        let (shared, rest) = rest.split_at_mut(shared_len(cin, shape.width, shape.height));
+        let l0_at = &mut rest[..C0 * ncells];
+        Scratch { t, shared, l0_at }
+    }
+}
+
+/// The 2×2 max-pool of layer 0's two canvas rows `l0rows` (rows `2r` and
+/// `2r + 1`) into row `r` of `T`, at the pooled pixels `demand` asks for.
+fn pool_rows(l0rows: &[i8], t: &mut [i8], r: usize, shape: Shape, demand: &Demand) {
+    let (we, hw) = (shape.we, shape.hw);
+    for c in 0..hw {
+        if !demand.pooled(r, c) {
+            continue;
+        }
+        let p = |dy: usize, dx: usize| (dy * we + 2 * c + dx) * C0;
+        let (p00, p01, p10, p11) = (p(0, 0), p(0, 1), p(1, 0), p(1, 1));
+        let o = (r * hw + c) * CM;
         for ch in 0..C0 {
-            for r in 0..hh {
-                for c in 0..hw {
-                    let p = |dr: usize, dc: usize| a0[ch * full + (2 * r + dr) * we + 2 * c + dc];
-                    ha[ch * half + r * hw + c] = p(0, 0).max(p(0, 1)).max(p(1, 0)).max(p(1, 1));
+            let a = l0rows[p00 + ch].max(l0rows[p01 + ch]);
+            t[o + ch] = a.max(l0rows[p10 + ch]).max(l0rows[p11 + ch]);
+        }
+    }
+}
+
+/// Keep layer 0's output at the cells of canvas rows `2r` and `2r + 1`
+/// (`l0rows`) in `l0_at`: output `i` at `C0 · i` (the cells, or every grid
+/// cell when `cells` is `None`).
+fn keep_cells(l0rows: &[i8], l0_at: &mut [i8], r: usize, shape: Shape, cells: Option<&[u16]>) {
+    let Shape { width, height, .. } = shape;
+    let we = shape.we;
+    let mut keep = |i: usize, cell: usize| {
+        let (cr, cc) = (cell / width, cell % width);
+        let at = ((cr - 2 * r) * we + cc) * C0;
+        l0_at[i * C0..(i + 1) * C0].copy_from_slice(&l0rows[at..at + C0]);
+    };
+    match cells {
+        None => {
+            for cell in (2 * r * width)..((2 * r + 2).min(height) * width) {
+                keep(cell, cell);
+            }
+        }
+        Some(cs) => {
+            for (i, &cell) in cs.iter().enumerate() {
+                if cell as usize / width / 2 == r {
+                    keep(i, cell as usize);
                 }
             }
         }
-        conv3x3_reference(ha, C0, (hh, hw), (hh, hw), &l[1], DILATIONS[0], hb);
-        conv3x3_reference(hb, CM, (hh, hw), (hh, hw), &l[2], DILATIONS[1], ha);
-        conv3x3_reference(ha, CM, (hh, hw), (hh, hw), &l[3], DILATIONS[2], hb);
-        conv3x3_reference(hb, CM, (hh, hw), (hh, hw), &l[4], DILATIONS[3], ha);
-        conv3x3_reference(ha, CM, (hh, hw), (hh, hw), &l[5], DILATIONS[4], hb);
-        // Head: 1x1 over [a0 (8), upsampled hb (12)], then 1x1 to Q.
-        let (l6, l7) = (&l[6], &l[7]);
-        let mut f = [0i8; C0 + CM];
-        let mut h1 = [0i8; CH];
-        for r in 0..height {
-            for c in 0..width {
-                for ch in 0..C0 {
-                    f[ch] = a0[ch * full + r * we + c];
-                }
-                for ch in 0..CM {
-                    f[C0 + ch] = hb[ch * half + (r / 2) * hw + c / 2];
-                }
-                for (o, h) in h1.iter_mut().enumerate() {
-                    let mut acc = le_i32(l6.bias, o);
-                    let w = &l6.weights[o * (C0 + CM)..(o + 1) * (C0 + CM)];
-                    for (wi, xi) in w.iter().zip(f.iter()) {
-                        acc += (*wi as i8) as i32 * *xi as i32;
-                    }
-                    *h = requantize(acc, le_i32(l6.multiplier, o), l6.shift[o], 0, 127);
-                }
-                let mut acc = le_i32(l7.bias, 0);
-                for (wi, xi) in l7.weights.iter().zip(h1.iter()) {
-                    acc += (*wi as i8) as i32 * *xi as i32;
-                }
-                q[r * width + c] = acc;
-            }
-        }
-        Ok(())
     }
 }
 
@@ -450,453 +442,6 @@ impl InputRows for Planes<'_> {
         {
             for (ch, b) in px.iter_mut().enumerate() {
                 *b = self.data[ch * n + base + x] as i8;
-            }
-        }
-    }
-}
-
-/// A bit per pixel of a layer's output, one word per row (bit `c` of
-/// word `r`): `B` columns (the word's bits) and `R` rows at most; larger
-/// grids run densely.
-#[derive(Clone, Copy)]
-struct Mask<T, const R: usize>([T; R]);
-
-/// Half-resolution layers: up to 32 × 32 pixels (a 64 × 64 grid).
-type HalfMask = Mask<u32, 32>;
-/// Layer 0 on the canvas: up to 64 × 64 pixels.
-type FullMask = Mask<u64, 64>;
-
-impl HalfMask {
-    const EMPTY: Self = Mask([0; 32]);
-
-    #[inline]
-    fn get(&self, r: usize, c: usize) -> bool {
-        self.0.get(r).is_some_and(|w| c < 32 && w & (1 << c) != 0)
-    }
-
-    fn set(&mut self, r: usize, c: usize) {
-        if let (Some(w), true) = (self.0.get_mut(r), c < 32) {
-            *w |= 1 << c;
-        }
-    }
-
-    /// The pixels a 3×3 convolution with dilation `d` (below 32) reads to
-    /// produce the pixels of `self` on an `h × w` layer: each row's bits and
-    /// their shifts by `±d` columns, at rows `r − d`, `r`, `r + d`.
-    fn dilate(&self, h: usize, w: usize, d: usize) -> Self {
-        let cols = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
-        let mut out = Self::EMPTY;
-        for r in 0..h.min(32) {
-            let x = self.0[r];
-            if x == 0 {
-                continue;
-            }
-            let s = (x | x << d | x >> d) & cols;
-            for rr in [r.checked_sub(d), Some(r), Some(r + d)]
-                .into_iter()
-                .flatten()
-            {
-                if rr < h.min(32) {
-                    out.0[rr] |= s;
-                }
-            }
-        }
-        out
-    }
-}
-
-impl FullMask {
-    const EMPTY: Self = Mask([0; 64]);
-
-    #[inline]
-    fn get(&self, r: usize, c: usize) -> bool {
-        self.0.get(r).is_some_and(|w| c < 64 && w & (1 << c) != 0)
-    }
-
-    fn set(&mut self, r: usize, c: usize) {
-        if let (Some(w), true) = (self.0.get_mut(r), c < 64) {
-            *w |= 1 << c;
-        }
-    }
-}
-
-/// Bias, requantisation multiplier and shift per output channel.
-///
-/// Every shift of the committed networks is at least 33, and then
-/// `(acc · m + 2^(s−1)) >> s` equals `(hi + 2^(s−33)) >> (s − 32)` with `hi
-/// = (acc · m) >> 32` (the product's high word, one `SMULL`): the low word
-/// and the rounding bit below it cannot carry into the quotient. A layer
-/// with a smaller shift takes [`requantize`] itself.
-struct Requant {
-    cout: usize,
-    bias: [i32; CM],
-    mult: [i32; CM],
-    shift: [u8; CM],
-    /// `2^(s−33)` and `s − 32` per output, for the high-word form.
-    add: [i32; CM],
-    sh: [u32; CM],
-    /// Every shift is at least 33.
-    fast: bool,
-}
-
-impl Requant {
-    fn new(l: &LayerRecord<'_>) -> Self {
-        let cout = (l.cout as usize).min(CM);
-        let mut r = Requant {
-            cout,
-            bias: [0; CM],
-            mult: [0; CM],
-            shift: [0; CM],
-            add: [0; CM],
-            sh: [0; CM],
-            fast: true,
-        };
-        for o in 0..cout {
-            r.bias[o] = le_i32(l.bias, o);
-            r.mult[o] = le_i32(l.multiplier, o);
-            let s = l.shift[o];
-            r.shift[o] = s;
-            if (33..=62).contains(&s) {
-                r.add[o] = 1 << (s - 33);
-                r.sh[o] = s as u32 - 32;
-            } else {
-                r.fast = false;
-            }
-        }
-        r
-    }
-
-    #[inline(always)]
-    fn out(&self, o: usize, acc: i32) -> i8 {
-        if self.fast {
-            let hi = ((acc as i64 * self.mult[o] as i64) >> 32) as i32;
-            ((hi + self.add[o]) >> self.sh[o]).clamp(0, 127) as i8
-        } else {
-            requantize(acc, self.mult[o], self.shift[o], 0, 127)
-        }
-    }
-}
-
-/// Lane word of channels `(lo, hi)` of tap `t` of output `o` of a 3×3 layer
-/// with `cin` inputs (channels at or past `cin` read as zero weights).
-fn lane_weight(l: &LayerRecord<'_>, cin: usize, o: usize, t: usize, lo: usize, hi: usize) -> u32 {
-    let wt = |ci: usize| -> i16 {
-        if ci < cin {
-            l.weights[(o * cin + ci) * 9 + t] as i8 as i16
-        } else {
-            0
-        }
-    };
-    pack(wt(lo), wt(hi))
-}
-
-/// Most lane words of a layer-0 column (five channels: three pairs per tap).
-const L0_WORDS: usize = 27;
-
-/// Layer 0's weights, packed for [`dot3x3`] / [`dot3x2`]: the column of a
-/// pixel is, per tap, for 4 input channels one input word split into two
-/// lane words (bytes 0, 2 and 1, 3, as in [`conv_in_place`]), for 5
-/// channels three i16 channel pairs; outputs 0–2 and 3–5 are triples,
-/// 6–7 a pair, each interleaved by groups of three column words.
-struct Layer0 {
-    cin: usize,
-    w: [u32; C0 * L0_WORDS],
-    rq: Requant,
-    /// Each output's value over an all-zero neighbourhood (its bias).
-    at_bias: [i8; CM],
-}
-
-impl Layer0 {
-    fn new(l: &LayerRecord<'_>, cin: usize) -> Self {
-        let rq = Requant::new(l);
-        let words = if cin == 4 { 18 } else { 27 };
-        let g = words / 3;
-        let mut w = [0u32; C0 * L0_WORDS];
-        for o in 0..C0.min(rq.cout) {
-            for cw in 0..words {
-                let word = if cin == 4 {
-                    let (t, hi) = (cw / 2, cw % 2);
-                    lane_weight(l, cin, o, t, hi, 2 + hi)
-                } else {
-                    let (t, p) = (cw / 3, cw % 3);
-                    lane_weight(l, cin, o, t, 2 * p, 2 * p + 1)
-                };
-                // Triples at 0 and 9G, the pair at 18G.
-                let (base, k, per) = if o < 6 {
-                    ((o / 3) * 9 * g, o % 3, 9)
-                } else {
-                    (18 * g, o - 6, 6)
-                };
-                w[base + per * (cw / 3) + 3 * k + cw % 3] = word;
-            }
-        }
-        let mut at_bias = [0i8; CM];
-        for (o, a) in at_bias.iter_mut().enumerate().take(rq.cout) {
-            *a = rq.out(o, rq.bias[o]);
-        }
-        Layer0 {
-            cin,
-            w,
-            rq,
-            at_bias,
-        }
-    }
-
-    /// Lane words per input pixel: one input word split into two for 4
-    /// channels, three channel pairs for 5.
-    fn lanes(&self) -> usize {
-        if self.cin == 4 {
-            2
-        } else {
-            3
-        }
-    }
-
-    /// Input row `raw` (pixel-major bytes, `iw` pixels) as lane words:
-    /// pixel `x` at words `(x + 1)·L … (x + 2)·L` of `split` (`L =`
-    /// [`Layer0::lanes`]), and `flags[x + 1]` nonzero if any of its bytes is.
-    /// The padding pixels (`0` and past `iw`) are left as they are (zero).
-    fn split_row(&self, raw: &[i8], iw: usize, split: &mut [u32], flags: &mut [i8]) {
-        const LO: u32 = 0x00FF_00FF;
-        if self.cin == 4 {
-            for x in 0..iw {
-                let v = word_at(raw, 4 * x);
-                split[2 * x + 2] = v & LO;
-                split[2 * x + 3] = (v >> 8) & LO;
-                flags[x + 1] = (v != 0) as i8;
-            }
-        } else {
-            let cin = self.cin;
-            for x in 0..iw {
-                let b = |ci: usize| {
-                    if ci < cin {
-                        raw[x * cin + ci] as u8 as i16
-                    } else {
-                        0
-                    }
-                };
-                let (a, c, e) = (pack(b(0), b(1)), pack(b(2), b(3)), pack(b(4), b(5)));
-                split[3 * x + 3] = a;
-                split[3 * x + 4] = c;
-                split[3 * x + 5] = e;
-                flags[x + 1] = (a | c | e != 0) as i8;
-            }
-        }
-    }
-
-    /// One output row of layer 0 (3×3, dilation 1, zero padding, ReLU):
-    /// `rows` are the input rows above, at and below as lane words
-    /// ([`Layer0::split_row`]; an all-zero row off the grid) with their
-    /// flags, `ow` the canvas width; outputs for which `need(x)` is false are
-    /// skipped. `out`: `ow · C0` bytes.
-    ///
-    /// Output pixel `x` reads lane words `x·L … (x + 3)·L` of each row, so
-    /// its column is three copies; the outputs are dot products of that
-    /// column with their weight pairs, three at a time ([`dot3x3`]), and a
-    /// neighbourhood of zeros (free space away from walls and candidates)
-    /// is its bias. Integer sums do not depend on order, so the outputs
-    /// equal the reference's.
-    fn row(
-        &self,
-        rows: [&[u32]; 3],
-        flags: [&[i8]; 3],
-        ow: usize,
-        need: impl Fn(usize) -> bool,
-        out: &mut [i8],
-    ) {
-        if self.cin == 4 {
-            self.row_g::<2, 6>(rows, flags, ow, need, out)
-        } else {
-            self.row_g::<3, 9>(rows, flags, ow, need, out)
-        }
-    }
-
-    fn row_g<const L: usize, const G: usize>(
-        &self,
-        rows: [&[u32]; 3],
-        flags: [&[i8]; 3],
-        ow: usize,
-        need: impl Fn(usize) -> bool,
-        out: &mut [i8],
-    ) {
-        const { assert!(G == 3 * L) };
-        let rq = &self.rq;
-        let mut col = [0u32; L0_WORDS];
-        let (w0, rest) = self.w.split_at(9 * G);
-        let (w1, w2) = rest.split_at(9 * G);
-        let [f0, f1, f2] = flags;
-        let v = |p: usize| f0[p] | f1[p] | f2[p];
-        let (mut va, mut vb) = (v(0), v(1));
-        for c in 0..ow {
-            let vc = v(c + 2);
-            let any = va | vb | vc;
-            (va, vb) = (vb, vc);
-            if !need(c) {
-                continue;
-            }
-            let px = c * C0;
-            let o = &mut out[px..px + C0];
-            if any == 0 {
-                o.copy_from_slice(&self.at_bias[..C0]);
-                continue;
-            }
-            for (ky, row) in rows.iter().enumerate() {
-                col[ky * G..(ky + 1) * G].copy_from_slice(&row[c * L..c * L + G]);
-            }
-            let b = &rq.bias;
-            let [a0, a1, a2] = dot3x3::<G>(&col, w0, [b[0], b[1], b[2]]);
-            let [a3, a4, a5] = dot3x3::<G>(&col, w1, [b[3], b[4], b[5]]);
-            let [a6, a7] = dot3x2::<G>(&col, w2, [b[6], b[7]]);
-            for (k, a) in [a0, a1, a2, a3, a4, a5, a6, a7].into_iter().enumerate() {
-                o[k] = rq.out(k, a);
-            }
-        }
-    }
-}
-
-/// A 3×3 convolution with zero padding, dilation `d`, ReLU and
-/// requantisation, in place over the half-resolution buffer `t` (`CM`
-/// bytes per pixel, of which the input uses the first `4·Q`), with `ring`
-/// ([`ring_rows`] rows) holding the input rows already overwritten. Layers
-/// 1–5 (`G = 6·Q` groups of three column words). Outputs not in `need` are
-/// skipped (they keep the input's bytes, which no later layer reads).
-///
-/// Activations are ReLU outputs in `[0, 127]`, so a word's four bytes split
-/// into two words of 16-bit lanes by masking: bytes 0 and 2 (`x &
-/// 0x00FF00FF`) and bytes 1 and 3 (`(x >> 8) & 0x00FF00FF`). A pixel's
-/// column is its nine taps' `2·Q` lane words (zeros for a tap off the
-/// grid), and the weights are packed in the same lane order, three outputs
-/// interleaved by groups of three words; each triple of outputs is one
-/// unrolled kernel call ([`dot3x3`]).
-fn conv_in_place<const Q: usize, const G: usize>(
-    t: &mut [i8],
-    ring: &mut [i8],
-    (hh, hw): (usize, usize),
-    l: &LayerRecord<'_>,
-    d: usize,
-    need: Option<&HalfMask>,
-) {
-    const LO: u32 = 0x00FF_00FF;
-    const { assert!(G == 6 * Q && CM.is_multiple_of(3)) };
-    let cin = 4 * Q;
-    let rq = Requant::new(l);
-    let cout = rq.cout;
-    // wp[(o / 3) · 9G + 9g + 3(o % 3) + j] pairs with column word 3g + j,
-    // which is lane word (3g + j) mod 2Q of tap (3g + j) / 2Q.
-    let mut wp = [0u32; CM * 54];
-    for (o, wo) in l.weights.chunks_exact(cin * 9).enumerate().take(cout) {
-        let base = (o / 3) * 9 * G + 3 * (o % 3);
-        let (mut g, mut j) = (0, 0);
-        for tap in 0..9 {
-            for ch in (0..cin).step_by(4) {
-                for hi in 0..2 {
-                    let w = |c: usize| wo[(ch + hi + c) * 9 + tap] as i8 as i16;
-                    wp[base + 9 * g + j] = pack(w(0), w(2));
-                    j += 1;
-                    if j == 3 {
-                        (g, j) = (g + 1, 0);
-                    }
-                }
-            }
-        }
-    }
-    let triples = cout.div_ceil(3);
-    let rb = hw * CM;
-    let slots = d + 1;
-    let mut col = [0u32; 54];
-    for r in 0..hh {
-        let slot = r % slots;
-        ring[slot * rb..(slot + 1) * rb].copy_from_slice(&t[r * rb..(r + 1) * rb]);
-        let (head, tail) = t.split_at_mut((r + 1) * rb);
-        let out = &mut head[r * rb..];
-        let ring = &*ring;
-        let above = r
-            .checked_sub(d)
-            .map(|a| &ring[(a % slots) * rb..(a % slots + 1) * rb]);
-        let mid = Some(&ring[slot * rb..(slot + 1) * rb]);
-        let below = (r + d < hh).then(|| &tail[(d - 1) * rb..d * rb]);
-        let rows = [above, mid, below];
-        for c in 0..hw {
-            if need.is_some_and(|m| !m.get(r, c)) {
-                continue;
-            }
-            for (ky, row) in rows.iter().enumerate() {
-                for kx in 0..3 {
-                    let dst = &mut col[(ky * 3 + kx) * 2 * Q..(ky * 3 + kx + 1) * 2 * Q];
-                    let cc = (c + kx * d).checked_sub(d).filter(|&v| v < hw);
-                    match row.zip(cc) {
-                        Some((row, cc)) => {
-                            for q in 0..Q {
-                                let x = word_at(row, cc * CM + 4 * q);
-                                dst[2 * q] = x & LO;
-                                dst[2 * q + 1] = (x >> 8) & LO;
-                            }
-                        }
-                        None => dst.iter_mut().for_each(|x| *x = 0),
-                    }
-                }
-            }
-            let px = c * CM;
-            for tr in 0..triples {
-                let o = 3 * tr;
-                let b = &rq.bias;
-                let acc = dot3x3::<G>(
-                    &col,
-                    &wp[tr * 9 * G..(tr + 1) * 9 * G],
-                    [b[o], b[o + 1], b[o + 2]],
-                );
-                for (k, a) in acc.into_iter().enumerate() {
-                    if o + k < cout {
-                        out[px + o + k] = rq.out(o + k, a);
-                    }
-                }
-            }
-        }
-    }
-}
-/// 3×3 convolution with zero padding, dilation `d`, ReLU and
-/// requantisation. The input planes are `ih × iw`; the output planes `oh ×
-/// ow` may be larger (layer 0 writes the even canvas from the unpadded input
-/// bytes), and input outside `ih × iw` reads as zero. `T` is `u8` for the
-/// input bytes and `i8` for activations.
-#[allow(clippy::too_many_arguments)]
-fn conv3x3_reference<T: Copy + Into<i32>>(
-    input: &[T],
-    cin: usize,
-    (ih, iw): (usize, usize),
-    (oh, ow): (usize, usize),
-    l: &crate::nn::format::LayerRecord<'_>,
-    d: usize,
-    out: &mut [i8],
-) {
-    let plane = ih * iw;
-    let d = d as isize;
-    for o in 0..l.cout as usize {
-        let bias = le_i32(l.bias, o);
-        let m = le_i32(l.multiplier, o);
-        let s = l.shift[o];
-        let wo = &l.weights[o * cin * 9..(o + 1) * cin * 9];
-        for r in 0..oh {
-            for c in 0..ow {
-                let mut acc = bias;
-                for ci in 0..cin {
-                    let wk = &wo[ci * 9..ci * 9 + 9];
-                    for ky in 0..3 {
-                        let rr = r as isize + (ky as isize - 1) * d;
-                        if rr < 0 || rr >= ih as isize {
-                            continue;
-                        }
-                        let row = ci * plane + rr as usize * iw;
-                        for kx in 0..3 {
-                            let cc = c as isize + (kx as isize - 1) * d;
-                            if cc < 0 || cc >= iw as isize {
-                                continue;
-                            }
-                            acc += (wk[ky * 3 + kx] as i8) as i32 * input[row + cc as usize].into();
-                        }
-                    }
-                }
-                out[o * oh * ow + r * ow + c] = requantize(acc, m, s, 0, 127);
             }
         }
     }

@@ -1,15 +1,21 @@
 //! The BBDPS Q-network (Sec. III-C c): its fixed architecture ([`arch`]),
 //! the int8 weights file ([`format`]), the int8 inference engine
-//! ([`engine`]) and its multiply-accumulate kernels ([`kernels`]).
+//! ([`engine`]) and its multiply-accumulate kernels ([`kernels`]). Inside
+//! the engine: its layers as it runs them (`layers`), which outputs a
+//! decision needs (`demand`), and the plain reference pass that defines
+//! the integers it computes (`reference`, [`Int8Net::forward_reference`]).
 //!
 //! [`QNetwork`] is the interface BBDPS needs from a network: the int8 engine
 //! implements it on the MCU and the host, and the simulator's float
 //! reference implements it for training and `quant-check`.
 
 pub mod arch;
+mod demand;
 pub mod engine;
 pub mod format;
 pub mod kernels;
+mod layers;
+mod reference;
 
 pub use arch::*;
 pub use engine::{EngineError, InputRows, Int8Net, Int8Q, Planes};

@@ -21,15 +21,15 @@
 //! **Cost** (exact shortcuts: the same labels and centroids as the plain
 //! algorithm, a property test compares them on grids of every shape):
 //! - the farthest-point seeding keeps each tile's farthest cell
-//!   ([`Tiles`](region::Tiles)); a new seed at distance `D` from the others can take only
-//!   cells nearer than `D` to it, so each pass after the first revisits the
-//!   tiles of that box alone: `O(|F|)` for the whole seeding once `k` is
-//!   large, instead of `O(k |F|)`;
+//!   (`region::Tiles`); a new seed at distance `D` from the others can take
+//!   only cells nearer than `D` to it, so each pass after the first
+//!   revisits the tiles of that box alone: `O(|F|)` for the whole seeding
+//!   once `k` is large, instead of `O(k |F|)`;
 //! - a Lloyd assignment keeps a cell's cluster when the cell is nearer its
 //!   centre than half the distance from that centre to the nearest other
 //!   one (Elkan's bound; C. Elkan, "Using the triangle inequality to
 //!   accelerate k-means", ICML 2003), else it searches the centres outward
-//!   in x ([`nearest_center`](kmeans::nearest_center)). About 70% of willow_full's cells keep
+//!   in x (`kmeans::nearest_center`). About 70% of willow_full's cells keep
 //!   theirs at every level.
 //!
 //! Together: a level of willow_full (|F| = 31 426) is 4.0, 4.4, 5.4 and

@@ -394,19 +394,21 @@ impl<const M: usize> Job<M> {
             Phase::Assign {
                 t, changed, sums, ..
             } => {
-                // Drop empty clusters, keeping the order of the rest.
-                let mut renumber = [NONE8; M];
-                let mut kept = 0usize;
+                // Drop empty clusters, keeping the order of the rest (a
+                // bit per cluster kept, so no `M`-sized array on the stack).
+                let mut kept = Kept::NONE;
+                let mut n = 0usize;
                 for m in 0..k {
                     if sums[m].2 > 0 {
-                        renumber[m] = kept as u8;
-                        self.centers[kept] = mean(sums[m]);
-                        kept += 1;
+                        kept.set(m);
+                        self.centers[n] = mean(sums[m]);
+                        n += 1;
                     }
                 }
-                if kept != k {
-                    self.k = kept;
-                    self.phase = Phase::Remap { renumber, t: *t };
+                if n != k {
+                    self.k = n;
+                    let t = *t;
+                    self.phase.become_remap(t, &kept, k);
                 } else if !*changed || *t + 1 >= max_iterations {
                     self.phase.become_snap();
                 } else {
@@ -459,11 +461,44 @@ impl<const M: usize> Phase<M> {
         };
     }
 
+    /// Become the renumbering after Lloyd iteration `t` kept the clusters
+    /// `kept` of `k`.
+    fn become_remap(&mut self, t: u8, kept: &Kept, k: usize) {
+        *self = Phase::Remap {
+            renumber: [NONE8; M],
+            t,
+        };
+        if let Phase::Remap { renumber, .. } = self {
+            let mut n = 0;
+            for (m, new) in renumber.iter_mut().enumerate().take(k) {
+                if kept.get(m) {
+                    *new = n;
+                    n += 1;
+                }
+            }
+        }
+    }
+
     /// Become the snap.
     fn become_snap(&mut self) {
         *self = Phase::Snap {
             nearest: [(0, 0); M],
         };
+    }
+}
+
+/// A set of clusters, a bit each (`M ≤ 254`).
+struct Kept([u32; 8]);
+
+impl Kept {
+    const NONE: Self = Kept([0; 8]);
+
+    fn set(&mut self, m: usize) {
+        self.0[m / 32] |= 1 << (m % 32);
+    }
+
+    fn get(&self, m: usize) -> bool {
+        self.0[m / 32] & (1 << (m % 32)) != 0
     }
 }
 
@@ -492,7 +527,8 @@ impl Pass {
 
 /// Fold seed `s` into cell `i`'s nearest-seed label in `next` (seed 0
 /// labels every cell); returns the cell's squared distance to its nearest
-/// seed.
+/// seed. (Per cell, so inlined into the pass's loop.)
+#[inline(always)]
 fn fold_seed(next: &mut [u8], centers: &[(i32, i32)], s: usize, i: usize, cell: (i32, i32)) -> u32 {
     let p = fixed(cell);
     let d_new = dist2(p, centers[s]);
@@ -524,7 +560,8 @@ impl Lloyd<'_> {
     /// centre to its nearest other centre (`sep`, computed when first
     /// needed), is strictly nearest (Elkan's bound); otherwise the outward
     /// search, which starts at that centre with its distance as the bound to
-    /// beat.
+    /// beat. (Per cell, so inlined into the pass's loop.)
+    #[inline(always)]
     fn nearest(&self, a: usize, cell: (i32, i32), sep: &mut [u32]) -> (u16, u32) {
         let p = fixed(cell);
         let (centers, order) = (self.centers, self.order);

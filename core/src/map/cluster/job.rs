@@ -10,10 +10,13 @@
 //! [`crate::map::cluster::AheadBudget`]: a cell visited by a pass costs
 //! [`VISIT`] = 2, each further squared distance 1 (so a seeding visit costs
 //! 3 and a Lloyd assignment 3 plus the centres it compares), and a seeding
-//! pass's set-up and end one per tile. A unit was sized at about 20
-//! instructions; measured, it is nearer 40 (x86-64 under callgrind, the
-//! README's "Clusters at scale"), so the budgets are given in units and the
-//! boards' instruction counts are measured, not derived from them.
+//! pass's set-up and end one per tile. A unit is **about 40
+//! instructions**: it was sized at 20, and measured under callgrind
+//! (x86-64) the level builds of willow_full (levels 0–4, 23.3 M units) take
+//! 0.84 G instructions, 36 per unit (38 before the build was split into
+//! this module; README, "Clusters at scale"). So the budgets are given in
+//! units, and the boards' instruction counts are measured, not derived
+//! from them.
 //!
 //! The state between calls is [`Job`]: the centres, which every phase from
 //! the first seed on reads, and a [`Phase`] whose variants hold exactly

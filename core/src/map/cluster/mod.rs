@@ -100,10 +100,10 @@ pub struct ClusterConfig {
 }
 
 /// Work-ahead budgets, in work units per call of the
-/// [`crate::searcher::Searcher`]. A unit is a level-build cell visit's
-/// share of work (a cell visited costs 2, each further squared distance 1;
-/// see [`Clusters::work_ahead`]), about 40 instructions as measured (x86-64
-/// under callgrind, README "Clusters at scale"); it was sized at 20.
+/// [`crate::searcher::Searcher`]. A unit is about 40 instructions (a cell
+/// visited by a pass of the level build costs 2, each further squared
+/// distance 1; measured, see [`Clusters::work_ahead`] and the level build's
+/// notes).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct AheadBudget {
@@ -298,8 +298,9 @@ impl<const N: usize, const M: usize> Clusters<N, M> {
     }
 
     /// Build the next level ahead of need by about `budget` work units
-    /// (see [`AheadBudget`]); a no-op without a level under way. Returns
-    /// whether the next level is ready (or none is being built).
+    /// (about 40 instructions each; see [`AheadBudget`]); a no-op without a
+    /// level under way. Returns whether the next level is ready (or none is
+    /// being built). The level is the same however the work is divided.
     pub fn work_ahead(&mut self, grid: GridRef<'_>, budget: u32) -> bool {
         if grid.len() > N {
             return true;

@@ -14,7 +14,7 @@
 //! instructions**: it was sized at 20, and measured under callgrind
 //! (x86-64) the level builds of willow_full (levels 0–4, 23.3 M units) take
 //! 0.84 G instructions, 36 per unit (38 before the build was split into
-//! this module; README, "Clusters at scale"). So the budgets are given in
+//! this module; `docs/results/clusters.md`). So the budgets are given in
 //! units, and the boards' instruction counts are measured, not derived
 //! from them.
 //!

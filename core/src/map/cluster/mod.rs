@@ -90,7 +90,7 @@ pub struct ClusterConfig {
     /// Most clusters at any level (also bounded by the compiled capacity
     /// `M`): the paper's schedule `k_ℓ = min(2^ℓ k0, |F|)` stops at
     /// `min(max_clusters, M, |F|)`. Default 128 ([`MAX_CLUSTERS`]); see
-    /// the README's cluster-cap study for larger floors.
+    /// the cluster-cap study (`docs/results/clusters.md`, "The cap") for larger floors.
     pub max_clusters: u16,
     /// Build each next level ahead of need, spread over the calls of the
     /// level before ([`AheadBudget`]); `None` (the default) builds it in
@@ -149,7 +149,7 @@ pub enum Refinement {
     /// Split every cluster in two ([`Clusters::split`]): `O(|F|)` per
     /// iteration whatever `k` is, no per-cell scratch; nested levels. It
     /// meets issue 11's bound on a refinement's cost but loses success on
-    /// some floors (README, "Clusters at scale"), so it is not the default.
+    /// some floors (`docs/results/clusters.md`), so it is not the default.
     Split,
 }
 

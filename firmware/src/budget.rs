@@ -3,8 +3,9 @@
 //!
 //! The build fails (a `const` assertion) if a board's application state
 //! (int8 scratch included) does not fit its SRAM with the board's stack
-//! reserve left; both boards are checked in every build, whichever the
-//! binary is for. `memory-budget.md` has the ELFs' sections and the stack
+//! reserve left; every board is checked in every build for the MCU,
+//! whichever the binary is for. The memories and the reserve come from the
+//! board folders (`firmware/boards/<board>/memory.x`, `board.toml`). `memory-budget.md` has the ELFs' sections and the stack
 //! high-water marks measured under QEMU. This module sits on top of the
 //! others: it only measures them.
 
@@ -58,98 +59,61 @@ pub const fn components<
     ]
 }
 
-/// The STM32F405: 128 KiB SRAM at 0x2000_0000 (and 64 KiB CCM, unused).
-pub mod f405 {
-    use crate::boards::f405::App;
-    use crate::capacity::{f405 as cap, M};
-    use core::mem::size_of;
+/// The body of a board's module: its memories, the compile-time check and
+/// the sizes of its parts. `$OUT_DIR/budget.rs` calls it once per board
+/// folder, with its `memory.x`'s RAM length and its `board.toml`'s
+/// `stack_reserve`.
+macro_rules! board_budget {
+    (name: $name:ident, sram: $sram:literal, stack_reserve: $reserve:literal) => {
+        use crate::capacity::M;
+        use core::mem::size_of;
 
-    /// SRAM (main RAM): 128 KiB at 0x2000_0000.
-    pub const SRAM: usize = 128 * 1024;
-    /// Core-coupled RAM: 64 KiB at 0x1000_0000 (CPU only, no DMA; QEMU 7.2's
-    /// netduinoplus2 does not model it, so it is not used).
-    pub const CCM: usize = 64 * 1024;
-    /// SRAM the budget keeps free beyond the whole static for the stack:
-    /// 12.5 KiB (measured under QEMU at 64 × 64: 12 484 B, after the grid's
-    /// flood fill moved its `2 N`-byte queue into the planner's links and a
-    /// level build stopped making a `Job` temporary; see
-    /// `memory-budget.md`).
-    pub const SRAM_RESERVE: usize = 12 * 1024 + 512;
-    /// The application state (int8 scratch included), one static in SRAM
-    /// built at compile time (`firmware/src/main.rs`).
-    pub const APP_BYTES: usize = size_of::<App>();
-    /// The whole static: the application and the server's frame buffers
-    /// (`crate::boards::f405::Server`, what `firmware/src/main.rs` holds).
-    pub const SERVER_BYTES: usize = size_of::<crate::boards::f405::Server>();
-    /// Of which the int8 scratch plus the Q accumulators (one per cluster).
-    pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
-    /// The parts of [`APP_BYTES`] ([`super::components`]).
-    pub const COMPONENTS: [(&str, usize); super::PARTS] = super::components::<
-        { cap::N },
-        { cap::W },
-        { cap::C },
-        M,
-        { cap::SCRATCH },
-        { cap::MAP_BYTES },
-    >();
+        use crate::capacity::$name as cap;
+        /// SRAM (`memory.x`'s RAM).
+        pub const SRAM: usize = $sram;
+        /// SRAM the budget keeps free beyond the whole static for the stack
+        /// (`board.toml`'s `stack_reserve`, with the measurement behind it).
+        pub const SRAM_RESERVE: usize = $reserve;
+        /// The application state (int8 scratch included), one static in
+        /// SRAM built at compile time (`firmware/src/main.rs`).
+        pub const APP_BYTES: usize = size_of::<crate::boards::$name::App>();
+        /// The whole static: the application and the server's frame buffers
+        /// (`crate::boards::<board>::Server`, what `firmware/src/main.rs`
+        /// holds).
+        pub const SERVER_BYTES: usize = size_of::<crate::boards::$name::Server>();
+        /// Of which the int8 scratch plus the Q accumulators (one per
+        /// cluster).
+        pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
+        /// The parts of [`APP_BYTES`] ([`super::components`]).
+        pub const COMPONENTS: [(&str, usize); super::PARTS] = super::components::<
+            { cap::N },
+            { cap::W },
+            { cap::C },
+            M,
+            { cap::SCRATCH },
+            { cap::MAP_BYTES },
+        >();
 
-    // On the board's target only: the host links this crate too (in-process
-    // firmware), and there `usize` is 8 bytes.
-    #[cfg(target_arch = "arm")]
-    const _: () = assert!(
-        SERVER_BYTES + SRAM_RESERVE <= SRAM,
-        "the f405 application state and int8 scratch do not fit the STM32F405's 128 KiB SRAM \
-         with its stack reserve (firmware/src/capacity.rs, SRAM_RESERVE here)"
-    );
+        // On the board's target only: the host links this crate too
+        // (in-process firmware), and there `usize` is 8 bytes.
+        #[cfg(target_arch = "arm")]
+        const _: () = assert!(
+            SERVER_BYTES + SRAM_RESERVE <= SRAM,
+            concat!(
+                "the ",
+                stringify!($name),
+                " application state and int8 scratch do not fit its SRAM with its stack \
+                 reserve: lower grid_side in firmware/boards/",
+                stringify!($name),
+                "/board.toml (or its stack_reserve)"
+            )
+        );
+    };
 }
 
-/// The Cortex-M7 class board: 1 MiB SRAM at 0x2000_0000 (the linker script
-/// limits QEMU's 4 MiB to it).
-pub mod m7 {
-    use crate::boards::m7::App;
-    use crate::capacity::{m7 as cap, M};
-    use core::mem::size_of;
-
-    /// SRAM: 1 MiB at 0x2000_0000.
-    pub const SRAM: usize = 1024 * 1024;
-    /// SRAM kept free beyond the whole static for the stack: 16 KiB.
-    /// Measured under QEMU (`memory-budget.md`): 10 424 B on willow_full
-    /// (it was 87 212 B while the grid's flood fill kept a `2 N`-byte queue
-    /// on the stack and the map load made `Grid` temporaries).
-    pub const SRAM_RESERVE: usize = 16 * 1024;
-    /// The application state, one static in SRAM built at compile time.
-    pub const APP_BYTES: usize = size_of::<App>();
-    /// The whole static: the application and the server's frame buffers
-    /// (`crate::boards::m7::Server`, what `firmware/src/main.rs` holds).
-    pub const SERVER_BYTES: usize = size_of::<crate::boards::m7::Server>();
-    /// Of which the int8 scratch plus the Q accumulators (one per cluster).
-    pub const SCRATCH_BYTES: usize = cap::SCRATCH + 4 * M;
-    /// The parts of [`APP_BYTES`] ([`super::components`]).
-    pub const COMPONENTS: [(&str, usize); super::PARTS] = super::components::<
-        { cap::N },
-        { cap::W },
-        { cap::C },
-        M,
-        { cap::SCRATCH },
-        { cap::MAP_BYTES },
-    >();
-
-    // On the board's target only: the host links this crate too (in-process
-    // firmware), and there `usize` is 8 bytes.
-    #[cfg(target_arch = "arm")]
-    const _: () = assert!(
-        SERVER_BYTES + SRAM_RESERVE <= SRAM,
-        "the m7 application state and int8 scratch do not fit 1 MiB of SRAM with its \
-         stack reserve: lower capacity::m7::SIDE"
-    );
-}
-
-/// The budget of the board the binary is built for (its feature).
-#[cfg(feature = "board-f405")]
-pub use f405 as selected;
-/// The budget of the board the binary is built for (its feature).
-#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
-pub use m7 as selected;
+// One module per board folder (`pub mod f405 { board_budget! { .. } }`,
+// ...) and `pub use <board> as selected`.
+include!(concat!(env!("OUT_DIR"), "/budget.rs"));
 
 #[cfg(test)]
 mod tests {

@@ -1,7 +1,7 @@
 //! The objsearch firmware: the whole search (belief update, visibility,
 //! clusters, planning, int8 BBDPS) served over a serial link with the wire
 //! protocol of `docs/protocol.md`, on the board of the build's feature
-//! (`src/board/`): `board-f405` (STM32F405, Cortex-M4F, USART2; the
+//! (`src/board/`, `boards/<board>/`): `board-f405` (STM32F405, Cortex-M4F, USART2; the
 //! default) or `board-m7` (a 1 MiB-SRAM Cortex-M7, UART0 of QEMU's
 //! `mps2-an500`). This file is the application; it sees the board only
 //! through `board::Board` and `board::Parts`.
@@ -33,7 +33,7 @@ mod board;
 
 #[cfg(target_os = "none")]
 mod target {
-    use crate::board::{self, clock, stack, Board, Parts, Selected};
+    use crate::board::{self, clock, stack, Parts, Selected};
     use cortex_m_rt::entry;
     use embedded_io::Write;
     use objsearch_firmware::app::BlobStatus;
@@ -83,7 +83,7 @@ mod target {
         } = board::init::<Selected>(cp);
         defmt::info!(
             "objsearch firmware on {=str}: app {=usize} B in SRAM (int8 scratch {=usize} B); clock: {=u64} instructions in {=u64} ticks",
-            <Selected as Board>::NAME,
+            objsearch_firmware::boards::selected::SPEC.name,
             APP_BYTES,
             SCRATCH_BYTES,
             calibration.instructions,

@@ -2,38 +2,33 @@
 //! embassy separates boards from the application: the application
 //! (`src/main.rs`) sees only [`Board`] and [`Parts`], never a register.
 //!
-//! - Per board (`f405/`, `m7/`): the serial link (embedded-io `Read +
-//!   Write`), the status pin (embedded-hal `OutputPin`), its registers, its
-//!   linker script (`memory.x`, chosen by `build.rs`) and its clock rate.
-//! - Shared by every Cortex-M board: the SysTick tick counter and its
+//! - Per board, in its folder `firmware/boards/<board>/` (outside `src/`,
+//!   with the board's facts; `docs/design/boards.md`): `mod.rs` and its
+//!   modules, the serial link (embedded-io `Read + Write`), the status pin
+//!   (embedded-hal `OutputPin`), its registers and its clock rate, as a
+//!   type named after the folder in upper case (`F405`) implementing
+//!   [`Board`]; and its linker script (`memory.x`, chosen by `build.rs`).
+//! - Shared by every Cortex-M board, here: the SysTick tick counter and its
 //!   instruction calibration ([`clock`]) and stack painting ([`stack`]).
 //!
-//! The board feature (`board-f405`, `board-m7`) picks [`Selected`].
+//! The board feature (`board-<board>`) picks [`Selected`]: `build.rs`
+//! writes the module of its folder's `mod.rs` and the alias.
 
 pub mod clock;
 pub mod stack;
 
-#[cfg(feature = "board-f405")]
-mod f405;
-#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
-mod m7;
+// `#[path = ".../firmware/boards/<board>/mod.rs"] mod <board>;` and
+// `pub type Selected = <board>::<BOARD>;` for the build's board feature.
+include!(concat!(env!("OUT_DIR"), "/board_support.rs"));
 
 pub use clock::{Calibration, TickDelay};
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, Write};
 
-/// The board this binary is built for.
-#[cfg(feature = "board-f405")]
-pub type Selected = f405::F405;
-/// The board this binary is built for.
-#[cfg(all(feature = "board-m7", not(feature = "board-f405")))]
-pub type Selected = m7::M7;
-
-/// One board: what it is called, how fast its SysTick counts, and how its
-/// serial link and status pin come up.
+/// One board: how fast its SysTick counts, and how its serial link and
+/// status pin come up. Its name is its folder's
+/// (`objsearch_firmware::boards::selected::SPEC`).
 pub trait Board {
-    /// The board's name, as `objsearch eval --board` spells it.
-    const NAME: &'static str;
     /// SysTick ticks per microsecond (the core clock), for the delay. Under
     /// QEMU this is the machine model's fixed clock; the instruction
     /// calibration does not depend on it.

@@ -24,7 +24,6 @@ const BAUD: u32 = 115_200;
 pub struct F405;
 
 impl super::Board for F405 {
-    const NAME: &'static str = "f405";
     /// QEMU's SysTick runs at its model's 168 MHz whatever the RCC says
     /// (the clock calibration absorbs it).
     const TICKS_PER_US: u64 = 168;

@@ -24,7 +24,6 @@ const BAUD: u32 = 115_200;
 pub struct M7;
 
 impl super::Board for M7 {
-    const NAME: &'static str = "m7";
     /// SysTick counts the 25 MHz SYSCLK (about 40 instructions per tick
     /// under `-icount shift=0`; measured at boot).
     const TICKS_PER_US: u64 = 25;

@@ -1,81 +1,120 @@
-//! The firmware's boards as the host sees them: what each holds (from the
-//! firmware crate's own capacity constants, the ones its application is
-//! sized by), how QEMU emulates it, where its ELF is built, and the check
-//! that a map fits before any byte of it is sent.
+//! The firmware's boards as the host sees them: one per board folder
+//! (`firmware/boards/<board>/`, read by the firmware's build script into
+//! `objsearch_firmware::boards::ALL` and `objsearch_firmware::for_each_board!`):
+//! what each holds (the firmware crate's own capacity constants, the ones
+//! its application is sized by), how QEMU emulates it, where its ELF is
+//! built, and the check that a map fits before any byte of it is sent.
 
+use super::{linked_firmware, BrainError, LinkedFirmware};
 use crate::world::World;
 use objsearch_core::nn::scratch_len;
-use objsearch_firmware::capacity::{self, Capacity};
+use objsearch_firmware::boards::Spec;
+use objsearch_firmware::capacity::Capacity;
 use std::path::{Path, PathBuf};
 
-/// A firmware board (`--board`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Board {
-    /// STM32F405 (128 KiB SRAM), QEMU `netduinoplus2`; the default.
-    #[default]
-    F405,
-    /// A 1 MiB-SRAM Cortex-M7, QEMU `mps2-an500`.
-    M7,
+/// The `Board` enum, one variant per board folder, and what needs each
+/// board's compile-time capacities (the in-process firmware).
+macro_rules! board_enum {
+    (default $default:ident; $($variant:ident $module:ident $doc:literal),* $(,)?) => {
+        /// A firmware board (`--board`): one per folder `firmware/boards/<board>/`.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Board {
+            $(
+                #[doc = $doc]
+                $variant,
+            )*
+        }
+
+        impl Board {
+            /// Every board, in the order of their folders' names.
+            pub const ALL: [Board; objsearch_firmware::boards::ALL.len()] =
+                [$(Board::$variant),*];
+
+            /// The board's facts, from its folder.
+            pub fn spec(self) -> &'static Spec {
+                match self {
+                    $(Board::$variant => &objsearch_firmware::boards::$module::SPEC,)*
+                }
+            }
+
+            /// The board's firmware application linked into this process,
+            /// with its embedded weights (`super::InProcess`).
+            pub(super) fn linked(self) -> Result<Box<dyn LinkedFirmware>, BrainError> {
+                match self {
+                    $(Board::$variant => {
+                        use objsearch_firmware::capacity::{$module as cap, M};
+                        linked_firmware::<
+                            { cap::N },
+                            { cap::W },
+                            { cap::C },
+                            M,
+                            { cap::SCRATCH },
+                            { cap::MAP_BYTES },
+                        >()
+                    })*
+                }
+            }
+        }
+
+        /// The firmware's default board (`default = true` in its `board.toml`).
+        impl Default for Board {
+            fn default() -> Self {
+                Board::$default
+            }
+        }
+    };
 }
 
-impl Board {
-    /// Every board.
-    pub const ALL: [Board; 2] = [Board::F405, Board::M7];
+objsearch_firmware::for_each_board!(board_enum);
 
-    /// The name `--board` takes (and the firmware's feature, `board-<name>`).
+impl Board {
+    /// The board of `--board <name>`.
+    pub fn named(name: &str) -> Option<Board> {
+        Board::ALL.into_iter().find(|b| b.name() == name)
+    }
+
+    /// The name `--board` takes (its folder's, and the firmware's feature
+    /// `board-<name>`).
     pub fn name(self) -> &'static str {
-        self.capacity().board
+        self.spec().name
     }
 
     /// What the board's firmware holds.
     pub fn capacity(self) -> Capacity {
-        match self {
-            Board::F405 => capacity::f405::CAPACITY,
-            Board::M7 => capacity::m7::CAPACITY,
-        }
+        self.spec().capacity
     }
 
     /// The QEMU machine that emulates it.
     pub fn qemu_machine(self) -> &'static str {
-        match self {
-            Board::F405 => "netduinoplus2",
-            Board::M7 => "mps2-an500",
-        }
+        self.spec().qemu_machine
     }
 
     /// The `-serial` arguments that put the firmware's link on `chardev`
-    /// (e.g. `tcp:127.0.0.1:PORT,server=on,wait=on`): the f405's USART2 is
-    /// the netduinoplus2's second serial port, the m7's UART0 the AN500's
-    /// first.
+    /// (e.g. `tcp:127.0.0.1:PORT,server=on,wait=on`): `-serial null` for
+    /// each port before the board's link (`qemu_serial` in its
+    /// `board.toml`: the f405's USART2 is the netduinoplus2's second serial
+    /// port, the m7's UART0 the AN500's first).
     pub fn serial_args(self, chardev: &str) -> Vec<String> {
-        match self {
-            Board::F405 => vec![
-                "-serial".into(),
-                "null".into(),
-                "-serial".into(),
-                chardev.into(),
-            ],
-            Board::M7 => vec!["-serial".into(), chardev.into()],
+        let mut args = Vec::new();
+        for _ in 0..self.spec().qemu_serial {
+            args.extend(["-serial".to_string(), "null".to_string()]);
         }
+        args.extend(["-serial".to_string(), chardev.to_string()]);
+        args
     }
 
     /// The cargo features of the board's release ELF (with the default
     /// features off).
-    pub fn features(self) -> &'static str {
-        match self {
-            Board::F405 => "board-f405,semihosting",
-            Board::M7 => "board-m7,semihosting",
-        }
+    pub fn features(self) -> String {
+        format!("{},semihosting", self.spec().feature)
     }
 
     /// The cargo target directory, under the workspace's `target/`, that
-    /// the board's ELF is built in: the f405's is the default one, the m7's
-    /// its own (`target/m7`), so that the two ELFs never overwrite each other.
+    /// the board's ELF is built in: the default board's is the default one,
+    /// every other board's its own (`target/<name>`), so that two ELFs
+    /// never overwrite each other.
     pub fn target_subdir(self) -> Option<&'static str> {
-        match self {
-            Board::F405 => None,
-            Board::M7 => Some("m7"),
-        }
+        (!self.spec().default).then(|| self.name())
     }
 
     /// The board's release ELF under the workspace's target directory
@@ -106,6 +145,17 @@ impl Board {
             ));
         }
         c
+    }
+}
+
+/// `--board`: every board by name, with its description as the help.
+impl clap::ValueEnum for Board {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Board::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()).help(self.spec().description))
     }
 }
 
@@ -193,6 +243,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn every_board_folder_is_a_board() {
+        assert_eq!(Board::ALL.len(), objsearch_firmware::boards::ALL.len());
+        for (b, spec) in Board::ALL.iter().zip(&objsearch_firmware::boards::ALL) {
+            assert_eq!(b.name(), spec.name);
+            assert_eq!(Board::named(spec.name), Some(*b));
+            assert_eq!(b.capacity().board, spec.name);
+            let serial = b.serial_args("x");
+            assert_eq!(serial.len(), 2 * (spec.qemu_serial + 1));
+            assert_eq!(serial[serial.len() - 2..], ["-serial", "x"]);
+        }
+        assert_eq!(Board::ALL.iter().filter(|b| b.spec().default).count(), 1);
+        assert!(Board::default().spec().default);
+        assert_eq!(Board::named("nope"), None);
+    }
+
+    #[test]
     fn the_two_boards_differ_where_they_must() {
         assert_eq!(Board::F405.name(), "f405");
         assert_eq!(Board::M7.name(), "m7");
@@ -202,7 +268,11 @@ mod tests {
             Board::F405.default_elf(),
             Path::new("target/thumbv7em-none-eabihf/release/objsearch-firmware")
         );
-        assert_eq!(Board::F405.serial_args("x").len(), 4);
+        assert_eq!(Board::default(), Board::F405);
+        assert_eq!(
+            Board::F405.serial_args("x"),
+            ["-serial", "null", "-serial", "x"]
+        );
         assert_eq!(Board::M7.serial_args("x"), ["-serial", "x"]);
         assert!(Board::M7
             .build_command()

@@ -843,25 +843,7 @@ impl InProcess {
 
     /// `board`'s firmware with its embedded weights.
     pub fn on(board: Board, faults: Option<Faults>) -> Result<Self, BrainError> {
-        use objsearch_firmware::capacity::{f405, m7, M};
-        let server = match board {
-            Board::F405 => linked_firmware::<
-                { f405::N },
-                { f405::W },
-                { f405::C },
-                M,
-                { f405::SCRATCH },
-                { f405::MAP_BYTES },
-            >()?,
-            Board::M7 => linked_firmware::<
-                { m7::N },
-                { m7::W },
-                { m7::C },
-                M,
-                { m7::SCRATCH },
-                { m7::MAP_BYTES },
-            >()?,
-        };
+        let server = board.linked()?;
         Ok(Self {
             server,
             rx: VecDeque::new(),

@@ -27,26 +27,6 @@ pub enum BrainArg {
     Qemu,
 }
 
-/// The firmware's board, for `--brain firmware|qemu`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BoardArg {
-    /// STM32F405, 128 KiB SRAM (QEMU netduinoplus2).
-    #[value(name = "f405")]
-    F405,
-    /// Cortex-M7, 1 MiB SRAM (QEMU mps2-an500).
-    #[value(name = "m7")]
-    M7,
-}
-
-impl From<BoardArg> for Board {
-    fn from(b: BoardArg) -> Board {
-        match b {
-            BoardArg::F405 => Board::F405,
-            BoardArg::M7 => Board::M7,
-        }
-    }
-}
-
 #[derive(clap::Args)]
 pub struct EvalArgs {
     /// World: office, apartment, or a ROS map YAML (repeatable).
@@ -75,11 +55,12 @@ pub struct EvalArgs {
     /// `qemu` (the board's firmware ELF in qemu-system-arm).
     #[arg(long, value_enum, default_value_t = BrainArg::Native)]
     brain: BrainArg,
-    /// The firmware's board for `--brain firmware|qemu`: `f405` (128 KiB,
-    /// QEMU netduinoplus2) or `m7` (1 MiB, QEMU mps2-an500). A map larger
-    /// than the board holds is refused before the run.
-    #[arg(long, value_enum, default_value_t = BoardArg::F405)]
-    board: BoardArg,
+    /// The firmware's board for `--brain firmware|qemu`, one per folder of
+    /// `firmware/boards/`: `f405` (128 KiB, QEMU netduinoplus2, the default)
+    /// or `m7` (1 MiB, QEMU mps2-an500). A map larger than the board holds
+    /// is refused before the run.
+    #[arg(long, value_enum, default_value_t = Board::default())]
+    board: Board,
     /// Firmware ELF for `--brain qemu` (default: the board's release ELF,
     /// target/thumbv7em-none-eabihf/release/objsearch-firmware for the f405,
     /// target/m7/thumbv7em-none-eabihf/release/objsearch-firmware for the m7).
@@ -192,7 +173,7 @@ impl EvalArgs {
         let cfg = episode_config(&self.common)?;
         let brain = brain_spec(
             self.brain,
-            self.board.into(),
+            self.board,
             self.elf,
             self.link_faults,
             &self.out,

@@ -1,28 +1,78 @@
 #!/usr/bin/env python3
 """Measure a board's firmware memory from its release ELF and check the budget.
 
-    python3 scripts/memory_budget.py ELF [--board f405|m7] [--stack BYTES] [--check memory-budget.md]
+    python3 scripts/memory_budget.py ELF [--board BOARD] [--stack BYTES] [--check memory-budget.md]
+    python3 scripts/memory_budget.py --boards
 
 Prints, as markdown: the ELF's sections (llvm-size -A), flash and RAM by
 component (llvm-nm symbol sizes, grouped by crate/module), the application
 state's parts (the OBJSEARCH_MEMORY symbol the firmware embeds), and totals
-against the board's memories (`--board`, default f405: the STM32F405's 1 MiB
-flash at 0x0800_0000 and 128 KiB SRAM; m7: 2 MiB flash at 0x0 and 1 MiB
-SRAM, as its linker script says). `--stack` is the stack high-water mark
+against the board's memories. The boards are the folders of
+firmware/boards/ (docs/design/boards.md): `--board` names one (default: the
+one with `default = true` in its board.toml), whose flash and SRAM are its
+memory.x's FLASH and RAM regions. `--boards` lists them, one a line: the
+name, the release ELF and the cargo build arguments that make it (the
+default board's in target/, every other's in target/<board>/, where the host
+looks for it). `--stack` is the stack high-water mark
 measured by stack painting under QEMU (`objsearch eval --brain qemu` prints
 it; the HIL test records it in target/hil-stats-<board>.json). `--check`
 reads the board's budget lines of memory-budget.md ("f405 flash budget: N
 B", "f405 RAM budget: N B") and exits 1 if a total exceeds them.
 """
-import os, re, struct, subprocess, sys
+import os, re, struct, subprocess, sys, tomllib
 
-# Per board: flash base and size, SRAM base and size, and how to name it.
-BOARDS = {
-    "f405": (0x08000000, 1024 * 1024, 0x20000000, 128 * 1024,
-             "the STM32F405 (1 MiB flash, 128 KiB SRAM; CCM unused)"),
-    "m7": (0x00000000, 2 * 1024 * 1024, 0x20000000, 1024 * 1024,
-           "the Cortex-M7 board (2 MiB flash, 1 MiB SRAM)"),
-}
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+BOARDS_DIR = os.path.join(ROOT, "firmware", "boards")
+ELF = "thumbv7em-none-eabihf/release/objsearch-firmware"
+
+def memory_regions(script):
+    """The regions of a linker script's MEMORY block: {name: (origin, length)}
+    (the same syntax firmware/build/boards.rs reads)."""
+    text = re.sub(r"/\*.*?\*/", "", script, flags=re.S)
+    block = re.search(r"MEMORY\s*\{(.*?)\}", text, flags=re.S)
+    if not block:
+        raise ValueError("no MEMORY block")
+    num = lambda v: int(v[:-1], 0) * {"K": 1024, "M": 1024 * 1024}[v[-1].upper()] \
+        if v[-1] in "KkMm" else int(v, 0)
+    regions = {}
+    for m in re.finditer(r"(\w+)[^:\n]*:\s*ORIGIN\s*=\s*(\w+)\s*,\s*LENGTH\s*=\s*(\w+)", block.group(1)):
+        regions[m.group(1)] = (num(m.group(2)), num(m.group(3)))
+    return regions
+
+def size_words(n):
+    """1048576 -> "1 MiB", 131072 -> "128 KiB"."""
+    for unit, scale in (("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n % scale == 0:
+            return f"{n // scale} {unit}"
+    return f"{n} B"
+
+def boards():
+    """Every board folder: {name: (flash base, flash size, SRAM base, SRAM size,
+    how the tables name it, whether it is the default)}."""
+    out = {}
+    for name in sorted(os.listdir(BOARDS_DIR)):
+        d = os.path.join(BOARDS_DIR, name)
+        if not os.path.isdir(d):
+            continue
+        for f in ("board.toml", "memory.x", "mod.rs"):
+            if not os.path.isfile(os.path.join(d, f)):
+                sys.exit(f"{d}: board {name} has no {f}")
+        with open(os.path.join(d, "board.toml"), "rb") as f:
+            facts = tomllib.load(f)
+        with open(os.path.join(d, "memory.x")) as f:
+            mem = memory_regions(f.read())
+        (fb, fl), (rb, rl) = mem["FLASH"], mem["RAM"]
+        note = f"; {facts['memory_note']}" if "memory_note" in facts else ""
+        what = f"{facts['title']} ({size_words(fl)} flash, {size_words(rl)} SRAM{note})"
+        out[name] = (fb, fl, rb, rl, what, facts.get("default", False))
+    return out
+
+def build_line(name, default):
+    """`name elf cargo-args...`: where the board's release ELF is built and how."""
+    if default:
+        return f"{name} target/{ELF}"
+    return (f"{name} target/{name}/{ELF} --no-default-features --features "
+            f"board-{name},semihosting --target-dir target/{name}")
 COMPONENTS = [
     "App (all application state)", "Searcher", "Belief", "Planner", "Clusters", "Grid",
     "Policies (4 methods)", "BBDPS and BBUMS per-cluster arrays", "int8 scratch + accumulators",
@@ -90,12 +140,18 @@ def main():
     args = sys.argv[1:]
     if not args:
         sys.exit(__doc__)
-    elf, stack, check, board = args[0], None, None, "f405"
+    BOARDS = boards()
+    if args[0] == "--boards":
+        for name, b in BOARDS.items():
+            print(build_line(name, b[5]))
+        return
+    elf, stack, check = args[0], None, None
+    board = next(n for n, b in BOARDS.items() if b[5])
     if "--board" in args:
         board = args[args.index("--board") + 1]
         if board not in BOARDS:
             sys.exit(f"--board {board}: one of {', '.join(BOARDS)}")
-    FLASH_BASE, FLASH, SRAM_BASE, SRAM, what = BOARDS[board]
+    FLASH_BASE, FLASH, SRAM_BASE, SRAM, what, _ = BOARDS[board]
     if "--stack" in args:
         stack = int(args[args.index("--stack") + 1])
     if "--check" in args:

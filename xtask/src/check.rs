@@ -1,16 +1,46 @@
-//! `cargo xtask check`: formatting, lints, the no_std core builds, the core's
-//! dependency allowlist and the firmware builds (CI's steps before the tests).
+//! `cargo xtask check`: the board folders, formatting, lints, the no_std
+//! core builds, the core's dependency allowlist and the firmware builds
+//! (CI's steps before the tests), every board's listed from its folder.
 
-use crate::cmd::{cargo, output, run, section, TaskError};
+use crate::cmd::{cargo, command, output, root, run, section, TaskError};
 use crate::setup::Setup;
 
-/// The features of the m7 board's firmware (the default features are the
-/// f405's).
-const M7_FEATURES: [&str; 3] = [
-    "--no-default-features",
-    "--features",
-    "board-m7,semihosting",
-];
+/// The board folders' reader, the firmware build script's own (std only).
+#[path = "../../firmware/build/boards.rs"]
+mod boards;
+pub use boards::BoardDir;
+
+/// Every board folder (`firmware/boards/<board>/`), read and checked: each
+/// has its required files and facts, and `firmware/Cargo.toml` has a
+/// feature for each and a folder for each `board-*` feature (Cargo.toml
+/// cannot be generated; this is the bridge, as in `firmware/build.rs`).
+pub fn board_folders() -> Result<Vec<BoardDir>, TaskError> {
+    let fw = root().join("firmware");
+    let all = boards::read_all(&fw.join("boards")).map_err(TaskError::Rule)?;
+    let manifest = std::fs::read_to_string(fw.join("Cargo.toml"))
+        .map_err(|e| TaskError::Rule(format!("firmware/Cargo.toml: {e}")))?;
+    boards::check_features(&all, &manifest).map_err(TaskError::Rule)?;
+    Ok(all)
+}
+
+/// The cargo arguments that build `board`'s firmware: none for the default
+/// board (the default features, the default target directory), else its
+/// feature with semihosting, in `target/<board>/` when `own_dir` (where the
+/// host looks for its ELF: `objsearch_sim::brain::boards::Board::default_elf`).
+pub fn board_args(board: &BoardDir, own_dir: bool) -> Vec<String> {
+    if board.facts.default {
+        return Vec::new();
+    }
+    let mut args = vec![
+        "--no-default-features".to_string(),
+        "--features".to_string(),
+        format!("{},semihosting", board.feature()),
+    ];
+    if own_dir {
+        args.extend(["--target-dir".to_string(), format!("target/{}", board.name)]);
+    }
+    args
+}
 
 /// The project's build rules.
 #[derive(Clone, Debug)]
@@ -46,8 +76,20 @@ impl Check {
     pub fn run(&self) -> Result<(), TaskError> {
         self.setup.toolchain()?;
         let t = self.setup.target;
+        section("board folders (firmware/boards/<board>/)");
+        let boards = board_folders()?;
+        for b in &boards {
+            let default = if b.facts.default { ", the default" } else { "" };
+            println!("{}: {}{default}", b.name, b.facts.description);
+        }
+
         section("format and lints");
         run(cargo().args(["fmt", "--all", "--check"]))?;
+        // The board drivers are modules of a file that build.rs generates,
+        // which `cargo fmt` does not see: check them directly.
+        run(command("rustfmt")
+            .args(["--check", "--edition", "2021"])
+            .args(boards.iter().map(|b| b.file("mod.rs"))))?;
         run(cargo().args([
             "clippy",
             "--workspace",
@@ -64,13 +106,14 @@ impl Check {
             t,
             "--release",
         ];
-        run(cargo().args(fw_clippy).args(["--", "-D", "warnings"]))?;
-        // The m7 board's code (clippy writes no binary, so the default
-        // target directory is fine).
-        run(cargo()
-            .args(fw_clippy)
-            .args(M7_FEATURES)
-            .args(["--", "-D", "warnings"]))?;
+        // Every board's code (clippy writes no binary, so the default target
+        // directory is fine).
+        for b in &boards {
+            run(cargo()
+                .args(fw_clippy)
+                .args(board_args(b, false))
+                .args(["--", "-D", "warnings"]))?;
+        }
 
         section("no_std core for Cortex-M4F");
         run(cargo().args(["build", "-p", "objsearch-core", "--target", t, "--release"]))?;
@@ -81,7 +124,7 @@ impl Check {
         section("core's direct dependencies are only the allowed crates");
         self.core_dependencies()?;
 
-        section("firmware: both boards' release ELFs (f405, its RTT variant, m7)");
+        section("firmware: every board's release ELF (and the default board's RTT variant)");
         let fw = [
             "build",
             "-p",
@@ -90,17 +133,18 @@ impl Check {
             t,
             "--release",
         ];
-        run(cargo().args(fw))?;
-        run(cargo()
-            .args(fw)
-            .args(["--no-default-features", "--features", "rtt,board-f405"]))?;
-        // The m7's ELF in its own target directory (`objsearch_sim::brain::boards::
-        // Board::default_elf`), where the f405's cannot overwrite it.
-        run(cargo()
-            .args(fw)
-            .args(M7_FEATURES)
-            .args(["--target-dir", "target/m7"]))?;
-        // The default (f405, semihosting) ELF is the one QEMU runs: build it last.
+        for b in &boards {
+            // Each ELF where the host looks for it: the default board's in
+            // the default target directory, every other's in its own.
+            run(cargo().args(fw).args(board_args(b, true)))?;
+            if b.facts.default {
+                let rtt = format!("rtt,{}", b.feature());
+                run(cargo()
+                    .args(fw)
+                    .args(["--no-default-features", "--features", &rtt]))?;
+            }
+        }
+        // The default (semihosting) ELF is the one QEMU runs: build it last.
         run(cargo().args(fw))
     }
 
@@ -152,6 +196,31 @@ fn disallowed(listing: &str, allowed: &[&str]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_board_folder_is_built_where_the_host_looks() {
+        let boards = board_folders().unwrap();
+        assert!(boards.iter().any(|b| b.name == "f405" && b.facts.default));
+        for b in &boards {
+            let args = board_args(b, true);
+            if b.facts.default {
+                assert!(args.is_empty());
+            } else {
+                let features = format!("board-{},semihosting", b.name);
+                let dir = format!("target/{}", b.name);
+                assert_eq!(
+                    args,
+                    [
+                        "--no-default-features",
+                        "--features",
+                        &features,
+                        "--target-dir",
+                        &dir
+                    ]
+                );
+            }
+        }
+    }
 
     #[test]
     fn allowlist_flags_only_unlisted_crates() {

@@ -6,9 +6,10 @@
 //!   then `cargo test --workspace ARGS` (without `--workspace` when ARGS pick a
 //!   package with `-p`); without ARGS also the Python package's tests (a venv
 //!   in `target/python-venv`, `pip install ./python pytest`, `pytest python/tests`).
-//! - `check`: format, lints, the no_std core builds, the core's dependency
-//!   allowlist and both boards' firmware builds (f405, m7).
-//! - `budget`: both boards' firmware memory budgets (`scripts/memory-budget.sh`).
+//! - `check`: the board folders, format, lints, the no_std core builds, the
+//!   core's dependency allowlist and every board's firmware build (the
+//!   boards are the folders of `firmware/boards/`).
+//! - `budget`: every board's firmware memory budget (`scripts/memory-budget.sh`).
 //! - `fixtures`: redraw the map fixtures in `tests/fixtures/maps/`.
 //! - `setup`: only the set-up.
 //!
@@ -32,9 +33,10 @@ tasks:
                those packages, e.g. `cargo xtask test -p objsearch-tests --test maps`;
                without ARGS, then the Python package: a venv in target/python-venv,
                `pip install ./python pytest`, `pytest python/tests`
-  check        cargo fmt --check, clippy (host and Cortex-M, both boards), no_std
-               core builds, core dependency allowlist, firmware builds (f405, m7)
-  budget       firmware memory budget of both boards (scripts/memory-budget.sh;
+  check        board folders (firmware/boards/), cargo fmt --check, clippy (host
+               and Cortex-M, every board), no_std core builds, core dependency
+               allowlist, every board's firmware build
+  budget       firmware memory budget of every board (scripts/memory-budget.sh;
                SKIP_HIL=1 reuses the stack figures of the last HIL tests)
   fixtures     redraw the map fixtures in tests/fixtures/maps/
   setup        only the set-up of `test`
@@ -163,7 +165,14 @@ fn picks_packages(args: &[String]) -> bool {
 /// The memory budget script (needs python3).
 fn budget() -> Result<(), TaskError> {
     setup::Setup::default().all()?;
-    section("memory budget, f405 and m7 (release ELFs + stack high-water marks from the HIL runs)");
+    let boards: Vec<String> = check::board_folders()?
+        .into_iter()
+        .map(|b| b.name)
+        .collect();
+    section(&format!(
+        "memory budget, {} (release ELFs + stack high-water marks from the HIL runs)",
+        boards.join(" and ")
+    ));
     run(command("bash").arg("scripts/memory-budget.sh"))
 }
 

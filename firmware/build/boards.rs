@@ -1,9 +1,10 @@
 //! The board folders, `firmware/boards/<name>/`, read and checked: the one
 //! place that knows what a board folder holds (`docs/design/boards.md`).
 //!
-//! std only, so that three crates share this one file through `#[path]`:
-//! `firmware/build.rs` (which generates the firmware's per-board code from
-//! the folders), `xtask` (`cargo xtask check` lists and checks them) and
+//! std only, so that three crates share this one file: the firmware's
+//! build script `build/main.rs` (as `mod boards`; it generates the
+//! firmware's per-board code from the folders), and through `#[path]`
+//! `xtask` (`cargo xtask check` lists and checks them) and
 //! `firmware/tests/boards.rs` (its tests).
 //!
 //! A folder is a board if it is a directory under `firmware/boards/`; its

@@ -1,7 +1,7 @@
 //! Every board's application and server types, sized by its capacities
 //! (`crate::capacity::<board>`), and its facts for the host ([`Spec`],
 //! [`ALL`]): one module per board folder (`firmware/boards/<board>/`),
-//! made by `build.rs`. The binary runs the one its board feature selects
+//! made by `build/main.rs`. The binary runs the one its board feature selects
 //! ([`crate::App`], [`crate::Server`]); the host links every board's, so
 //! `objsearch eval --brain firmware --board m7` runs the m7's application
 //! in-process, and it makes its `Board` enum with [`crate::for_each_board`].

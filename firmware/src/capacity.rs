@@ -1,5 +1,5 @@
 //! Compiled capacities, one module per board, made from the board folders
-//! (`firmware/boards/<board>/board.toml`, by `build.rs`). Plain constants,
+//! (`firmware/boards/<board>/board.toml`, by `build/main.rs`). Plain constants,
 //! at the bottom of the firmware's module graph: the policy set and the
 //! application size their storage from them, and [`crate::budget`] checks
 //! that the result fits each board's RAM.

@@ -1,4 +1,4 @@
-//! The board folders are the boards: `build/boards.rs` (what `build.rs` and
+//! The board folders are the boards: `build/boards.rs` (what `build/main.rs` and
 //! `cargo xtask check` read them with) lists the real folders as the
 //! firmware's table has them, picks up a new folder, and refuses a folder
 //! that misses a required file or a feature.

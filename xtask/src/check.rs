@@ -13,7 +13,7 @@ pub use boards::BoardDir;
 /// Every board folder (`firmware/boards/<board>/`), read and checked: each
 /// has its required files and facts, and `firmware/Cargo.toml` has a
 /// feature for each and a folder for each `board-*` feature (Cargo.toml
-/// cannot be generated; this is the bridge, as in `firmware/build.rs`).
+/// cannot be generated; this is the bridge, as in `firmware/build/main.rs`).
 pub fn board_folders() -> Result<Vec<BoardDir>, TaskError> {
     let fw = root().join("firmware");
     let all = boards::read_all(&fw.join("boards")).map_err(TaskError::Rule)?;
@@ -85,7 +85,7 @@ impl Check {
 
         section("format and lints");
         run(cargo().args(["fmt", "--all", "--check"]))?;
-        // The board drivers are modules of a file that build.rs generates,
+        // The board drivers are modules of a file that the firmware's build script generates,
         // which `cargo fmt` does not see: check them directly.
         run(command("rustfmt")
             .args(["--check", "--edition", "2021"])

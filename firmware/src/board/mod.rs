@@ -7,11 +7,11 @@
 //!   modules, the serial link (embedded-io `Read + Write`), the status pin
 //!   (embedded-hal `OutputPin`), its registers and its clock rate, as a
 //!   type named after the folder in upper case (`F405`) implementing
-//!   [`Board`]; and its linker script (`memory.x`, chosen by `build.rs`).
+//!   [`Board`]; and its linker script (`memory.x`, chosen by `build/main.rs`).
 //! - Shared by every Cortex-M board, here: the SysTick tick counter and its
 //!   instruction calibration ([`clock`]) and stack painting ([`stack`]).
 //!
-//! The board feature (`board-<board>`) picks [`Selected`]: `build.rs`
+//! The board feature (`board-<board>`) picks [`Selected`]: `build/main.rs`
 //! writes the module of its folder's `mod.rs` and the alias.
 
 pub mod clock;

@@ -95,9 +95,15 @@ pub const fn ahead_for(cells: usize) -> AheadBudget {
     let mut i = 1;
     while i < AHEADS.len() {
         let (n, best_n) = (AHEADS[i].0, AHEADS[best].0);
-        let fits = n >= cells;
-        let best_fits = best_n >= cells;
-        if (fits && (!best_fits || n < best_n)) || (!fits && !best_fits && n > best_n) {
+        let better = match (n >= cells, best_n >= cells) {
+            // A board that holds the map beats one that does not ...
+            (true, false) => true,
+            (false, true) => false,
+            // ... the smaller of two that do, the larger of two that do not.
+            (true, true) => n < best_n,
+            (false, false) => n > best_n,
+        };
+        if better {
             best = i;
         }
         i += 1;

@@ -465,7 +465,8 @@ impl<
         let mut cfg = SearchConfig::default();
         // The next cluster level is built ahead over steps and decisions,
         // so that no one call pays for a whole refinement (same levels).
-        cfg.cluster.ahead = Some(crate::capacity::ahead_for(N));
+        // Evaluated at compile time, per board.
+        cfg.cluster.ahead = Some(const { crate::capacity::ahead_for(N) });
         cfg.perception.temperature = temperature;
         cfg.perception.evidence.eta = eta;
         cfg.perception.evidence.lambda = lambda;

@@ -4,7 +4,7 @@
 
 use objsearch_core::searcher::{SearchConfig, Step};
 
-/// Where the session stands (see the module docs); [`App::phase`].
+/// Where the session stands (see the module docs); [`App::phase`](super::App::phase).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub enum Phase {
     /// Some of the map, the target and the configuration are missing;

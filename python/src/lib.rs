@@ -18,6 +18,7 @@ use objsearch_core::motion::Primitive;
 use objsearch_core::nn::{shapes, Planes};
 use objsearch_core::policy::{Method, QNetwork};
 use objsearch_core::util::rng::Rng;
+use objsearch_sim::brain::boards::Board;
 use objsearch_sim::episode::drive::{DriveEnv as SimDrive, Frame};
 use objsearch_sim::episode::env::{EnvConfig, SearchEnv as SimEnv, Start, State};
 use objsearch_sim::episode::external::{EpisodeKey, External, ExternalFrame, ExternalPolicy};
@@ -27,7 +28,7 @@ use objsearch_sim::episode::setup::{
 };
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::methods::MethodName;
-use objsearch_sim::eval::setup::{BoardName, BrainKind, EvalOptions, MAX_INDEX};
+use objsearch_sim::eval::setup::{BrainKind, EvalOptions, MAX_INDEX};
 use objsearch_sim::eval::{episode_seed, start_poses, BrainSpec, MethodSpec};
 use objsearch_sim::learn::export::Export;
 use objsearch_sim::learn::quant::calibrate_general;
@@ -441,7 +442,7 @@ impl ExternalPolicy for PyPolicy {
     }
 }
 
-/// A name of a clap value enum (`BrainKind`, `BoardName`), or the error
+/// A name of a clap value enum (`BrainKind`, `Board`), or the error
 /// naming the option and the values.
 fn named<T: ValueEnum>(option: &str, s: &str) -> PyResult<T> {
     T::from_str(s, false).map_err(|_| {
@@ -536,7 +537,7 @@ fn evaluate(
         seed,
         weights,
         brain: named::<BrainKind>("brain", brain)?,
-        board: named::<BoardName>("board", board)?,
+        board: named::<Board>("board", board)?,
         elf,
         link_faults,
         out: out.clone().unwrap_or_else(|| PathBuf::from("out/eval")),

@@ -255,7 +255,7 @@ fn firmware_elf(board: Board) -> PathBuf {
 /// Parity in QEMU on `board` over `runs` (world, methods, episodes each);
 /// writes the firmware's measurements to `target/hil-stats-<board>.json`
 /// (the stack high-water mark for `scripts/memory-budget.sh`, the
-/// instruction counts for the README).
+/// instruction counts in docs/results/firmware-instructions.md).
 fn qemu_parity(board: Board, runs: &[(World, Vec<Method>)]) {
     let elf = firmware_elf(board);
     let log =
@@ -338,7 +338,7 @@ fn large_map(test: &str, folder: &str) -> Option<World> {
 /// The m7's application in process (the firmware library on the host, the
 /// same code the MCU runs) on willow_full, 182 x 198 cells: BBUMS, two
 /// episodes, the same outcomes, primitives and found cells as native (the
-/// README's `eval --brain firmware --board m7` command).
+/// `eval --brain firmware --board m7` command of docs/guide/firmware.md).
 #[test]
 fn m7_in_process_decides_like_native_on_willow_full() {
     let Some(w) = large_map(

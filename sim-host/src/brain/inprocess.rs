@@ -9,7 +9,7 @@ use std::collections::VecDeque;
 
 /// A board's firmware server as [`InProcess`] drives it, whatever its
 /// capacity: bytes in, reply frames out.
-trait LinkedFirmware {
+pub(super) trait LinkedFirmware {
     fn push(&mut self, byte: u8) -> Option<&[u8]>;
     fn stats(&self) -> Stats;
 }
@@ -34,7 +34,7 @@ impl<
 
 /// A board's firmware server on the heap (the m7's is about 1 MiB), with
 /// its embedded weights loaded.
-fn linked_firmware<
+pub(super) fn linked_firmware<
     const N: usize,
     const W: usize,
     const C: usize,
@@ -79,25 +79,7 @@ impl InProcess {
 
     /// `board`'s firmware with its embedded weights.
     pub fn on(board: Board, faults: Option<Faults>) -> Result<Self, BrainError> {
-        use objsearch_firmware::capacity::{f405, m7, M};
-        let server = match board {
-            Board::F405 => linked_firmware::<
-                { f405::N },
-                { f405::W },
-                { f405::C },
-                M,
-                { f405::SCRATCH },
-                { f405::MAP_BYTES },
-            >()?,
-            Board::M7 => linked_firmware::<
-                { m7::N },
-                { m7::W },
-                { m7::C },
-                M,
-                { m7::SCRATCH },
-                { m7::MAP_BYTES },
-            >()?,
-        };
+        let server = board.linked()?;
         Ok(Self {
             server,
             rx: VecDeque::new(),

@@ -2,7 +2,8 @@
 //! and `results.json` + `episodes.csv` in the output directory.
 
 use super::common::{progress_bar, Common, MethodArg, WeightsArg};
-use crate::eval::setup::{BoardName, BrainKind, EvalOptions, EvalPlan};
+use crate::brain::boards::Board;
+use crate::eval::setup::{BrainKind, EvalOptions, EvalPlan};
 use crate::eval::{mcu_table, tables};
 use crate::io::files;
 use std::path::PathBuf;
@@ -32,11 +33,12 @@ pub struct EvalArgs {
     /// `qemu` (the board's firmware ELF in qemu-system-arm).
     #[arg(long, value_enum, default_value_t = BrainKind::Native)]
     brain: BrainKind,
-    /// The firmware's board for `--brain firmware|qemu`: `f405` (128 KiB,
+    /// The firmware's board for `--brain firmware|qemu`, one per folder of
+    /// `firmware/boards/`: `f405` (128 KiB,
     /// QEMU netduinoplus2) or `m7` (1 MiB, QEMU mps2-an500). A map larger
     /// than the board holds is refused before the run.
-    #[arg(long, value_enum, default_value_t = BoardName::F405)]
-    board: BoardName,
+    #[arg(long, value_enum, default_value_t = Board::default())]
+    board: Board,
     /// Firmware ELF for `--brain qemu` (default: the board's release ELF,
     /// target/thumbv7em-none-eabihf/release/objsearch-firmware for the f405,
     /// target/m7/thumbv7em-none-eabihf/release/objsearch-firmware for the m7).

@@ -88,27 +88,6 @@ pub enum BrainKind {
     Qemu,
 }
 
-/// The firmware's board, for [`BrainKind::Firmware`] and [`BrainKind::Qemu`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum BoardName {
-    /// STM32F405, 128 KiB SRAM (QEMU netduinoplus2).
-    #[default]
-    #[value(name = "f405")]
-    F405,
-    /// Cortex-M7, 1 MiB SRAM (QEMU mps2-an500).
-    #[value(name = "m7")]
-    M7,
-}
-
-impl From<BoardName> for Board {
-    fn from(b: BoardName) -> Board {
-        match b {
-            BoardName::F405 => Board::F405,
-            BoardName::M7 => Board::M7,
-        }
-    }
-}
-
 /// The brain to run, checking the fault rate (and making the QEMU log's
 /// directory `out`).
 pub fn brain_spec(
@@ -154,7 +133,7 @@ pub struct EvalOptions {
     /// Who decides.
     pub brain: BrainKind,
     /// The firmware's board.
-    pub board: BoardName,
+    pub board: Board,
     /// Firmware ELF for QEMU (default: the board's release ELF).
     pub elf: Option<PathBuf>,
     /// Byte fault rate on the simulated link.
@@ -176,7 +155,7 @@ impl Default for EvalOptions {
             seed: 2024,
             weights: None,
             brain: BrainKind::Native,
-            board: BoardName::F405,
+            board: Board::default(),
             elf: None,
             link_faults: 0.0,
             out: PathBuf::from("out/eval"),
@@ -213,7 +192,7 @@ impl EvalOptions {
         let cfg = self.setup.episode_config()?;
         let brain = brain_spec(
             self.brain,
-            self.board.into(),
+            self.board,
             self.elf,
             self.link_faults,
             &self.out,

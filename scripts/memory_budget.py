@@ -81,7 +81,7 @@ COMPONENTS = [
 GROUPS = [
     ("application state (SERVER, .data)", r"::SERVER(::h[0-9a-f]+)?$"),
     ("embedded weights (4 files)", r"objsearch_firmware::blobs"),
-    ("int8 DQN engine", r"objsearch_core::nn::(engine|kernels)"),
+    ("int8 DQN engine", r"objsearch_core::nn::(engine|kernels|layers|demand|reference)"),
     ("perception and belief", r"objsearch_core::(perception|belief)::"),
     ("clusters", r"objsearch_core::map::cluster"),
     ("planning and motion", r"objsearch_core::(map::(planner|grid|bitset|pose)|motion)"),

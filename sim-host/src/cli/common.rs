@@ -36,6 +36,22 @@ pub fn check_overwrite(paths: &[PathBuf], force: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--force`, taken by every subcommand that writes files.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct Force {
+    /// Replace existing output files (without it an existing output is
+    /// refused before any work).
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl Force {
+    /// The command's outputs, to be claimed before the work.
+    pub fn outputs(self) -> crate::io::output::Outputs {
+        crate::io::output::Outputs::new(self.force)
+    }
+}
+
 /// Options every simulating subcommand takes.
 #[derive(clap::Args, Clone)]
 pub struct Common {

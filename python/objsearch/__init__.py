@@ -220,9 +220,10 @@ def evaluate(
     resolution: Optional[float] = None,
     channels: int = 4,
     brain: str = "native",
-    board: str = "f405",
-    link_faults: float = 0.0,
+    board: Optional[str] = None,
+    link_faults: Optional[float] = None,
     out: Optional[Union[str, Path]] = None,
+    force: bool = False,
     threads: Optional[int] = None,
     args: Sequence[str] = (),
 ) -> Dict[str, Any]:
@@ -243,7 +244,8 @@ def evaluate(
     ``config``: a search configuration TOML (``objsearch config --print``;
     default ``$OBJSEARCH_CONFIG``, else the paper's values); ``brain``,
     ``board``, ``link_faults``: as the CLI's; ``out``: also write
-    ``results.json`` and ``episodes.csv`` there; ``threads``: worker threads
+    ``results.json`` and ``episodes.csv`` there (refused if they exist,
+    unless ``force``); ``threads``: worker threads
     (default: one per core; results do not depend on it); ``args``: further
     ``objsearch eval`` options among those keywords (``["--brain", "firmware"]``).
 
@@ -251,7 +253,8 @@ def evaluate(
     ``episodes.csv`` as dicts (numbers converted).
     """
     kw: Dict[str, Any] = dict(_options(calibration, object_seed, resolution, config))
-    kw.update(target=target, brain=brain, board=board, link_faults=float(link_faults))
+    kw.update(target=target, brain=brain, board=board, force=force)
+    kw.update(link_faults=None if link_faults is None else float(link_faults))
     kw.update(weights=None if weights is None else str(weights), out=None if out is None else str(out))
     for k, v in _eval_args(args).items():
         kw[k] = {"object_seed": int, "link_faults": float, "resolution": float}.get(k, str)(v)

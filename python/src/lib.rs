@@ -28,8 +28,9 @@ use objsearch_sim::episode::setup::{
 };
 use objsearch_sim::episode::EpisodeConfig;
 use objsearch_sim::eval::methods::MethodName;
-use objsearch_sim::eval::setup::{BrainKind, EvalOptions, MAX_INDEX};
+use objsearch_sim::eval::setup::{BrainKind, EvalOptions, EVAL_FILES, MAX_INDEX};
 use objsearch_sim::eval::{episode_seed, start_poses, BrainSpec, MethodSpec};
+use objsearch_sim::io::output::Outputs;
 use objsearch_sim::learn::export::Export;
 use objsearch_sim::learn::quant::calibrate_general;
 use objsearch_sim::net::qnet::{FloatNet, HostNet, OwnedInt8};
@@ -501,7 +502,7 @@ fn insert_externals(
 #[pyo3(signature = (
     *, worlds, methods, externals, defaults, episodes, seed, weights=None, config=None,
     calibration=None, target=None, object_seed=0, resolution=None, brain="native",
-    board="f405", elf=None, link_faults=0.0, out=None, threads=None
+    board=None, elf=None, link_faults=None, out=None, force=false, threads=None
 ))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate(
@@ -519,10 +520,11 @@ fn evaluate(
     object_seed: u64,
     resolution: Option<f64>,
     brain: &str,
-    board: &str,
+    board: Option<&str>,
     elf: Option<PathBuf>,
-    link_faults: f32,
+    link_faults: Option<f32>,
     out: Option<PathBuf>,
+    force: bool,
     threads: Option<usize>,
 ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
     let methods = methods
@@ -537,12 +539,20 @@ fn evaluate(
         seed,
         weights,
         brain: named::<BrainKind>("brain", brain)?,
-        board: named::<Board>("board", board)?,
+        board: board.map(|b| named::<Board>("board", b)).transpose()?,
         elf,
         link_faults,
         out: out.clone().unwrap_or_else(|| PathBuf::from("out/eval")),
         setup: setup_options(config, calibration, target, object_seed, resolution),
     };
+    // The output folder is claimed (refused if it holds results, unless
+    // `force`) before any episode, as the CLI does.
+    let mut outputs = Outputs::new(force);
+    let folder = out
+        .as_ref()
+        .map(|o| outputs.folder("out", o, &EVAL_FILES, 1 << 20))
+        .transpose()
+        .map_err(|e| value_error(e.to_string()))?;
     let mut plan = opts.plan().map_err(anyhow_error)?;
     if !externals.is_empty() && !matches!(plan.brain, BrainSpec::Native) {
         return Err(value_error(
@@ -558,8 +568,8 @@ fn evaluate(
             return Err(e);
         }
     }
-    if let Some(out) = &out {
-        plan.write(&r, out).map_err(anyhow_error)?;
+    if let Some(folder) = &folder {
+        plan.write(&r, folder, &[]).map_err(anyhow_error)?;
     }
     let rows = serde_json::to_value(plan.rows(&r)).map_err(value_error)?;
     Ok((eval_result(py, &r)?, to_py(py, &rows)?))

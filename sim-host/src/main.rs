@@ -1,7 +1,7 @@
 //! `objsearch`: the host CLI. Thin over the library: parse, call, print.
 //! Each subcommand is a module of [`cli`] with its arguments and its `run`.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use objsearch_sim::cli;
 use std::process::ExitCode;
 
@@ -60,6 +60,31 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
     }
 }
 
+/// `cmd` with every option that takes a value accepting a negative number
+/// as that value (`--episodes -1` is then refused by the option's own range
+/// check, naming it, not by clap as "unexpected argument '-1'"), in every
+/// subcommand.
+fn negative_values(cmd: clap::Command) -> clap::Command {
+    cmd.mut_args(|a| {
+        if a.get_action().takes_values() && !a.is_positional() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    })
+    .mut_subcommands(negative_values)
+}
+
+/// The command line, parsed with [`negative_values`].
+fn parse<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let matches = negative_values(Cli::command()).try_get_matches_from(args)?;
+    Cli::from_arg_matches(&matches)
+}
+
 fn main() -> ExitCode {
     // Exit quietly when stdout is closed early (`objsearch eval | head`).
     std::panic::set_hook(Box::new(|info| {
@@ -71,7 +96,7 @@ fn main() -> ExitCode {
     }));
     // Usage errors (an unknown method, a bad number) exit 1 like every other
     // error; help and version exit 0.
-    let cli = match Cli::try_parse() {
+    let cli = match parse(std::env::args_os()) {
         Ok(cli) => cli,
         Err(e) => {
             let _ = e.print();
@@ -105,7 +130,7 @@ mod tests {
     use super::*;
 
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
-        Cli::try_parse_from(std::iter::once("objsearch").chain(args.iter().copied()))
+        super::parse(std::iter::once("objsearch").chain(args.iter().copied()))
     }
 
     #[test]
@@ -130,5 +155,24 @@ mod tests {
             assert!(e.to_string().contains("invalid value"), "{bad:?}: {e}");
         }
         assert!(!parse(&["--help"]).err().expect("help").use_stderr());
+    }
+
+    #[test]
+    fn a_negative_number_is_a_value_refused_by_its_option() {
+        for (args, option) in [
+            (&["eval", "--episodes", "-1"][..], "--episodes"),
+            (&["episode", "--index", "-3"], "--index"),
+            (&["generate", "--count", "-2"], "--count"),
+        ] {
+            let e = parse(args).err().expect("refused");
+            let msg = e.to_string();
+            assert!(
+                msg.contains(option) && msg.contains("'-"),
+                "{args:?}: {msg}"
+            );
+            assert!(!msg.contains("unexpected argument"), "{args:?}: {msg}");
+        }
+        // A float option takes it as its value (its range is checked later).
+        assert!(parse(&["eval", "--resolution", "-0.3"]).is_ok());
     }
 }

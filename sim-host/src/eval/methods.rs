@@ -84,6 +84,21 @@ impl MethodName {
         MethodName::BbdpsGeneralFloat,
     ];
 
+    /// Whether it runs a float network (which the MCU cannot).
+    pub fn is_float(self) -> bool {
+        self != self.int8()
+    }
+
+    /// The int8 method of the same network (itself when not float).
+    pub fn int8(self) -> MethodName {
+        match self {
+            MethodName::BbdpsFloat => MethodName::Bbdps,
+            MethodName::BbdpsGeodesic5Float => MethodName::BbdpsGeodesic5,
+            MethodName::BbdpsGeneralFloat => MethodName::BbdpsGeneral,
+            m => m,
+        }
+    }
+
     /// The name in tables and CSV (the CLI spelling).
     pub fn name(self) -> &'static str {
         match self {

@@ -13,12 +13,12 @@
 
 use crate::eval::EvalResult;
 use crate::io::files::FileError;
-use crate::io::png::{write_png, PngError};
+use crate::io::png::{encode_png, PngError};
 use crate::viz::text::{ensure_font, TextError, FAMILY};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Chart size, pixels.
 pub const SIZE: (u32, u32) = (900, 480);
@@ -86,10 +86,14 @@ pub fn quartiles(v: &[f64]) -> (f64, f64, f64) {
     (at(0.25), at(0.5), at(0.75))
 }
 
-/// Write the three charts into `dir`; returns their paths.
-pub fn write_plots(r: &EvalResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+/// The file names of the charts, in the order [`draw_plots`] returns them.
+pub const PLOT_FILES: [&str; 3] = ["sr.png", "spl.png", "actions.png"];
+
+/// Draw the three charts: `(file name, PNG bytes)` in [`PLOT_FILES`] order.
+/// The caller writes them (`objsearch eval --plots DIR` through its claimed
+/// outputs), so a chart that fails to draw writes nothing.
+pub fn draw_plots(r: &EvalResult) -> Result<Vec<(&'static str, Vec<u8>)>, PlotError> {
     ensure_font()?;
-    crate::io::files::create_dir_all(dir)?;
     let worlds: Vec<String> = r.worlds.iter().map(|w| short(&w.name)).collect();
     let methods: Vec<String> = r
         .worlds
@@ -108,10 +112,7 @@ pub fn write_plots(r: &EvalResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError
         );
         spl.push(w.methods.iter().map(|m| (m.spl, None)).collect::<Vec<_>>());
     }
-    let mut out = Vec::new();
-    let p = dir.join("sr.png");
-    bars(
-        &p,
+    let sr = bars(
         "Success rate (95% Wilson interval)",
         "SR",
         &worlds,
@@ -119,14 +120,10 @@ pub fn write_plots(r: &EvalResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError
         &sr,
         1.0,
     )?;
-    out.push(p);
-    let p = dir.join("spl.png");
-    bars(&p, "SPL", "SPL", &worlds, &methods, &spl, 1.0)?;
-    out.push(p);
-    let p = dir.join("actions.png");
-    boxes(&p, r, &worlds, &methods)?;
-    out.push(p);
-    Ok(out)
+    let spl = bars("SPL", "SPL", &worlds, &methods, &spl, 1.0)?;
+    let actions = boxes(r, &worlds, &methods)?;
+    let [a, b, c] = PLOT_FILES;
+    Ok(vec![(a, sr), (b, spl), (c, actions)])
 }
 
 /// A ROS map's YAML path as its file stem; built-in names as they are.
@@ -157,15 +154,14 @@ struct Frame<'a> {
     y: Range<f64>,
 }
 
-/// Draw a chart into `path`: the caption, one x group per world (its name
+/// Draw a chart as PNG bytes: the caption, one x group per world (its name
 /// under the middle), the y axis, what `series` draws (each series labelled
 /// for the legend), and the legend in the upper right.
 fn chart(
-    path: &Path,
     frame: &Frame<'_>,
     worlds: &[String],
     series: impl FnOnce(&mut Chart<'_, '_>) -> Result<(), PlotError>,
-) -> Result<(), PlotError> {
+) -> Result<Vec<u8>, PlotError> {
     let e = draw_err(frame.name);
     let (w, h) = SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -199,7 +195,7 @@ fn chart(
             .map_err(|x| e(x.to_string()))?;
         root.present().map_err(|x| e(x.to_string()))?;
     }
-    save(path, &buf)
+    encode(&buf)
 }
 
 /// A method's legend entry: a square of its colour.
@@ -210,14 +206,13 @@ fn swatch(colour: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
 /// Grouped bars: one group per world, one bar per method, with optional
 /// intervals.
 fn bars(
-    path: &Path,
     title: &str,
     y_desc: &str,
     worlds: &[String],
     methods: &[String],
     values: &[Vec<Bar>],
     y_max: f64,
-) -> Result<(), PlotError> {
+) -> Result<Vec<u8>, PlotError> {
     let frame = Frame {
         name: "bars",
         title,
@@ -227,7 +222,7 @@ fn bars(
         // Headroom above the bars for the legend.
         y: 0.0..y_max * 1.3,
     };
-    chart(path, &frame, worlds, |chart| {
+    chart(&frame, worlds, |chart| {
         let e = draw_err("bars");
         let nm = methods.len().max(1) as f64;
         let bw = 0.8 / nm;
@@ -347,12 +342,7 @@ fn box_shapes<'b>(
 }
 
 /// Box plots of actions over the pairwise joint episodes with the reference.
-fn boxes(
-    path: &Path,
-    r: &EvalResult,
-    worlds: &[String],
-    methods: &[String],
-) -> Result<(), PlotError> {
+fn boxes(r: &EvalResult, worlds: &[String], methods: &[String]) -> Result<Vec<u8>, PlotError> {
     let reference = methods.iter().position(|m| m == "bbums").unwrap_or(0);
     let (data, top) = joint_actions(r, worlds.len(), methods.len(), reference);
     let title = format!(
@@ -369,7 +359,7 @@ fn boxes(
         y_label_area: 60,
         y: 0.0..top * 1.05,
     };
-    chart(path, &frame, worlds, |chart| {
+    chart(&frame, worlds, |chart| {
         let e = draw_err("actions");
         let bw = 0.8 / methods.len().max(1) as f64;
         for (mi, m) in methods.iter().enumerate() {
@@ -391,9 +381,14 @@ fn boxes(
     })
 }
 
-fn save(path: &Path, buf: &[u8]) -> Result<(), PlotError> {
+fn encode(buf: &[u8]) -> Result<Vec<u8>, PlotError> {
     let px: Vec<[u8; 3]> = buf.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    Ok(write_png(path, SIZE.0 as usize, SIZE.1 as usize, &px)?)
+    Ok(encode_png(
+        Path::new("chart"),
+        SIZE.0 as usize,
+        SIZE.1 as usize,
+        &px,
+    )?)
 }
 
 #[cfg(test)]

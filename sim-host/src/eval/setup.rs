@@ -11,6 +11,7 @@ use crate::brain::Faults;
 use crate::episode::setup::SetupOptions;
 use crate::episode::EpisodeConfig;
 use crate::io::files;
+use crate::io::output::OutFolder;
 use crate::net::qnet::HostNet;
 use crate::net::store::WeightsStore;
 use crate::world::World;
@@ -19,6 +20,16 @@ use objsearch_core::policy::Method;
 use objsearch_core::Pose;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+
+/// The files an evaluation writes into its output folder.
+pub const EVAL_FILES: [&str; 2] = ["results.json", "episodes.csv"];
+
+/// QEMU's log, in the output folder of `--brain qemu`.
+pub const QEMU_LOG: &str = "qemu.log";
+
+/// Most episodes per world of one evaluation (each draws a start pose and
+/// keeps a result row).
+pub const MAX_EPISODES: usize = 100_000;
 
 /// Largest episode index of the eval protocol accepted: the start poses of
 /// the episodes before it are drawn too, so the index is bounded like an
@@ -88,31 +99,68 @@ pub enum BrainKind {
     Qemu,
 }
 
-/// The brain to run, checking the fault rate (and making the QEMU log's
-/// directory `out`).
+/// The brain to run, refusing options that do nothing for it (`--board`,
+/// `--link-faults` with the native brain, `--elf` but with QEMU,
+/// `--link-faults` with QEMU), checking the fault rate, and putting QEMU's
+/// log in `out`.
 pub fn brain_spec(
     brain: BrainKind,
-    board: Board,
+    board: Option<Board>,
     elf: Option<PathBuf>,
-    faults: f32,
+    faults: Option<f32>,
     out: &Path,
 ) -> anyhow::Result<BrainSpec> {
-    let faults = Faults::symmetric(faults, 1).context("--link-faults")?;
+    let only = |option: &str, brains: &str| -> anyhow::Result<BrainSpec> {
+        bail!(
+            "{option}: only with --brain {brains} (it does nothing with --brain {})",
+            brain.name()
+        )
+    };
+    match brain {
+        BrainKind::Native if board.is_some() => return only("--board", "firmware or qemu"),
+        BrainKind::Native | BrainKind::Qemu if faults.is_some() => {
+            return only("--link-faults", "firmware")
+        }
+        BrainKind::Native | BrainKind::Firmware if elf.is_some() => return only("--elf", "qemu"),
+        _ => {}
+    }
+    let board = board.unwrap_or_default();
     Ok(match brain {
         BrainKind::Native => BrainSpec::Native,
-        BrainKind::Firmware => BrainSpec::Firmware {
-            board,
-            faults: (faults.flip > 0.0).then_some(faults),
-        },
-        BrainKind::Qemu => {
-            files::create_dir_all(out)?;
-            BrainSpec::Qemu {
+        BrainKind::Firmware => {
+            let rate = faults.unwrap_or(0.0);
+            let faults =
+                Faults::symmetric(rate, 1).with_context(|| format!("--link-faults {rate}"))?;
+            BrainSpec::Firmware {
                 board,
-                elf: elf.unwrap_or_else(|| board.default_elf()),
-                log: out.join("qemu.log"),
+                faults: (faults.flip > 0.0).then_some(faults),
             }
         }
+        BrainKind::Qemu => BrainSpec::Qemu {
+            board,
+            elf: elf.unwrap_or_else(|| board.default_elf()),
+            log: out.join(QEMU_LOG),
+        },
     })
+}
+
+impl BrainKind {
+    /// The name the front ends spell.
+    pub fn name(self) -> &'static str {
+        match self {
+            BrainKind::Native => "native",
+            BrainKind::Firmware => "firmware",
+            BrainKind::Qemu => "qemu",
+        }
+    }
+
+    /// The files it adds to the output folder.
+    pub fn files(self) -> &'static [&'static str] {
+        match self {
+            BrainKind::Qemu => &[QEMU_LOG],
+            _ => &[],
+        }
+    }
 }
 
 /// What an evaluation runs, as typed options.
@@ -132,12 +180,14 @@ pub struct EvalOptions {
     pub weights: Option<PathBuf>,
     /// Who decides.
     pub brain: BrainKind,
-    /// The firmware's board.
-    pub board: Board,
+    /// The firmware's board (`None`: the default board; given with the
+    /// native brain, refused).
+    pub board: Option<Board>,
     /// Firmware ELF for QEMU (default: the board's release ELF).
     pub elf: Option<PathBuf>,
-    /// Byte fault rate on the simulated link.
-    pub link_faults: f32,
+    /// Byte fault rate on the simulated link (`None`: none; only with the
+    /// firmware brain).
+    pub link_faults: Option<f32>,
     /// Where QEMU's log goes (`<out>/qemu.log`).
     pub out: PathBuf,
     /// Worlds, calibration and configuration.
@@ -155,9 +205,9 @@ impl Default for EvalOptions {
             seed: 2024,
             weights: None,
             brain: BrainKind::Native,
-            board: Board::default(),
+            board: None,
             elf: None,
-            link_faults: 0.0,
+            link_faults: None,
             out: PathBuf::from("out/eval"),
             setup: SetupOptions::default(),
         }
@@ -186,8 +236,8 @@ impl EvalOptions {
     /// The plan: worlds, calibration, configuration, weights and methods
     /// loaded and checked.
     pub fn plan(self) -> anyhow::Result<EvalPlan> {
-        if self.episodes == 0 {
-            bail!("--episodes must be at least 1");
+        if !(1..=MAX_EPISODES).contains(&self.episodes) {
+            bail!("--episodes {}: must be 1 to {MAX_EPISODES}", self.episodes);
         }
         let cfg = self.setup.episode_config()?;
         let brain = brain_spec(
@@ -204,6 +254,16 @@ impl EvalOptions {
         } else {
             self.methods
         };
+        if !matches!(brain, BrainSpec::Native) {
+            if let Some(m) = asked.iter().find(|m| m.is_float()) {
+                bail!(
+                    "--method {}: float networks do not run on the MCU (--brain {} runs the int8 engine); use {}",
+                    m.name(),
+                    self.brain.name(),
+                    m.int8().name()
+                );
+            }
+        }
         let methods = asked
             .into_iter()
             .map(|m| m.spec(&worlds, &store))
@@ -245,17 +305,23 @@ impl EvalPlan {
         })??)
     }
 
-    /// Write `<out>/results.json` and `<out>/episodes.csv` of result `r` of
-    /// this plan (both or neither), creating `out`.
-    pub fn write(&self, r: &EvalResult, out: &Path) -> anyhow::Result<()> {
-        files::create_dir_all(out)?;
-        let results = out.join("results.json");
-        let json = files::to_json_pretty(&results, r)?;
+    /// The files of result `r` in `out` (claimed with [`EVAL_FILES`]):
+    /// `results.json`, `episodes.csv` and `extra` (charts drawn into the
+    /// same folder), written as one step: all old files or all new ones.
+    pub fn write(
+        &self,
+        r: &EvalResult,
+        out: &OutFolder,
+        extra: &[(&str, &[u8])],
+    ) -> anyhow::Result<()> {
+        let json = files::to_json_pretty(&out.dir().join(EVAL_FILES[0]), r)?;
         let csv = super::episodes_csv(r, &self.worlds, &self.methods);
-        files::write_all_atomic(&[
-            (&results, json.as_bytes()),
-            (&out.join("episodes.csv"), csv.as_bytes()),
-        ])?;
+        let mut all = vec![
+            (EVAL_FILES[0], json.as_bytes()),
+            (EVAL_FILES[1], csv.as_bytes()),
+        ];
+        all.extend_from_slice(extra);
+        out.write_all(&all)?;
         Ok(())
     }
 

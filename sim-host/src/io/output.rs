@@ -138,6 +138,18 @@ pub struct Outputs {
     claimed: Vec<(PathBuf, String)>,
     /// Folder locks, held while this value lives.
     locks: Vec<File>,
+    /// Folders the claims created, deepest first: removed again if still
+    /// empty when this value is dropped (a run that failed leaves nothing).
+    created: Vec<PathBuf>,
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        self.locks.clear();
+        for d in &self.created {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
 }
 
 impl Outputs {
@@ -147,6 +159,7 @@ impl Outputs {
             force,
             claimed: Vec::new(),
             locks: Vec::new(),
+            created: Vec::new(),
         }
     }
 
@@ -185,7 +198,14 @@ impl Outputs {
             self.claim(option, &p)?;
             check_file(option, &p, self.force)?;
         }
+        let missing: Vec<PathBuf> = dir
+            .ancestors()
+            .filter(|a| !a.as_os_str().is_empty())
+            .take_while(|a| std::fs::symlink_metadata(a).is_err())
+            .map(Path::to_path_buf)
+            .collect();
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        self.created.extend(missing);
         let lock = File::open(dir).map_err(io_err(dir))?;
         match lock.try_lock() {
             Ok(()) => self.locks.push(lock),
@@ -530,6 +550,11 @@ fn normalise(path: &Path) -> PathBuf {
         Some((a, r)) => r.join(clean.strip_prefix(a).unwrap_or(Path::new(""))),
         None => clean,
     }
+}
+
+/// Whether `a` and `b` name the same file or folder (existing or not).
+pub fn same_path(a: &Path, b: &Path) -> bool {
+    normalise(a) == normalise(b)
 }
 
 /// User input as a message echoes it: at most 80 characters, `…` marking a cut.

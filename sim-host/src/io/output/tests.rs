@@ -128,9 +128,12 @@ fn a_locked_folder_is_refused_to_a_second_claim() {
         .unwrap_err();
     assert!(matches!(e, OutputError::Locked { .. }), "{e}");
     drop(first);
-    Outputs::new(false)
-        .folder("--out", &d, &["results.json"], 0)
-        .unwrap();
+    assert!(!d.exists(), "a claimed folder left empty is removed");
+    let mut again = Outputs::new(false);
+    let f = again.folder("--out", &d, &["results.json"], 0).unwrap();
+    f.write_all(&[("results.json", b"{}")]).unwrap();
+    drop(again);
+    assert!(d.join("results.json").exists());
 }
 
 #[test]

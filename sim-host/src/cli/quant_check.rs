@@ -2,7 +2,10 @@
 //! decision states and in the eval protocol; a table on stdout and a JSON
 //! report.
 
-use super::common::{episode_config, load_worlds, progress_bar, Common, VariantArg, WeightsArg};
+use super::common::{
+    episode_config, load_worlds, progress_bar, Common, Force, VariantArg, WeightsArg,
+};
+use crate::eval::setup::MAX_EPISODES;
 use crate::io::files;
 use crate::learn::quant::quant_check;
 use anyhow::bail;
@@ -16,11 +19,11 @@ pub struct QuantCheckArgs {
     /// Network variant.
     #[arg(long, value_enum, default_value_t = VariantArg::Paper4)]
     variant: VariantArg,
-    /// Episodes per world for sampling states (380: the office has 388 start cells
+    /// Episodes per world for sampling states (1 to 2000; 380: the office has 388 start cells
     /// out of the target's view).
     #[arg(long, default_value_t = 380)]
     sample_episodes: usize,
-    /// Eval episodes per world for the SR comparison.
+    /// Eval episodes per world for the SR comparison (1 to 100000).
     #[arg(long, default_value_t = 100)]
     episodes: usize,
     #[arg(long, default_value_t = 2024)]
@@ -30,17 +33,27 @@ pub struct QuantCheckArgs {
     #[arg(long, default_value = "out/quant-check.json")]
     out: PathBuf,
     #[command(flatten)]
+    force: Force,
+    #[command(flatten)]
     common: Common,
 }
 
+/// Most episodes whose decision states are sampled (each state's input
+/// tensor is kept until the comparison).
+pub const MAX_SAMPLE_EPISODES: usize = 2_000;
+
 pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
-    if a.sample_episodes == 0 {
-        bail!("--sample-episodes 0: must be at least 1 (no states, nothing to compare)");
+    if !(1..=MAX_SAMPLE_EPISODES).contains(&a.sample_episodes) {
+        bail!(
+            "--sample-episodes {}: must be 1 to {MAX_SAMPLE_EPISODES} (every sampled state is kept)",
+            a.sample_episodes
+        );
     }
-    if a.episodes == 0 {
-        bail!("--episodes 0: must be at least 1 (no eval episodes, no SR to compare)");
+    if !(1..=MAX_EPISODES).contains(&a.episodes) {
+        bail!("--episodes {}: must be 1 to {MAX_EPISODES}", a.episodes);
     }
-    files::check_writable_file(&a.out)?;
+    let mut outputs = a.force.outputs();
+    let out = outputs.file("--out", &a.out, 1 << 16)?;
     let base = episode_config(&a.common)?;
     let v = a.variant.core();
     let ws = load_worlds(&a.worlds, &a.common)?;
@@ -61,8 +74,7 @@ pub fn run(a: QuantCheckArgs) -> anyhow::Result<()> {
     )?;
     bar.finish_and_clear();
     println!("{}", report.table());
-    files::create_parent(&a.out)?;
-    files::write_atomic(&a.out, files::to_json_pretty(&a.out, &report)?)?;
+    out.write(files::to_json_pretty(&a.out, &report)?.as_bytes())?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

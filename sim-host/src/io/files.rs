@@ -34,6 +34,13 @@ pub enum FileError {
         /// The path.
         path: PathBuf,
     },
+    /// The path is a symbolic link to nothing (a missing file, or a loop):
+    /// not taken for an absent file.
+    #[error("{}: a symbolic link to a missing file (or a loop of links)", path.display())]
+    DanglingLink {
+        /// The link.
+        path: PathBuf,
+    },
     /// The file is larger than the cap for its kind.
     #[error("{}: {size} bytes is more than the {cap}-byte limit for this file", path.display())]
     TooLarge {
@@ -77,6 +84,24 @@ impl FileError {
     }
 }
 
+/// Whether something is at `path`, a dangling symbolic link included (so that
+/// a broken link is reported, not taken for an absent optional file).
+pub fn present(path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok()
+}
+
+/// `error` from following `path`: a dangling link when the link itself exists.
+fn link_or_io(path: &Path, error: std::io::Error) -> FileError {
+    let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    if is_link {
+        FileError::DanglingLink {
+            path: path.to_path_buf(),
+        }
+    } else {
+        FileError::io(path, error)
+    }
+}
+
 /// Largest file [`read`] and [`read_to_string`] accept: 64 MiB, far above any
 /// weights, calibration, checkpoint or map file the project writes or reads.
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
@@ -91,7 +116,7 @@ pub fn read(path: &Path) -> Result<Vec<u8>, FileError> {
 /// read itself stops at `cap + 1` bytes, so a file that grows is caught too.
 pub fn read_capped(path: &Path, cap: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
-    let meta = std::fs::metadata(path).map_err(|e| FileError::io(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| link_or_io(path, e))?;
     if !meta.is_file() {
         return Err(FileError::NotRegular {
             path: path.to_path_buf(),
@@ -105,7 +130,7 @@ pub fn read_capped(path: &Path, cap: u64) -> Result<Vec<u8>, FileError> {
     if meta.len() > cap {
         return Err(too_large(meta.len()));
     }
-    let file = std::fs::File::open(path).map_err(|e| FileError::io(path, e))?;
+    let file = std::fs::File::open(path).map_err(|e| link_or_io(path, e))?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(cap + 1)
         .read_to_end(&mut bytes)

@@ -65,7 +65,18 @@ pub fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
             "{width} x {height} pixels is more than the {MAX_PIXELS}-pixel limit"
         )));
     }
-    let scale = |v: usize| ((v.min(maxval) * 255 + maxval / 2) / maxval) as u8;
+    // A sample over maxval is a broken file, not a value to clamp.
+    let over = |i: usize, v: usize| {
+        bad(&format!(
+            "pixel ({}, {}) is {v}, over the maxval {maxval}",
+            i % width,
+            i / width
+        ))
+    };
+    let scale = |i: usize, v: usize| match v <= maxval {
+        true => Ok(((v * 255 + maxval / 2) / maxval) as u8),
+        false => Err(over(i, v)),
+    };
     let mut data = Vec::with_capacity(width * height);
     if magic == "P5" {
         pos += 1; // the single whitespace after maxval
@@ -77,18 +88,14 @@ pub fn decode_pgm(path: &Path, bytes: &[u8]) -> Result<Image, MapError> {
                 bytes.len().saturating_sub(pos)
             ))
         })?;
-        if bpp == 1 {
-            data.extend(body.iter().map(|&b| scale(b as usize)));
-        } else {
-            data.extend(
-                body.chunks(2)
-                    .map(|c| scale(((c[0] as usize) << 8) | c[1] as usize)),
-            );
+        for (i, c) in body.chunks(bpp).enumerate() {
+            let v = c.iter().fold(0usize, |v, &b| (v << 8) | b as usize);
+            data.push(scale(i, v)?);
         }
     } else {
-        for _ in 0..width * height {
+        for i in 0..width * height {
             let v = num(&mut pos, "pixel")?;
-            data.push(scale(v));
+            data.push(scale(i, v)?);
         }
     }
     Ok(Image {
@@ -174,6 +181,19 @@ mod tests {
         let e = decode_pgm(p, b"P5\n4 4\n255\n\x01\x02").unwrap_err();
         assert!(e.message.contains("truncated"), "{e}");
         assert!(decode_pgm(p, b"P6\n1 1\n255\n\x00").is_err());
+        // Samples over maxval are refused, in P2 and P5 (1 and 2 bytes).
+        let e = decode_pgm(p, b"P2\n2 1\n100\n5 101\n").unwrap_err();
+        assert!(
+            e.message
+                .contains("pixel (1, 0) is 101, over the maxval 100"),
+            "{e}"
+        );
+        let e = decode_pgm(p, b"P5\n1 1\n100\n\xc8").unwrap_err();
+        assert!(e.message.contains("is 200, over the maxval 100"), "{e}");
+        let e = decode_pgm(p, b"P5\n1 1\n1000\n\x03\xe9").unwrap_err();
+        assert!(e.message.contains("is 1001, over the maxval 1000"), "{e}");
+        let ok = decode_pgm(p, b"P5\n1 1\n1000\n\x03\xe8").unwrap();
+        assert_eq!(ok.data, vec![255]);
     }
 
     #[test]

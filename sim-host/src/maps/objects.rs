@@ -50,7 +50,7 @@ pub struct ObjectSpec {
 
 /// The objects file at `path`, if there is one.
 pub fn read_objects(path: &Path) -> Result<Option<ObjectsFile>, MapError> {
-    if !path.exists() {
+    if !files::present(path) {
         return Ok(None);
     }
     let file = files::read_json::<ObjectsFile>(path)

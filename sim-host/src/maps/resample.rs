@@ -40,8 +40,9 @@ pub struct Resampled {
     pub origin: [f64; 2],
 }
 
-/// Coarser grid resolutions suggested when a map is over capacity, metres.
-pub const COARSER: [f64; 5] = [0.45, 0.6, 0.9, 1.2, 1.5];
+/// Grid resolutions suggested when a map is over capacity, metres: the
+/// finest one coarser than asked that fits.
+pub const COARSER: [f64; 10] = [0.1, 0.15, 0.2, 0.3, 0.45, 0.6, 0.9, 1.2, 1.5, 2.0];
 
 /// The inclusive pixel box of a map's known pixels.
 #[derive(Clone, Copy, Debug)]

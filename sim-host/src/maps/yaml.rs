@@ -308,18 +308,30 @@ fn yaml_items(path: &Path, text: &str) -> Result<Vec<(usize, String)>, MapError>
         .collect())
 }
 
+/// `key: value` split at the first colon followed by a space or the line's
+/// end, as YAML reads a mapping (`image:map.pgm` is one scalar, not a key).
+fn split_key(line: &str) -> Option<(&str, &str)> {
+    let at = line
+        .char_indices()
+        .find(|&(i, c)| c == ':' && line[i + 1..].chars().next().is_none_or(char::is_whitespace))?;
+    Some((&line[..at.0], &line[at.0 + 1..]))
+}
+
 /// Parse a `map_server` YAML text. `path` is used for errors and to resolve
 /// the image.
 pub fn parse_yaml(path: &Path, text: &str) -> Result<MapMeta, MapError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut fields = Fields::default();
     for (ln, line) in yaml_items(path, text)? {
-        let Some((key, value)) = line.split_once(':') else {
+        let Some((key, value)) = split_key(&line) else {
             return Err(err(
                 path,
                 Some(ln),
                 None,
-                format!("expected `key: value`, found {line:?}"),
+                format!(
+                    "expected `key: value` (a space after the colon), found {:?}",
+                    crate::io::echo(&line)
+                ),
             ));
         };
         fields.read(&Entry {
@@ -358,6 +370,16 @@ mod tests {
         assert_eq!(e.field.as_deref(), Some("origin"));
         let e = parse_yaml(p, "image a.pgm\n").unwrap_err();
         assert_eq!(e.line, Some(1));
+        let e = parse_yaml(p, "image:map.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n").unwrap_err();
+        assert_eq!(e.line, Some(1));
+        assert!(e.to_string().contains("a space after the colon"), "{e}");
+        let junk = format!("{}\n", "x".repeat(100_000));
+        let e = parse_yaml(p, &junk).unwrap_err();
+        assert!(
+            e.to_string().len() < 300,
+            "the junk line is cut: {} bytes",
+            e.to_string().len()
+        );
         let ok = parse_yaml(
             p,
             "image: \"a b.pgm\" # comment\nresolution: 0.05\norigin: [-1.5, 2, 0.0]\nnegate: 1\n",

@@ -219,7 +219,7 @@ impl WeightsStore {
         if self.is_embedded() {
             self.embedded_bytes(path).is_some()
         } else {
-            path.exists()
+            files::present(path)
         }
     }
 

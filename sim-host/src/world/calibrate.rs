@@ -270,6 +270,11 @@ impl Calibration {
         Ok(self)
     }
 
+    /// The file's text (what [`Calibration::save`] writes).
+    pub fn to_json(&self) -> Result<String, CalibrateError> {
+        Ok(files::to_json_pretty(Path::new("calibration"), self)? + "\n")
+    }
+
     /// Write as indented JSON with a final newline, creating the directory.
     pub fn save(&self, path: &Path) -> Result<(), CalibrateError> {
         files::create_parent(path)?;

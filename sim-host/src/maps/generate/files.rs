@@ -21,7 +21,21 @@ pub struct Written {
     pub png: PathBuf,
 }
 
-/// Write `floor` into `dir`: YAML, PGM, objects JSON and a PNG preview.
+/// The name of the plan of `seed` (its files' stem).
+pub fn floor_name(seed: u64) -> String {
+    format!("gen-{seed}")
+}
+
+/// The files [`write()`] writes for the plan of `seed`: PGM, objects, PNG
+/// preview and, last, the YAML that names the PGM.
+pub fn file_names(seed: u64) -> [String; 4] {
+    let stem = floor_name(seed);
+    ["pgm", "objects.json", "png", "yaml"].map(|ext| format!("{stem}.{ext}"))
+}
+
+/// Write `floor` into `dir`: PGM, objects JSON, a PNG preview and the YAML,
+/// each through a temporary file and a rename, the YAML last, so that a map
+/// a loader can see is complete even if a later write fails.
 pub fn write(floor: &Floor, dir: &Path) -> Result<Written, GenError> {
     files::create_dir_all(dir)?;
     let stem = &floor.name;
@@ -41,17 +55,17 @@ pub fn write(floor: &Floor, dir: &Path) -> Result<Written, GenError> {
             });
         }
     }
-    files::write(&pgm, img)?;
+    files::write_atomic(&pgm, img)?;
+    let objects = objects_path(&yaml);
+    let json = files::to_json(&objects, &floor.objects)?;
+    files::write_atomic(&objects, json)?;
+    let png = dir.join(format!("{stem}.png"));
+    preview(floor, &png)?;
     let text = format!(
         "image: {stem}.pgm\nresolution: {}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
         floor.resolution
     );
-    files::write(&yaml, text)?;
-    let objects = objects_path(&yaml);
-    let json = files::to_json(&objects, &floor.objects)?;
-    files::write(&objects, json)?;
-    let png = dir.join(format!("{stem}.png"));
-    preview(floor, &png)?;
+    files::write_atomic(&yaml, text)?;
     Ok(Written { yaml, png })
 }
 

@@ -53,7 +53,7 @@ mod layout;
 mod objects;
 
 pub use config::{GenConfig, GenError, ATTEMPTS, MIN_ROOM};
-pub use files::{preview, write, Written};
+pub use files::{file_names, floor_name, preview, write, Written};
 pub use floor::Floor;
 pub use kinds::{class_weights, RoomKind};
 pub use layout::{Rect, Room};
@@ -90,7 +90,7 @@ pub fn generate(seed: u64, cfg: &GenConfig) -> Result<Floor, GenError> {
         plan.furnish(&mut rng);
         if let Some(objects) = objects::place(&plan, &mut rng, cfg)? {
             return Ok(Floor {
-                name: format!("gen-{seed}"),
+                name: files::floor_name(seed),
                 seed,
                 width: plan.w,
                 height: plan.h,

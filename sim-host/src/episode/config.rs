@@ -31,7 +31,7 @@ pub enum ConfigError {
     #[error(transparent)]
     File(#[from] FileError),
     /// Not TOML, an unknown key, or a value of the wrong type.
-    #[error("{}: {message}", path.display())]
+    #[error("{}:{message}", path.display())]
     Parse {
         /// The file.
         path: PathBuf,
@@ -310,9 +310,22 @@ impl ConfigFile {
 
     /// Parse TOML text (errors name `path`), then [`Self::validate`].
     pub fn parse(path: &Path, text: &str) -> Result<Self, ConfigError> {
-        let file: ConfigFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
+        let file: ConfigFile = toml::from_str(text).map_err(|e| {
+            // `line:column: reason`, once (not the parser's framed excerpt).
+            let at = e.span().map(|s| {
+                let before = &text[..s.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("{line}:{col}: ")
+            });
+            ConfigError::Parse {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{}{}",
+                    at.unwrap_or_else(|| " ".into()),
+                    e.message().trim_end()
+                ),
+            }
         })?;
         file.validate(path)?;
         Ok(file)

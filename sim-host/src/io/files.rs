@@ -18,7 +18,7 @@ pub enum FileError {
         error: std::io::Error,
     },
     /// The text is not the JSON expected (syntax, a missing or mistyped field).
-    #[error("{}:{line}: {error}", path.display())]
+    #[error("{}:{line}:{}: {}", path.display(), error.column(), json_reason(error))]
     Json {
         /// The file.
         path: PathBuf,
@@ -67,6 +67,16 @@ pub enum FileError {
         /// serde_json's reason.
         error: serde_json::Error,
     },
+}
+
+/// serde_json's reason without its ` at line L column C` (the message names
+/// the line and column once, as `path:line:column:`).
+pub fn json_reason(error: &serde_json::Error) -> String {
+    let text = error.to_string();
+    match text.rsplit_once(" at line ") {
+        Some((reason, _)) if error.line() > 0 => reason.to_string(),
+        _ => text,
+    }
 }
 
 impl FileError {
@@ -299,7 +309,8 @@ mod tests {
         let e = read_json::<Vec<u32>>(&bad).unwrap_err();
         assert!(!e.is_not_found());
         assert!(
-            e.to_string().starts_with(&format!("{}:3: ", bad.display())),
+            e.to_string()
+                .starts_with(&format!("{}:3:1: ", bad.display())),
             "{e}"
         );
         let ok = dir.join("ok.json");

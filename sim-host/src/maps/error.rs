@@ -48,6 +48,14 @@ pub(super) fn err(
 
 /// The reason of a file error, without the path it starts with.
 pub(super) fn reason(path: &Path, e: &FileError) -> String {
+    if let FileError::Json { error, .. } = e {
+        // The line is the error's own; the column and reason follow it.
+        return format!(
+            "column {}: {}",
+            error.column(),
+            crate::io::files::json_reason(error)
+        );
+    }
     let text = e.to_string();
     let prefix = format!("{}: ", path.display());
     text.strip_prefix(&prefix).unwrap_or(&text).to_string()

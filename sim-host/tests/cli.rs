@@ -292,7 +292,7 @@ fn outputs_are_checked_before_the_work() {
     let t0 = std::time::Instant::now();
     fails(
         &["eval", "--out", &file.display().to_string()],
-        &["file", "not a directory"],
+        &["file", "exists and is not a folder"],
     );
     assert!(t0.elapsed().as_secs() < 20, "failed only after the work");
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
@@ -349,11 +349,11 @@ fn quant_check_with_no_episodes_is_refused() {
     let out = d.join("q.json").display().to_string();
     fails(
         &["quant-check", "--episodes", "0", "--out", &out],
-        &["--episodes 0", "at least 1"],
+        &["--episodes 0", "must be 1 to"],
     );
     fails(
         &["quant-check", "--sample-episodes", "0", "--out", &out],
-        &["--sample-episodes 0", "at least 1"],
+        &["--sample-episodes 0", "must be 1 to"],
     );
     assert!(!d.join("q.json").exists());
 }

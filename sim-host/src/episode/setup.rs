@@ -121,6 +121,9 @@ impl SetupOptions {
         let mut expanded = Vec::new();
         for n in names {
             expanded.extend(expand_world(n)?);
+            if expanded.len() > MAX_WORLDS {
+                bail!("--world: more than {MAX_WORLDS} maps in one run (a folder counts each map in it)");
+            }
         }
         expanded.iter().map(|n| self.world(n)).collect()
     }
@@ -143,6 +146,9 @@ impl Effective {
     }
 }
 
+/// Most worlds one run loads (each is held in memory for the whole run).
+pub const MAX_WORLDS: usize = 64;
+
 /// A built-in world by name, `generated:SEED`, or a ROS map YAML.
 pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
     if let Some(w) = World::builtin(spec) {
@@ -157,7 +163,10 @@ pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
     }
     if let Some(seed) = spec.strip_prefix("generated:") {
         let Ok(seed) = seed.parse::<u64>() else {
-            bail!("--world {spec}: the seed after `generated:` must be a whole number");
+            bail!(
+                "--world {}: the seed after `generated:` must be a whole number",
+                crate::io::echo(spec)
+            );
         };
         if opts.resolution as f32 != DEFAULT_RESOLUTION {
             bail!(
@@ -170,7 +179,10 @@ pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
     if spec.ends_with(".yaml") || spec.ends_with(".yml") {
         return Ok(rosmap::load_world_with(Path::new(spec), opts)?);
     }
-    bail!("unknown world {spec:?}: use office, apartment, generated:SEED, a ROS map .yaml or a directory of them")
+    bail!(
+        "unknown world {:?}: use office, apartment, generated:SEED, a ROS map .yaml or a directory of them",
+        crate::io::echo(spec)
+    )
 }
 
 /// The worlds one `--world` names: a directory stands for every `.yaml` in
@@ -199,10 +211,10 @@ pub fn target_of(w: &World, name: &Option<String>) -> anyhow::Result<u8> {
         return Ok(w.eval_target);
     };
     let Some(id) = coco_id(n) else {
-        bail!("--target: unknown COCO class {n:?}");
+        bail!("--target {:?}: unknown COCO class", crate::io::echo(n));
     };
     if !TRACKED.contains(&id) {
-        bail!("--target: {n:?} is not a tracked class");
+        bail!("--target {n:?}: not a tracked class");
     }
     if w.target(id).is_none() {
         bail!("--target: {} has no single {n:?}", w.name);

@@ -67,7 +67,7 @@ pub enum OutputError {
         path: PathBuf,
     },
     /// A folder on the way is an existing non-directory.
-    #[error("{option} {}: {} is not a folder", path.display(), at.display())]
+    #[error("{option} {}: {}", path.display(), not_folder(path, at))]
     NotFolder {
         /// The option.
         option: String,
@@ -122,6 +122,16 @@ pub enum OutputError {
         /// The system's reason.
         error: std::io::Error,
     },
+}
+
+/// The reason of [`OutputError::NotFolder`], naming `at` only when it is
+/// not `path` itself.
+fn not_folder(path: &Path, at: &Path) -> String {
+    if at == path {
+        "exists and is not a folder".into()
+    } else {
+        format!("{} is a file, not a folder", at.display())
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
@@ -407,7 +417,7 @@ impl OutFolder {
         for e in entries {
             let e = e.map_err(io_err(&self.dir))?;
             let name = e.file_name();
-            if files.iter().any(|(n, _)| OsString::from(n) == name) {
+            if files.iter().any(|(n, _)| name == std::ffi::OsStr::new(n)) {
                 continue;
             }
             let ty = e.file_type().map_err(io_err(&e.path()))?;

@@ -1,6 +1,7 @@
 //! `objsearch episode`: one protocol episode, its trace on stdout.
 
 use super::common::{EpisodeArgs, EpisodeSetup};
+use super::replay::RecordRate;
 use crate::episode::{run_episode, Episode, TraceStep};
 use crate::viz::record::Recording;
 use objsearch_core::COCO_CLASSES;
@@ -10,9 +11,11 @@ use std::path::PathBuf;
 pub struct EpisodeCmdArgs {
     #[command(flatten)]
     ep: EpisodeArgs,
-    /// Also record the episode (every step) as an MCAP file for Foxglove.
+    /// Also record the episode as an MCAP file for Foxglove.
     #[arg(long)]
     record: Option<PathBuf>,
+    #[command(flatten)]
+    rate: RecordRate,
 }
 
 pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
@@ -56,7 +59,7 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.record {
         // The same episode again (it is a function of its start and seed).
         crate::io::files::create_parent(path)?;
-        let mut rec = Recording::create(path, &w)?;
+        let mut rec = Recording::create(path, &w, a.rate.rate())?;
         let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
         rec.run(a.ep.method.name(), &mut ep)?;
         rec.finish()?;

@@ -13,7 +13,7 @@ pub struct RenderArgs {
     ep: EpisodeArgs,
     /// Step to render, 0 to the episode's length (default: the last); a step
     /// after the episode's end is refused.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     step: Option<usize>,
     #[arg(long, default_value = "out/render.png")]
     out: PathBuf,

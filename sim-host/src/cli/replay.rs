@@ -1,14 +1,29 @@
 //! `objsearch replay`: protocol episodes as an animated GIF (or a lossless
 //! APNG), one column per method of the same start.
+//!
+//! The frames are streamed: the episodes run in lockstep and each composed
+//! frame is encoded at once ([`crate::viz::animation::stream`]), so memory
+//! is one frame and a shot per method however long the episodes are. An
+//! APNG declares its frame count first: the episodes are run once without
+//! drawing to count their shots ([`count_shots`]; they are deterministic
+//! functions of their set-up), then again to draw them.
 
 use super::common::{Common, EpisodeSetup, MethodArg, WeightsArg};
 use crate::episode::Episode;
 use crate::io::files;
-use crate::viz::animation::{compose, record, write_apng, write_gif, Shot};
-use crate::viz::record::Recording;
+use crate::viz::animation::{check_cell_px, count_shots, frame_dims, stream, Column};
+use crate::viz::encode::{ApngSink, GifSink};
+use crate::viz::record::{Rate, Recording, DEFAULT_GRID_EVERY, MAX_GRID_EVERY};
 use crate::viz::render::MIN_CELL_PX;
 use anyhow::bail;
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Most steps between kept shots (`--every`).
+pub const MAX_EVERY: i64 = 100_000;
+/// Shortest and longest frame delay, milliseconds (GIF counts hundredths of
+/// a second; one minute is more than anyone watches a frame).
+pub const DELAY_MS: std::ops::RangeInclusive<i64> = 10..=60_000;
 
 /// The file format of a replay.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -21,6 +36,25 @@ pub enum FormatArg {
     Apng,
 }
 
+/// `--record-every N`: how often a recording writes its large messages.
+#[derive(clap::Args, Clone, Copy)]
+pub struct RecordRate {
+    /// Steps between the recording's belief grids (and trajectory, at least
+    /// every 10): 1 writes them every step (large: some GB on a big map).
+    #[arg(long, default_value_t = DEFAULT_GRID_EVERY as u32, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_GRID_EVERY as i64))]
+    pub record_every: u32,
+}
+
+impl RecordRate {
+    /// The recording's rate.
+    pub fn rate(&self) -> Rate {
+        Rate {
+            grid_every: self.record_every as usize,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct ReplayArgs {
     #[arg(long, default_value = "office")]
@@ -29,44 +63,36 @@ pub struct ReplayArgs {
     #[arg(long = "method", value_enum)]
     pub methods: Vec<MethodArg>,
     /// Episode index in the eval protocol (start pose and seed).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub index: usize,
-    #[arg(long, default_value_t = 2024)]
+    #[arg(long, default_value_t = 2024, allow_negative_numbers = true)]
     pub seed: u64,
     #[command(flatten)]
     pub weights: WeightsArg,
-    /// Keep every N-th step (and the last).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    /// Keep every N-th step (and the last), 1 to 100000.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_EVERY))]
     pub every: u32,
-    /// Pixels per grid cell (at least 4).
-    #[arg(long, default_value_t = 6)]
-    pub cell_px: usize,
-    /// Milliseconds per frame.
-    #[arg(long, default_value_t = 100)]
+    /// Pixels per grid cell: at least 4, at most what keeps one frame within
+    /// 16 Mpx (the refusal names the largest for the map).
+    #[arg(long, default_value_t = 6, allow_negative_numbers = true)]
+    pub cell_px: u64,
+    /// Milliseconds per frame, 10 to 60000.
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(DELAY_MS))]
     pub delay_ms: u32,
     /// File format (default: apng for a .png or .apng file, else gif).
     #[arg(long, value_enum)]
     pub format: Option<FormatArg>,
     #[arg(long, default_value = "out/replay.gif")]
     pub out: PathBuf,
-    /// Also record the episodes (every step) as an MCAP file for Foxglove.
+    /// Also record the episodes as an MCAP file for Foxglove.
     #[arg(long)]
     pub record: Option<PathBuf>,
     #[command(flatten)]
+    pub rate: RecordRate,
+    #[command(flatten)]
     pub common: Common,
-}
-
-/// Every method's shots of the protocol episode `a.index`.
-pub fn shots(a: &ReplayArgs) -> anyhow::Result<Vec<Vec<Shot>>> {
-    if a.cell_px < MIN_CELL_PX {
-        bail!("--cell-px {}: at least {MIN_CELL_PX}", a.cell_px);
-    }
-    let mut columns = Vec::new();
-    for (m, s) in setups(a)? {
-        let mut ep = Episode::new(&s.world, s.method, s.target, s.start, s.seed, &s.cfg);
-        columns.push(record(&mut ep, m.name(), a.every as usize, a.cell_px));
-    }
-    Ok(columns)
 }
 
 /// Each method's protocol episode `a.index` (default method: BBUMS).
@@ -86,22 +112,84 @@ fn setups(a: &ReplayArgs) -> anyhow::Result<Vec<(MethodArg, EpisodeSetup)>> {
         .collect()
 }
 
+fn episode(s: &EpisodeSetup) -> Episode<'_> {
+    Episode::new(&s.world, s.method, s.target, s.start, s.seed, &s.cfg)
+}
+
+/// `a.cell_px` if one frame of these methods' columns fits the limits.
+fn cell_px(a: &ReplayArgs, all: &[(MethodArg, EpisodeSetup)]) -> anyhow::Result<usize> {
+    let Some((_, first)) = all.first() else {
+        bail!("no method to replay");
+    };
+    let g = &first.world.grid;
+    let (gw, gh) = (g.width() as usize, g.height() as usize);
+    Ok(check_cell_px(all.len(), gw, gh, a.cell_px)?)
+}
+
 /// Record every method's episode into one MCAP file (topics per method).
-fn record_all(a: &ReplayArgs, path: &std::path::Path) -> anyhow::Result<()> {
-    let all = setups(a)?;
+fn record_all(all: &[(MethodArg, EpisodeSetup)], rate: Rate, path: &Path) -> anyhow::Result<()> {
     let Some((_, first)) = all.first() else {
         bail!("no method to record");
     };
-    let mut rec = Recording::create(path, &first.world)?;
-    for (m, s) in &all {
-        let mut ep = Episode::new(&s.world, s.method, s.target, s.start, s.seed, &s.cfg);
-        rec.run(m.name(), &mut ep)?;
+    let mut rec = Recording::create(path, &first.world, rate)?;
+    for (m, s) in all {
+        rec.run(m.name(), &mut episode(s))?;
     }
     rec.finish()?;
     Ok(())
 }
 
+/// Stream the replay of `all` into `path`; returns the frames, their size
+/// and each method's last step.
+fn write_replay(
+    a: &ReplayArgs,
+    all: &[(MethodArg, EpisodeSetup)],
+    format: FormatArg,
+    px: usize,
+) -> anyhow::Result<(usize, (usize, usize), Vec<usize>)> {
+    let every = a.every as usize;
+    // The APNG's frame count, counted on copies of the episodes.
+    let count = match format {
+        FormatArg::Apng => all
+            .iter()
+            .map(|(_, s)| count_shots(&mut episode(s), every))
+            .max()
+            .unwrap_or(0),
+        FormatArg::Gif => 0,
+    };
+    let mut columns = all
+        .iter()
+        .map(|(m, s)| Column::new(episode(s), m.name(), every, px))
+        .collect::<Result<Vec<_>, _>>()?;
+    let dims = frame_dims(&columns)?;
+    let path = &a.out;
+    files::create_parent(path)?;
+    let file = std::fs::File::create(path).map_err(|e| files::FileError::io(path, e))?;
+    let mut out = std::io::BufWriter::new(file);
+    let frames = match format {
+        FormatArg::Gif => {
+            let mut sink = GifSink::new(&mut out, path, dims.0, dims.1, a.delay_ms)?;
+            let n = stream(&mut columns, &mut sink)?;
+            sink.finish()?;
+            n
+        }
+        FormatArg::Apng => {
+            let frames = u32::try_from(count)?;
+            let mut sink = ApngSink::new(&mut out, path, dims, frames, a.delay_ms)?;
+            let n = stream(&mut columns, &mut sink)?;
+            sink.finish()?;
+            n
+        }
+    };
+    out.flush().map_err(|e| files::FileError::io(path, e))?;
+    let steps = columns.iter().map(|c| c.shot().step).collect();
+    Ok((frames, dims, steps))
+}
+
 pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
+    if a.cell_px < MIN_CELL_PX as u64 {
+        bail!("--cell-px {}: at least {MIN_CELL_PX}", a.cell_px);
+    }
     files::check_writable_file(&a.out)?;
     if let Some(r) = &a.record {
         files::check_writable_file(r)?;
@@ -114,28 +202,18 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
             Some("png") | Some("apng") => FormatArg::Apng,
             _ => FormatArg::Gif,
         });
-    let columns = shots(&a)?;
-    let frames = compose(&columns)?;
-    files::create_parent(&a.out)?;
-    match format {
-        FormatArg::Gif => write_gif(&a.out, &frames, a.delay_ms)?,
-        FormatArg::Apng => write_apng(&a.out, &frames, a.delay_ms)?,
-    }
+    let all = setups(&a)?;
+    let px = cell_px(&a, &all)?;
+    let (frames, (w, h), steps) = write_replay(&a, &all, format, px)?;
     if let Some(r) = &a.record {
         files::create_parent(r)?;
-        record_all(&a, r)?;
+        record_all(&all, a.rate.rate(), r)?;
         println!("wrote {}", r.display());
     }
-    let steps: Vec<String> = columns
-        .iter()
-        .map(|c| c.last().map_or(0, |s| s.step).to_string())
-        .collect();
+    let steps: Vec<String> = steps.iter().map(usize::to_string).collect();
     println!(
-        "wrote {} ({} frames of {} x {} px; steps per method: {})",
+        "wrote {} ({frames} frames of {w} x {h} px; steps per method: {})",
         a.out.display(),
-        frames.len(),
-        frames[0].w,
-        frames[0].h,
         steps.join(", ")
     );
     Ok(())

@@ -2,6 +2,7 @@
 //! and MCAP recordings.
 
 pub mod animation;
+pub mod encode;
 pub mod record;
 pub mod render;
 pub mod text;

@@ -4,18 +4,25 @@
 //! `replay --record`).
 //!
 //! Topics (frame `map`: the ROS map's frame, `World::map_origin` added back
-//! to the search grid's metres; one message per step, step `k` at `k · 0.25 s`, the
-//! nominal time of a primitive):
+//! to the search grid's metres; step `k` at `k · 0.25 s`, the nominal time
+//! of a primitive):
 //!
 //! | topic | schema | what |
 //! |---|---|---|
 //! | `/map` | `foxglove.Grid` | occupancy, once: `UINT8` 0 free, 100 occupied, 255 unknown |
-//! | `/<method>/belief/target` | `foxglove.Grid` | target-class posterior mean per cell (`FLOAT32`, 0 off the candidates) |
-//! | `/<method>/belief/entropy` | `foxglove.Grid` | normalised entropy per cell (`FLOAT32`) |
-//! | `/<method>/robot/pose` | `foxglove.PoseInFrame` | the robot's pose |
-//! | `/<method>/robot/trajectory` | `foxglove.PosesInFrame` | every pose so far (every 10 steps and at the end) |
-//! | `/<method>/detections` | `foxglove.PosesInFrame` | this frame's detections at the cells they fuse into |
-//! | `/<method>/goal` | `foxglove.PoseInFrame` | the current goal centroid, while there is one |
+//! | `/<method>/belief/target` | `foxglove.Grid` | target-class posterior mean per cell (`FLOAT32`, 0 off the candidates), every `N` steps |
+//! | `/<method>/belief/entropy` | `foxglove.Grid` | normalised entropy per cell (`FLOAT32`), every `N` steps |
+//! | `/<method>/robot/pose` | `foxglove.PoseInFrame` | the robot's pose, every step |
+//! | `/<method>/robot/trajectory` | `foxglove.PosesInFrame` | every pose so far, every `max(N, 10)` steps |
+//! | `/<method>/detections` | `foxglove.PosesInFrame` | this frame's detections at the cells they fuse into, every step |
+//! | `/<method>/goal` | `foxglove.PoseInFrame` | the current goal centroid, every step while there is one |
+//!
+//! Each "every" topic also has a message at the start and the last step.
+//! `N` is [`Rate::grid_every`] (`--record-every`, default
+//! [`DEFAULT_GRID_EVERY`]): a belief grid is a few bytes per cell and the
+//! trajectory grows with the episode, so writing them every step made one
+//! PCSS episode on the 180 x 196-cell willow_full map 2.7 GB. Chunks are
+//! zstd-compressed (the grids are mostly zeros off the candidates).
 //!
 //! The schemas are JSON Schemas with the field names and types of
 //! Foxglove's published definitions (github.com/foxglove/schemas), written
@@ -34,8 +41,35 @@ use std::path::{Path, PathBuf};
 
 /// Nanoseconds between steps.
 pub const STEP_NS: u64 = 250_000_000;
-/// Steps between trajectory messages (and the last step).
+/// Fewest steps between trajectory messages (and the last step).
 pub const TRAJECTORY_EVERY: usize = 10;
+/// Steps between belief-grid messages by default.
+pub const DEFAULT_GRID_EVERY: usize = 10;
+/// Most steps between belief-grid messages (`--record-every`).
+pub const MAX_GRID_EVERY: usize = 100_000;
+
+/// How often the large messages are written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rate {
+    /// Steps between belief-grid messages (1 to [`MAX_GRID_EVERY`]).
+    pub grid_every: usize,
+}
+
+impl Default for Rate {
+    fn default() -> Self {
+        Self {
+            grid_every: DEFAULT_GRID_EVERY,
+        }
+    }
+}
+
+impl Rate {
+    /// Steps between trajectory messages: the grids' rate, at least
+    /// [`TRAJECTORY_EVERY`].
+    pub fn trajectory_every(&self) -> usize {
+        self.grid_every.max(TRAJECTORY_EVERY)
+    }
+}
 /// The frame every message is in.
 pub const FRAME: &str = "map";
 
@@ -74,24 +108,27 @@ pub struct Recording<W: Write + Seek = BufWriter<std::fs::File>> {
     pose_in_frame: u16,
     poses_in_frame: u16,
     sequence: u32,
+    rate: Rate,
     /// The search grid's frame in the map's (`World::map_origin`).
     offset: [f64; 2],
 }
 
 impl Recording {
     /// Create `path` and write the map of `world`.
-    pub fn create(path: &Path, world: &World) -> Result<Self, RecordError> {
+    pub fn create(path: &Path, world: &World, rate: Rate) -> Result<Self, RecordError> {
         let file = std::fs::File::create(path).map_err(|e| FileError::io(path, e))?;
-        Self::new(BufWriter::new(file), path, world)
+        Self::new(BufWriter::new(file), path, world, rate)
     }
 }
 
 impl<W: Write + Seek> Recording<W> {
-    /// A recording into `w` (named `path` in errors), starting with the map.
-    pub fn new(w: W, path: &Path, world: &World) -> Result<Self, RecordError> {
+    /// A recording into `w` (named `path` in errors), starting with the map;
+    /// the grids and trajectory at `rate`.
+    pub fn new(w: W, path: &Path, world: &World, rate: Rate) -> Result<Self, RecordError> {
         let err = mcap_err(path);
         let mut writer = mcap::WriteOptions::new()
-            .compression(None)
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
             .profile("")
             .create(w)
             .map_err(&err)?;
@@ -122,6 +159,9 @@ impl<W: Write + Seek> Recording<W> {
             pose_in_frame,
             poses_in_frame,
             sequence: 0,
+            rate: Rate {
+                grid_every: rate.grid_every.clamp(1, MAX_GRID_EVERY),
+            },
             offset: world.map_origin,
         };
         let g = &world.grid;
@@ -168,10 +208,35 @@ impl<W: Write + Seek> Recording<W> {
         step: usize,
         last: bool,
     ) -> Result<(), RecordError> {
-        let t = step as u64 * STEP_NS;
+        let t = (step as u64).saturating_mul(STEP_NS);
+        if step.is_multiple_of(self.rate.grid_every) || last {
+            self.grids(ch, ep, t)?;
+        }
+        let off = self.offset;
+        self.write(ch.pose, t, &pose_in_frame(t, &ep.pose, off))?;
+        if step.is_multiple_of(self.rate.trajectory_every()) || last {
+            let traj = poses_in_frame(t, ep.trajectory.iter().copied(), off);
+            self.write(ch.trajectory, t, &traj)?;
+        }
+        let g = ep.world.grid.view();
+        let cells: Vec<Pose> = ep
+            .last_frame
+            .iter()
+            .filter_map(|d| locate(g, &ep.search.perception, &ep.pose, &d.detection).ok())
+            .map(|c| cell_pose(&ep.world, c))
+            .collect();
+        self.write(ch.detections, t, &poses_in_frame(t, cells.into_iter(), off))?;
+        if let Some(goal) = ep.brain.searcher.goal() {
+            let p = cell_pose(&ep.world, goal.cell.index());
+            self.write(ch.goal, t, &pose_in_frame(t, &p, off))?;
+        }
+        Ok(())
+    }
+
+    /// The belief grids (target posterior, entropy) at time `t`.
+    fn grids(&mut self, ch: &MethodChannels, ep: &Episode, t: u64) -> Result<(), RecordError> {
         let s = &ep.brain.searcher;
-        let n = s.grid().len();
-        let mut v = vec![0.0f32; n];
+        let mut v = vec![0.0f32; s.grid().len()];
         s.belief().posterior_map(s.target_index(), &mut v);
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         self.write(
@@ -185,26 +250,7 @@ impl<W: Write + Seek> Recording<W> {
             ch.entropy,
             t,
             &grid_message(&ep.world, self.offset, t, "entropy", 7, 4, &bytes),
-        )?;
-        let off = self.offset;
-        self.write(ch.pose, t, &pose_in_frame(t, &ep.pose, off))?;
-        if step.is_multiple_of(TRAJECTORY_EVERY) || last {
-            let traj = poses_in_frame(t, ep.trajectory.iter().copied(), off);
-            self.write(ch.trajectory, t, &traj)?;
-        }
-        let g = ep.world.grid.view();
-        let cells: Vec<Pose> = ep
-            .last_frame
-            .iter()
-            .filter_map(|d| locate(g, &ep.search.perception, &ep.pose, &d.detection).ok())
-            .map(|c| cell_pose(&ep.world, c))
-            .collect();
-        self.write(ch.detections, t, &poses_in_frame(t, cells.into_iter(), off))?;
-        if let Some(goal) = s.goal() {
-            let p = cell_pose(&ep.world, goal.cell.index());
-            self.write(ch.goal, t, &pose_in_frame(t, &p, off))?;
-        }
-        Ok(())
+        )
     }
 
     /// Run `ep` to its end, recording every step under `method`'s topics;
@@ -233,7 +279,7 @@ impl<W: Write + Seek> Recording<W> {
             log_time: t,
             publish_time: t,
         };
-        self.sequence += 1;
+        self.sequence = self.sequence.wrapping_add(1);
         let data = serde_json::to_vec(msg).map_err(|e| RecordError::Mcap {
             path: self.path.clone(),
             reason: e.to_string(),

@@ -34,12 +34,18 @@ pub struct Canvas {
 }
 
 impl Canvas {
-    /// A white picture.
+    /// A white picture. Callers bound the size first (a replay frame by
+    /// [`crate::viz::animation::check_cell_px`]; a render is at most
+    /// `3 · MAX_CELLS · CELL_PX²` pixels); an overflowing size panics here
+    /// rather than wrapping to a small buffer.
     pub fn new(w: usize, h: usize) -> Self {
+        let n = w
+            .checked_mul(h)
+            .unwrap_or_else(|| panic!("a canvas of {w} x {h} pixels"));
         Self {
             w,
             h,
-            px: vec![[255, 255, 255]; w * h],
+            px: vec![[255, 255, 255]; n],
         }
     }
     /// Copy `other` with its top-left corner at (`x0`, `y0`), clipped.
@@ -140,13 +146,23 @@ pub fn render(ep: &Episode, path: &Path) -> Result<(), RenderError> {
     write_png(path, cv.w, cv.h, &cv.px)
 }
 
+/// The size of [`picture`]'s two panels of a `gw` x `gh` grid at `px`
+/// pixels per cell (a cell's gap between them), `None` on overflow.
+pub fn picture_size(gw: usize, gh: usize, px: usize) -> Option<(usize, usize)> {
+    let w = gw.checked_mul(2)?.checked_add(1)?.checked_mul(px)?;
+    Some((w, gh.checked_mul(px)?))
+}
+
 /// The episode's current state as the two panels, `cell_px` pixels per cell
-/// (at least [`MIN_CELL_PX`]; the marks scale with it).
+/// (at least [`MIN_CELL_PX`]; the marks scale with it). The caller bounds
+/// `cell_px` (see [`Canvas::new`]).
 pub fn picture(ep: &Episode, cell_px: usize) -> Canvas {
     let px = cell_px.max(MIN_CELL_PX);
     let g = ep.brain.searcher.grid();
     let (gw, gh) = (g.width() as usize, g.height() as usize);
-    let mut cv = Canvas::new(2 * gw * px + px, gh * px);
+    let (w, h) = picture_size(gw, gh, px)
+        .unwrap_or_else(|| panic!("a picture of {gw} x {gh} cells at {px} px"));
+    let mut cv = Canvas::new(w, h);
     paint_cells(&mut cv, ep, px);
     paint_marks(&mut cv, ep, px);
     cv

@@ -3,6 +3,7 @@
 //! where Debian's `fonts-dejavu-core` puts it (`cargo xtask test` installs
 //! the package when it is missing). No font is committed to the repository.
 
+use crate::io::files::{self, FileError};
 use crate::viz::render::Canvas;
 use plotters::prelude::*;
 use std::path::PathBuf;
@@ -31,18 +32,39 @@ pub enum TextError {
     Draw(String),
 }
 
+/// Largest font file read: 32 MiB, above the largest common fonts (a CJK
+/// OpenType collection is about 20 MB), so that `/dev/zero` or a huge file
+/// named by mistake is refused before it is read.
+pub const MAX_FONT_BYTES: u64 = 32 << 20;
+
+/// What was wrong with a font file, without its path (the message names it
+/// once).
+fn reason(e: FileError) -> String {
+    match e {
+        FileError::Io { error, .. } => error.to_string(),
+        FileError::NotRegular { .. } => {
+            "not a regular file (a directory, device, FIFO or socket)".into()
+        }
+        FileError::TooLarge { size, cap, .. } => {
+            format!("{size} bytes is more than the {cap}-byte limit for a font")
+        }
+        other => other.to_string(),
+    }
+}
+
 static FONT: OnceLock<Result<(), TextError>> = OnceLock::new();
 
-/// Load and register the font once per process.
+/// Load and register the font once per process: a regular file of at most
+/// [`MAX_FONT_BYTES`] (devices and FIFOs are refused, not read).
 pub fn ensure_font() -> Result<(), TextError> {
     FONT.get_or_init(|| {
         let path = std::env::var_os(FONT_ENV)
             .map(PathBuf::from)
             .unwrap_or_else(|| PathBuf::from(DEFAULT_FONT));
         let shown = path.display().to_string();
-        let bytes = std::fs::read(&path).map_err(|e| TextError::Font {
+        let bytes = files::read_capped(&path, MAX_FONT_BYTES).map_err(|e| TextError::Font {
             path: shown.clone(),
-            reason: e.to_string(),
+            reason: reason(e),
         })?;
         // The font lives as long as the process (plotters keeps `'static`
         // references to it).

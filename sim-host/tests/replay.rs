@@ -464,8 +464,9 @@ fn eval_plots_writes_the_three_charts() {
             out.to_str().unwrap(),
             "--plots",
             file.to_str().unwrap(),
+            "--force",
         ],
-        &["not a directory"],
+        &["--plots", "is not a folder"],
     );
 }
 
@@ -610,4 +611,66 @@ fn episode_record_writes_an_mcap_with_foxglove_schemas() {
     assert_eq!(topics["/bbums/belief/target"].1, grids);
     assert_eq!(topics["/bbums/robot/trajectory"].1, traj);
     assert_eq!(topics["/bbums/robot/pose"].1, steps);
+}
+
+/// The folder's entries (to see that no temporary file is left behind).
+fn entries(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn outputs_are_claimed_first_and_never_half_written() {
+    let dir = scratch("outputs");
+    let gif = dir.join("r.gif");
+    let mcap = dir.join("r.mcap");
+    let png = dir.join("r.png");
+    let (g, m, p) = (
+        gif.to_str().unwrap(),
+        mcap.to_str().unwrap(),
+        png.to_str().unwrap(),
+    );
+    // The same file twice in one command.
+    fails(
+        &["replay", "--out", g, "--record", g],
+        &["--record", "the same file as --out"],
+    );
+    assert!(entries(&dir).is_empty());
+    for f in [&gif, &mcap, &png] {
+        std::fs::write(f, b"old").unwrap();
+    }
+    // Existing files are refused without --force, before any work.
+    fails(&["replay", "--out", g], &["--out", "exists; pass --force"]);
+    fails(
+        &["replay", "--out", &format!("{g}.new"), "--record", m],
+        &["--record", "exists; pass --force"],
+    );
+    fails(
+        &["episode", "--record", m],
+        &["--record", "exists; pass --force"],
+    );
+    fails(&["render", "--out", p], &["--out", "exists; pass --force"]);
+    // A run that fails after its claims leaves the old file and no temporary.
+    fails(
+        &["replay", "--out", g, "--force", "--cell-px", "1000"],
+        &["over the 16 Mpx limit"],
+    );
+    assert_eq!(std::fs::read(&gif).unwrap(), b"old");
+    assert_eq!(entries(&dir), ["r.gif", "r.mcap", "r.png"]);
+    // With --force each is replaced by a complete file.
+    succeeds(&[
+        "replay", "--out", g, "--record", m, "--every", "50", "--force",
+    ]);
+    assert!(gif_frames(&gif).0 > 1);
+    assert!(mcap_topics(&mcap).contains_key("/bbums/robot/pose"));
+    succeeds(&["render", "--out", p, "--step", "3", "--force"]);
+    let r = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    assert!(r.read_info().is_ok());
+    succeeds(&["episode", "--record", m, "--force"]);
+    assert!(mcap_topics(&mcap)["/bbums/robot/pose"].1 > 1);
+    assert_eq!(entries(&dir), ["r.gif", "r.mcap", "r.png"]);
 }

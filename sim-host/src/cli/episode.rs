@@ -1,7 +1,7 @@
 //! `objsearch episode`: one protocol episode, its trace on stdout.
 
-use super::common::{EpisodeArgs, EpisodeSetup};
-use super::replay::RecordRate;
+use super::common::{EpisodeArgs, EpisodeSetup, Force};
+use super::replay::{RecordRate, RECORD_NEED};
 use crate::episode::{run_episode, Episode, TraceStep};
 use crate::viz::record::Recording;
 use objsearch_core::COCO_CLASSES;
@@ -16,12 +16,16 @@ pub struct EpisodeCmdArgs {
     record: Option<PathBuf>,
     #[command(flatten)]
     rate: RecordRate,
+    #[command(flatten)]
+    force: Force,
 }
 
 pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
-    if let Some(r) = &a.record {
-        crate::io::files::check_writable_file(r)?;
-    }
+    let mut outputs = a.force.outputs();
+    let record = match &a.record {
+        Some(r) => Some(outputs.file("--record", r, RECORD_NEED)?),
+        None => None,
+    };
     let EpisodeSetup {
         world: w,
         target: t,
@@ -56,14 +60,13 @@ pub fn run(a: EpisodeCmdArgs) -> anyhow::Result<()> {
         "{:?}: {} primitives, {:.2} m, {} decisions, SPL {:.3}",
         r.outcome, r.primitives, r.distance, r.decisions, r.spl
     );
-    if let Some(path) = &a.record {
+    if let Some(out) = &record {
         // The same episode again (it is a function of its start and seed).
-        crate::io::files::create_parent(path)?;
-        let mut rec = Recording::create(path, &w, a.rate.rate())?;
+        let mut rec = Recording::new(out.create()?, out.path(), &w, a.rate.rate())?;
         let mut ep = Episode::new(&w, m, t, start, seed, &cfg);
         rec.run(a.ep.method.name(), &mut ep)?;
-        rec.finish()?;
-        println!("wrote {}", path.display());
+        rec.finish()?.commit()?;
+        println!("wrote {}", out.path().display());
     }
     Ok(())
 }

@@ -8,22 +8,27 @@
 //! drawing to count their shots ([`count_shots`]; they are deterministic
 //! functions of their set-up), then again to draw them.
 
-use super::common::{Common, EpisodeSetup, MethodArg, WeightsArg};
+use super::common::{Common, EpisodeSetup, Force, MethodArg, WeightsArg};
 use crate::episode::Episode;
-use crate::io::files;
+use crate::io::output::OutFile;
 use crate::viz::animation::{check_cell_px, count_shots, frame_dims, stream, Column};
 use crate::viz::encode::{ApngSink, GifSink};
 use crate::viz::record::{Rate, Recording, DEFAULT_GRID_EVERY, MAX_GRID_EVERY};
 use crate::viz::render::MIN_CELL_PX;
 use anyhow::bail;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Most steps between kept shots (`--every`).
 pub const MAX_EVERY: i64 = 100_000;
 /// Shortest and longest frame delay, milliseconds (GIF counts hundredths of
 /// a second; one minute is more than anyone watches a frame).
 pub const DELAY_MS: std::ops::RangeInclusive<i64> = 10..=60_000;
+
+/// Bytes a replay or a recording needs free, about: its size is only known
+/// once the episodes have run, so the claim checks for a modest 16 MiB (a
+/// full disk later still leaves no partial file: the output is committed
+/// only when complete).
+pub const RECORD_NEED: u64 = 16 << 20;
 
 /// The file format of a replay.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -84,13 +89,17 @@ pub struct ReplayArgs {
     /// File format (default: apng for a .png or .apng file, else gif).
     #[arg(long, value_enum)]
     pub format: Option<FormatArg>,
+    /// The replay (an existing file is refused without --force).
     #[arg(long, default_value = "out/replay.gif")]
     pub out: PathBuf,
-    /// Also record the episodes as an MCAP file for Foxglove.
+    /// Also record the episodes as an MCAP file for Foxglove (not the same
+    /// file as --out).
     #[arg(long)]
     pub record: Option<PathBuf>,
     #[command(flatten)]
     pub rate: RecordRate,
+    #[command(flatten)]
+    pub force: Force,
     #[command(flatten)]
     pub common: Common,
 }
@@ -127,25 +136,26 @@ fn cell_px(a: &ReplayArgs, all: &[(MethodArg, EpisodeSetup)]) -> anyhow::Result<
 }
 
 /// Record every method's episode into one MCAP file (topics per method).
-fn record_all(all: &[(MethodArg, EpisodeSetup)], rate: Rate, path: &Path) -> anyhow::Result<()> {
+fn record_all(all: &[(MethodArg, EpisodeSetup)], rate: Rate, out: &OutFile) -> anyhow::Result<()> {
     let Some((_, first)) = all.first() else {
         bail!("no method to record");
     };
-    let mut rec = Recording::create(path, &first.world, rate)?;
+    let mut rec = Recording::new(out.create()?, out.path(), &first.world, rate)?;
     for (m, s) in all {
         rec.run(m.name(), &mut episode(s))?;
     }
-    rec.finish()?;
+    rec.finish()?.commit()?;
     Ok(())
 }
 
-/// Stream the replay of `all` into `path`; returns the frames, their size
+/// Stream the replay of `all` into `out`; returns the frames, their size
 /// and each method's last step.
 fn write_replay(
     a: &ReplayArgs,
     all: &[(MethodArg, EpisodeSetup)],
     format: FormatArg,
     px: usize,
+    out: &OutFile,
 ) -> anyhow::Result<(usize, (usize, usize), Vec<usize>)> {
     let every = a.every as usize;
     // The APNG's frame count, counted on copies of the episodes.
@@ -162,37 +172,40 @@ fn write_replay(
         .map(|(m, s)| Column::new(episode(s), m.name(), every, px))
         .collect::<Result<Vec<_>, _>>()?;
     let dims = frame_dims(&columns)?;
-    let path = &a.out;
-    files::create_parent(path)?;
-    let file = std::fs::File::create(path).map_err(|e| files::FileError::io(path, e))?;
-    let mut out = std::io::BufWriter::new(file);
+    let path = out.path();
+    // Dropped on an error: the temporary file goes, the old file stays.
+    let mut file = out.create()?;
     let frames = match format {
         FormatArg::Gif => {
-            let mut sink = GifSink::new(&mut out, path, dims.0, dims.1, a.delay_ms)?;
+            let mut sink = GifSink::new(&mut file, path, dims.0, dims.1, a.delay_ms)?;
             let n = stream(&mut columns, &mut sink)?;
             sink.finish()?;
             n
         }
         FormatArg::Apng => {
             let frames = u32::try_from(count)?;
-            let mut sink = ApngSink::new(&mut out, path, dims, frames, a.delay_ms)?;
+            let mut sink = ApngSink::new(&mut file, path, dims, frames, a.delay_ms)?;
             let n = stream(&mut columns, &mut sink)?;
             sink.finish()?;
             n
         }
     };
-    out.flush().map_err(|e| files::FileError::io(path, e))?;
+    file.commit()?;
     let steps = columns.iter().map(|c| c.shot().step).collect();
     Ok((frames, dims, steps))
 }
 
 pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
+    // Claim the outputs before any work (refused: existing without --force,
+    // --record the same file as --out, not writable).
+    let mut outputs = a.force.outputs();
+    let out = outputs.file("--out", &a.out, RECORD_NEED)?;
+    let record = match &a.record {
+        Some(r) => Some(outputs.file("--record", r, RECORD_NEED)?),
+        None => None,
+    };
     if a.cell_px < MIN_CELL_PX as u64 {
         bail!("--cell-px {}: at least {MIN_CELL_PX}", a.cell_px);
-    }
-    files::check_writable_file(&a.out)?;
-    if let Some(r) = &a.record {
-        files::check_writable_file(r)?;
     }
     // The captions need the font: say so before the episodes run.
     crate::viz::text::ensure_font()?;
@@ -204,11 +217,10 @@ pub fn run(a: ReplayArgs) -> anyhow::Result<()> {
         });
     let all = setups(&a)?;
     let px = cell_px(&a, &all)?;
-    let (frames, (w, h), steps) = write_replay(&a, &all, format, px)?;
-    if let Some(r) = &a.record {
-        files::create_parent(r)?;
+    let (frames, (w, h), steps) = write_replay(&a, &all, format, px, &out)?;
+    if let Some(r) = &record {
         record_all(&all, a.rate.rate(), r)?;
-        println!("wrote {}", r.display());
+        println!("wrote {}", r.path().display());
     }
     let steps: Vec<String> = steps.iter().map(usize::to_string).collect();
     println!(

@@ -29,14 +29,13 @@
 //! here for the fields these messages use.
 
 use crate::episode::Episode;
-use crate::io::files::FileError;
 use crate::world::World;
 use base64::Engine;
 use objsearch_core::perception::observation::locate;
 use objsearch_core::{CellState, Pose};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 
 /// Nanoseconds between steps.
@@ -76,9 +75,6 @@ pub const FRAME: &str = "map";
 /// Why a recording failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
-    /// The file could not be created.
-    #[error(transparent)]
-    File(#[from] FileError),
     /// The MCAP writer failed.
     #[error("{}: MCAP: {reason}", path.display())]
     Mcap {
@@ -100,8 +96,10 @@ pub struct MethodChannels {
     goal: u16,
 }
 
-/// An MCAP file being written.
-pub struct Recording<W: Write + Seek = BufWriter<std::fs::File>> {
+/// An MCAP file being written into `W` (a claimed output's
+/// [`crate::io::output::Pending`] in the CLI: nothing is at the path until
+/// the finished file is committed).
+pub struct Recording<W: Write + Seek> {
     writer: mcap::Writer<W>,
     path: PathBuf,
     grid: u16,
@@ -111,14 +109,6 @@ pub struct Recording<W: Write + Seek = BufWriter<std::fs::File>> {
     rate: Rate,
     /// The search grid's frame in the map's (`World::map_origin`).
     offset: [f64; 2],
-}
-
-impl Recording {
-    /// Create `path` and write the map of `world`.
-    pub fn create(path: &Path, world: &World, rate: Rate) -> Result<Self, RecordError> {
-        let file = std::fs::File::create(path).map_err(|e| FileError::io(path, e))?;
-        Self::new(BufWriter::new(file), path, world, rate)
-    }
 }
 
 impl<W: Write + Seek> Recording<W> {
@@ -266,10 +256,11 @@ impl<W: Write + Seek> Recording<W> {
         Ok(step)
     }
 
-    /// Write the summary and close the file.
-    pub fn finish(mut self) -> Result<(), RecordError> {
+    /// Write the summary (the chunk and message indexes a viewer seeks by);
+    /// returns the output to be committed.
+    pub fn finish(mut self) -> Result<W, RecordError> {
         self.writer.finish().map_err(mcap_err(&self.path))?;
-        Ok(())
+        Ok(self.writer.into_inner())
     }
 
     fn write(&mut self, channel: u16, t: u64, msg: &Value) -> Result<(), RecordError> {

@@ -11,8 +11,8 @@
 
 use crate::episode::Episode;
 // Re-exported for the callers that name it here (`eval::plots`).
-use crate::io::png::write_png;
 use crate::io::png::PngError;
+use crate::io::png::{encode_png, write_png};
 use objsearch_core::perception::observation::locate;
 use std::path::Path;
 
@@ -140,10 +140,11 @@ fn tint(label: u16) -> [u8; 3] {
     ]
 }
 
-/// Render the episode's current state to `path`.
-pub fn render(ep: &Episode, path: &Path) -> Result<(), RenderError> {
+/// The episode's current state at [`CELL_PX`] as PNG bytes (`path` is
+/// named in errors; the caller writes the file through its claimed output).
+pub fn render_png(ep: &Episode, path: &Path) -> Result<Vec<u8>, RenderError> {
     let cv = picture(ep, CELL_PX);
-    write_png(path, cv.w, cv.h, &cv.px)
+    encode_png(path, cv.w, cv.h, &cv.px)
 }
 
 /// The size of [`picture`]'s two panels of a `gw` x `gh` grid at `px`

@@ -113,7 +113,7 @@ impl Entry<'_> {
             .parse::<f64>()
             .ok()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| self.err(format!("expected a number, found {v:?}")))
+            .ok_or_else(|| self.err(format!("expected a number, found {:?}", crate::io::echo(v))))
     }
 
     fn origin(&self) -> Result<[f64; 3], MapError> {
@@ -121,7 +121,12 @@ impl Entry<'_> {
         let inner = v
             .strip_prefix('[')
             .and_then(|s| s.strip_suffix(']'))
-            .ok_or_else(|| self.err(format!("expected [x, y, yaw], found {v:?}")))?;
+            .ok_or_else(|| {
+                self.err(format!(
+                    "expected [x, y, yaw], found {:?}",
+                    crate::io::echo(v)
+                ))
+            })?;
         let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
         if parts.len() != 3 {
             return Err(self.err(format!("expected 3 numbers, found {}", parts.len())));
@@ -132,7 +137,7 @@ impl Entry<'_> {
         }
         if o[0].abs() > MAX_ORIGIN || o[1].abs() > MAX_ORIGIN {
             return Err(self.err(format!(
-                "x and y must be within ±{MAX_ORIGIN} m, found [{}, {}]",
+                "x and y must be within ±{MAX_ORIGIN} m, found [{:e}, {:e}]",
                 o[0], o[1]
             )));
         }
@@ -161,7 +166,8 @@ impl Fields {
                 let r = e.number(e.value)?;
                 if !(MIN_RESOLUTION..=MAX_RESOLUTION).contains(&r) {
                     return Err(e.err(format!(
-                        "must be in [{MIN_RESOLUTION}, {MAX_RESOLUTION}] m/pixel, found {r}"
+                        "must be in [{MIN_RESOLUTION}, {MAX_RESOLUTION}] m/pixel, found {}",
+                        crate::io::echo(&r.to_string())
                     )));
                 }
                 self.resolution = Some(r);
@@ -171,7 +177,12 @@ impl Fields {
                 self.negate = match unquote(e.value) {
                     "0" | "false" => false,
                     "1" | "true" => true,
-                    other => return Err(e.err(format!("expected 0 or 1, found {other:?}"))),
+                    other => {
+                        return Err(e.err(format!(
+                            "expected 0 or 1, found {:?}",
+                            crate::io::echo(other)
+                        )))
+                    }
                 }
             }
             "occupied_thresh" => self.occupied_thresh = e.number(e.value)?,

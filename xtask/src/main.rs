@@ -11,6 +11,8 @@
 //!   boards are the folders of `firmware/boards/`).
 //! - `budget`: every board's firmware memory budget (`scripts/memory-budget.sh`).
 //! - `fixtures`: redraw the map fixtures in `tests/fixtures/maps/`.
+//! - `probe`: the whole bad-input probe of the CLI (fast and slow set, release):
+//!   `OBJSEARCH_PROBE=all cargo test -p objsearch-sim --release --test probe`.
 //! - `setup`: only the set-up.
 //!
 //! Only std: the task must build in seconds before anything else is built.
@@ -40,6 +42,9 @@ tasks:
   budget       firmware memory budget of every board (scripts/memory-budget.sh;
                SKIP_HIL=1 reuses the stack figures of the last HIL tests)
   fixtures     redraw the map fixtures in tests/fixtures/maps/
+  probe        the bad-input probe of the CLI, fast and slow set (release):
+               OBJSEARCH_PROBE=all cargo test -p objsearch-sim --release --test probe;
+               the fast set alone runs in `test`
   sizes        the size rule of `check` alone (files <= 800 lines, functions <= 100;
                exceptions in xtask/size-exceptions.txt, a list that only shrinks)
   setup        only the set-up of `test`
@@ -78,6 +83,7 @@ fn dispatch(args: &[String]) -> Result<(), TaskError> {
         "check" => no_args().and_then(|()| check::Check::default().run()),
         "budget" => no_args().and_then(|()| budget()),
         "fixtures" => no_args().and_then(|()| fixtures()),
+        "probe" => no_args().and_then(|()| probe()),
         "sizes" => no_args().and_then(|()| check::Check::default().sizes()),
         "setup" => no_args().and_then(|()| setup::Setup::default().all()),
         "help" | "-h" | "--help" => {
@@ -178,6 +184,25 @@ fn budget() -> Result<(), TaskError> {
         boards.join(" and ")
     ));
     run(command("bash").arg("scripts/memory-budget.sh"))
+}
+
+/// The bad-input probe with its slow set (`sim-host/tests/probe.rs`), on
+/// the release binary; the map variables are passed on when set.
+fn probe() -> Result<(), TaskError> {
+    section("third-party maps");
+    map_folders()?;
+    section("bad-input probe, fast and slow set (OBJSEARCH_PROBE=all)");
+    let mut c = cargo();
+    c.args([
+        "test",
+        "-p",
+        "objsearch-sim",
+        "--release",
+        "--test",
+        "probe",
+    ])
+    .env("OBJSEARCH_PROBE", "all");
+    run(&mut c)
 }
 
 /// Redraw the map fixtures with the generator in `tests/src/fixtures.rs`.

@@ -11,7 +11,8 @@
 //!   the large maps of `OBJSEARCH_MAPS` / `OBJSEARCH_MAPS_LARGE`; cases on an
 //!   unset variable print `skipped:`).
 //! - `OBJSEARCH_PROBE_FILTER=word` runs only the cases whose name contains it;
-//!   `OBJSEARCH_PROBE_LOG=FILE` also writes every failure there, one line each.
+//!   `OBJSEARCH_PROBE_LOG=FILE` also writes the failure report there;
+//!   `OBJSEARCH_PROBE_KEEP=1` keeps the sandboxes of failed cases.
 //!
 //! A case is the arguments of one command (sometimes two started at once),
 //! environment variables, a sandbox set-up, and an expectation: refused
@@ -88,6 +89,7 @@ fn committed_files() -> BTreeMap<PathBuf, Vec<u8>> {
 /// Run `cases` `PARALLEL` at a time; their failures and the skipped ones.
 fn run_all(cases: &[Case], base: &Path) -> (Vec<Failure>, Vec<String>) {
     let bin = Path::new(env!("CARGO_BIN_EXE_objsearch"));
+    let keep = std::env::var_os("OBJSEARCH_PROBE_KEEP").is_some();
     let next = AtomicUsize::new(0);
     let fails = Mutex::new(Vec::new());
     let skipped = Mutex::new(Vec::new());
@@ -107,14 +109,32 @@ fn run_all(cases: &[Case], base: &Path) -> (Vec<Failure>, Vec<String>) {
                 let secs = t0.elapsed().as_secs_f64();
                 let verdict = if f.is_empty() { "ok" } else { "FAIL" };
                 println!("{verdict:4} {secs:6.2} s  {}", case.name);
-                if f.is_empty() {
-                    let _ = std::fs::remove_dir_all(&dir);
+                if f.is_empty() || !keep {
+                    remove_sandbox(&dir);
                 }
                 fails.lock().unwrap().extend(f);
             });
         }
     });
     (fails.into_inner().unwrap(), skipped.into_inner().unwrap())
+}
+
+/// Remove a case's sandbox (read-only folders made writable first).
+fn remove_sandbox(dir: &Path) {
+    use std::os::unix::fs::PermissionsExt;
+    if std::fs::remove_dir_all(dir).is_ok() {
+        return;
+    }
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let _ = std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o755));
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                stack.push(e.path());
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// The failures grouped by class, one line each.
@@ -185,7 +205,7 @@ fn probe() {
     }
     let failed: std::collections::BTreeSet<&str> = fails.iter().map(|f| f.case.as_str()).collect();
     let summary = format!(
-        "{} cases in {:.0} s: {} failed, {} skipped; sandboxes of failed cases in {}",
+        "{} cases in {:.0} s: {} failed, {} skipped (sandboxes under {})",
         cases.len(),
         t0.elapsed().as_secs_f64(),
         failed.len(),
@@ -197,6 +217,8 @@ fn probe() {
     if let Ok(log) = std::env::var("OBJSEARCH_PROBE_LOG") {
         std::fs::write(log, format!("{summary}\n{text}")).unwrap();
     }
+    if std::env::var_os("OBJSEARCH_PROBE_KEEP").is_none() {
+        remove_sandbox(&base);
+    }
     assert!(fails.is_empty(), "{summary}\n{text}");
-    let _ = std::fs::remove_dir_all(&base);
 }

@@ -273,6 +273,20 @@ fn pgm_case_naming(name: &str, pgm: Vec<u8>, key: &'static str) -> Case {
     })
 }
 
+/// The hall as a P2 (text) PGM with header maxval `max` (free pixels are
+/// 254, above a `max` below 254).
+fn p2_hall(max: u32) -> Vec<u8> {
+    let hall = hall_pgm();
+    let body = &hall[hall.len() - 72 * 56..];
+    let mut t = format!("P2\n72 56\n{max}\n");
+    for row in body.chunks(72) {
+        let px: Vec<String> = row.iter().map(|p| p.to_string()).collect();
+        t.push_str(&px.join(" "));
+        t.push('\n');
+    }
+    t.into_bytes()
+}
+
 /// A P5 of `w` x `h` with header maxval `max` and every pixel `px`.
 fn p5(w: &str, h: &str, max: &str, px: u8, n: usize) -> Vec<u8> {
     let mut b = format!("P5\n{w} {h}\n{max}\n").into_bytes();
@@ -318,10 +332,7 @@ fn pgm_cases() -> Vec<Case> {
                 .collect(),
         ),
         pgm_case("p2-words", b"P2\n3 3\n255\n1 2 x\n4 5 6\n7 8 9\n".to_vec()),
-        pgm_case(
-            "p2-above-maxval",
-            format!("P2\n4 4\n10\n{}\n", ["200"; 16].join(" ")).into_bytes(),
-        ),
+        pgm_case("p2-above-maxval", p2_hall(200)),
         pgm_case("empty", Vec::new()),
         pgm_case("header-only", b"P5\n".to_vec()),
         pgm_case_naming("one-pixel", p5("1", "1", "255", 254, 1), "map.yaml"),
@@ -358,6 +369,10 @@ fn good_cases() -> Vec<Case> {
             "full-ros-keys",
             format!("{HALL_YAML}negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
         ),
+        Case::ok("map/ok/p2-text", argv(MAP)).setup(|d| {
+            put(d, "map.yaml", HALL_YAML);
+            put(d, "hall.pgm", p2_hall(255));
+        }),
         Case::ok("map/ok/header-comment-mid", argv(MAP)).setup(|d| {
             put(d, "map.yaml", HALL_YAML);
             let hall = hall_pgm();

@@ -152,8 +152,9 @@ fn working_cases(wr: &Writer) -> Vec<Case> {
         Case::ok(id("exists-force"), fill(&wr.args, name, &["--force"]))
             .setup(move |d| old_output(d, df, name)),
     ];
-    // eval --plots and replay --record write another output first.
-    if wr.label != "eval-plots" && wr.label != "replay-record" {
+    // eval --plots, replay --record and train --weights write another
+    // output first (results.json, the GIF, the checkpoint).
+    if !["eval-plots", "replay-record", "train-weights"].contains(&wr.label) {
         v.push(Case::refused(id("full-disk-new"), fill(&wr.args, name, &[]), &[name]).fsize(64));
         let full_old = Case::refused(
             id("full-disk-old-kept"),
@@ -211,8 +212,10 @@ fn twice_cases() -> Vec<Case> {
             &["x.gif"],
         )
         .setup(|d| std::fs::create_dir(d.join("sub")).unwrap()),
-        Case::refused(
-            "out/twice/eval-out-plots-same",
+        // One folder for the results and the charts: different files, so
+        // either answer is fine, but nothing may be clobbered.
+        Case::any(
+            "out/twice/eval-out-plots-same-folder",
             a(&[
                 "eval",
                 "--world",
@@ -225,11 +228,8 @@ fn twice_cases() -> Vec<Case> {
                 "same",
                 "--plots",
                 "same",
-                "--force",
             ]),
-            &["same"],
-        )
-        .setup(|d| put(d, "same/results.json", "OLD\n")),
+        ),
     ]
 }
 

@@ -143,10 +143,14 @@ fn train_cases() -> Vec<Case> {
         Case::ok("slow/train/force-over-old", tiny(&["--force"]))
             .timeout(SLOW)
             .setup(|d| put(d, "tw/office.bin", "OLD")),
-        Case::refused("slow/train/full-disk-old-kept", tiny(&["--force"]), &["tw"])
-            .timeout(SLOW)
-            .fsize(64)
-            .setup(|d| put(d, "tw/office.bin", "OLD")),
+        Case::refused(
+            "slow/train/full-disk-old-kept",
+            tiny(&["--force"]),
+            &["checkpoint.json"],
+        )
+        .timeout(SLOW)
+        .fsize(64)
+        .setup(|d| put(d, "tw/office.bin", "OLD")),
         Case::refused("slow/train/full-disk-new", tiny(&[]), &["tr"])
             .timeout(SLOW)
             .fsize(64),

@@ -75,13 +75,41 @@ fn negative_values(cmd: clap::Command) -> clap::Command {
     .mut_subcommands(negative_values)
 }
 
+/// `--opt -inf` (or `-nan`, `-infinity`) as `--opt=-inf`: clap's negative
+/// numbers are digits only, and a float option's range check should see the
+/// value and name the option.
+fn joined_infinities<I, T>(args: I) -> Vec<std::ffi::OsString>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let mut out: Vec<std::ffi::OsString> = Vec::new();
+    for a in args.into_iter().map(Into::into) {
+        let word = a.to_str().map(str::to_ascii_lowercase);
+        let special = matches!(word.as_deref(), Some("-inf" | "-infinity" | "-nan"));
+        match out.last_mut() {
+            Some(prev)
+                if special
+                    && prev
+                        .to_str()
+                        .is_some_and(|p| p.starts_with("--") && !p.contains('=')) =>
+            {
+                prev.push("=");
+                prev.push(&a);
+            }
+            _ => out.push(a),
+        }
+    }
+    out
+}
+
 /// The command line, parsed with [`negative_values`].
 fn parse<I, T>(args: I) -> Result<Cli, clap::Error>
 where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let matches = negative_values(Cli::command()).try_get_matches_from(args)?;
+    let matches = negative_values(Cli::command()).try_get_matches_from(joined_infinities(args))?;
     Cli::from_arg_matches(&matches)
 }
 
@@ -174,5 +202,7 @@ mod tests {
         }
         // A float option takes it as its value (its range is checked later).
         assert!(parse(&["eval", "--resolution", "-0.3"]).is_ok());
+        assert!(parse(&["eval", "--resolution", "-inf"]).is_ok());
+        assert!(parse(&["eval", "--link-faults", "-NaN"]).is_ok());
     }
 }

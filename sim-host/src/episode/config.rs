@@ -315,8 +315,21 @@ impl ConfigFile {
             let at = e.span().map(|s| {
                 let before = &text[..s.start.min(text.len())];
                 let line = before.matches('\n').count() + 1;
-                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                format!("{line}:{col}: ")
+                let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+                let col = before.len() - line_start + 1;
+                // `key = value` on that line: name the key (the message
+                // about a value's type does not).
+                let key = text[line_start..]
+                    .lines()
+                    .next()
+                    .and_then(|l| l.split_once('='))
+                    .map(|(k, _)| k.trim())
+                    .filter(|k| !k.is_empty() && !k.starts_with('['))
+                    .filter(|k| !e.message().contains(&format!("`{k}`")))
+                    .map_or(String::new(), |k| {
+                        format!("field `{}`: ", crate::io::echo(k))
+                    });
+                format!("{line}:{col}: {key}")
             });
             ConfigError::Parse {
                 path: path.to_path_buf(),

@@ -180,7 +180,7 @@ pub fn load_world(spec: &str, opts: &MapOptions) -> anyhow::Result<World> {
         return Ok(rosmap::load_world_with(Path::new(spec), opts)?);
     }
     bail!(
-        "unknown world {:?}: use office, apartment, generated:SEED, a ROS map .yaml or a directory of them",
+        "--world {:?}: unknown world; use office, apartment, generated:SEED, a ROS map .yaml or a directory of them",
         crate::io::echo(spec)
     )
 }

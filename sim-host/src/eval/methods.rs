@@ -221,14 +221,16 @@ impl MethodName {
                 w.name
             );
         }
-        if self == MethodName::Bbdps {
-            eprintln!("{} on {}: {}", self.name(), w.name, path.display());
-        }
-        Ok(if float {
+        let net = if float {
             HostNet::Float(Arc::new(store.load_float(w, variant)?))
         } else {
             store.int8_net(w, variant)?
-        })
+        };
+        // Said once it loaded (a file that fails is named by its error only).
+        if self == MethodName::Bbdps {
+            eprintln!("{} on {}: {}", self.name(), w.name, path.display());
+        }
+        Ok(net)
     }
 
     /// The methods `asked`, or (none asked) the baselines plus `bbdps` when

@@ -72,7 +72,8 @@ impl EpisodeSetup {
         cfg.net = spec.nets.first().cloned().unwrap_or(HostNet::None);
         cfg.bbums = spec.bbums;
         let [(world, target)] = worlds;
-        let starts = start_poses(&world, target, index + 1, seed, &cfg)?;
+        let starts = start_poses(&world, target, index + 1, seed, &cfg)
+            .with_context(|| format!("--index {index}"))?;
         Ok(Self {
             start: starts[index],
             seed: episode_seed(seed, 0, index),

@@ -18,10 +18,13 @@ pub enum FileError {
         error: std::io::Error,
     },
     /// The text is not the JSON expected (syntax, a missing or mistyped field).
-    #[error("{}:{line}:{}: {}", path.display(), error.column(), json_reason(error))]
+    #[error("{}:{line}:{}: {}{}", path.display(), error.column(), in_field(field), json_reason(error))]
     Json {
         /// The file.
         path: PathBuf,
+        /// The key whose value is at fault, when the text shows it (the
+        /// nearest `"key":` before the error).
+        field: Option<String>,
         /// 1-based line of the fault.
         line: usize,
         /// serde_json's reason (names the field and column).
@@ -69,6 +72,30 @@ pub enum FileError {
     },
 }
 
+/// `field `name`: ` when a field is known.
+fn in_field(field: &Option<String>) -> String {
+    field
+        .as_ref()
+        .map_or(String::new(), |f| format!("field `{f}`: "))
+}
+
+/// The key of the value at 1-based `line`, `column` of JSON `text`: the
+/// last `"key":` that starts before it (at most 80 characters of it).
+fn json_key_at(text: &[u8], line: usize, column: usize) -> Option<String> {
+    let start = text
+        .split(|&b| b == b'\n')
+        .take(line.saturating_sub(1))
+        .map(|l| l.len() + 1)
+        .sum::<usize>();
+    let end = (start + column).min(text.len());
+    let before = std::str::from_utf8(&text[..end]).ok()?;
+    // The last `"...":` before the fault, skipping the value's own quotes.
+    let colon = before.rfind("\":")?;
+    let open = before[..colon].rfind('"')?;
+    let key = &before[open + 1..colon];
+    (!key.is_empty() && !key.contains(['{', '}', ',', '\n'])).then(|| crate::io::echo(key))
+}
+
 /// serde_json's reason without its ` at line L column C` (the message names
 /// the line and column once, as `path:line:column:`).
 pub fn json_reason(error: &serde_json::Error) -> String {
@@ -86,6 +113,31 @@ impl FileError {
             path: path.to_path_buf(),
             error,
         }
+    }
+
+    /// The file it is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            FileError::Io { path, .. }
+            | FileError::Json { path, .. }
+            | FileError::NotRegular { path }
+            | FileError::DanglingLink { path }
+            | FileError::TooLarge { path, .. }
+            | FileError::NotText { path, .. }
+            | FileError::Encode { path, .. } => path,
+        }
+    }
+
+    /// The message without the path it starts with, for a caller that names
+    /// the file itself (so the path is said once).
+    pub fn reason(&self) -> String {
+        let text = self.to_string();
+        let path = self.path().display().to_string();
+        let rest = text.strip_prefix(&path).unwrap_or(&text);
+        rest.strip_prefix(": ")
+            .or_else(|| rest.strip_prefix(':'))
+            .unwrap_or(rest)
+            .to_string()
     }
 
     /// Whether the file does not exist.
@@ -174,6 +226,19 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
 pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, FileError> {
     serde_json::from_slice(bytes).map_err(|error| FileError::Json {
         path: path.to_path_buf(),
+        field: {
+            // A value's type or range: the key before it; messages about
+            // fields name theirs.
+            let names_field = ["missing field", "unknown field", "duplicate field"]
+                .iter()
+                .any(|p| json_reason(&error).starts_with(p));
+            match error.classify() {
+                serde_json::error::Category::Data if !names_field => {
+                    json_key_at(bytes, error.line(), error.column())
+                }
+                _ => None,
+            }
+        },
         line: error.line(),
         error,
     })

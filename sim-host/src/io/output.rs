@@ -130,7 +130,7 @@ fn not_folder(path: &Path, at: &Path) -> String {
     if at == path {
         "exists and is not a folder".into()
     } else {
-        format!("{} is a file, not a folder", at.display())
+        "a folder on its path is a file".into()
     }
 }
 
@@ -303,11 +303,15 @@ impl Pending {
     /// Flush to disk and rename into place.
     pub fn commit(mut self) -> Result<(), OutputError> {
         let w = self.file.take().expect("a pending file holds its writer");
-        let file = w
+        let flushed = w
             .into_inner()
-            .map_err(|e| io_err(&self.dest)(e.into_error()))?;
-        file.sync_all().map_err(io_err(&self.dest))?;
-        drop(file);
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all());
+        if let Err(e) = flushed {
+            // A full disk at the last buffer: the temporary goes too.
+            let _ = std::fs::remove_file(&self.tmp);
+            return Err(io_err(&self.dest)(e));
+        }
         place(&self.tmp, &self.dest, self.replace)
     }
 

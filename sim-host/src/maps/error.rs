@@ -47,16 +47,17 @@ pub(super) fn err(
 }
 
 /// The reason of a file error, without the path it starts with.
-pub(super) fn reason(path: &Path, e: &FileError) -> String {
-    if let FileError::Json { error, .. } = e {
+pub(super) fn reason(_path: &Path, e: &FileError) -> String {
+    if let FileError::Json { error, field, .. } = e {
         // The line is the error's own; the column and reason follow it.
+        let field = field
+            .as_ref()
+            .map_or(String::new(), |f| format!("field `{f}`: "));
         return format!(
-            "column {}: {}",
+            "column {}: {field}{}",
             error.column(),
             crate::io::files::json_reason(error)
         );
     }
-    let text = e.to_string();
-    let prefix = format!("{}: ", path.display());
-    text.strip_prefix(&prefix).unwrap_or(&text).to_string()
+    e.reason()
 }

@@ -138,7 +138,7 @@ pub fn load_fine(yaml: &Path) -> Result<FineMap, MapError> {
             Some("image"),
             format!(
                 "cannot read {}: {}",
-                meta.image.display(),
+                crate::io::echo(&meta.image.display().to_string()),
                 reason(&meta.image, &e)
             ),
         )

@@ -41,14 +41,10 @@ pub const MAX_FONT_BYTES: u64 = 32 << 20;
 /// once).
 fn reason(e: FileError) -> String {
     match e {
-        FileError::Io { error, .. } => error.to_string(),
-        FileError::NotRegular { .. } => {
-            "not a regular file (a directory, device, FIFO or socket)".into()
-        }
         FileError::TooLarge { size, cap, .. } => {
             format!("{size} bytes is more than the {cap}-byte limit for a font")
         }
-        other => other.to_string(),
+        other => other.reason(),
     }
 }
 

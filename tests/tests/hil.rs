@@ -3,8 +3,10 @@
 //! with the firmware application linked into the test over a simulated link
 //! (also with 1% byte faults), then in QEMU on both boards: the f405's ELF
 //! in `netduinoplus2` (office and apartment) and the m7's in `mps2-an500`
-//! (a `maps-large` floor); this test builds the release ELFs if they are
-//! missing. A map larger than a board holds is refused in words.
+//! (a generated floor plan larger than the f405 holds, so every clone tests
+//! both boards; with `OBJSEARCH_MAPS_LARGE` also willow_full in process);
+//! this test builds the release ELFs if they are missing. A map larger than
+//! a board holds is refused in words.
 
 use objsearch_core::policy::Method;
 use objsearch_core::searcher::Step;
@@ -15,6 +17,7 @@ use objsearch_sim::episode::{run_episode_on, EpisodeConfig, EpisodeResult, Trace
 use objsearch_sim::eval::{
     episode_seed, evaluate, start_poses, BrainSpec, EvalError, EvalSpec, MethodSpec,
 };
+use objsearch_sim::maps::generate::{self, GenConfig};
 use objsearch_sim::net::qnet::{int8_from_bytes, HostNet};
 use objsearch_sim::net::store::WeightsStore;
 use objsearch_sim::world::{apartment, office, World};
@@ -28,13 +31,22 @@ fn root() -> PathBuf {
 }
 
 /// The eval configuration for `world`, with its committed int8 network when
-/// `weights/` has one (the built-in worlds; not the ROS maps).
+/// `weights/` has one (the built-in worlds; not the ROS maps), and the
+/// general network on generated maps (`generated:SEED`, which no per-world
+/// network was trained for).
 fn config(world: &World) -> EpisodeConfig {
     let mut c = EpisodeConfig::default();
     c.search.perception.temperature = 1.573;
     let store = WeightsStore::new(root().join("weights"));
-    if store.has_int8(world, objsearch_core::nn::Variant::Paper) {
-        let path = root().join(format!("weights/{}.bin", world.weights_name));
+    let file = if store.has_int8(world, objsearch_core::nn::Variant::Paper) {
+        Some(format!("weights/{}.bin", world.weights_name))
+    } else if world.name.starts_with("generated:") {
+        Some("weights/general.bin".to_string())
+    } else {
+        None
+    };
+    if let Some(file) = file {
+        let path = root().join(file);
         let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         c.net = HostNet::Int8(Arc::new(int8_from_bytes(bytes).unwrap()));
     }
@@ -335,12 +347,39 @@ fn large_map(test: &str, folder: &str) -> Option<World> {
     Some(load_map(yaml, 0))
 }
 
+/// Seed of [`m7_floor`].
+const M7_FLOOR_SEED: u64 = 3;
+
+/// The m7's map on every clone: `generated:3` with sides of 70 to 80
+/// cells, more than the f405's 64 x 64 = 4096 cells and within the m7's
+/// 200 x 200, so it is the m7 (never the f405) that these tests exercise;
+/// from the project's own generator, no third-party map needed.
+fn m7_floor() -> World {
+    let gen = GenConfig {
+        min_side: 70,
+        max_side: 80,
+        ..GenConfig::default()
+    };
+    let w = generate::world(M7_FLOOR_SEED, &gen).unwrap();
+    let cells = w.grid.width() as usize * w.grid.height() as usize;
+    assert!(
+        cells > Board::F405.capacity().cells && cells <= Board::M7.capacity().cells,
+        "{} has {cells} cells",
+        w.name
+    );
+    w
+}
+
 /// The m7's application in process (the firmware library on the host, the
-/// same code the MCU runs) on willow_full, 182 x 198 cells: BBUMS, two
+/// same code the MCU runs) on [`m7_floor`], and with
+/// `OBJSEARCH_MAPS_LARGE` also on willow_full, 182 x 198 cells: BBUMS, two
 /// episodes, the same outcomes, primitives and found cells as native (the
 /// `eval --brain firmware --board m7` command of docs/guide/firmware.md).
 #[test]
 fn m7_in_process_decides_like_native_on_willow_full() {
+    let mut brain = LinkBrain::for_board(InProcess::on(Board::M7, None).unwrap(), Board::M7);
+    let steps = parity(&m7_floor(), 2, &[Method::Bbums], &mut brain);
+    assert!(steps > 100, "{steps}");
     let Some(w) = large_map(
         "m7_in_process_decides_like_native_on_willow_full",
         "willow_full",
@@ -352,35 +391,18 @@ fn m7_in_process_decides_like_native_on_willow_full() {
         cells > 36_000 && cells <= Board::M7.capacity().cells,
         "{cells}"
     );
-    let mut brain = LinkBrain::for_board(InProcess::on(Board::M7, None).unwrap(), Board::M7);
     let steps = parity(&w, 2, &[Method::Bbums], &mut brain);
     assert!(steps > 1000, "{steps}");
     assert_eq!(brain.resends, 0);
 }
 
-/// The m7 in `mps2-an500`: one episode per method on a `maps-large` floor
-/// (aws_small_warehouse). RWS, PCSS and BBUMS; BBDPS too if `weights/`
-/// has a network for that map (it has none today, so BBDPS is left out).
+/// The m7 in `mps2-an500`: one episode per method on [`m7_floor`], RWS,
+/// PCSS, BBUMS and BBDPS with the general network (`weights/general.bin`,
+/// trained for any map), so the m7's DQN runs on more cells than the f405
+/// holds.
 #[test]
 fn qemu_firmware_decides_like_native_on_m7() {
-    // aws_small_warehouse (49 x 72 cells at 0.30 m): its first episodes are
-    // short, which keeps CI's time (nav2_depot, which only the m7 holds,
-    // took six minutes here; the m7's application at 36 036 cells is
-    // checked in process on willow_full, above).
-    let Some(w) = large_map(
-        "qemu_firmware_decides_like_native_on_m7",
-        "aws_small_warehouse",
-    ) else {
-        return;
-    };
-    let m7 = Board::M7.capacity();
-    let cells = w.grid.width() as usize * w.grid.height() as usize;
-    assert!(cells <= m7.cells, "{cells}");
-    let mut methods = vec![Method::Rws, Method::Pcss, Method::Bbums];
-    if !matches!(config(&w).net, HostNet::None) {
-        methods.push(Method::Bbdps);
-    }
-    qemu_parity(Board::M7, &[(w, methods)]);
+    qemu_parity(Board::M7, &[(m7_floor(), Method::ALL.to_vec())]);
 }
 
 /// A world of `w x h` cells (a walled hall with a tv on the north wall), to

@@ -160,8 +160,20 @@ fn a_checkpoint_resumes_and_refuses_another_world() {
         &mut |_| {},
     )
     .unwrap_err();
-    assert!(matches!(e, TrainError::Mismatch { .. }), "{e:?}");
-    assert!(e.to_string().contains("apartment"), "{e}");
+    assert!(
+        matches!(
+            e,
+            TrainError::Checkpoint {
+                path: None,
+                error: CheckpointError::World { .. }
+            }
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "the resumed checkpoint: field `world`: \"apartment\", this run trains \"office\""
+    );
 }
 
 /// A checkpoint file in a fresh temporary directory.

@@ -1,28 +1,79 @@
 //! `objsearch export`: re-quantise a float network of the weights store into
 //! the int8 file next to it, with the calibration `train` ends with.
+//!
+//! Every option is checked before any work: `--calibration-episodes` is
+//! bounded, the calibration maps' seeds must not pass `u64::MAX`, and an
+//! option that would do nothing (`--map-seed` without `--general`,
+//! `--world` with it) is an error. Also the option parsers `train` shares
+//! ([`count`], [`unit_interval`]).
 
 use super::common::{
     check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
     WeightsArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
+use crate::episode::setup::{CALIBRATION_MAPS, GENERAL_MAP_SEED, GENERAL_MAX_SIDE, RESOLUTION};
 use crate::learn::export::Export;
-use crate::learn::quant::calibrate_general;
+use crate::learn::quant::{calibrate_general, MAX_CALIBRATION_EPISODES};
 use crate::net::store::WeightsStore;
 use anyhow::bail;
+use clap::builder::RangedU64ValueParser;
 use std::path::PathBuf;
+
+/// A parser of counts `1..=max` for a numeric option: clap names the
+/// option and the range when a value is outside it (`invalid value '0' for
+/// '--episodes <EPISODES>': 0 is not in 1..=1000000`).
+pub(crate) fn count(max: usize) -> RangedU64ValueParser<usize> {
+    RangedU64ValueParser::new().range(1..=max as u64)
+}
+
+/// A parser of numbers in [0, 1] (NaN and infinities are in no range).
+pub(crate) fn unit_interval(s: &str) -> Result<f32, String> {
+    let x: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("{s} is out of range [0, 1]"))
+    }
+}
+
+/// Refuse `--target`, and with `generated` (the general network's maps)
+/// `--resolution` and `--object-seed`, which would do nothing: calibration
+/// and training run on each world's training targets, and generated maps
+/// are drawn at 0.30 m with their own objects.
+pub(crate) fn check_common(common: &Common, generated: bool) -> anyhow::Result<()> {
+    if let Some(t) = &common.target {
+        bail!("--target {t}: the networks use each world's training targets (never the held-out eval target); drop --target");
+    }
+    if generated && common.resolution != RESOLUTION {
+        bail!(
+            "--resolution {}: generated maps are drawn at {RESOLUTION} m; --resolution applies to ROS maps (--world)",
+            common.resolution
+        );
+    }
+    if generated && common.object_seed != 0 {
+        bail!(
+            "--object-seed {}: generated maps carry their own objects; --object-seed applies to ROS maps (--world)",
+            common.object_seed
+        );
+    }
+    Ok(())
+}
 
 #[derive(clap::Args)]
 pub struct ExportArgs {
-    #[arg(long, default_value = "office")]
-    world: String,
+    /// World whose network is re-quantised (default office); not with
+    /// --general.
+    #[arg(long)]
+    world: Option<String>,
     #[arg(long, value_enum, default_value_t = VariantArg::Paper4)]
     variant: VariantArg,
     /// The training seed (the calibration episodes derive from it).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
-    /// Greedy episodes whose decision states calibrate the activation scales
-    /// (at least 1).
-    #[arg(long, default_value_t = CALIBRATION_EPISODES)]
+    /// Greedy episodes whose decision states calibrate the activation scales,
+    /// 1 to 10000 (with --general: shared among the eight calibration maps).
+    #[arg(long, default_value_t = CALIBRATION_EPISODES, allow_negative_numbers = true,
+          value_parser = RangedU64ValueParser::<usize>::new().range(0..=MAX_CALIBRATION_EPISODES as u64))]
     calibration_episodes: usize,
     /// Where the float network is read from.
     #[command(flatten)]
@@ -38,21 +89,55 @@ pub struct ExportArgs {
     /// generated maps, instead of --world's.
     #[arg(long)]
     general: bool,
-    /// With --general: the first training map's seed (calibration uses
-    /// eight training maps from it).
-    #[arg(long, default_value_t = 1000)]
-    map_seed: u64,
-    /// With --general: the training maps' largest side.
-    #[arg(long, default_value_t = 64)]
-    max_side: usize,
+    /// With --general: the first training map's seed (default 1000;
+    /// calibration uses eight training maps from it, whose seeds must not
+    /// pass 2^64 - 1).
+    #[arg(long, allow_negative_numbers = true)]
+    map_seed: Option<u64>,
+    /// With --general: the training maps' largest side, 15 to 200 (default
+    /// 64).
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(15..=200))]
+    max_side: Option<u16>,
     #[command(flatten)]
     common: Common,
 }
 
-pub fn run(a: ExportArgs) -> anyhow::Result<()> {
-    if a.calibration_episodes == 0 {
-        bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
+impl ExportArgs {
+    /// Refuse options that would do nothing and calibration maps' seeds
+    /// beyond `u64::MAX` (before any work).
+    fn check(&self) -> anyhow::Result<()> {
+        if self.calibration_episodes == 0 {
+            bail!("--calibration-episodes 0: must be at least 1 (no states, no activation scales)");
+        }
+        check_common(&self.common, self.general)?;
+        if !self.general {
+            for (given, option) in [
+                (self.map_seed.is_some(), "--map-seed"),
+                (self.max_side.is_some(), "--max-side"),
+            ] {
+                if given {
+                    bail!("{option}: only with --general (it sets the general network's calibration maps)");
+                }
+            }
+            return Ok(());
+        }
+        if let Some(w) = &self.world {
+            bail!("--world {w}: not with --general, which calibrates on generated maps (--map-seed, --max-side)");
+        }
+        let seed = self.map_seed.unwrap_or(GENERAL_MAP_SEED);
+        if seed.checked_add(CALIBRATION_MAPS - 1).is_none() {
+            bail!(
+                "--map-seed {seed}: the {CALIBRATION_MAPS} calibration maps' seeds pass the largest seed {}; at most --map-seed {}",
+                u64::MAX,
+                u64::MAX - (CALIBRATION_MAPS - 1)
+            );
+        }
+        Ok(())
     }
+}
+
+pub fn run(a: ExportArgs) -> anyhow::Result<()> {
+    a.check()?;
     let base = episode_config(&a.common)?;
     if a.general {
         let v = a.variant.core();
@@ -62,7 +147,9 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
             a.force,
         )?;
         let net = a.weights.store().load_general_float(v)?;
-        let maps = general_calibration_worlds(a.map_seed, a.max_side)?;
+        let seed = a.map_seed.unwrap_or(GENERAL_MAP_SEED);
+        let side = a.max_side.map_or(GENERAL_MAX_SIDE, usize::from);
+        let maps = general_calibration_worlds(seed, side)?;
         let per_map = a.calibration_episodes.div_ceil(maps.len());
         let (bytes, states) = calibrate_general(&maps, &net, per_map, a.seed, &base)?;
         let (bin, _) = out.write_general(v, &net, &bytes)?;
@@ -73,7 +160,10 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let w = load_world(&a.world, &a.common.map_options())?;
+    let w = load_world(
+        a.world.as_deref().unwrap_or("office"),
+        &a.common.map_options(),
+    )?;
     let v = a.variant.per_world("export")?;
     let out = WeightsStore::new(a.out);
     check_overwrite(&[out.int8_path(&w, v)], a.force)?;

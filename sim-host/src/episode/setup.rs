@@ -216,17 +216,32 @@ pub const GENERAL_MAP_SEED: u64 = 1000;
 /// See [`GENERAL_MAP_SEED`].
 pub const GENERAL_MAX_SIDE: usize = 64;
 
-/// Calibration maps of the general network: the first eight of its
-/// training maps (`generated:<map_seed>` on, sides up to `max_side`).
-/// Calibrating on sixteen larger generated maps (sides to 128) instead was
-/// measured and is worse (quant-check top-1 over seven maps 0.82 -> 0.76).
+/// How many generated maps calibrate the general network's int8 scales
+/// ([`general_calibration_worlds`]).
+pub const CALIBRATION_MAPS: u64 = 8;
+
+/// Calibration maps of the general network: the first
+/// [`CALIBRATION_MAPS`] of its training maps (`generated:<map_seed>` on,
+/// sides up to `max_side`); refused, naming `--map-seed`, when their seeds
+/// would pass `u64::MAX`. Calibrating on sixteen larger generated maps
+/// (sides to 128) instead was measured and is worse (quant-check top-1 over
+/// seven maps 0.82 -> 0.76).
 pub fn general_calibration_worlds(map_seed: u64, max_side: usize) -> anyhow::Result<Vec<World>> {
+    let last = CALIBRATION_MAPS - 1;
+    if map_seed.checked_add(last).is_none() {
+        bail!(
+            "--map-seed {map_seed}: the {CALIBRATION_MAPS} calibration maps' seeds \
+             {map_seed}..={map_seed}+{last} pass the largest seed {}; at most --map-seed {}",
+            u64::MAX,
+            u64::MAX - last
+        );
+    }
     let gen = GenConfig {
         max_side,
         ..GenConfig::default()
     };
-    (map_seed..map_seed + 8)
-        .map(|s| Ok(generate::world(s, &gen)?))
+    (0..CALIBRATION_MAPS)
+        .map(|i| Ok(generate::world(map_seed + i, &gen)?))
         .collect()
 }
 

@@ -44,9 +44,10 @@ pub enum QuantError {
     /// A weights file could not be read or written.
     #[error(transparent)]
     Store(#[from] StoreError),
-    /// The calibration episodes could not be played.
-    #[error("calibration states: {0}")]
-    Calibration(#[from] crate::episode::env::EnvError),
+    /// The calibration episodes could not be played (the reason in the
+    /// message, not as a source, so that a `{:#}` chain shows it once).
+    #[error("calibration episodes: {0}")]
+    Calibration(crate::episode::env::EnvError),
     /// Sampling states or the eval comparison failed.
     #[error(transparent)]
     Eval(#[from] EvalError),
@@ -54,6 +55,17 @@ pub enum QuantError {
 
 /// Largest encoded weights file.
 const ENCODE_BUFFER: usize = 64 * 1024;
+
+impl From<crate::episode::env::EnvError> for QuantError {
+    fn from(e: crate::episode::env::EnvError) -> Self {
+        QuantError::Calibration(e)
+    }
+}
+
+/// Most calibration episodes per export (`--calibration-episodes`; 50
+/// times the 200 `train` uses): memory does not grow with them (each
+/// episode is folded into the activation maxima as it ends), the time does.
+pub const MAX_CALIBRATION_EPISODES: usize = 10_000;
 
 /// Seeds of export calibration episodes: the training seed, on a stream of
 /// their own (also the general network's, per world).
@@ -544,20 +556,14 @@ pub fn calibrate_and_quantize(
     seed: u64,
     base: &EpisodeConfig,
 ) -> Result<(Vec<u8>, usize), QuantError> {
-    let states = crate::learn::train::decision_states(world, net, episodes, seed, base)?;
-    let ranges = activation_ranges(
-        net,
-        &states,
-        world.grid.width() as usize,
-        world.grid.height() as usize,
-    );
+    let (ranges, states) = crate::learn::train::decision_ranges(world, net, episodes, seed, base)?;
     // What the float network records (checked against `world` when it was
     // loaded), else `world` itself.
     let bytes = match &net.trained_for {
         Some(t) => quantize(net, &ranges, t.as_core())?,
         None => quantize(net, &ranges, world.trained_for())?,
     };
-    Ok((bytes, states.len()))
+    Ok((bytes, states))
 }
 
 /// Calibrate the general network on `episodes` greedy training-target
@@ -574,21 +580,15 @@ pub fn calibrate_general(
     let mut ranges = ActivationMax::zeros(net.channels);
     let mut n = 0;
     for (i, w) in worlds.iter().enumerate() {
-        let states = crate::learn::train::decision_states(
+        let (r, states) = crate::learn::train::decision_ranges(
             w,
             net,
             episodes,
             seed ^ EXPORT_SEED ^ (i as u64) << 20,
             base,
         )?;
-        let r = activation_ranges(
-            net,
-            &states,
-            w.grid.width() as usize,
-            w.grid.height() as usize,
-        );
         ranges.merge(&r);
-        n += states.len();
+        n += states;
     }
     Ok((
         quantize(net, &ranges, crate::net::store::GENERAL_TRAINED_FOR)?,

@@ -51,10 +51,13 @@ mod rollout;
 
 pub use adam::Adam;
 pub use checkpoint::{Checkpoint, CheckpointError};
-pub use config::{syncs_due, ConfigError, TrainConfig};
+pub use config::{
+    syncs_due, ConfigError, TrainConfig, BATCH_BYTES, MAX_BATCH, MAX_BUFFER, MAX_COLLECT,
+    MAX_EPISODES, MAX_PERIOD, REPLAY_BYTES,
+};
 #[cfg(feature = "train")]
 pub use dqn::{episode_world, train, train_on, train_step, Progress};
-pub use rollout::{act, decision_states, episode_seed, rollout, Rollout};
+pub use rollout::{act, decision_ranges, episode_seed, rollout, Rollout};
 
 use crate::episode::env::EnvError;
 use crate::io::files::FileError;
@@ -66,25 +69,18 @@ pub enum TrainError {
     /// The configuration cannot run.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// The checkpoint to resume is for another world or network variant.
-    #[error("checkpoint is for world {world} with {channels} channels, not {expected} with {expected_channels}")]
-    Mismatch {
-        /// The checkpoint's world.
-        world: String,
-        /// The checkpoint's channels.
-        channels: usize,
-        /// The world being trained.
-        expected: String,
-        /// The configured channels.
-        expected_channels: usize,
-    },
-    /// The checkpoint to resume is malformed (read from this file).
-    #[error("{}: {source}", .path.display())]
+    /// No world to train on.
+    #[error("no world to train on")]
+    NoWorlds,
+    /// The checkpoint to resume is malformed or another run's (read from
+    /// this file, if from one).
+    #[error("{}: {error}", .path.as_ref().map_or("the resumed checkpoint".into(), |p| p.display().to_string()))]
     Checkpoint {
-        /// The checkpoint file (`checkpoint` when not from a file).
-        path: PathBuf,
-        /// What is wrong.
-        source: CheckpointError,
+        /// The checkpoint file (`None` when not from a file).
+        path: Option<PathBuf>,
+        /// What is wrong (in the message, not a source: a `{:#}` chain
+        /// shows it once).
+        error: CheckpointError,
     },
     /// The checkpoint file could not be read or parsed.
     #[error(transparent)]
@@ -93,11 +89,11 @@ pub enum TrainError {
     #[error(transparent)]
     Env(#[from] EnvError),
     /// The caller's `save` failed.
-    #[error("saving the checkpoint after episode {episode}: {source}")]
+    #[error("saving the checkpoint after episode {episode}: {error}")]
     Save {
         /// Episodes done.
         episode: usize,
-        /// Why.
-        source: Box<dyn std::error::Error + Send + Sync>,
+        /// Why (in the message, not a source).
+        error: Box<dyn std::error::Error + Send + Sync>,
     },
 }

@@ -1,12 +1,12 @@
 //! Played episodes: the seed of each training episode, BBDPS's ε-greedy
 //! choice over the admissible centroids ([`act`], Sec. III-C d), one
-//! episode's transitions ([`rollout`]), and the decision states int8
-//! calibration runs on ([`decision_states`]).
+//! episode's transitions ([`rollout`]), and the activation maxima of the
+//! decision states int8 calibration runs on ([`decision_ranges`]).
 
 use crate::episode::env::{EnvConfig, EnvError, SearchEnv, Start, State};
 use crate::episode::{EpisodeConfig, EpisodeResult};
 use crate::learn::buffer::Transition;
-use crate::net::qnet::FloatNet;
+use crate::net::qnet::{ActivationMax, FloatNet};
 use crate::world::World;
 use objsearch_core::util::rng::Rng;
 use objsearch_core::util::streams;
@@ -89,15 +89,19 @@ pub fn rollout(
     })
 }
 
-/// Decision states for int8 calibration: greedy (ε = 0) episodes on the
+/// The largest activations of `net` over the decision states of int8
+/// calibration, and the number of states: greedy (ε = 0) episodes on the
 /// training targets in turn, from random starts on their own seed stream.
-pub fn decision_states(
+/// Each episode's states are folded into its maxima as soon as it ends, so
+/// memory stays one episode per thread however many `episodes` (the maxima
+/// are exact, so the result does not depend on the order).
+pub fn decision_ranges(
     world: &World,
     net: &FloatNet,
     episodes: usize,
     seed: u64,
     base: &EpisodeConfig,
-) -> Result<Vec<Vec<u8>>, EnvError> {
+) -> Result<(ActivationMax, usize), EnvError> {
     let env = EnvConfig {
         episode: base.clone(),
         channels: net.channels,
@@ -110,19 +114,24 @@ pub fn decision_states(
             world: world.name.clone(),
         });
     }
-    let runs: Vec<Rollout> = (0..episodes)
+    let (w, h) = (world.grid.width() as usize, world.grid.height() as usize);
+    let zero = || (ActivationMax::zeros(net.channels), 0usize);
+    (0..episodes)
         .into_par_iter()
         .map(|e| {
             let mut r = Rng::with_stream(seed, streams::EXPORT_CALIBRATION + e as u64);
             let start = Start::random(&world, targets[e % targets.len()], &mut r)?;
             let mut env = SearchEnv::new(world.clone(), env.clone());
             let first = env.reset_to(start)?;
-            rollout(&mut env, first, net, 0.0, &mut r)
+            let run = rollout(&mut env, first, net, 0.0, &mut r)?;
+            let mut m = ActivationMax::zeros(net.channels);
+            for t in &run.transitions {
+                net.forward(&t.state.tensor, w, h, Some(&mut m));
+            }
+            Ok((m, run.transitions.len()))
         })
-        .collect::<Result<_, _>>()?;
-    Ok(runs
-        .into_iter()
-        .flat_map(|r| r.transitions)
-        .map(|t| t.state.tensor.clone())
-        .collect())
+        .try_reduce(zero, |(mut a, n), (b, k)| {
+            a.merge(&b);
+            Ok((a, n + k))
+        })
 }

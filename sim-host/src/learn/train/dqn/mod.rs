@@ -21,7 +21,6 @@ use objsearch_core::util::streams;
 use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::ops::Range;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -72,22 +71,12 @@ fn initial(
     resume: Option<Checkpoint>,
 ) -> Result<Checkpoint, TrainError> {
     if let Some(c) = resume {
-        c.check().map_err(|source| TrainError::Checkpoint {
-            path: PathBuf::from("checkpoint"),
-            source,
-        })?;
-        if c.world != name || c.config.channels != cfg.channels {
-            return Err(TrainError::Mismatch {
-                world: c.world,
-                channels: c.config.channels,
-                expected: name.to_string(),
-                expected_channels: cfg.channels,
-            });
-        }
+        c.fits(name, trained_for, cfg)
+            .map_err(|error| TrainError::Checkpoint { path: None, error })?;
         return Ok(c);
     }
-    let variant =
-        Variant::from_channels(cfg.channels).ok_or(ConfigError::Channels(cfg.channels))?;
+    let variant = Variant::from_channels(cfg.channels)
+        .ok_or_else(|| ConfigError::new("channels", cfg.channels, "{4, 5}"))?;
     Ok(Checkpoint::start_from(
         &FloatNet::new(variant, cfg.seed),
         name,
@@ -191,7 +180,7 @@ where
         if run.ck.episode % cfg.checkpoint_every < cfg.collect || run.ck.episode == cfg.episodes {
             save(&run.ck).map_err(|e| TrainError::Save {
                 episode: run.ck.episode,
-                source: e.into(),
+                error: e.into(),
             })?;
         }
     }
@@ -229,7 +218,7 @@ impl<'a> Run<'a> {
     ) -> Result<Self, TrainError> {
         cfg.validate()?;
         if worlds.is_empty() {
-            return Err(TrainError::Config(ConfigError::Zero("worlds")));
+            return Err(TrainError::NoWorlds);
         }
         let ck = initial(name, trained_for, cfg, resume)?;
         let (t0, wall0) = (Instant::now(), ck.wall_s);

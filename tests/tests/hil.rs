@@ -31,22 +31,13 @@ fn root() -> PathBuf {
 }
 
 /// The eval configuration for `world`, with its committed int8 network when
-/// `weights/` has one (the built-in worlds; not the ROS maps), and the
-/// general network on generated maps (`generated:SEED`, which no per-world
-/// network was trained for).
+/// `weights/` has one (the built-in worlds; not the ROS maps).
 fn config(world: &World) -> EpisodeConfig {
     let mut c = EpisodeConfig::default();
     c.search.perception.temperature = 1.573;
     let store = WeightsStore::new(root().join("weights"));
-    let file = if store.has_int8(world, objsearch_core::nn::Variant::Paper) {
-        Some(format!("weights/{}.bin", world.weights_name))
-    } else if world.name.starts_with("generated:") {
-        Some("weights/general.bin".to_string())
-    } else {
-        None
-    };
-    if let Some(file) = file {
-        let path = root().join(file);
+    if store.has_int8(world, objsearch_core::nn::Variant::Paper) {
+        let path = root().join(format!("weights/{}.bin", world.weights_name));
         let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         c.net = HostNet::Int8(Arc::new(int8_from_bytes(bytes).unwrap()));
     }
@@ -347,13 +338,15 @@ fn large_map(test: &str, folder: &str) -> Option<World> {
     Some(load_map(yaml, 0))
 }
 
-/// Seed of [`m7_floor`].
-const M7_FLOOR_SEED: u64 = 3;
+/// Seed of [`m7_floor`]: of the first sixteen seeds with sides 70 to 80,
+/// one whose first protocol episodes of PCSS and BBUMS are short (132 and
+/// 62 steps; RWS takes 1 418), which keeps the QEMU run near a minute.
+const M7_FLOOR_SEED: u64 = 6;
 
-/// The m7's map on every clone: `generated:3` with sides of 70 to 80
-/// cells, more than the f405's 64 x 64 = 4096 cells and within the m7's
-/// 200 x 200, so it is the m7 (never the f405) that these tests exercise;
-/// from the project's own generator, no third-party map needed.
+/// The m7's map on every clone: `generated:6` with sides of 70 to 80
+/// cells (76 x 82 = 6 232), more than the f405's 64 x 64 = 4 096 and within
+/// the m7's 200 x 200, so it is the m7 (never the f405) that these tests
+/// exercise; from the project's own generator, no third-party map needed.
 fn m7_floor() -> World {
     let gen = GenConfig {
         min_side: 70,
@@ -371,15 +364,17 @@ fn m7_floor() -> World {
 }
 
 /// The m7's application in process (the firmware library on the host, the
-/// same code the MCU runs) on [`m7_floor`], and with
-/// `OBJSEARCH_MAPS_LARGE` also on willow_full, 182 x 198 cells: BBUMS, two
-/// episodes, the same outcomes, primitives and found cells as native (the
-/// `eval --brain firmware --board m7` command of docs/guide/firmware.md).
+/// same code the MCU runs) on [`m7_floor`] (PCSS and BBUMS) and, with
+/// `OBJSEARCH_MAPS_LARGE`, on willow_full, 182 x 198 cells (BBUMS): two
+/// episodes each, the same outcomes, primitives and found cells as native
+/// (the `eval --brain firmware --board m7` command of
+/// docs/guide/firmware.md).
 #[test]
 fn m7_in_process_decides_like_native_on_willow_full() {
     let mut brain = LinkBrain::for_board(InProcess::on(Board::M7, None).unwrap(), Board::M7);
-    let steps = parity(&m7_floor(), 2, &[Method::Bbums], &mut brain);
-    assert!(steps > 100, "{steps}");
+    let steps = parity(&m7_floor(), 2, &[Method::Pcss, Method::Bbums], &mut brain);
+    assert!(steps > 200, "{steps}");
+    assert_eq!(brain.resends, 0);
     let Some(w) = large_map(
         "m7_in_process_decides_like_native_on_willow_full",
         "willow_full",
@@ -396,13 +391,17 @@ fn m7_in_process_decides_like_native_on_willow_full() {
     assert_eq!(brain.resends, 0);
 }
 
-/// The m7 in `mps2-an500`: one episode per method on [`m7_floor`], RWS,
-/// PCSS, BBUMS and BBDPS with the general network (`weights/general.bin`,
-/// trained for any map), so the m7's DQN runs on more cells than the f405
-/// holds.
+/// The m7 in `mps2-an500`: one episode of PCSS and of BBUMS on
+/// [`m7_floor`], more cells than the f405 holds. RWS is left out (its
+/// first episode there is 1 418 steps, most of a QEMU run's time; the f405
+/// runs it), and BBDPS too: the firmware carries only the built-in worlds'
+/// networks, none for a generated map.
 #[test]
 fn qemu_firmware_decides_like_native_on_m7() {
-    qemu_parity(Board::M7, &[(m7_floor(), Method::ALL.to_vec())]);
+    qemu_parity(
+        Board::M7,
+        &[(m7_floor(), vec![Method::Pcss, Method::Bbums])],
+    );
 }
 
 /// A world of `w x h` cells (a walled hall with a tv on the north wall), to

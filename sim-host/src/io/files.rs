@@ -18,7 +18,7 @@ pub enum FileError {
         error: std::io::Error,
     },
     /// The text is not the JSON expected (syntax, a missing or mistyped field).
-    #[error("{}:{line}: {error}", path.display())]
+    #[error("{}:{line}:{}: {}", path.display(), error.column(), json_reason(error))]
     Json {
         /// The file.
         path: PathBuf,
@@ -32,6 +32,13 @@ pub enum FileError {
     #[error("{}: not a regular file (a directory, device, FIFO or socket)", path.display())]
     NotRegular {
         /// The path.
+        path: PathBuf,
+    },
+    /// The path is a symbolic link to nothing (a missing file, or a loop):
+    /// not taken for an absent file.
+    #[error("{}: a symbolic link to a missing file (or a loop of links)", path.display())]
+    DanglingLink {
+        /// The link.
         path: PathBuf,
     },
     /// The file is larger than the cap for its kind.
@@ -62,6 +69,16 @@ pub enum FileError {
     },
 }
 
+/// serde_json's reason without its ` at line L column C` (the message names
+/// the line and column once, as `path:line:column:`).
+pub fn json_reason(error: &serde_json::Error) -> String {
+    let text = error.to_string();
+    match text.rsplit_once(" at line ") {
+        Some((reason, _)) if error.line() > 0 => reason.to_string(),
+        _ => text,
+    }
+}
+
 impl FileError {
     /// An I/O error on `path`.
     pub fn io(path: &Path, error: std::io::Error) -> Self {
@@ -74,6 +91,24 @@ impl FileError {
     /// Whether the file does not exist.
     pub fn is_not_found(&self) -> bool {
         matches!(self, FileError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound)
+    }
+}
+
+/// Whether something is at `path`, a dangling symbolic link included (so that
+/// a broken link is reported, not taken for an absent optional file).
+pub fn present(path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok()
+}
+
+/// `error` from following `path`: a dangling link when the link itself exists.
+fn link_or_io(path: &Path, error: std::io::Error) -> FileError {
+    let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    if is_link {
+        FileError::DanglingLink {
+            path: path.to_path_buf(),
+        }
+    } else {
+        FileError::io(path, error)
     }
 }
 
@@ -91,7 +126,7 @@ pub fn read(path: &Path) -> Result<Vec<u8>, FileError> {
 /// read itself stops at `cap + 1` bytes, so a file that grows is caught too.
 pub fn read_capped(path: &Path, cap: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
-    let meta = std::fs::metadata(path).map_err(|e| FileError::io(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| link_or_io(path, e))?;
     if !meta.is_file() {
         return Err(FileError::NotRegular {
             path: path.to_path_buf(),
@@ -105,7 +140,7 @@ pub fn read_capped(path: &Path, cap: u64) -> Result<Vec<u8>, FileError> {
     if meta.len() > cap {
         return Err(too_large(meta.len()));
     }
-    let file = std::fs::File::open(path).map_err(|e| FileError::io(path, e))?;
+    let file = std::fs::File::open(path).map_err(|e| link_or_io(path, e))?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(cap + 1)
         .read_to_end(&mut bytes)
@@ -274,7 +309,8 @@ mod tests {
         let e = read_json::<Vec<u32>>(&bad).unwrap_err();
         assert!(!e.is_not_found());
         assert!(
-            e.to_string().starts_with(&format!("{}:3: ", bad.display())),
+            e.to_string()
+                .starts_with(&format!("{}:3:1: ", bad.display())),
             "{e}"
         );
         let ok = dir.join("ok.json");

@@ -238,3 +238,35 @@ fn a_resumed_checkpoint_must_fit_the_run_and_out_is_not_replaced() {
     );
     assert!(!fresh.join("checkpoint.json").exists());
 }
+
+#[test]
+fn outputs_are_claimed_before_the_work() {
+    let d = scratch("train-outputs");
+    let file = d.join("file");
+    std::fs::write(&file, "keep").unwrap();
+    let f = file.display().to_string();
+    refused(&["export", "--out", &f], &["--out", "not a folder"]);
+    refused(
+        &["train", "--episodes", "4", "--weights", &f],
+        &["--weights", "not a folder"],
+    );
+    let inside = file.join("run").display().to_string();
+    refused(
+        &[
+            "train",
+            "--episodes",
+            "4",
+            "--out",
+            &inside,
+            "--weights",
+            &d.join("w").display().to_string(),
+        ],
+        &["--out", "not a folder"],
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
+    assert!(!d.join("w").exists(), "a refused run leaves no folder");
+    refused(
+        &["export", "--out", "<built-in>/weights"],
+        &["--out <built-in>/weights: the built-in weights are read-only"],
+    );
+}

@@ -8,10 +8,12 @@
 //! ([`count`], [`unit_interval`]).
 
 use super::common::{
-    check_overwrite, episode_config, general_calibration_worlds, load_world, Common, VariantArg,
-    WeightsArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
+    episode_config, general_calibration_worlds, load_world, Common, Force, VariantArg, WeightsArg,
+    CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
 use crate::episode::setup::{CALIBRATION_MAPS, GENERAL_MAP_SEED, GENERAL_MAX_SIDE, RESOLUTION};
+use crate::io::files;
+use crate::io::output::Outputs;
 use crate::learn::export::Export;
 use crate::learn::quant::{calibrate_general, MAX_CALIBRATION_EPISODES};
 use crate::net::store::WeightsStore;
@@ -82,9 +84,10 @@ pub struct ExportArgs {
     /// committed weights/ unless named here (with --force if it exists).
     #[arg(long, default_value = OUT_WEIGHTS)]
     out: PathBuf,
-    /// Overwrite an existing `.bin`.
-    #[arg(long)]
-    force: bool,
+    /// `--force`: replace an existing `.bin` (and, with --general, the
+    /// float file written beside it).
+    #[command(flatten)]
+    force: Force,
     /// Re-quantise the general network (`general.float.json`), calibrated on
     /// generated maps, instead of --world's.
     #[arg(long)]
@@ -136,26 +139,64 @@ impl ExportArgs {
     }
 }
 
+/// Bytes a weights file may take, for the free-space check of its claim.
+pub(crate) const WEIGHTS_BYTES: u64 = 1 << 20;
+
+/// Refuse the built-in store as an output (`<built-in>/weights` is no
+/// folder on disk; claiming it would create one).
+pub(crate) fn check_store_dir(option: &str, dir: &std::path::Path) -> anyhow::Result<()> {
+    if dir == std::path::Path::new(crate::net::store::EMBEDDED_DIR) {
+        bail!(
+            "{option} {}: the built-in weights are read-only; write to a folder on disk",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Refuse existing weights files unless `force`, with the path first
+/// (`weights/office.bin exists; pass --force ...`); the claims that follow
+/// refuse the rest (not a folder, not writable, no space) naming `option`.
+pub(crate) fn refuse_existing(
+    paths: &[std::path::PathBuf],
+    force: bool,
+    option: &str,
+) -> anyhow::Result<()> {
+    if let Some(p) = paths.iter().find(|p| !force && p.exists()) {
+        bail!(
+            "{} exists; pass --force to overwrite it (or choose another {option})",
+            p.display()
+        );
+    }
+    Ok(())
+}
+
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     a.check()?;
+    check_store_dir("--out", &a.out)?;
     let base = episode_config(&a.common)?;
+    let mut outputs = Outputs::new(a.force.force);
     if a.general {
         let v = a.variant.core();
         let out = WeightsStore::new(&a.out);
-        check_overwrite(
+        refuse_existing(
             &[out.general_int8_path(v), out.general_float_path(v)],
-            a.force,
+            a.force.force,
+            "--out",
         )?;
+        let bin = outputs.file("--out", &out.general_int8_path(v), WEIGHTS_BYTES)?;
+        let fl = outputs.file("--out", &out.general_float_path(v), WEIGHTS_BYTES)?;
         let net = a.weights.store().load_general_float(v)?;
         let seed = a.map_seed.unwrap_or(GENERAL_MAP_SEED);
         let side = a.max_side.map_or(GENERAL_MAX_SIDE, usize::from);
         let maps = general_calibration_worlds(seed, side)?;
         let per_map = a.calibration_episodes.div_ceil(maps.len());
         let (bytes, states) = calibrate_general(&maps, &net, per_map, a.seed, &base)?;
-        let (bin, _) = out.write_general(v, &net, &bytes)?;
+        bin.write(&bytes)?;
+        fl.write(files::to_json(fl.path(), &net)?.as_bytes())?;
         println!(
             "wrote {} ({} bytes, {states} calibration states)",
-            bin.display(),
+            bin.path().display(),
             bytes.len()
         );
         return Ok(());
@@ -166,14 +207,15 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
     )?;
     let v = a.variant.per_world("export")?;
     let out = WeightsStore::new(a.out);
-    check_overwrite(&[out.int8_path(&w, v)], a.force)?;
+    refuse_existing(&[out.int8_path(&w, v)], a.force.force, "--out")?;
+    let bin = outputs.file("--out", &out.int8_path(&w, v), WEIGHTS_BYTES)?;
     let net = a.weights.store().load_float(&w, v)?;
-    let bin = out.export(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
+    let (bytes, states) = out.quantized(&w, v, &net, a.calibration_episodes, a.seed, &base)?;
+    bin.write(&bytes)?;
     println!(
-        "wrote {} ({} bytes, {} calibration states)",
-        bin.path.display(),
-        bin.bytes,
-        bin.calibration_states
+        "wrote {} ({} bytes, {states} calibration states)",
+        bin.path().display(),
+        bytes.len()
     );
     Ok(())
 }

@@ -11,13 +11,16 @@
 //! it (configuration, checkpoint files, progress, export) is the CLI's.
 
 use super::common::{
-    check_overwrite, episode_config, general_calibration_worlds, load_world, progress_bar, Common,
+    episode_config, general_calibration_worlds, load_world, progress_bar, Common, Force,
     VariantArg, CALIBRATION_EPISODES, OUT_WEIGHTS,
 };
-use super::export::{check_common, count, unit_interval};
+use super::export::{
+    check_common, check_store_dir, count, refuse_existing, unit_interval, WEIGHTS_BYTES,
+};
 use crate::episode::setup::{CALIBRATION_MAPS, GENERAL_MAP_SEED, GENERAL_MAX_SIDE};
 use crate::episode::EpisodeConfig;
 use crate::io::files;
+use crate::io::output::{OutFile, OutFolder, Outputs};
 use crate::learn::export::Export;
 use crate::learn::quant::calibrate_general;
 use crate::learn::train::{
@@ -44,6 +47,10 @@ pub const MAX_MAPS: u64 = 1000;
 
 /// The files `train` writes in its `--out` folder.
 const OUT_FILES: [&str; 2] = ["checkpoint.json", "curve.png"];
+
+/// Bytes the `--out` folder's files may take (a checkpoint is about 0.5
+/// MB of JSON), for the free-space check of its claim.
+const OUT_BYTES: u64 = 4 << 20;
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -96,10 +103,10 @@ pub struct TrainArgs {
     /// committed weights/ unless named here (with --force if the files exist).
     #[arg(long, default_value = OUT_WEIGHTS)]
     weights: PathBuf,
-    /// Replace existing output files: the weights in --weights and the
-    /// checkpoint and curve in --out.
-    #[arg(long)]
-    force: bool,
+    /// `--force`: replace existing output files, the weights in --weights
+    /// and the checkpoint and curve in --out.
+    #[command(flatten)]
+    force: Force,
     /// Train the general network (weights `general.bin`) on generated floor
     /// plans `generated:<map-seed>` .. `generated:<map-seed + maps - 1>`
     /// instead of --world.
@@ -189,15 +196,16 @@ fn train_loop(
     cfg: &TrainConfig,
     base: &EpisodeConfig,
     resume: Option<Checkpoint>,
-    ck_path: &Path,
+    ck_file: &OutFile,
 ) -> anyhow::Result<Checkpoint> {
+    let ck_path = ck_file.path();
     let bar = progress_bar(
         cfg.episodes as u64,
         "{elapsed_precise} [{bar:30}] {pos}/{len} ep, ETA {eta} {msg}",
     )?;
     let mut save = |ck: &Checkpoint| -> Result<(), String> {
         let json = files::to_json(ck_path, ck).map_err(|e| e.to_string())?;
-        files::write_atomic(ck_path, json).map_err(|e| e.to_string())?;
+        ck_file.write(json.as_bytes()).map_err(|e| e.to_string())?;
         // One line per checkpoint, above the bar on a terminal.
         let last = ck.curve.last().map_or(String::new(), |c| {
             format!(" return {:+.3} train SR {:.2}", c.2, c.3)
@@ -259,36 +267,43 @@ fn general_worlds(a: &TrainArgs) -> anyhow::Result<Vec<World>> {
         .collect()
 }
 
-/// What a run trains and writes, checked before any work.
+/// What a run trains and writes, checked and claimed before any work.
 struct Plan {
     cfg: TrainConfig,
     variant: Variant,
     /// The world trained on (`None`: the general network's generated maps,
     /// made after the checks).
     world: Option<World>,
-    out: PathBuf,
     resume: Option<Checkpoint>,
+    /// The int8 and float weights files in --weights.
+    weights: [OutFile; 2],
+    /// The --out folder (locked while the plan lives).
+    out: OutFolder,
+    /// The claims: held for the run (the folder lock; folders a failed run
+    /// created are removed again).
+    _claims: [Outputs; 2],
 }
 
 impl Plan {
-    /// Check every option, the outputs and the checkpoint to resume, and
-    /// load the world (not the general network's maps, which take long).
+    /// Check every option and the checkpoint to resume, claim the outputs,
+    /// and load the world (not the general network's maps, which take long).
     fn new(a: &TrainArgs) -> anyhow::Result<Plan> {
         a.check_options()?;
+        check_store_dir("--weights", &a.weights)?;
         let variant = a.variant.per_world("train")?;
         let cfg = a.config();
         cfg.validate()
             .map_err(|e| anyhow::anyhow!("{}", e.as_option()))?;
         let store = WeightsStore::new(&a.weights);
-        let (world, outputs) = if a.general {
+        let (world, paths) = if a.general {
             let side = a.general_maps().2 + 2;
             cfg.check_memory(side * side)
                 .map_err(|e| anyhow::anyhow!("{} (--max-side {})", e.as_option(), side - 2))?;
-            let outs = [
+            let paths = [
                 store.general_int8_path(variant),
                 store.general_float_path(variant),
             ];
-            (None, outs)
+            (None, paths)
         } else {
             let w = load_world(
                 a.world.as_deref().unwrap_or("office"),
@@ -296,26 +311,38 @@ impl Plan {
             )?;
             cfg.check_memory(w.grid.len())
                 .map_err(|e| anyhow::anyhow!("{} (--world {})", e.as_option(), w.name))?;
-            let outs = [store.int8_path(&w, variant), store.float_path(&w, variant)];
-            (Some(w), outs)
+            let paths = [store.int8_path(&w, variant), store.float_path(&w, variant)];
+            (Some(w), paths)
         };
-        check_overwrite(&outputs, a.force)?;
-        let out = a.out.clone().unwrap_or_else(|| {
+        let force = a.force.force;
+        refuse_existing(&paths, force, "--weights")?;
+        let mut claims = Outputs::new(force);
+        let weights = [
+            claims.file("--weights", &paths[0], WEIGHTS_BYTES)?,
+            claims.file("--weights", &paths[1], WEIGHTS_BYTES)?,
+        ];
+        let dir = a.out.clone().unwrap_or_else(|| {
             let label = world.as_ref().map_or(GENERAL, |w| w.name.as_str());
             PathBuf::from(format!("out/train/{label}-{}", variant.name()))
         });
-        check_out_folder(&out, a.resume.as_deref(), a.force)?;
+        check_out_folder(&dir, a.resume.as_deref(), force)?;
+        // The checkpoint is rewritten every `checkpoint_every` episodes and
+        // a resumed run replaces its own: the folder's files are claimed
+        // replaceable, once `check_out_folder` has refused another run's.
+        let mut folder_claims = Outputs::new(true);
+        let out = folder_claims.folder("--out", &dir, &OUT_FILES, OUT_BYTES)?;
         let mut plan = Plan {
             cfg,
             variant,
             world,
-            out,
             resume: None,
+            weights,
+            out,
+            _claims: [claims, folder_claims],
         };
         plan.resume = plan.initial(a)?;
         Ok(plan)
     }
-
     /// The checkpoint name and what the network records.
     fn name(&self) -> (String, TrainedFor<'_>) {
         match &self.world {
@@ -393,50 +420,47 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 pub fn run(a: TrainArgs) -> anyhow::Result<()> {
     let base = episode_config(&a.common)?;
-    let plan = Plan::new(&a)?;
+    let mut plan = Plan::new(&a)?;
+    let resume = plan.resume.take();
     let worlds: Vec<World> = match &plan.world {
         Some(w) => vec![w.clone()],
         None => general_worlds(&a)?,
     };
     let (name, trained_for) = plan.name();
-    let (cfg, v, out) = (&plan.cfg, plan.variant, &plan.out);
-    let resume = plan.resume.clone();
-    files::create_dir_all(out)?;
+    let (cfg, v) = (&plan.cfg, plan.variant);
     let shared: Vec<Arc<World>> = worlds.iter().cloned().map(Arc::new).collect();
-    let ck = train_loop(
-        &shared,
-        &name,
-        trained_for,
-        cfg,
-        &base,
-        resume,
-        &out.join(OUT_FILES[0]),
-    )?;
+    let ck_file = plan.out.file(OUT_FILES[0]);
+    let ck = train_loop(&shared, &name, trained_for, cfg, &base, resume, &ck_file)?;
     let curve_ret: Vec<f64> = ck.curve.iter().map(|c| c.2 as f64).collect();
     let curve_sr: Vec<f64> = ck.curve.iter().map(|c| c.3 as f64).collect();
+    // Claimed with the folder; `plot_png` writes it through a temporary
+    // file and a rename.
     plot_png(
-        &out.join(OUT_FILES[1]),
+        plan.out.file(OUT_FILES[1]).path(),
         &[(&curve_ret, [30, 80, 230]), (&curve_sr, [220, 40, 40])],
         640,
         320,
     )?;
-    let store = WeightsStore::new(&a.weights);
     // int8 calibration on decisions of greedy episodes on the training targets.
-    let (bin, bytes, states, fl) = match &plan.world {
+    let (bytes, states) = match &plan.world {
         None => {
             let (seed, _, max_side) = a.general_maps();
             let maps = general_calibration_worlds(seed, max_side)?;
             let per_map = CALIBRATION_EPISODES.div_ceil(maps.len());
-            let (bytes, states) = calibrate_general(&maps, &ck.online, per_map, a.seed, &base)?;
-            let (bin, fl) = store.write_general(v, &ck.online, &bytes)?;
-            (bin, bytes.len(), states, fl)
+            calibrate_general(&maps, &ck.online, per_map, a.seed, &base)?
         }
-        Some(w) => {
-            let bin = store.export(w, v, &ck.online, CALIBRATION_EPISODES, a.seed, &base)?;
-            let fl = store.write_float(w, v, &ck.online)?;
-            (bin.path, bin.bytes, bin.calibration_states, fl)
-        }
+        Some(w) => WeightsStore::new(&a.weights).quantized(
+            w,
+            v,
+            &ck.online,
+            CALIBRATION_EPISODES,
+            a.seed,
+            &base,
+        )?,
     };
+    let [bin, fl] = &plan.weights;
+    bin.write(&bytes)?;
+    fl.write(files::to_json(fl.path(), &ck.online)?.as_bytes())?;
     println!(
         "trained {} ({}) for {} episodes, {} decisions, {} steps, {} target syncs in {:.0} s; final train SR {:.2}; wrote {} ({} bytes, {} calibration states) and {}",
         name,
@@ -447,10 +471,10 @@ pub fn run(a: TrainArgs) -> anyhow::Result<()> {
         ck.syncs,
         ck.wall_s,
         curve_sr.last().copied().unwrap_or(0.0),
-        bin.display(),
-        bytes,
+        bin.path().display(),
+        bytes.len(),
         states,
-        fl.display()
+        fl.path().display()
     );
     Ok(())
 }

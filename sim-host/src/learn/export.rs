@@ -25,6 +25,20 @@ pub struct Exported {
 /// Quantise-and-write into a store.
 pub trait Export {
     /// Calibrate `net` on `episodes` greedy episodes of `world`'s training
+    /// targets (seeds derived from `training_seed`) and quantise: the int8
+    /// file's bytes and the calibration states, for a caller that writes
+    /// them itself (through its claimed outputs, `crate::io::output`).
+    fn quantized(
+        &self,
+        world: &World,
+        variant: Variant,
+        net: &FloatNet,
+        episodes: usize,
+        training_seed: u64,
+        base: &EpisodeConfig,
+    ) -> Result<(Vec<u8>, usize), QuantError>;
+
+    /// Calibrate `net` on `episodes` greedy episodes of `world`'s training
     /// targets (seeds derived from `training_seed`), quantise, and write
     /// `<dir>/<name>.bin`.
     fn export(
@@ -39,6 +53,26 @@ pub trait Export {
 }
 
 impl Export for WeightsStore {
+    fn quantized(
+        &self,
+        world: &World,
+        variant: Variant,
+        net: &FloatNet,
+        episodes: usize,
+        training_seed: u64,
+        base: &EpisodeConfig,
+    ) -> Result<(Vec<u8>, usize), QuantError> {
+        if net.channels != variant.channels() {
+            return Err(StoreError::Variant {
+                path: self.float_path(world, variant),
+                found: net.channels,
+                variant,
+            }
+            .into());
+        }
+        calibrate_and_quantize(world, net, episodes, training_seed ^ EXPORT_SEED, base)
+    }
+
     fn export(
         &self,
         world: &World,
@@ -48,16 +82,8 @@ impl Export for WeightsStore {
         training_seed: u64,
         base: &EpisodeConfig,
     ) -> Result<Exported, QuantError> {
-        if net.channels != variant.channels() {
-            return Err(StoreError::Variant {
-                path: self.float_path(world, variant),
-                found: net.channels,
-                variant,
-            }
-            .into());
-        }
         let (bytes, calibration_states) =
-            calibrate_and_quantize(world, net, episodes, training_seed ^ EXPORT_SEED, base)?;
+            self.quantized(world, variant, net, episodes, training_seed, base)?;
         let path = self.write_int8(world, variant, &bytes)?;
         Ok(Exported {
             path,

@@ -34,9 +34,11 @@ pub const BATCH_BYTES: u64 = 1 << 30;
 /// Bytes of a stored state beyond its tensor: the admissible centroids and
 /// the allocations' headers.
 const STATE_OVERHEAD: u64 = 256;
-/// Bytes per activation value of a batch sample: the value, the copy the
-/// backward pass keeps, its gradient, and the next-state passes.
-const BYTES_PER_ACTIVATION: u64 = 16;
+/// Bytes per activation value of a batch sample (the value, what the
+/// backward pass keeps, its gradient, and the next-state passes): measured
+/// 8.7 on `generated:3` (109 x 123 cells; peak 215 MB at batch 16, 547 MB
+/// at batch 48).
+const BYTES_PER_ACTIVATION: u64 = 9;
 
 /// A training configuration that cannot run: the field, its value and the
 /// range it must be in (which may name another field, `1..=buffer (500)`).

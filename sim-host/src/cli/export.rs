@@ -130,7 +130,7 @@ impl ExportArgs {
         let seed = self.map_seed.unwrap_or(GENERAL_MAP_SEED);
         if seed.checked_add(CALIBRATION_MAPS - 1).is_none() {
             bail!(
-                "--map-seed {seed}: the {CALIBRATION_MAPS} calibration maps' seeds pass the largest seed {}; at most --map-seed {}",
+                "--map-seed {seed}: the {CALIBRATION_MAPS} calibration maps' seeds pass the largest seed {}; it may be at most {}",
                 u64::MAX,
                 u64::MAX - (CALIBRATION_MAPS - 1)
             );

@@ -177,7 +177,7 @@ impl TrainArgs {
         if seed.checked_add(last).is_none() {
             bail!(
                 "--map-seed {seed}: with --maps {maps} the training and calibration maps' seeds \
-                 {seed}..={seed}+{last} pass the largest seed {}; at most --map-seed {}",
+                 {seed}..={seed}+{last} pass the largest seed {}; it may be at most {}",
                 u64::MAX,
                 u64::MAX - last
             );
@@ -400,10 +400,9 @@ fn check_out_folder(out: &Path, resume: Option<&Path>, force: bool) -> anyhow::R
         let f = out.join(name);
         if f.exists() {
             bail!(
-                "--out {}: {name} exists (another run's); pass --resume {} to continue that run, \
+                "--out {}: {name} exists (another run's); pass --resume with it to continue that run, \
                  --force to replace it, or choose another --out",
-                out.display(),
-                ck.display()
+                out.display()
             );
         }
     }

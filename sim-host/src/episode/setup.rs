@@ -243,7 +243,7 @@ pub fn general_calibration_worlds(map_seed: u64, max_side: usize) -> anyhow::Res
     if map_seed.checked_add(last).is_none() {
         bail!(
             "--map-seed {map_seed}: the {CALIBRATION_MAPS} calibration maps' seeds \
-             {map_seed}..={map_seed}+{last} pass the largest seed {}; at most --map-seed {}",
+             {map_seed}..={map_seed}+{last} pass the largest seed {}; it may be at most {}",
             u64::MAX,
             u64::MAX - last
         );

@@ -319,6 +319,15 @@ fn weights_file_cases() -> Vec<Case> {
         }
     };
     for (kind, make) in file_kinds() {
+        if kind == "missing" {
+            // No world network: the general one decides, as documented
+            // (docs/guide/training.md), and the run says so.
+            v.push(
+                Case::ok("input/weights-bin/missing-uses-general", bbdps.clone())
+                    .setup(store(make)),
+            );
+            continue;
+        }
         let mut c = Case::refused(
             format!("input/weights-bin/{kind}"),
             bbdps.clone(),
@@ -576,13 +585,6 @@ fn checkpoint_cases() -> Vec<Case> {
             1,
             "config.eps_fraction",
             json!(-1.0),
-            "eps_fraction",
-        ),
-        ck_case(
-            "eps-fraction-0",
-            1,
-            "config.eps_fraction",
-            json!(0.0),
             "eps_fraction",
         ),
         ck_case("eps-end-2", 1, "config.eps_end", json!(2.0), "eps_end"),

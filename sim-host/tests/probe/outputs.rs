@@ -309,10 +309,11 @@ fn default_path_cases() -> Vec<Case> {
     vec![
         // The sandbox is the working directory: config/calibration.json here
         // stands for the committed file, which must not be overwritten.
-        Case::refused(
-            "out/default/calibrate-no-out",
+        // The default output is out/calibration.json: the committed
+        // config/calibration.json (a sentinel here) is never touched.
+        Case::ok(
+            "out/default/calibrate-no-out-keeps-config",
             a(&["calibrate", "--samples", "50"]),
-            &["config/calibration.json", "--force"],
         )
         .setup(|d| put(d, "config/calibration.json", "{\"temperature\": 1.5}\n")),
         Case::refused(

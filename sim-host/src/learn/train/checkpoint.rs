@@ -60,7 +60,7 @@ pub enum CheckpointError {
     /// A number that must be finite is not (a value beyond `f32`'s range
     /// reads as infinity, and would save as `null`: the file could not be
     /// resumed again).
-    #[error("field `{field}`: not a finite number")]
+    #[error("field `{field}`: not a finite number (or a negative time)")]
     NonFinite {
         /// Where (`curve[i]`, `wall_s`, `adam.m[i]`, `config.lr`, ...).
         field: String,
@@ -208,7 +208,7 @@ impl Checkpoint {
                 return bad(name.to_string());
             }
         }
-        if !self.wall_s.is_finite() {
+        if !(self.wall_s.is_finite() && self.wall_s >= 0.0) {
             return bad("wall_s".into());
         }
         for (i, &(_, a, b, c, d)) in self.curve.iter().enumerate() {
@@ -265,7 +265,7 @@ impl Checkpoint {
         self.check()?;
         if self.world != name {
             return Err(CheckpointError::World {
-                found: self.world.clone(),
+                found: crate::io::echo(&self.world),
                 expected: name.to_string(),
             });
         }

@@ -71,11 +71,12 @@ impl ConfigError {
     /// (`--batch 0: out of range 1..=1024`): the fields the `train` command
     /// sets are its options with `_` spelled `-`.
     pub fn as_option(&self) -> String {
+        // A range that names another field names its option too.
+        let range = self.range.replace("buffer (", "--buffer (");
         format!(
-            "--{} {}: out of range {}",
+            "--{} {}: out of range {range}",
             self.field.replace('_', "-"),
             self.value,
-            self.range
         )
     }
 }

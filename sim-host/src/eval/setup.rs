@@ -31,6 +31,10 @@ pub const QEMU_LOG: &str = "qemu.log";
 /// keeps a result row).
 pub const MAX_EPISODES: usize = 100_000;
 
+/// Most episodes of one evaluation over all its worlds and methods (each
+/// keeps a result row in memory until the files are written).
+pub const MAX_RUN_EPISODES: usize = 2_000_000;
+
 /// Largest episode index of the eval protocol accepted: the start poses of
 /// the episodes before it are drawn too, so the index is bounded like an
 /// episode count.
@@ -264,6 +268,16 @@ impl EvalOptions {
                     m.int8().name()
                 );
             }
+        }
+        let total = worlds.len() * asked.len().max(1) * self.episodes;
+        if total > MAX_RUN_EPISODES {
+            bail!(
+                "--episodes {}: with {} worlds and {} methods that is {total} episodes, over the \
+                 {MAX_RUN_EPISODES} one run keeps results of",
+                self.episodes,
+                worlds.len(),
+                asked.len()
+            );
         }
         let methods = asked
             .into_iter()

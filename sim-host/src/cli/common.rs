@@ -92,6 +92,14 @@ pub struct WeightsArg {
 }
 
 impl WeightsArg {
+    /// Refuse `--weights` when none of `methods` runs a network.
+    pub fn check_used(&self, methods: &[MethodArg]) -> anyhow::Result<()> {
+        if self.weights.is_some() && methods.iter().all(|m| m.network().is_none()) {
+            bail!("--weights: no method asked runs a network (it does nothing without a bbdps method)");
+        }
+        Ok(())
+    }
+
     /// The store it names.
     pub fn store(&self) -> WeightsStore {
         WeightsStore::from_option(self.weights.as_deref())
@@ -138,6 +146,7 @@ pub struct EpisodeArgs {
 impl EpisodeArgs {
     /// The episode these arguments name.
     pub fn setup(&self) -> anyhow::Result<EpisodeSetup> {
+        self.weights.check_used(&[self.method])?;
         EpisodeSetup::new(
             &self.common.options(),
             &self.world,

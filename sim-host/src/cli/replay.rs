@@ -111,6 +111,7 @@ fn setups(a: &ReplayArgs) -> anyhow::Result<Vec<(MethodArg, EpisodeSetup)>> {
     } else {
         a.methods.clone()
     };
+    a.weights.check_used(&methods)?;
     let (opts, store) = (a.common.options(), a.weights.store());
     methods
         .into_iter()

@@ -269,6 +269,9 @@ impl EvalOptions {
                 );
             }
         }
+        if self.weights.is_some() && asked.iter().all(|m| m.network().is_none()) {
+            bail!("--weights: no method asked runs a network (it does nothing without a bbdps method)");
+        }
         let total = worlds.len() * asked.len().max(1) * self.episodes;
         if total > MAX_RUN_EPISODES {
             bail!(

@@ -396,6 +396,22 @@ fn useless_option_cases() -> Vec<Case> {
             e(&["--brain", "qemu", "--link-faults", "0.01"]),
             &["--link-faults"],
         ),
+        // `--weights` without a method that runs a network does nothing.
+        Case::refused(
+            "flags/eval/weights-without-network",
+            e(&["--weights", "w"]),
+            &["--weights"],
+        ),
+        Case::refused(
+            "flags/episode/weights-without-network",
+            argv(&["episode", "--method", "pcss", "--weights", "w"]),
+            &["--weights"],
+        ),
+        Case::refused(
+            "flags/replay/weights-without-network",
+            argv(&["replay", "--method", "rws", "--weights", "w", "--out", "r.gif"]),
+            &["--weights"],
+        ),
         Case::ok(
             "flags/eval/firmware-m7",
             e(&["--brain", "firmware", "--board", "m7"]),

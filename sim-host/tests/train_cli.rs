@@ -33,7 +33,7 @@ fn generated_maps_seeds_past_the_largest_are_refused() {
         &[
             "--map-seed 18446744073709551615",
             "--maps 2",
-            "at most --map-seed 18446744073709551608",
+            "it may be at most 18446744073709551608",
         ],
     );
     // The training maps fit, the eight calibration maps do not.
@@ -94,7 +94,7 @@ fn counts_are_bounded_and_negative_numbers_are_values() {
     // A relation between two options names the first.
     refused(
         &["train", "--batch", "64", "--buffer", "32"],
-        &["--batch 64: out of range 1..=buffer (32)"],
+        &["--batch 64: out of range 1..=--buffer (32)"],
     );
     // Memory: 50 000 states of a 200 x 200 generated map are 8 GB.
     refused(
@@ -245,10 +245,13 @@ fn outputs_are_claimed_before_the_work() {
     let file = d.join("file");
     std::fs::write(&file, "keep").unwrap();
     let f = file.display().to_string();
-    refused(&["export", "--out", &f], &["--out", "not a folder"]);
+    refused(
+        &["export", "--out", &f],
+        &["--out", "a folder on its path is a file"],
+    );
     refused(
         &["train", "--episodes", "4", "--weights", &f],
-        &["--weights", "not a folder"],
+        &["--weights", "a folder on its path is a file"],
     );
     let inside = file.join("run").display().to_string();
     refused(
@@ -261,7 +264,7 @@ fn outputs_are_claimed_before_the_work() {
             "--weights",
             &d.join("w").display().to_string(),
         ],
-        &["--out", "not a folder"],
+        &["--out", "a folder on its path is a file"],
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
     assert!(!d.join("w").exists(), "a refused run leaves no folder");

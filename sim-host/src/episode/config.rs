@@ -555,7 +555,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("t.toml: ") && e.contains("unknown field `goal`"),
+            e.starts_with("t.toml:2:1: ") && e.contains("unknown field `goal`"),
             "{e}"
         );
         let e = parse("tau = 0.5\n").unwrap_err().to_string();

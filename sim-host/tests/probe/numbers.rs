@@ -409,7 +409,15 @@ fn useless_option_cases() -> Vec<Case> {
         ),
         Case::refused(
             "flags/replay/weights-without-network",
-            argv(&["replay", "--method", "rws", "--weights", "w", "--out", "r.gif"]),
+            argv(&[
+                "replay",
+                "--method",
+                "rws",
+                "--weights",
+                "w",
+                "--out",
+                "r.gif",
+            ]),
             &["--weights"],
         ),
         Case::ok(

@@ -24,11 +24,13 @@ use std::path::PathBuf;
 /// A parser of counts `1..=max` for a numeric option: clap names the
 /// option and the range when a value is outside it (`invalid value '0' for
 /// '--episodes <EPISODES>': 0 is not in 1..=1000000`).
+#[cfg(feature = "train")]
 pub(crate) fn count(max: usize) -> RangedU64ValueParser<usize> {
     RangedU64ValueParser::new().range(1..=max as u64)
 }
 
 /// A parser of numbers in [0, 1] (NaN and infinities are in no range).
+#[cfg(feature = "train")]
 pub(crate) fn unit_interval(s: &str) -> Result<f32, String> {
     let x: f32 = s.parse().map_err(|e| format!("{e}"))?;
     if (0.0..=1.0).contains(&x) {
